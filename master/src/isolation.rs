@@ -507,7 +507,9 @@ pub fn host(fmu: &Path, name: &str, options: &InstanceOptions) -> Result<(), Str
     let loaded = Fmu::load_with(fmu, lenient)
         .map_err(|e| e.to_string())
         .and_then(|fmu| {
-            let instance = fmu.instantiate(name, options).map_err(|e| e.to_string())?;
+            let instance = fmu
+                .instantiate_any(name, options)
+                .map_err(|e| e.to_string())?;
             Ok((fmu, instance))
         });
     let (_fmu, mut instance) = match loaded {

@@ -279,7 +279,7 @@ impl LoadedSystem {
     pub fn instantiate(&self, options: &InstanceOptions) -> Result<Vec<Box<dyn Slave>>, LoadError> {
         let mut slaves: Vec<Box<dyn Slave>> = Vec::with_capacity(self.fmus.len());
         for (fmu, component) in self.fmus.iter().zip(&self.system.components) {
-            slaves.push(Box::new(fmu.instantiate(&component.name, options)?));
+            slaves.push(Box::new(fmu.instantiate_any(&component.name, options)?));
         }
         Ok(slaves)
     }

@@ -88,7 +88,7 @@ fn two_instances_step_independently() {
 fn wrong_guid_is_a_clean_error() {
     let fmu = load().unwrap();
     let error = Instance::instantiate(
-        Arc::clone(fmu.library()),
+        Arc::clone(fmu.library().expect("an FMI 2.0 FMU")),
         "wrong",
         "{00000000-0000-0000-0000-000000000000}",
         &fmu.resource_uri(),

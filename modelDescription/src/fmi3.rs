@@ -819,6 +819,14 @@ impl ModelDescription3 {
     }
 }
 
+/// Whether `xml` is an FMI 3.x description (its root's `fmiVersion` says so), read without
+/// parsing the rest, so a host can pick the reader by version.
+pub fn is_fmi3(xml: &str) -> bool {
+    let xml = xml.strip_prefix('\u{feff}').unwrap_or(xml);
+    quick_xml::de::from_str::<VersionProbe>(xml)
+        .is_ok_and(|probe| probe.fmi_version.trim().starts_with("3."))
+}
+
 #[derive(Deserialize)]
 struct VersionProbe {
     #[serde(rename = "@fmiVersion")]

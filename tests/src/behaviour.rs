@@ -263,7 +263,7 @@ pub fn each_misuse_is_an_error_with_a_message(s: &Subject) {
 
 pub fn foreign_pointers_and_guids_are_refused(s: &Subject) {
     let fmu = load(s.fmu);
-    let f = *fmu.library().functions();
+    let f = *fmu.library().expect("an FMI 2.0 FMU").functions();
     let mut not_an_instance = [0u64; 64];
     let bogus = not_an_instance.as_mut_ptr().cast::<c_void>();
     unsafe {
@@ -290,7 +290,7 @@ pub fn foreign_pointers_and_guids_are_refused(s: &Subject) {
     }
 
     let other_guid = master::importer::Instance::instantiate(
-        std::sync::Arc::clone(fmu.library()),
+        std::sync::Arc::clone(fmu.library().expect("an FMI 2.0 FMU")),
         "wrong-guid",
         "{00000000-0000-0000-0000-000000000000}",
         &fmu.resource_uri(),

@@ -195,7 +195,7 @@ impl<'a> Fuzzer<'a> {
     pub fn new(target: &'a Target, seed: u64) -> Fuzzer<'a> {
         Fuzzer {
             target,
-            f: *target.fmu.library().functions(),
+            f: *target.fmu.library().expect("an FMI 2.0 FMU").functions(),
             rng: Rng::new(seed),
             stats: Stats::default(),
             trace: VecDeque::with_capacity(TRACE),
@@ -256,7 +256,7 @@ impl<'a> Fuzzer<'a> {
         self.stats.calls += 1;
         if self.rng.chance(0.5) {
             let r = Instance::instantiate(
-                Arc::clone(fmu.library()),
+                Arc::clone(fmu.library().expect("an FMI 2.0 FMU")),
                 "wrong-guid",
                 "{00000000-0000-0000-0000-000000000000}",
                 &fmu.resource_uri(),

@@ -80,6 +80,24 @@ pub enum ImportError {
     },
     #[error("FMU {fmu} has no variable named {name:?}")]
     UnknownVariable { fmu: String, name: String },
+    /// An FMI 3.0 description that parses but cannot be laid out as variables: a dimension
+    /// without a size, a value reference used twice, ...
+    #[error("invalid model description {}: {message}", .path.display())]
+    Fmi3Layout { path: PathBuf, message: String },
+    #[error("FMU {} offers only {offers}; cosim runs FMI 3.0 Co-Simulation (no <CoSimulation> element)", .path.display())]
+    Fmi3NotCoSimulation { path: PathBuf, offers: String },
+    #[error("fmi3InstantiateCoSimulation of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
+    Fmi3InstantiateFailed {
+        instance: String,
+        path: PathBuf,
+        log: Vec<String>,
+    },
+    #[error("FMU {} is an FMI {version} FMU; {what}", .path.display())]
+    WrongVersion {
+        path: PathBuf,
+        version: &'static str,
+        what: &'static str,
+    },
 }
 
 fn list(found: &[String]) -> String {

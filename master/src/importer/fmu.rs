@@ -7,8 +7,11 @@ use model_description::{BaseType, Causality, ModelDescription, ScalarVariable};
 
 use super::archive::FmuArchive;
 use super::error::ImportError;
+use super::fmi3::layout::Layout;
+use super::fmi3::{Fmi3Instance, Fmi3Library};
 use super::instance::{Instance, InstanceOptions};
 use super::library::FmuLibrary;
+use crate::slave::{Slave, SlaveError, StepOutcome};
 
 /// A loaded FMU. Instances share its library; its unpacked files live as long as it does,
 /// so drop the instances first (they hold the library, not the files, and FMUs read their
@@ -20,9 +23,85 @@ pub struct Fmu {
     /// accepted, one line per rule.
     warnings: Vec<String>,
     model_identifier: String,
-    library: Arc<FmuLibrary>,
+    binary: Binary,
     // Last: the temporary directory is deleted after the library is released.
     archive: FmuArchive,
+}
+
+/// The loaded binary, by FMI version.
+#[derive(Debug)]
+enum Binary {
+    Fmi2(Arc<FmuLibrary>),
+    /// An FMI 3.0 FMU: its binary and its variables laid out as the scalar elements that
+    /// [`Fmu::description`] shows.
+    Fmi3 {
+        library: Arc<Fmi3Library>,
+        layout: Arc<Layout>,
+    },
+}
+
+/// An instance of either FMI version, behind the one interface the algorithms use.
+#[derive(Debug)]
+pub enum AnyInstance {
+    Fmi2(Instance),
+    Fmi3(Fmi3Instance),
+}
+
+impl AnyInstance {
+    fn slave(&mut self) -> &mut dyn Slave {
+        match self {
+            AnyInstance::Fmi2(i) => i,
+            AnyInstance::Fmi3(i) => i,
+        }
+    }
+}
+
+impl Slave for AnyInstance {
+    fn name(&self) -> &str {
+        match self {
+            AnyInstance::Fmi2(i) => i.name(),
+            AnyInstance::Fmi3(i) => Slave::name(i),
+        }
+    }
+    fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start_time: f64,
+        stop_time: Option<f64>,
+    ) -> Result<(), SlaveError> {
+        self.slave()
+            .setup_experiment(tolerance, start_time, stop_time)
+    }
+    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        self.slave().enter_initialization_mode()
+    }
+    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        self.slave().exit_initialization_mode()
+    }
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
+        self.slave().set_real(vrs, values)
+    }
+    fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
+        self.slave().get_real(vrs, values)
+    }
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
+        self.slave().set_integer(vrs, values)
+    }
+    fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
+        self.slave().get_integer(vrs, values)
+    }
+    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
+        self.slave().set_boolean(vrs, values)
+    }
+    fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
+        self.slave().get_boolean(vrs, values)
+    }
+    fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
+        self.slave().do_step(current_time, step_size)
+    }
+    fn terminate(&mut self) -> Result<(), SlaveError> {
+        self.slave().terminate()
+    }
 }
 
 /// How strictly to read an FMU.
@@ -72,6 +151,9 @@ impl Fmu {
     fn from_archive(archive: FmuArchive, options: LoadOptions) -> Result<Fmu, ImportError> {
         let description_path = archive.model_description_path();
         let xml = archive.read_model_description()?;
+        if model_description::fmi3::is_fmi3(&xml) {
+            return Fmu::from_archive3(archive, &xml);
+        }
         let invalid = |source: model_description::DescriptionError| ImportError::ModelDescription {
             path: description_path.clone(),
             source: Box::new(source),
@@ -101,19 +183,99 @@ impl Fmu {
             description,
             warnings,
             model_identifier,
-            library,
+            binary: Binary::Fmi2(library),
             archive,
         })
     }
 
-    /// A new Co-Simulation instance named `name`, with this FMU's GUID and resources.
+    /// An FMI 3.0 FMU: its description read and laid out as scalar elements, its
+    /// Co-Simulation binary loaded from `binaries/x86_64-linux/`.
+    fn from_archive3(archive: FmuArchive, xml: &str) -> Result<Fmu, ImportError> {
+        let path = archive.model_description_path();
+        let md = model_description::fmi3::ModelDescription3::from_xml(xml).map_err(|e| {
+            ImportError::ModelDescription {
+                path: path.clone(),
+                source: Box::new(e),
+            }
+        })?;
+        let Some(cs) = &md.co_simulation else {
+            let offers = match (&md.model_exchange, &md.scheduled_execution) {
+                (Some(_), Some(_)) => "Model Exchange and Scheduled Execution",
+                (Some(_), None) => "Model Exchange",
+                (None, Some(_)) => "Scheduled Execution",
+                (None, None) => "no interface at all",
+            };
+            return Err(ImportError::Fmi3NotCoSimulation {
+                path,
+                offers: offers.to_owned(),
+            });
+        };
+        let model_identifier = cs.model_identifier.clone();
+        let layout = Layout::new(&md).map_err(|message| ImportError::Fmi3Layout {
+            path: path.clone(),
+            message,
+        })?;
+        let library = Arc::new(Fmi3Library::load_from_fmu(
+            archive.root(),
+            &model_identifier,
+        )?);
+        Ok(Fmu {
+            description: layout.view.clone(),
+            warnings: Vec::new(),
+            model_identifier,
+            binary: Binary::Fmi3 {
+                library,
+                layout: Arc::new(layout),
+            },
+            archive,
+        })
+    }
+
+    /// The FMI version of the FMU: `"2.0"` or `"3.0"`.
+    pub fn fmi_version(&self) -> &'static str {
+        match self.binary {
+            Binary::Fmi2(_) => "2.0",
+            Binary::Fmi3 { .. } => "3.0",
+        }
+    }
+
+    /// A new Co-Simulation instance of whichever FMI version the FMU is.
+    pub fn instantiate_any(
+        &self,
+        name: &str,
+        options: &InstanceOptions,
+    ) -> Result<AnyInstance, ImportError> {
+        match &self.binary {
+            Binary::Fmi2(_) => self.instantiate(name, options).map(AnyInstance::Fmi2),
+            Binary::Fmi3 { library, layout } => Fmi3Instance::instantiate(
+                Arc::clone(library),
+                Arc::clone(layout),
+                name,
+                &self.description.guid,
+                &self.archive.resources_dir(),
+                options,
+            )
+            .map(AnyInstance::Fmi3)
+            .map_err(|e| name_the_source(e, self.archive.root(), self.archive.source())),
+        }
+    }
+
+    /// A new FMI 2.0 Co-Simulation instance named `name`, with this FMU's GUID and
+    /// resources ([`Fmu::instantiate_any`] for either version).
     pub fn instantiate(
         &self,
         name: &str,
         options: &InstanceOptions,
     ) -> Result<Instance, ImportError> {
+        let Binary::Fmi2(library) = &self.binary else {
+            return Err(ImportError::WrongVersion {
+                path: self.archive.source().to_owned(),
+                version: "3.0",
+                what: "this use of it takes FMI 2.0 FMUs only",
+            });
+        };
         Instance::instantiate(
-            Arc::clone(&self.library),
+            Arc::clone(library),
             name,
             &self.description.guid,
             &self.resource_uri(),
@@ -140,8 +302,12 @@ impl Fmu {
         &self.description.guid
     }
 
-    pub fn library(&self) -> &Arc<FmuLibrary> {
-        &self.library
+    /// The FMI 2.0 binary; `None` for an FMI 3.0 FMU.
+    pub fn library(&self) -> Option<&Arc<FmuLibrary>> {
+        match &self.binary {
+            Binary::Fmi2(library) => Some(library),
+            Binary::Fmi3 { .. } => None,
+        }
     }
 
     pub fn archive(&self) -> &FmuArchive {
@@ -230,7 +396,10 @@ fn name_the_source(mut e: ImportError, root: &Path, source: &Path) -> ImportErro
         | ImportError::LoadLibrary { path, .. }
         | ImportError::MissingSymbol { path, .. }
         | ImportError::IncompatibleBinary { path, .. }
-        | ImportError::InstantiateFailed { path, .. } => shown(path),
+        | ImportError::InstantiateFailed { path, .. }
+        | ImportError::Fmi3Layout { path, .. }
+        | ImportError::Fmi3NotCoSimulation { path, .. }
+        | ImportError::Fmi3InstantiateFailed { path, .. } => shown(path),
         ImportError::MissingBinary { expected, .. } => shown(expected),
         _ => {}
     }

@@ -208,7 +208,7 @@ impl FmuLibrary {
 /// # Safety
 /// As `libloading::Library::new`.
 #[cfg(unix)]
-unsafe fn open(path: &Path) -> Result<Library, libloading::Error> {
+pub(crate) unsafe fn open(path: &Path) -> Result<Library, libloading::Error> {
     use libloading::os::unix::{Library as UnixLibrary, RTLD_LOCAL, RTLD_NOW};
     math_library_for_fmus();
     // RTLD_NOW: every undefined symbol of the FMU is bound here, so one that nothing
@@ -262,13 +262,13 @@ fn math_library_for_fmus() {}
 /// # Safety
 /// As `libloading::Library::new`.
 #[cfg(not(unix))]
-unsafe fn open(path: &Path) -> Result<Library, libloading::Error> {
+pub(crate) unsafe fn open(path: &Path) -> Result<Library, libloading::Error> {
     Library::new(path)
 }
 
 /// The loader's message (dlerror's "PATH: REASON", e.g. "undefined symbol: tanh" or
 /// "libgfortran.so.3: cannot open shared object file: ...") without the path it starts with.
-fn loader_reason(path: &Path, error: &libloading::Error) -> String {
+pub(crate) fn loader_reason(path: &Path, error: &libloading::Error) -> String {
     let text = error.to_string();
     let prefix = format!("{}: ", path.display());
     text.strip_prefix(&prefix).unwrap_or(&text).to_owned()
@@ -276,7 +276,7 @@ fn loader_reason(path: &Path, error: &libloading::Error) -> String {
 
 /// # Safety
 /// `text` is NULL or a NUL-terminated string.
-unsafe fn c_text(text: *const std::ffi::c_char) -> Option<String> {
+pub(crate) unsafe fn c_text(text: *const std::ffi::c_char) -> Option<String> {
     if text.is_null() {
         None
     } else {
@@ -285,7 +285,7 @@ unsafe fn c_text(text: *const std::ffi::c_char) -> Option<String> {
 }
 
 /// Every file under `dir`, relative to it, sorted; empty if `dir` cannot be read.
-fn list_files(dir: &Path) -> Vec<String> {
+pub(crate) fn list_files(dir: &Path) -> Vec<String> {
     fn walk(base: &Path, dir: &Path, found: &mut Vec<String>) {
         let Ok(entries) = std::fs::read_dir(dir) else {
             return;

@@ -21,6 +21,7 @@
 
 pub mod archive;
 mod error;
+pub mod fmi3;
 mod fmu;
 mod instance;
 pub mod library;
@@ -29,7 +30,7 @@ pub mod status;
 
 pub use archive::FmuArchive;
 pub use error::ImportError;
-pub use fmu::{Fmu, LoadOptions, VariableInfo};
+pub use fmu::{AnyInstance, Fmu, LoadOptions, VariableInfo};
 pub use instance::{FmuState, Instance, InstanceOptions, MASTER_CATEGORY};
 pub use library::{Fmi2Functions, FmuLibrary};
 pub use logger::{LogMessage, LogSink};

@@ -1,0 +1,775 @@
+//! FMI 3.0 Co-Simulation: the binary's functions ([`Fmi3Library`]) and an instance behind
+//! the same [`Slave`] interface as an FMI 2.0 one ([`Fmi3Instance`]). Values are exchanged
+//! per element of the [`layout::Layout`]: the value references the master uses are element
+//! positions, translated here to the FMU's own value references and array entries.
+
+pub mod layout;
+
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::path::{Path, PathBuf};
+use std::ptr::NonNull;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use fmi3::abi::*;
+
+/// The C handle (`fmi3Instance`); the name `Fmi3Instance` is this module's safe type.
+type RawInstance = fmi3::abi::Fmi3Instance;
+use libloading::Library;
+
+use self::layout::{Element, ElementType, Layout};
+use super::error::ImportError;
+use super::library::{c_text, list_files, loader_reason, open};
+use super::logger::{LogMessage, LogSink};
+use super::MASTER_CATEGORY;
+use crate::slave::{Slave, SlaveError, StepOutcome};
+
+/// The platform folder under `binaries/` FMI 3.0 names for this build of the master.
+pub const PLATFORM: &str = "x86_64-linux";
+
+/// At most this many of the FMU's messages are quoted in a [`SlaveError`].
+const QUOTED_MESSAGES: usize = 5;
+
+/// The FMI 3.0 functions the master calls.
+#[derive(Clone, Copy, Debug)]
+pub struct Fmi3Functions {
+    pub get_version: Fmi3GetVersionFn,
+    pub instantiate_co_simulation: Fmi3InstantiateCoSimulationFn,
+    pub free_instance: Fmi3FreeInstanceFn,
+    pub enter_initialization_mode: Fmi3EnterInitializationModeFn,
+    pub exit_initialization_mode: Fmi3InstanceFn,
+    pub terminate: Fmi3InstanceFn,
+    pub do_step: Fmi3DoStepFn,
+    pub get_float32: Fmi3GetFn<f32>,
+    pub get_float64: Fmi3GetFn<f64>,
+    pub get_int8: Fmi3GetFn<i8>,
+    pub get_uint8: Fmi3GetFn<u8>,
+    pub get_int16: Fmi3GetFn<i16>,
+    pub get_uint16: Fmi3GetFn<u16>,
+    pub get_int32: Fmi3GetFn<i32>,
+    pub get_uint32: Fmi3GetFn<u32>,
+    pub get_int64: Fmi3GetFn<i64>,
+    pub get_uint64: Fmi3GetFn<u64>,
+    pub get_boolean: Fmi3GetFn<Fmi3Boolean>,
+    pub set_float32: Fmi3SetFn<f32>,
+    pub set_float64: Fmi3SetFn<f64>,
+    pub set_int8: Fmi3SetFn<i8>,
+    pub set_uint8: Fmi3SetFn<u8>,
+    pub set_int16: Fmi3SetFn<i16>,
+    pub set_uint16: Fmi3SetFn<u16>,
+    pub set_int32: Fmi3SetFn<i32>,
+    pub set_uint32: Fmi3SetFn<u32>,
+    pub set_int64: Fmi3SetFn<i64>,
+    pub set_uint64: Fmi3SetFn<u64>,
+    pub set_boolean: Fmi3SetFn<Fmi3Boolean>,
+}
+
+/// A loaded FMI 3.0 binary, shared by its instances.
+#[derive(Debug)]
+pub struct Fmi3Library {
+    path: PathBuf,
+    functions: Fmi3Functions,
+    /// Set when any instance returned `fmi3Fatal`: no instance calls into the library again.
+    fatal: AtomicBool,
+    _library: Library,
+}
+
+impl Fmi3Library {
+    /// Loads `binaries/x86_64-linux/<model_identifier>.so` under `fmu_root`.
+    pub fn load_from_fmu(fmu_root: &Path, model_identifier: &str) -> Result<Self, ImportError> {
+        let binaries = fmu_root.join("binaries");
+        let expected = binaries
+            .join(PLATFORM)
+            .join(format!("{model_identifier}.so"));
+        if !expected.is_file() {
+            return Err(ImportError::MissingBinary {
+                found: list_files(&binaries),
+                expected,
+            });
+        }
+        Self::load(&expected)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, ImportError> {
+        // SAFETY: loading runs the library's initialisers; an FMU binary is trusted code by
+        // the nature of co-simulation.
+        let library = unsafe { open(path) }.map_err(|source| ImportError::LoadLibrary {
+            path: path.to_owned(),
+            reason: loader_reason(path, &source),
+        })?;
+        macro_rules! resolve {
+            ($($field:ident = $name:literal),* $(,)?) => {
+                Fmi3Functions {
+                    $($field: {
+                        // SAFETY: the symbol is the FMI 3.0 function of that name, whose
+                        // signature the field's type declares.
+                        let symbol = unsafe { library.get(concat!($name, "\0").as_bytes()) }
+                            .map_err(|_| ImportError::MissingSymbol {
+                                path: path.to_owned(),
+                                symbol: $name,
+                            })?;
+                        *symbol
+                    },)*
+                }
+            };
+        }
+        let functions = resolve! {
+            get_version = "fmi3GetVersion",
+            instantiate_co_simulation = "fmi3InstantiateCoSimulation",
+            free_instance = "fmi3FreeInstance",
+            enter_initialization_mode = "fmi3EnterInitializationMode",
+            exit_initialization_mode = "fmi3ExitInitializationMode",
+            terminate = "fmi3Terminate",
+            do_step = "fmi3DoStep",
+            get_float32 = "fmi3GetFloat32",
+            get_float64 = "fmi3GetFloat64",
+            get_int8 = "fmi3GetInt8",
+            get_uint8 = "fmi3GetUInt8",
+            get_int16 = "fmi3GetInt16",
+            get_uint16 = "fmi3GetUInt16",
+            get_int32 = "fmi3GetInt32",
+            get_uint32 = "fmi3GetUInt32",
+            get_int64 = "fmi3GetInt64",
+            get_uint64 = "fmi3GetUInt64",
+            get_boolean = "fmi3GetBoolean",
+            set_float32 = "fmi3SetFloat32",
+            set_float64 = "fmi3SetFloat64",
+            set_int8 = "fmi3SetInt8",
+            set_uint8 = "fmi3SetUInt8",
+            set_int16 = "fmi3SetInt16",
+            set_uint16 = "fmi3SetUInt16",
+            set_int32 = "fmi3SetInt32",
+            set_uint32 = "fmi3SetUInt32",
+            set_int64 = "fmi3SetInt64",
+            set_uint64 = "fmi3SetUInt64",
+            set_boolean = "fmi3SetBoolean",
+        };
+        // A binary of another major version would be called with the wrong layouts.
+        // SAFETY: takes no arguments, returns a static string or NULL.
+        let version = unsafe { c_text((functions.get_version)()) };
+        if !version.as_deref().is_some_and(|v| v.starts_with("3.")) {
+            return Err(ImportError::IncompatibleBinary {
+                path: path.to_owned(),
+                function: "fmi3GetVersion",
+                found: version.unwrap_or_else(|| "NULL".to_owned()),
+                expected: FMI3_VERSION,
+            });
+        }
+        Ok(Fmi3Library {
+            path: path.to_owned(),
+            functions,
+            fatal: AtomicBool::new(false),
+            _library: library,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn functions(&self) -> &Fmi3Functions {
+        &self.functions
+    }
+
+    pub fn is_fatal(&self) -> bool {
+        self.fatal.load(Ordering::SeqCst)
+    }
+}
+
+/// `fmi3LogMessageCallback`: the environment is the instance's [`LogSink`].
+///
+/// # Safety
+/// `environment` is NULL or the `LogSink` of a live instance; the strings are NULL or
+/// NUL-terminated.
+unsafe extern "C" fn cosim_fmi3_logger(
+    environment: Fmi3InstanceEnvironment,
+    status: Fmi3Status,
+    category: Fmi3String,
+    message: Fmi3String,
+) {
+    // A panic must not unwind into the FMU's C frames.
+    let _ = std::panic::catch_unwind(|| {
+        let text = |p: *const c_char| {
+            if p.is_null() {
+                String::new()
+            } else {
+                // SAFETY: a NUL-terminated string from the FMU, valid for the call.
+                unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
+            }
+        };
+        // SAFETY: see the function's contract.
+        if let Some(sink) = unsafe { (environment as *const LogSink).as_ref() } {
+            sink.push(LogMessage {
+                instance: sink.instance().to_owned(),
+                status,
+                category: text(category),
+                message: text(message),
+            });
+        }
+    });
+}
+
+fn status_label(status: Fmi3Status) -> String {
+    status_name(status)
+        .map(str::to_owned)
+        .unwrap_or_else(|| format!("status {status}"))
+}
+
+/// One FMI 3.0 Co-Simulation instance. Dropping frees it (`fmi3FreeInstance`), except after
+/// `fmi3Fatal`, when no further call is allowed.
+pub struct Fmi3Instance {
+    instance: NonNull<c_void>,
+    name: String,
+    sink: Arc<LogSink>,
+    layout: Arc<Layout>,
+    experiment: (Option<f64>, f64, Option<f64>),
+    /// The FMU's value references of the current call, reused between calls.
+    vrs: Vec<u32>,
+    _arguments: [CString; 3],
+    // Last: the code the instance calls into stays loaded until after the free.
+    library: Arc<Fmi3Library>,
+}
+
+// SAFETY: as for the FMI 2.0 instance: FMI 3.0 forbids only concurrent calls on one
+// instance, which `&mut self` rules out; the sink is behind a Mutex.
+unsafe impl Send for Fmi3Instance {}
+
+impl std::fmt::Debug for Fmi3Instance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Fmi3Instance")
+            .field("name", &self.name)
+            .field("library", &self.library.path())
+            .finish_non_exhaustive()
+    }
+}
+
+fn c_argument(what: &'static str, value: &str) -> Result<CString, ImportError> {
+    CString::new(value).map_err(|_| ImportError::InvalidArgument {
+        what,
+        value: value.to_owned(),
+        reason: "it contains a NUL character",
+    })
+}
+
+impl Fmi3Instance {
+    /// `fmi3InstantiateCoSimulation`, invisible, without event mode or early return, with
+    /// `resource_dir` as `resourcePath`.
+    pub fn instantiate(
+        library: Arc<Fmi3Library>,
+        layout: Arc<Layout>,
+        name: &str,
+        token: &str,
+        resource_dir: &Path,
+        options: &super::InstanceOptions,
+    ) -> Result<Fmi3Instance, ImportError> {
+        if name.trim().is_empty() {
+            return Err(ImportError::InvalidArgument {
+                what: "instance name",
+                value: name.to_owned(),
+                reason: "FMI 3.0 requires a name that is not empty or only whitespace",
+            });
+        }
+        // FMI 3.0's resourcePath is a path, ending in a separator.
+        let resources = format!("{}/", resource_dir.display());
+        let arguments = [
+            c_argument("instance name", name)?,
+            c_argument("instantiation token", token)?,
+            c_argument("resource path", &resources)?,
+        ];
+        let sink = Arc::new(LogSink::new(name, options.verbose));
+        let failed = |sink: &LogSink| ImportError::Fmi3InstantiateFailed {
+            instance: name.to_owned(),
+            path: library.path().to_owned(),
+            log: sink.messages().iter().map(LogMessage::line).collect(),
+        };
+        if library.is_fatal() {
+            return Err(failed(&sink));
+        }
+        // SAFETY: every pointer is valid for the call and, for the FMU's later use, for the
+        // life of the instance (the strings and the sink are kept in it).
+        let instance = unsafe {
+            (library.functions().instantiate_co_simulation)(
+                arguments[0].as_ptr(),
+                arguments[1].as_ptr(),
+                arguments[2].as_ptr(),
+                FMI3_FALSE,
+                u8::from(options.logging_on),
+                FMI3_FALSE,
+                FMI3_FALSE,
+                std::ptr::null(),
+                0,
+                Arc::as_ptr(&sink) as *mut c_void,
+                Some(cosim_fmi3_logger),
+                None,
+            )
+        };
+        let Some(instance) = NonNull::new(instance) else {
+            return Err(failed(&sink));
+        };
+        Ok(Fmi3Instance {
+            instance,
+            name: name.to_owned(),
+            sink,
+            layout,
+            experiment: (None, 0.0, None),
+            vrs: Vec::new(),
+            _arguments: arguments,
+            library,
+        })
+    }
+
+    pub fn log(&self) -> &Arc<LogSink> {
+        &self.sink
+    }
+
+    fn error(&self, call: &'static str, status: &str, message: String) -> SlaveError {
+        SlaveError {
+            slave: self.name.clone(),
+            call,
+            status: status.to_owned(),
+            message,
+        }
+    }
+
+    fn live(&self, call: &'static str) -> Result<(), SlaveError> {
+        if self.library.is_fatal() {
+            return Err(self.error(
+                call,
+                "refused after fmi3Fatal",
+                format!(
+                    "an instance of {} returned fmi3Fatal earlier; only dropping is allowed",
+                    self.library.path().display()
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Maps a returned status; warnings are noted in the log, failures quote what the FMU
+    /// logged during the call.
+    fn check(
+        &self,
+        call: &'static str,
+        status: Fmi3Status,
+        before: usize,
+    ) -> Result<(), SlaveError> {
+        match status {
+            FMI3_OK => Ok(()),
+            FMI3_WARNING => {
+                self.sink.push(LogMessage {
+                    instance: self.name.clone(),
+                    status,
+                    category: MASTER_CATEGORY.to_owned(),
+                    message: format!("{call} returned fmi3Warning"),
+                });
+                Ok(())
+            }
+            _ => {
+                if status == FMI3_FATAL {
+                    self.library.fatal.store(true, Ordering::SeqCst);
+                }
+                let logged = self.sink.messages_since(before);
+                let skip = logged.len().saturating_sub(QUOTED_MESSAGES);
+                let message = logged[skip..]
+                    .iter()
+                    .map(|m| m.message.as_str())
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                Err(self.error(call, &status_label(status), message))
+            }
+        }
+    }
+
+    fn call(
+        &mut self,
+        call: &'static str,
+        f: impl FnOnce(&Fmi3Functions, RawInstance) -> Fmi3Status,
+    ) -> Result<(), SlaveError> {
+        self.live(call)?;
+        let before = self.sink.count();
+        let status = f(self.library.functions(), self.instance.as_ptr());
+        self.check(call, status, before)
+    }
+
+    fn element(&self, call: &'static str, id: u32) -> Result<Element, SlaveError> {
+        self.layout
+            .elements
+            .get(id as usize)
+            .cloned()
+            .ok_or_else(|| self.error(call, "an unknown value reference", format!("{id}")))
+    }
+
+    fn check_lengths(&self, call: &'static str, a: usize, b: usize) -> Result<(), SlaveError> {
+        if a == b {
+            Ok(())
+        } else {
+            Err(self.error(
+                call,
+                "a length mismatch",
+                format!("{a} value references but {b} values"),
+            ))
+        }
+    }
+
+    /// Whether every id names a scalar of type `ty`; if so their FMU value references are
+    /// left in `self.vrs`.
+    fn scalars_of(&mut self, ids: &[u32], ty: ElementType) -> bool {
+        self.vrs.clear();
+        for id in ids {
+            match self.layout.elements.get(*id as usize) {
+                Some(e) if e.ty == ty && e.count == 1 => self.vrs.push(e.vr),
+                _ => return false,
+            }
+        }
+        true
+    }
+
+    fn raw_get<T: Copy + Default>(
+        &mut self,
+        call: &'static str,
+        f: Fmi3GetFn<T>,
+        e: &Element,
+    ) -> Result<Vec<T>, SlaveError> {
+        let mut values = vec![T::default(); e.count];
+        let vr = [e.vr];
+        // SAFETY: one value reference, `count` values, as the layout declares the variable.
+        self.call(call, |_, i| unsafe {
+            f(i, vr.as_ptr(), 1, values.as_mut_ptr(), values.len())
+        })?;
+        Ok(values)
+    }
+
+    fn raw_set<T: Copy>(
+        &mut self,
+        call: &'static str,
+        f: Fmi3SetFn<T>,
+        e: &Element,
+        values: &[T],
+    ) -> Result<(), SlaveError> {
+        let vr = [e.vr];
+        // SAFETY: one value reference and all of its values.
+        self.call(call, |_, i| unsafe {
+            f(i, vr.as_ptr(), 1, values.as_ptr(), values.len())
+        })
+    }
+
+    /// The whole variable of `e`, as floats.
+    fn floats(&mut self, e: &Element) -> Result<Vec<f64>, SlaveError> {
+        let f = *self.library.functions();
+        match e.ty {
+            ElementType::Float64 => self.raw_get("fmi3GetFloat64", f.get_float64, e),
+            ElementType::Float32 => Ok(self
+                .raw_get("fmi3GetFloat32", f.get_float32, e)?
+                .into_iter()
+                .map(f64::from)
+                .collect()),
+            _ => Err(self.type_error("fmi3GetFloat64", e, "Real")),
+        }
+    }
+
+    fn set_floats(&mut self, e: &Element, values: &[f64]) -> Result<(), SlaveError> {
+        let f = *self.library.functions();
+        match e.ty {
+            ElementType::Float64 => self.raw_set("fmi3SetFloat64", f.set_float64, e, values),
+            ElementType::Float32 => {
+                // The value a Float32 variable can hold nearest to the one given.
+                let narrow: Vec<f32> = values.iter().map(|v| *v as f32).collect();
+                self.raw_set("fmi3SetFloat32", f.set_float32, e, &narrow)
+            }
+            _ => Err(self.type_error("fmi3SetFloat64", e, "Real")),
+        }
+    }
+
+    /// The whole variable of `e`, as integers wide enough for every FMI 3.0 integer type.
+    fn integers(&mut self, e: &Element) -> Result<Vec<i128>, SlaveError> {
+        let f = *self.library.functions();
+        fn wide<T: Into<i128>>(v: Vec<T>) -> Vec<i128> {
+            v.into_iter().map(Into::into).collect()
+        }
+        Ok(match e.ty {
+            ElementType::Int8 => wide(self.raw_get("fmi3GetInt8", f.get_int8, e)?),
+            ElementType::UInt8 => wide(self.raw_get("fmi3GetUInt8", f.get_uint8, e)?),
+            ElementType::Int16 => wide(self.raw_get("fmi3GetInt16", f.get_int16, e)?),
+            ElementType::UInt16 => wide(self.raw_get("fmi3GetUInt16", f.get_uint16, e)?),
+            ElementType::Int32 => wide(self.raw_get("fmi3GetInt32", f.get_int32, e)?),
+            ElementType::UInt32 => wide(self.raw_get("fmi3GetUInt32", f.get_uint32, e)?),
+            ElementType::Int64 | ElementType::Enumeration => {
+                wide(self.raw_get("fmi3GetInt64", f.get_int64, e)?)
+            }
+            ElementType::UInt64 => wide(self.raw_get("fmi3GetUInt64", f.get_uint64, e)?),
+            _ => return Err(self.type_error("fmi3GetInt32", e, "Integer")),
+        })
+    }
+
+    fn set_integers(&mut self, e: &Element, values: &[i128]) -> Result<(), SlaveError> {
+        let f = *self.library.functions();
+        macro_rules! narrow {
+            ($t:ty, $call:literal, $setter:expr) => {{
+                let narrow = values
+                    .iter()
+                    .map(|v| <$t>::try_from(*v))
+                    .collect::<Result<Vec<$t>, _>>()
+                    .map_err(|_| {
+                        self.error(
+                            $call,
+                            "a value out of range",
+                            format!("for `{}`, a {:?}", e.name, e.ty),
+                        )
+                    })?;
+                self.raw_set($call, $setter, e, &narrow)
+            }};
+        }
+        match e.ty {
+            ElementType::Int8 => narrow!(i8, "fmi3SetInt8", f.set_int8),
+            ElementType::UInt8 => narrow!(u8, "fmi3SetUInt8", f.set_uint8),
+            ElementType::Int16 => narrow!(i16, "fmi3SetInt16", f.set_int16),
+            ElementType::UInt16 => narrow!(u16, "fmi3SetUInt16", f.set_uint16),
+            ElementType::Int32 => narrow!(i32, "fmi3SetInt32", f.set_int32),
+            ElementType::UInt32 => narrow!(u32, "fmi3SetUInt32", f.set_uint32),
+            ElementType::Int64 | ElementType::Enumeration => {
+                narrow!(i64, "fmi3SetInt64", f.set_int64)
+            }
+            ElementType::UInt64 => narrow!(u64, "fmi3SetUInt64", f.set_uint64),
+            _ => Err(self.type_error("fmi3SetInt32", e, "Integer")),
+        }
+    }
+
+    fn booleans(&mut self, e: &Element) -> Result<Vec<Fmi3Boolean>, SlaveError> {
+        let f = *self.library.functions();
+        match e.ty {
+            ElementType::Boolean => self.raw_get("fmi3GetBoolean", f.get_boolean, e),
+            _ => Err(self.type_error("fmi3GetBoolean", e, "Boolean")),
+        }
+    }
+
+    fn type_error(&self, call: &'static str, e: &Element, carrier: &str) -> SlaveError {
+        self.error(
+            call,
+            "a type mismatch",
+            format!("`{}` is {:?}, not carried as {carrier}", e.name, e.ty),
+        )
+    }
+}
+
+impl Drop for Fmi3Instance {
+    fn drop(&mut self) {
+        if self.library.is_fatal() {
+            return;
+        }
+        // SAFETY: the instance is live and freed exactly here, once.
+        unsafe { (self.library.functions().free_instance)(self.instance.as_ptr()) };
+    }
+}
+
+impl Slave for Fmi3Instance {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// FMI 3.0 has no fmi3SetupExperiment: the values go to fmi3EnterInitializationMode.
+    fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start_time: f64,
+        stop_time: Option<f64>,
+    ) -> Result<(), SlaveError> {
+        self.experiment = (tolerance, start_time, stop_time);
+        Ok(())
+    }
+
+    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        let (tolerance, start, stop) = self.experiment;
+        // SAFETY: plain values only.
+        self.call("fmi3EnterInitializationMode", |f, i| unsafe {
+            (f.enter_initialization_mode)(
+                i,
+                u8::from(tolerance.is_some()),
+                tolerance.unwrap_or(0.0),
+                start,
+                u8::from(stop.is_some()),
+                stop.unwrap_or(0.0),
+            )
+        })
+    }
+
+    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
+        // SAFETY: the instance is live.
+        self.call("fmi3ExitInitializationMode", |f, i| unsafe {
+            (f.exit_initialization_mode)(i)
+        })
+    }
+
+    fn set_real(&mut self, ids: &[u32], values: &[f64]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3SetFloat64";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        if self.scalars_of(ids, ElementType::Float64) {
+            let vrs = std::mem::take(&mut self.vrs);
+            // SAFETY: both buffers hold `ids.len()` elements.
+            let result = self.call(CALL, |f, i| unsafe {
+                (f.set_float64)(i, vrs.as_ptr(), vrs.len(), values.as_ptr(), values.len())
+            });
+            self.vrs = vrs;
+            return result;
+        }
+        for (id, value) in ids.iter().zip(values) {
+            let e = self.element(CALL, *id)?;
+            let mut all = if e.count == 1 {
+                vec![0.0]
+            } else {
+                self.floats(&e)?
+            };
+            all[e.index] = *value;
+            self.set_floats(&e, &all)?;
+        }
+        Ok(())
+    }
+
+    fn get_real(&mut self, ids: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3GetFloat64";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        if self.scalars_of(ids, ElementType::Float64) {
+            let vrs = std::mem::take(&mut self.vrs);
+            // SAFETY: both buffers hold `ids.len()` elements.
+            let result = self.call(CALL, |f, i| unsafe {
+                (f.get_float64)(
+                    i,
+                    vrs.as_ptr(),
+                    vrs.len(),
+                    values.as_mut_ptr(),
+                    values.len(),
+                )
+            });
+            self.vrs = vrs;
+            return result;
+        }
+        for (id, value) in ids.iter().zip(values.iter_mut()) {
+            let e = self.element(CALL, *id)?;
+            *value = self.floats(&e)?[e.index];
+        }
+        Ok(())
+    }
+
+    fn set_integer(&mut self, ids: &[u32], values: &[i32]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3SetInt32";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        for (id, value) in ids.iter().zip(values) {
+            let e = self.element(CALL, *id)?;
+            let mut all = if e.count == 1 {
+                vec![0]
+            } else {
+                self.integers(&e)?
+            };
+            all[e.index] = i128::from(*value);
+            self.set_integers(&e, &all)?;
+        }
+        Ok(())
+    }
+
+    fn get_integer(&mut self, ids: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3GetInt32";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        for (id, value) in ids.iter().zip(values.iter_mut()) {
+            let e = self.element(CALL, *id)?;
+            let wide = self.integers(&e)?[e.index];
+            *value = i32::try_from(wide).map_err(|_| {
+                self.error(
+                    CALL,
+                    "a value out of range",
+                    format!(
+                        "`{}` is {wide}, outside the 32-bit integers cosim carries",
+                        e.name
+                    ),
+                )
+            })?;
+        }
+        Ok(())
+    }
+
+    fn set_boolean(&mut self, ids: &[u32], values: &[bool]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3SetBoolean";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        let set = self.library.functions().set_boolean;
+        for (id, value) in ids.iter().zip(values) {
+            let e = self.element(CALL, *id)?;
+            let mut all = if e.count == 1 {
+                vec![FMI3_FALSE]
+            } else {
+                self.booleans(&e)?
+            };
+            all[e.index] = u8::from(*value);
+            if e.ty != ElementType::Boolean {
+                return Err(self.type_error(CALL, &e, "Boolean"));
+            }
+            self.raw_set(CALL, set, &e, &all)?;
+        }
+        Ok(())
+    }
+
+    fn get_boolean(&mut self, ids: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3GetBoolean";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        for (id, value) in ids.iter().zip(values.iter_mut()) {
+            let e = self.element(CALL, *id)?;
+            *value = self.booleans(&e)?[e.index] != FMI3_FALSE;
+        }
+        Ok(())
+    }
+
+    /// `fmi3DoStep`. The FMU ends the simulation normally by setting `terminateSimulation`
+    /// (with `fmi3OK`, or with `fmi3Discard`, as a step it could not complete);
+    /// `lastSuccessfulTime` says when. An early return was not allowed at instantiation, so
+    /// one is an error, as is a discard without termination.
+    fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
+        const CALL: &str = "fmi3DoStep";
+        self.live(CALL)?;
+        let mut event_needed = FMI3_FALSE;
+        let mut terminate = FMI3_FALSE;
+        let mut early = FMI3_FALSE;
+        let mut last = f64::NAN;
+        let before = self.sink.count();
+        // SAFETY: plain values and four out-pointers to locals.
+        let status = unsafe {
+            (self.library.functions().do_step)(
+                self.instance.as_ptr(),
+                current_time,
+                step_size,
+                FMI3_TRUE,
+                &mut event_needed,
+                &mut terminate,
+                &mut early,
+                &mut last,
+            )
+        };
+        let terminated = || StepOutcome::Terminated {
+            time: Some(last).filter(|t| t.is_finite()),
+        };
+        match status {
+            FMI3_OK | FMI3_WARNING => {
+                self.check(CALL, status, before)?;
+                if terminate != FMI3_FALSE {
+                    Ok(terminated())
+                } else if early != FMI3_FALSE {
+                    Err(self.error(
+                        CALL,
+                        "an early return",
+                        format!(
+                            "at t = {last} although early return was not allowed \
+                             (earlyReturnAllowed = false)"
+                        ),
+                    ))
+                } else {
+                    Ok(StepOutcome::Complete)
+                }
+            }
+            FMI3_DISCARD if terminate != FMI3_FALSE => Ok(terminated()),
+            _ => self
+                .check(CALL, status, before)
+                .map(|()| StepOutcome::Complete),
+        }
+    }
+
+    fn terminate(&mut self) -> Result<(), SlaveError> {
+        // SAFETY: the instance is live.
+        self.call("fmi3Terminate", |f, i| unsafe { (f.terminate)(i) })
+    }
+}
