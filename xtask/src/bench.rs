@@ -1,12 +1,15 @@
 //! `cargo xtask bench`: the performance comparison of the performance issue, on the paper's
-//! system (both FMUs, 10 s at h = 1 ms, Gauss-Seidel, the controller's default gains).
+//! system (both FMUs, 10 s at h = 1 ms, Gauss-Seidel, the controller's default gains), on
+//! chains of N test FMUs (the cost per FMU and step as N grows, against libcosim and fmpy on
+//! the same SSP files), and on the memory of `cosim run` as a run grows longer.
 //!
 //! `cargo xtask` itself is a debug build, so it only prepares: the FMUs and the SSP, the
-//! release `cosim`, the Python environment. The measuring is done by this same module in a
-//! release build of xtask with the `bench` feature (which links the monolithic simulation of
-//! the `experiments` crate), started as `bench-measure`: timings of debug code would say
-//! nothing. Every case gets warm-up runs, then repetitions; medians and min-max are printed
-//! and written to `out/bench.md` with the ratios against the targets.
+//! release `cosim`, the Python environment (fmpy, and libcosim's Python binding from
+//! xtask/bench-requirements.txt). The measuring is done by this same module in a release
+//! build of xtask with the `bench` feature (which links the monolithic simulation of the
+//! `experiments` crate), started as `bench-measure`: timings of debug code would say nothing.
+//! Every figure is a ratio of cases measured side by side, in alternation, in the same run;
+//! medians and min-max go to `out/bench.md` with the machine's load, its CPU count and the date.
 
 use std::path::PathBuf;
 
@@ -22,6 +25,32 @@ fn rust_fmi_host_present() -> bool {
         .is_ok_and(|main| main.contains("fmi::"))
 }
 
+/// The bench's own pinned Python packages, beyond those of the checks.
+fn bench_requirements() -> PathBuf {
+    root().join("xtask").join("bench-requirements.txt")
+}
+
+/// Installs xtask/bench-requirements.txt into the checks' environment, again when it changes.
+fn ensure_bench_requirements() -> TaskResult {
+    let requirements = bench_requirements();
+    let wanted = std::fs::read_to_string(&requirements)
+        .map_err(|e| format!("cannot read {}: {e}", requirements.display()))?;
+    let python = python::venv_python();
+    let venv = python
+        .parent()
+        .and_then(|bin| bin.parent())
+        .ok_or("the virtual environment has no directory")?;
+    let stamp = venv.join("installed-bench-requirements.txt");
+    if std::fs::read_to_string(&stamp).ok().as_deref() == Some(&wanted) {
+        return Ok(());
+    }
+    let mut pip = std::process::Command::new(&python);
+    pip.args(["-m", "pip", "install", "--disable-pip-version-check", "-r"])
+        .arg(&requirements);
+    run(pip)?;
+    std::fs::write(&stamp, wanted).map_err(|e| format!("cannot write {}: {e}", stamp.display()))
+}
+
 /// The preparation, then the measuring in a release build.
 pub fn bench() -> TaskResult {
     package::fmus()?;
@@ -29,6 +58,10 @@ pub fn bench() -> TaskResult {
     build.args(["build", "--release", "-p", "master", "--bin", "cosim"]);
     run(build)?;
     python::ensure_venv()?;
+    // Optional: without libcosim the bench says so in out/bench.md and measures the rest.
+    if let Err(e) = ensure_bench_requirements() {
+        eprintln!("xtask bench: libcosimpy is not installed, libcosim is left out: {e}");
+    }
     if rust_fmi_host_present() {
         let mut host = cargo();
         // In its own target directory, where the measuring looks for it (as rust_fmi.rs).
@@ -89,6 +122,15 @@ mod measuring {
         root().join("target").join("fmu").join("ArmControl.ssp")
     }
 
+    /// The test FMU the chains are made of: `x' = lambda x + u`, an input and an output.
+    fn dahlquist_fmu() -> PathBuf {
+        root()
+            .join("target")
+            .join("fmu")
+            .join("test")
+            .join("Dahlquist.fmu")
+    }
+
     /// The release `cosim` that `bench` built, in the target directory cargo used.
     fn cosim_binary() -> Result<PathBuf, String> {
         Ok(crate::target_dir()?.join("release").join("cosim"))
@@ -102,6 +144,20 @@ mod measuring {
     /// Runs per sweep measurement: enough that thread start-up and loading do not count.
     const SWEEP_RUNS: usize = 48;
 
+    /// The chains: N FMUs in series, 10^4 steps.
+    const CHAIN_SIZES: [usize; 5] = [1, 4, 16, 64, 256];
+    const CHAIN_STOP: f64 = 10.0;
+    const CHAIN_STEP: f64 = 1e-3;
+    /// Above this many seconds a run, a case is measured fewer times (min and max then come
+    /// from fewer runs, which the table says): the whole bench should stay within minutes.
+    const LONG_RUN: f64 = 20.0;
+
+    /// The memory case: the paper's system for 10^4 and 10^6 steps, and the isolation case
+    /// over the long one (it is skipped, with the reason, if it would take longer than this).
+    const LONG_STOP: f64 = 1000.0;
+    const RSS_REPS: usize = 3;
+    const ISOLATE_BUDGET: f64 = 240.0;
+
     /// Seconds per repetition of one case.
     struct Sample {
         name: String,
@@ -110,24 +166,93 @@ mod measuring {
     }
 
     impl Sample {
-        fn sorted(&self) -> Vec<f64> {
-            let mut s = self.seconds.clone();
-            s.sort_by(f64::total_cmp);
-            s
-        }
         fn median(&self) -> f64 {
-            let s = self.sorted();
-            match s.len() {
-                0 => f64::NAN,
-                n if n % 2 == 1 => s[n / 2],
-                n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
-            }
+            median(&self.seconds)
         }
         fn min(&self) -> f64 {
-            self.sorted().first().copied().unwrap_or(f64::NAN)
+            self.seconds.iter().copied().fold(f64::NAN, f64::min)
         }
         fn max(&self) -> f64 {
-            self.sorted().last().copied().unwrap_or(f64::NAN)
+            self.seconds.iter().copied().fold(f64::NAN, f64::max)
+        }
+    }
+
+    fn median(values: &[f64]) -> f64 {
+        let mut s = values.to_vec();
+        s.sort_by(f64::total_cmp);
+        match s.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => s[n / 2],
+            n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
+        }
+    }
+
+    /// `a / b` from two cases measured side by side: the median and range of the ratios of
+    /// the runs made together when both have as many (alternated, so a change in the load
+    /// hits both alike), else the ratio of the medians between the extreme ratios.
+    struct Ratio {
+        median: f64,
+        min: f64,
+        max: f64,
+        runs: String,
+    }
+
+    fn ratio(a: &[f64], b: &[f64]) -> Ratio {
+        if a.is_empty() || b.is_empty() {
+            return Ratio {
+                median: f64::NAN,
+                min: f64::NAN,
+                max: f64::NAN,
+                runs: "-".into(),
+            };
+        }
+        if a.len() == b.len() {
+            let r: Vec<f64> = a.iter().zip(b).map(|(x, y)| x / y).collect();
+            Ratio {
+                median: median(&r),
+                min: r.iter().copied().fold(f64::NAN, f64::min),
+                max: r.iter().copied().fold(f64::NAN, f64::max),
+                runs: format!("{} pairs", r.len()),
+            }
+        } else {
+            let lo = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::min);
+            let hi = |v: &[f64]| v.iter().copied().fold(f64::NAN, f64::max);
+            Ratio {
+                median: median(a) / median(b),
+                min: lo(a) / hi(b),
+                max: hi(a) / lo(b),
+                runs: format!("{} / {} runs", a.len(), b.len()),
+            }
+        }
+    }
+
+    /// A ratio's target: at most or at least a value.
+    #[derive(Clone, Copy)]
+    enum Target {
+        AtMost(f64),
+        AtLeast(f64),
+        None,
+    }
+
+    /// One line of the ratios table.
+    struct Figure {
+        name: String,
+        ratio: Ratio,
+        target: Target,
+        note: String,
+    }
+
+    fn figure(
+        name: impl Into<String>,
+        ratio: Ratio,
+        target: Target,
+        note: impl Into<String>,
+    ) -> Figure {
+        Figure {
+            name: name.into(),
+            ratio,
+            target,
+            note: note.into(),
         }
     }
 
@@ -135,43 +260,56 @@ mod measuring {
         LoadedSystem::open(&ssp(), None, &[]).map_err(|e| e.to_string())
     }
 
-    fn experiment() -> Experiment {
+    fn experiment(stop: f64, step: f64) -> Experiment {
         Experiment {
             start: 0.0,
-            stop: STOP,
-            step: STEP,
+            stop,
+            step,
         }
     }
 
-    /// One `algorithm::run` over fresh instances, the recorder preallocated: the seconds of
-    /// the run alone (instantiation is outside), and the final `plant.q1`.
-    fn cosim_step_loop(loaded: &LoadedSystem) -> Result<(f64, f64), String> {
+    /// CPU seconds of this thread so far (the scheduler's count, in nanoseconds).
+    fn thread_cpu() -> f64 {
+        std::fs::read_to_string("/proc/thread-self/schedstat")
+            .ok()
+            .and_then(|s| s.split_whitespace().next()?.parse::<f64>().ok())
+            .map_or(f64::NAN, |ns| ns * 1e-9)
+    }
+
+    /// One `algorithm::run` over fresh instances, the recorder preallocated: the wall and
+    /// CPU seconds of the run alone (instantiation is outside), and the last value of
+    /// `column`.
+    fn step_loop(
+        loaded: &LoadedSystem,
+        experiment: &Experiment,
+        options: &InstanceOptions,
+        column: &str,
+    ) -> Result<(f64, f64, f64), String> {
         let system = &loaded.system;
         let plan = Plan::new(system);
         let columns = Columns::all_outputs(system, &plan);
-        let q1 = columns
+        let index = columns
             .names
             .iter()
-            .position(|n| n == "plant.q1")
-            .ok_or("no plant.q1 column")?;
+            .position(|n| n == column)
+            .ok_or_else(|| format!("no {column} column"))?;
         let width = columns.names.len();
-        let steps = experiment().steps().map_err(|e| e.to_string())? as usize;
+        let steps = experiment.steps().map_err(|e| e.to_string())? as usize;
         let mut recorder = FlatRecorder::with_capacity(&columns, steps + 1);
-        let mut slaves = loaded
-            .instantiate(&InstanceOptions::default())
-            .map_err(|e| e.to_string())?;
-        let started = Instant::now();
+        let mut slaves = loaded.instantiate(options).map_err(|e| e.to_string())?;
+        let (started, cpu) = (Instant::now(), thread_cpu());
         algorithm::run(
             system,
             &mut slaves,
-            &experiment(),
+            experiment,
             Algorithm::GaussSeidel,
             &mut recorder,
         )
         .map_err(|e| e.to_string())?;
         let seconds = started.elapsed().as_secs_f64();
-        let last = recorder.values.len() - width + q1;
-        Ok((seconds, recorder.values[last]))
+        let cpu = thread_cpu() - cpu;
+        let last = recorder.values.len() - width + index;
+        Ok((seconds, cpu, recorder.values[last]))
     }
 
     /// The same closed loop without FMI: the seconds and the final q1.
@@ -207,7 +345,8 @@ mod measuring {
         Ok(seconds)
     }
 
-    /// Times measured inside a Python process, one per line, after its own warm-up.
+    /// Times measured inside a Python process, one line per repetition (fields separated by
+    /// spaces), after its own warm-up.
     const PYTHON_TIMER: &str = r#"
 import sys, time
 mode, ssp, stop, step, warmup, reps = sys.argv[1:7]
@@ -222,49 +361,112 @@ if mode == "pymaster":
         try:
             started = time.perf_counter()
             master.simulate(0.0, stop, step, "gauss-seidel")
-            return time.perf_counter() - started
+            return [time.perf_counter() - started]
         finally:
             master.close()
+elif mode == "libcosim":
+    from libcosimpy.CosimLogging import log_output_level, CosimLogLevel
+    log_output_level(CosimLogLevel.ERROR)
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy._internal import get_last_error_message
+    def once():
+        # Loading the SSP (unzip, model descriptions, instantiation) is outside the clock, as
+        # for the cosim step loop; initialization and the steps are inside. The last-value
+        # observer reads every variable after each step, as cosim's recorder does.
+        execution = CosimExecution.from_ssp_file(ssp, step_size=round(step * 1e9))
+        observer = CosimObserver.create_last_value()
+        execution.add_observer(observer)
+        n = execution.num_slaves()
+        wall, cpu = time.perf_counter(), time.process_time()
+        if not execution.simulate_until(round(stop * 1e9)):
+            raise RuntimeError("simulate_until failed: " + str(get_last_error_message()))
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        if execution.status().current_time != round(stop * 1e9):
+            raise RuntimeError("libcosim stopped at %d ns" % execution.status().current_time)
+        return [wall, cpu, n]
 else:
     from fmpy.ssp.simulation import simulate_ssp
     def once():
         started = time.perf_counter()
-        simulate_ssp(ssp, stop_time=stop, step_size=step)
-        return time.perf_counter() - started
+        rows = simulate_ssp(ssp, stop_time=stop, step_size=step)
+        return [time.perf_counter() - started, len(rows)]
 for _ in range(warmup):
     once()
 for _ in range(reps):
-    print(repr(once()), flush=True)
+    print(" ".join(repr(float(v)) for v in once()), flush=True)
 "#;
 
-    fn python_case(mode: &str, warmup: usize, reps: usize) -> Result<Vec<f64>, String> {
-        let script = std::env::temp_dir().join(format!("xtask-bench-{}.py", std::process::id()));
-        std::fs::write(&script, PYTHON_TIMER)
-            .map_err(|e| format!("cannot write {}: {e}", script.display()))?;
+    /// Runs a command and gives its wall seconds, peak RSS (KiB) and CPU seconds, from
+    /// `getrusage(RUSAGE_CHILDREN)` of a Python process that has no other child.
+    const RUSAGE: &str = r#"
+import resource, subprocess, sys, time
+started = time.perf_counter()
+done = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+wall = time.perf_counter() - started
+if done.returncode != 0:
+    sys.stderr.write(done.stderr.decode(errors="replace"))
+    sys.exit(1)
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
+"#;
+
+    fn run_python(script: &str, args: &[String]) -> Result<Vec<Vec<f64>>, String> {
+        let file = std::env::temp_dir().join(format!("xtask-bench-{}.py", std::process::id()));
+        std::fs::write(&file, script)
+            .map_err(|e| format!("cannot write {}: {e}", file.display()))?;
         let out = Command::new(python::venv_python())
-            .arg(&script)
-            .args([
-                mode,
-                &ssp().display().to_string(),
-                &format!("{STOP:?}"),
-                &format!("{STEP:?}"),
-                &warmup.to_string(),
-                &reps.to_string(),
-                &root().join("tests").join("python").display().to_string(),
-            ])
+            .arg(&file)
+            .args(args)
             .current_dir(root())
             .output()
             .map_err(|e| format!("cannot start Python: {e}"));
-        let _ = std::fs::remove_file(&script);
+        let _ = std::fs::remove_file(&file);
         let out = out?;
         if !out.status.success() {
             let err = String::from_utf8_lossy(&out.stderr);
-            return Err(err.lines().last().unwrap_or("failed").to_string());
+            return Err(err
+                .lines()
+                .rfind(|l| !l.trim().is_empty())
+                .unwrap_or("failed")
+                .trim()
+                .to_string());
         }
         String::from_utf8_lossy(&out.stdout)
             .lines()
-            .map(|l| l.trim().parse::<f64>().map_err(|e| format!("`{l}`: {e}")))
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| {
+                l.split_whitespace()
+                    .map(|f| f.parse::<f64>().map_err(|e| format!("`{l}`: {e}")))
+                    .collect()
+            })
             .collect()
+    }
+
+    fn python_case(
+        mode: &str,
+        ssp: &Path,
+        (stop, step): (f64, f64),
+        warmup: usize,
+        reps: usize,
+    ) -> Result<Vec<Vec<f64>>, String> {
+        run_python(
+            PYTHON_TIMER,
+            &[
+                mode.to_string(),
+                ssp.display().to_string(),
+                format!("{stop:?}"),
+                format!("{step:?}"),
+                warmup.to_string(),
+                reps.to_string(),
+                root().join("tests").join("python").display().to_string(),
+            ],
+        )
+    }
+
+    /// The first field of each line: the wall seconds.
+    fn walls(lines: &[Vec<f64>]) -> Vec<f64> {
+        lines.iter().filter_map(|l| l.first().copied()).collect()
     }
 
     /// One `cosim sweep` of SWEEP_RUNS runs: runs per second and RSS per worker (KiB).
@@ -306,31 +508,318 @@ for _ in range(reps):
         Ok((rate, per_worker))
     }
 
-    fn median(values: &[f64]) -> f64 {
-        Sample {
-            name: String::new(),
-            seconds: values.to_vec(),
-            note: String::new(),
-        }
-        .median()
-    }
-
     fn load_average() -> String {
         std::fs::read_to_string("/proc/loadavg")
             .map(|l| l.split_whitespace().take(3).collect::<Vec<_>>().join(" "))
             .unwrap_or_else(|_| "?".into())
     }
 
+    /// The UTC date and time now, `YYYY-MM-DD HH:MM UTC` (the civil calendar from the days
+    /// since 1970, as in Howard Hinnant's `civil_from_days`).
+    fn utc_now() -> String {
+        let secs = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs()) as i64;
+        let (days, rest) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+        let z = days + 719_468;
+        let era = z.div_euclid(146_097);
+        let doe = z - era * 146_097;
+        let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+        let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+        let mp = (5 * doy + 2) / 153;
+        let day = doy - (153 * mp + 2) / 5 + 1;
+        let month = if mp < 10 { mp + 3 } else { mp - 9 };
+        let year = yoe + era * 400 + i64::from(month <= 2);
+        format!(
+            "{year:04}-{month:02}-{day:02} {:02}:{:02} UTC",
+            rest / 3600,
+            rest % 3600 / 60
+        )
+    }
+
     fn ms(seconds: f64) -> String {
         format!("{:.2}", seconds * 1e3)
     }
 
+    /// A chain of `n` Dahlquist FMUs, `d1.x -> d2.u -> ... -> dn.x`, as an SSP in `dir`,
+    /// written by the master's SSP writer; every component shares one FMU file.
+    fn write_chain(dir: &Path, n: usize) -> Result<PathBuf, String> {
+        use master::ssp::{
+            Component, Connection, Connector, ConnectorKind, ConnectorType, DefaultExperiment,
+            System, SystemStructureDescription, FMU_MIME_TYPE,
+        };
+        let real = || Some(ConnectorType::Real { unit: None });
+        let components = (1..=n)
+            .map(|i| {
+                // Only driven inputs are listed: fmpy 0.3.32 wires an input connector that no
+                // connection drives to another source (see package.rs).
+                let mut connectors = Vec::new();
+                if i > 1 {
+                    connectors.push(Connector {
+                        name: "u".into(),
+                        kind: ConnectorKind::Input,
+                        connector_type: real(),
+                    });
+                }
+                connectors.push(Connector {
+                    name: "x".into(),
+                    kind: ConnectorKind::Output,
+                    connector_type: real(),
+                });
+                Component {
+                    name: format!("d{i}"),
+                    source: "resources/Dahlquist.fmu".into(),
+                    component_type: Some(FMU_MIME_TYPE.into()),
+                    connectors,
+                    parameter_bindings: Vec::new(),
+                }
+            })
+            .collect();
+        let connections = (1..n)
+            .map(|i| Connection {
+                start_element: Some(format!("d{i}")),
+                start_connector: "x".into(),
+                end_element: Some(format!("d{}", i + 1)),
+                end_connector: "u".into(),
+            })
+            .collect();
+        let name = format!("Chain{n}");
+        let ssd = SystemStructureDescription {
+            name: name.clone(),
+            system: System {
+                name: name.clone(),
+                connectors: Vec::new(),
+                parameter_bindings: Vec::new(),
+                components,
+                connections,
+            },
+            default_experiment: Some(DefaultExperiment {
+                start_time: Some(0.0),
+                stop_time: Some(CHAIN_STOP),
+            }),
+        };
+        let path = dir.join(format!("{name}.ssp"));
+        let fmu = dahlquist_fmu();
+        master::ssp::write_ssp(&path, &ssd, &[], &[("Dahlquist.fmu", fmu.as_path())])
+            .map_err(|e| e.to_string())?;
+        Ok(path)
+    }
+
+    /// The measurements of one chain length, seconds per run.
+    #[derive(Default)]
+    struct Chain {
+        n: usize,
+        command: Vec<f64>,
+        step_loop: Vec<f64>,
+        step_loop_cpu: Vec<f64>,
+        logging_loop: Vec<f64>,
+        libcosim: Vec<f64>,
+        libcosim_cpu: Vec<f64>,
+        fmpy: Vec<f64>,
+        load: String,
+    }
+
+    /// Steps per chain run: cosim and libcosim take 10^4; fmpy's `time += h` while
+    /// `time < stop` takes one more.
+    fn chain_steps() -> f64 {
+        (CHAIN_STOP / CHAIN_STEP).round()
+    }
+
+    /// Nanoseconds per FMU and step of the median run.
+    fn per_fmu_step(seconds: &[f64], n: usize, steps: f64) -> f64 {
+        median(seconds) * 1e9 / (n as f64 * steps)
+    }
+
+    fn measure_chains(
+        scratch: &Path,
+        libcosim: &mut Option<String>,
+        fmpy_cap: &mut Option<String>,
+    ) -> Result<Vec<Chain>, String> {
+        let mut chains = Vec::new();
+        let steps = chain_steps();
+        let exp = experiment(CHAIN_STOP, CHAIN_STEP);
+        for n in CHAIN_SIZES {
+            let ssp = write_chain(scratch, n)?;
+            let loaded = LoadedSystem::open(&ssp, None, &[]).map_err(|e| e.to_string())?;
+            let last = format!("d{n}.x");
+            let mut c = Chain {
+                n,
+                load: load_average(),
+                ..Chain::default()
+            };
+            eprintln!("bench: chain of {n} FMUs (load {})", c.load);
+            let csv = scratch.join("chain.csv");
+            let command = || {
+                time_command(
+                    Command::new(cosim_binary()?)
+                        .arg("run")
+                        .arg(&ssp)
+                        .args([
+                            "--stop",
+                            &format!("{CHAIN_STOP:?}"),
+                            "--step",
+                            &format!("{CHAIN_STEP:?}"),
+                            "--out",
+                        ])
+                        .arg(&csv),
+                )
+            };
+            let quiet = InstanceOptions::default();
+            // libcosim instantiates every FMU with loggingOn = true, which turns on our FMUs'
+            // trace of every call (logCalls): the same run of cosim's shows what that costs.
+            let logging = InstanceOptions {
+                logging_on: true,
+                ..InstanceOptions::default()
+            };
+            // A warm-up of each cosim case (page cache, libraries), then runs in alternation
+            // until a case has had its runs; long cases get fewer.
+            command()?;
+            let (first, _, x_cosim) = step_loop(&loaded, &exp, &quiet, &last)?;
+            let reps = if first > LONG_RUN / 4.0 { 3 } else { 5 };
+            let mut x_logging = f64::NAN;
+            for _ in 0..reps {
+                c.command.push(command()?);
+                let (wall, cpu, _) = step_loop(&loaded, &exp, &quiet, &last)?;
+                c.step_loop.push(wall);
+                c.step_loop_cpu.push(cpu);
+                let (wall, _, x) = step_loop(&loaded, &exp, &logging, &last)?;
+                c.logging_loop.push(wall);
+                x_logging = x;
+            }
+            if x_logging.to_bits() != x_cosim.to_bits() {
+                return Err(format!(
+                    "chain of {n}: the run with loggingOn ends at {last} = {x_logging:?}, without at {x_cosim:?}"
+                ));
+            }
+            // Python's runs: libcosim loads outside the clock; fmpy's simulate_ssp is timed
+            // whole, as it offers no other way.
+            let lib_reps = if c.step_loop.iter().any(|&s| s * 10.0 > LONG_RUN) {
+                1
+            } else {
+                3
+            };
+            if libcosim.is_none() {
+                for _ in 0..lib_reps {
+                    match python_case("libcosim", &ssp, (CHAIN_STOP, CHAIN_STEP), 0, 1) {
+                        Ok(lines) => {
+                            for l in &lines {
+                                if l.get(2).copied() != Some(n as f64) {
+                                    *libcosim = Some(format!(
+                                        "chain of {n}: libcosim loaded {:?} of the {n} components",
+                                        l.get(2)
+                                    ));
+                                }
+                                c.libcosim.extend(l.first());
+                                c.libcosim_cpu.extend(l.get(1));
+                            }
+                        }
+                        Err(e) => {
+                            *libcosim = Some(format!("chain of {n}: {e}"));
+                            break;
+                        }
+                    }
+                }
+            }
+            if fmpy_cap.is_none() {
+                let fmpy_reps = if n <= 4 { 3 } else { 1 };
+                match python_case("ssp", &ssp, (CHAIN_STOP, CHAIN_STEP), 0, fmpy_reps) {
+                    Ok(lines) => {
+                        c.fmpy = walls(&lines);
+                        // The next chain is 4 times as long: stop before a run of minutes.
+                        let next = 4.0 * median(&c.fmpy);
+                        if next > 2.0 * LONG_RUN {
+                            *fmpy_cap = Some(format!(
+                                "fmpy's simulate_ssp is measured up to N = {n}: it costs {:.0} ns \
+                                 per FMU-step there, so N = {} would take about {next:.0} s a run",
+                                per_fmu_step(&c.fmpy, n, steps + 1.0),
+                                4 * n
+                            ));
+                        }
+                    }
+                    Err(e) => {
+                        *fmpy_cap = Some(format!("fmpy's simulate_ssp failed at N = {n}: {e}"))
+                    }
+                }
+            }
+            chains.push(c);
+        }
+        let _ = std::fs::remove_file(scratch.join("chain.csv"));
+        Ok(chains)
+    }
+
+    /// Peak RSS of `cosim run ArmControl.ssp` with `--out` a file, for 10^4 and 10^6 steps,
+    /// in alternation: (wall, KiB) per run of each.
+    #[allow(clippy::type_complexity)]
+    fn measure_rss(scratch: &Path) -> Result<(Vec<(f64, f64)>, Vec<(f64, f64)>), String> {
+        let csv = scratch.join("rss.csv");
+        let run = |stop: f64| -> Result<(f64, f64), String> {
+            let mut args = vec![cosim_binary()?.display().to_string(), "run".into()];
+            args.push(ssp().display().to_string());
+            args.extend([
+                "--stop".into(),
+                format!("{stop:?}"),
+                "--step".into(),
+                format!("{STEP:?}"),
+                "--out".into(),
+                csv.display().to_string(),
+            ]);
+            let lines = run_python(RUSAGE, &args)?;
+            let _ = std::fs::remove_file(&csv);
+            match lines.first().map(Vec::as_slice) {
+                Some([wall, rss, ..]) => Ok((*wall, *rss)),
+                _ => Err("the RSS probe printed nothing".into()),
+            }
+        };
+        let (mut short, mut long) = (Vec::new(), Vec::new());
+        for _ in 0..RSS_REPS {
+            short.push(run(STOP)?);
+            long.push(run(LONG_STOP)?);
+        }
+        Ok((short, long))
+    }
+
+    /// `cosim run --isolate` and the same run in-process, in alternation, for `stop`.
+    fn measure_isolate(
+        stop: f64,
+        reps: usize,
+        scratch: &Path,
+    ) -> Result<(Vec<f64>, Vec<f64>), String> {
+        let csv = scratch.join("isolate.csv");
+        let run = |isolate: bool| {
+            let mut command = Command::new(cosim_binary()?);
+            command.arg("run").arg(ssp()).args([
+                "--stop",
+                &format!("{stop:?}"),
+                "--step",
+                &format!("{STEP:?}"),
+                "--out",
+            ]);
+            command.arg(&csv);
+            if isolate {
+                command.arg("--isolate");
+            }
+            let t = time_command(&mut command);
+            let _ = std::fs::remove_file(&csv);
+            t
+        };
+        let (mut isolated, mut in_process) = (Vec::new(), Vec::new());
+        for _ in 0..reps {
+            isolated.push(run(true)?);
+            in_process.push(run(false)?);
+        }
+        Ok((isolated, in_process))
+    }
+
     pub fn measure() -> TaskResult {
+        let date = utc_now();
         let load_before = load_average();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let loaded = load()?;
         let mut samples: Vec<Sample> = Vec::new();
+        let mut figures: Vec<Figure> = Vec::new();
         let mut missing: Vec<String> = Vec::new();
+        let exp = experiment(STOP, STEP);
+        let quiet = InstanceOptions::default();
 
         // The step loop and its floor alternate, so a change in the machine's load during the
         // measurement hits both alike.
@@ -338,7 +827,7 @@ for _ in range(reps):
         let (mut looped, mut mono) = (Vec::new(), Vec::new());
         let (mut q1_cosim, mut q1_mono) = (f64::NAN, f64::NAN);
         for i in 0..FAST_WARMUP + FAST_REPS {
-            let (a, qa) = cosim_step_loop(&loaded)?;
+            let (a, _, qa) = step_loop(&loaded, &exp, &quiet, "plant.q1")?;
             let (b, qb) = monolithic()?;
             if i >= FAST_WARMUP {
                 looped.push(a);
@@ -347,15 +836,20 @@ for _ in range(reps):
             (q1_cosim, q1_mono) = (qa, qb);
         }
         // The comparison means something only if both computed the same thing.
-        let same = q1_cosim.to_bits() == q1_mono.to_bits();
-        if !same {
+        if q1_cosim.to_bits() != q1_mono.to_bits() {
             return Err(format!(
                 "the cosim step loop and the monolithic simulation disagree: final q1 {q1_cosim:?} vs {q1_mono:?}"
             ));
         }
+        figures.push(figure(
+            "cosim step loop / monolithic simulation",
+            ratio(&looped, &mono),
+            Target::AtMost(1.10),
+            "in-process, recorder in memory; final q1 equal bit for bit",
+        ));
         samples.push(Sample {
             name: "cosim step loop (`algorithm::run`, in-process, recorder in memory)".into(),
-            seconds: looped,
+            seconds: looped.clone(),
             note: "both FMUs through the importer; instantiation outside the clock".into(),
         });
         samples.push(Sample {
@@ -364,10 +858,25 @@ for _ in range(reps):
             note: format!("final q1 equal to cosim's bit for bit ({q1_mono:?})"),
         });
 
-        eprintln!("bench: whole `cosim run` command");
+        // The whole command and the rust-fmi host's same job alternate.
+        let host = rust_fmi_host_dir()
+            .join("target")
+            .join("release")
+            .join("rust-fmi-host");
+        let with_host = rust_fmi_host_present() && host.is_file();
+        eprintln!(
+            "bench: whole `cosim run` command{}",
+            if with_host {
+                " and the rust-fmi host"
+            } else {
+                ""
+            }
+        );
         let scratch = tempfile_dir()?;
         let csv = scratch.join("bench.csv");
-        let mut whole = Vec::new();
+        let fmu_dir = root().join("target").join("fmu");
+        let (mut whole, mut hosted) = (Vec::new(), Vec::new());
+        let mut host_failure = None;
         for i in 0..FAST_WARMUP + FAST_REPS {
             let t = time_command(
                 Command::new(cosim_binary()?)
@@ -385,58 +894,8 @@ for _ in range(reps):
             if i >= FAST_WARMUP {
                 whole.push(t);
             }
-        }
-        samples.push(Sample {
-            name: "`cosim run ArmControl.ssp --stop 10 --step 1e-3 --out F` (subprocess)".into(),
-            seconds: whole,
-            note: "start to exit: unpack, load, run, CSV of 10001 rows (fsync, rename)".into(),
-        });
-
-        eprintln!(
-            "bench: fmpy FMU2Slave master (tests/python/pymaster.py), 1 warm-up + {PYTHON_REPS}"
-        );
-        let pymaster = root().join("tests").join("python").join("pymaster.py");
-        let fmpy_master = if pymaster.is_file() {
-            match python_case("pymaster", 1, PYTHON_REPS) {
-                Ok(seconds) => {
-                    samples.push(Sample {
-                        name: "fmpy FMU2Slave master (issue 5, `PythonMaster.simulate`)".into(),
-                        seconds,
-                        note: "in its Python process; loading outside the clock".into(),
-                    });
-                    samples.last().map(Sample::median)
-                }
-                Err(e) => {
-                    missing.push(format!("fmpy FMU2Slave master: failed to run: {e}"));
-                    None
-                }
-            }
-        } else {
-            missing.push("fmpy FMU2Slave master: tests/python/pymaster.py has not landed".into());
-            None
-        };
-
-        eprintln!("bench: fmpy.ssp.simulate_ssp, 1 warm-up + {PYTHON_REPS}");
-        match python_case("ssp", 1, PYTHON_REPS) {
-            Ok(seconds) => samples.push(Sample {
-                name: "`fmpy.ssp.simulate_ssp(ArmControl.ssp)`".into(),
-                seconds,
-                note: "in its Python process, unpacking included".into(),
-            }),
-            Err(e) => missing.push(format!("fmpy.ssp.simulate_ssp: failed: {e}")),
-        }
-
-        let host = rust_fmi_host_dir()
-            .join("target")
-            .join("release")
-            .join("rust-fmi-host");
-        if rust_fmi_host_present() && host.is_file() {
-            eprintln!("bench: rust-fmi host");
-            // Its command line: PLANT.fmu CONTROLLER.fmu --stop T --step H --out FILE.
-            let fmu_dir = root().join("target").join("fmu");
-            let mut times = Vec::new();
-            let mut failure = None;
-            for i in 0..FAST_WARMUP + FAST_REPS {
+            if with_host && host_failure.is_none() {
+                // Its command line: PLANT.fmu CONTROLLER.fmu --stop T --step H --out FILE.
                 match time_command(
                     Command::new(&host)
                         .arg(fmu_dir.join("TwoLinkArm.fmu"))
@@ -451,25 +910,79 @@ for _ in range(reps):
                         .arg(scratch.join("rust-fmi.csv"))
                         .current_dir(root()),
                 ) {
-                    Ok(t) if i >= FAST_WARMUP => times.push(t),
+                    Ok(t) if i >= FAST_WARMUP => hosted.push(t),
                     Ok(_) => {}
-                    Err(e) => {
-                        failure = Some(e);
-                        break;
-                    }
+                    Err(e) => host_failure = Some(e),
                 }
             }
-            match failure {
-                None => samples.push(Sample {
+        }
+        samples.push(Sample {
+            name: "`cosim run ArmControl.ssp --stop 10 --step 1e-3 --out F` (subprocess)".into(),
+            seconds: whole.clone(),
+            note: "start to exit: unpack, load, run, CSV of 10001 rows (fsync, rename)".into(),
+        });
+        match (with_host, host_failure) {
+            (true, None) => {
+                figures.push(figure(
+                    "whole `cosim run` / the same job by the rust-fmi host",
+                    ratio(&whole, &hosted),
+                    Target::AtMost(0.80),
+                    "both subprocesses, start to exit, CSV to a file",
+                ));
+                samples.push(Sample {
                     name: "rust-fmi host (issue 5, subprocess)".into(),
-                    seconds: times,
+                    seconds: hosted,
                     note: "start to exit".into(),
-                }),
-                Some(e) => missing.push(format!("rust-fmi host: failed: {e}")),
+                });
+            }
+            (true, Some(e)) => missing.push(format!("rust-fmi host: failed: {e}")),
+            (false, _) => missing
+                .push("rust-fmi host: tests/rust-fmi-host is not built (it needs libclang)".into()),
+        }
+
+        eprintln!(
+            "bench: fmpy FMU2Slave master (tests/python/pymaster.py), 1 warm-up + {PYTHON_REPS}"
+        );
+        let pymaster = root().join("tests").join("python").join("pymaster.py");
+        if pymaster.is_file() {
+            match python_case("pymaster", &ssp(), (STOP, STEP), 1, PYTHON_REPS) {
+                Ok(lines) => {
+                    let seconds = walls(&lines);
+                    figures.push(figure(
+                        "fmpy FMU2Slave master / cosim step loop",
+                        ratio(&seconds, &looped),
+                        Target::AtLeast(100.0),
+                        "loading outside the clock in both",
+                    ));
+                    samples.push(Sample {
+                        name: "fmpy FMU2Slave master (issue 5, `PythonMaster.simulate`)".into(),
+                        seconds,
+                        note: "in its Python process; loading outside the clock".into(),
+                    });
+                }
+                Err(e) => missing.push(format!("fmpy FMU2Slave master: failed to run: {e}")),
             }
         } else {
-            missing
-                .push("rust-fmi host: tests/rust-fmi-host has not landed (no host built)".into());
+            missing.push("fmpy FMU2Slave master: tests/python/pymaster.py is missing".into());
+        }
+
+        eprintln!("bench: fmpy.ssp.simulate_ssp, 1 warm-up + {PYTHON_REPS}");
+        match python_case("ssp", &ssp(), (STOP, STEP), 1, PYTHON_REPS) {
+            Ok(lines) => {
+                let seconds = walls(&lines);
+                figures.push(figure(
+                    "fmpy simulate_ssp / whole `cosim run`",
+                    ratio(&seconds, &whole),
+                    Target::None,
+                    "simulate_ssp timed in its Python process, unpacking included",
+                ));
+                samples.push(Sample {
+                    name: "`fmpy.ssp.simulate_ssp(ArmControl.ssp)`".into(),
+                    seconds,
+                    note: "in its Python process, unpacking included".into(),
+                });
+            }
+            Err(e) => missing.push(format!("fmpy.ssp.simulate_ssp: failed: {e}")),
         }
 
         eprintln!(
@@ -485,6 +998,65 @@ for _ in range(reps):
             all.push(r);
             rssn.extend(m);
         }
+        figures.push(figure(
+            format!("sweep runs/s, {cores} threads / 1 thread"),
+            ratio(&all, &one),
+            Target::AtLeast(1.9),
+            format!("`cosim sweep` of {SWEEP_RUNS} runs"),
+        ));
+
+        eprintln!("bench: peak RSS of `cosim run` for 10^4 and 10^6 steps, {RSS_REPS} each");
+        let load_rss = load_average();
+        let rss = measure_rss(&scratch);
+        match &rss {
+            Ok((short, long)) => {
+                let kib = |v: &[(f64, f64)]| v.iter().map(|r| r.1).collect::<Vec<_>>();
+                figures.push(figure(
+                    "peak RSS of `cosim run`, 10^6 steps / 10^4 steps",
+                    ratio(&kib(long), &kib(short)),
+                    Target::AtMost(1.10),
+                    format!(
+                        "ArmControl.ssp, --out a file; {:.0} KiB and {:.0} KiB (medians)",
+                        median(&kib(long)),
+                        median(&kib(short))
+                    ),
+                ));
+            }
+            Err(e) => missing.push(format!("RSS of cosim run: failed: {e}")),
+        }
+
+        // --isolate costs a round trip per call: the 1000 s run is made only if the 10 s one
+        // says it fits in the budget.
+        eprintln!("bench: `cosim run --isolate` against in-process");
+        let load_isolate = load_average();
+        let (iso10, in10) = measure_isolate(STOP, 3, &scratch)?;
+        let expected = median(&iso10) * LONG_STOP / STOP;
+        let isolate_note = if expected <= ISOLATE_BUDGET {
+            let (iso, inp) = measure_isolate(LONG_STOP, 1, &scratch)?;
+            figures.push(figure(
+                "`cosim run --isolate` / in-process, 1000 s (10^6 steps)",
+                ratio(&iso, &inp),
+                Target::AtMost(3.0),
+                format!("{:.1} s and {:.1} s", median(&iso), median(&inp)),
+            ));
+            None
+        } else {
+            Some(format!(
+                "`cosim run --isolate` over 1000 s: not run, it would take about {expected:.0} s \
+                 (100 times the 10 s run), more than the bench's {ISOLATE_BUDGET:.0} s for it"
+            ))
+        };
+        figures.push(figure(
+            "`cosim run --isolate` / in-process, 10 s (10^4 steps)",
+            ratio(&iso10, &in10),
+            Target::None,
+            "start to exit; process start-up weighs more than over 1000 s",
+        ));
+        missing.extend(isolate_note);
+
+        let mut libcosim_failure = None;
+        let mut fmpy_cap = None;
+        let chains = measure_chains(&scratch, &mut libcosim_failure, &mut fmpy_cap)?;
         let _ = std::fs::remove_dir_all(&scratch);
         let load_after = load_average();
 
@@ -493,9 +1065,43 @@ for _ in range(reps):
         let _ = writeln!(md, "# cargo xtask bench\n");
         let _ = writeln!(
             md,
-            "The paper's system: TwoLinkArm + BacksteppingSMC, 0..{STOP} s at h = {STEP} s \
-             ({} steps), Gauss-Seidel, the controller's default gains (fig5). Release builds. \
-             {cores} cores; load average {load_before} before, {load_after} after.\n",
+            "{date}; {cores} CPUs; load average (1, 5, 15 min) {load_before} before, \
+             {load_after} after. Release builds. Each ratio compares cases measured side by side \
+             in this run, in alternation: the median of the ratios of runs made together, and \
+             their min and max (`pairs`); where the two have different numbers of runs, the \
+             ratio of the medians between min/max and max/min (`runs`).\n"
+        );
+        let _ = writeln!(md, "## Ratios and targets\n");
+        let _ = writeln!(md, "| ratio | median | min | max | of | target | | notes |");
+        let _ = writeln!(md, "| --- | ---: | ---: | ---: | --- | ---: | --- | --- |");
+        let scale_figures = scale_figures(&chains);
+        for f in figures.iter().chain(&scale_figures) {
+            let (target, verdict) = match f.target {
+                Target::AtMost(t) => (format!("<= {t}"), f.ratio.median <= t),
+                Target::AtLeast(t) => (format!(">= {t}"), f.ratio.median >= t),
+                Target::None => (String::new(), true),
+            };
+            let verdict = match f.target {
+                Target::None => "",
+                _ if verdict => "met",
+                _ => "NOT met",
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {target} | {verdict} | {} |",
+                f.name,
+                fmt3(f.ratio.median),
+                fmt3(f.ratio.min),
+                fmt3(f.ratio.max),
+                f.ratio.runs,
+                f.note
+            );
+        }
+
+        let _ = writeln!(
+            md,
+            "\n## The paper's system\n\nTwoLinkArm + BacksteppingSMC, 0..{STOP} s at h = {STEP} s \
+             ({} steps), Gauss-Seidel, the controller's default gains (fig5).\n",
             (STOP / STEP).round()
         );
         let _ = writeln!(
@@ -544,61 +1150,48 @@ for _ in range(reps):
             );
         }
 
-        let step_loop = samples[0].median();
-        let floor = samples[1].median();
-        let command = samples[2].median();
-        let speedup = median(&all) / median(&one);
-        let verdict = |ok: bool| if ok { "met" } else { "NOT met" };
-        let _ = writeln!(md, "\n## Ratios (medians) and targets\n");
-        let _ = writeln!(md, "| ratio | value | target | |");
-        let _ = writeln!(md, "| --- | ---: | ---: | --- |");
-        let loop_ratio = step_loop / floor;
-        let _ = writeln!(
-            md,
-            "| cosim step loop / monolithic | {loop_ratio:.3} | <= 1.10 | {} |",
-            verdict(loop_ratio <= 1.10)
-        );
-        match fmpy_master {
-            Some(py) => {
-                let r = py / step_loop;
-                let _ = writeln!(
-                    md,
-                    "| fmpy FMU2Slave master / cosim step loop | {r:.0} | >= 100 | {} |",
-                    verdict(r >= 100.0)
-                );
-            }
-            None => {
-                let _ = writeln!(
-                    md,
-                    "| fmpy FMU2Slave master / cosim step loop | - | >= 100 | not measured |"
-                );
-            }
-        }
-        if let Some(ssp) = samples.iter().find(|s| s.name.contains("simulate_ssp")) {
+        if let Ok((short, long)) = &rss {
             let _ = writeln!(
                 md,
-                "| fmpy simulate_ssp / whole cosim run command | {:.0} | | |",
-                ssp.median() / command
+                "\n## Memory (`cosim run ArmControl.ssp --step 1e-3 --out F`)\n\nPeak RSS \
+                 (`getrusage` of the child, ru_maxrss); load {load_rss} at the start.\n"
             );
-        }
-        if let Some(host) = samples.iter().find(|s| s.name.contains("rust-fmi")) {
             let _ = writeln!(
                 md,
-                "| rust-fmi host / whole cosim run command | {:.2} | | |",
-                host.median() / command
+                "| steps | runs | RSS median [KiB] | min | max | wall median [s] |"
             );
+            let _ = writeln!(md, "| ---: | ---: | ---: | ---: | ---: | ---: |");
+            for (steps, v) in [("10^4", short), ("10^6", long)] {
+                let kib: Vec<f64> = v.iter().map(|r| r.1).collect();
+                let wall: Vec<f64> = v.iter().map(|r| r.0).collect();
+                let s = Sample {
+                    name: String::new(),
+                    seconds: kib,
+                    note: String::new(),
+                };
+                let _ = writeln!(
+                    md,
+                    "| {steps} | {} | {:.0} | {:.0} | {:.0} | {:.2} |",
+                    v.len(),
+                    s.median(),
+                    s.min(),
+                    s.max(),
+                    median(&wall)
+                );
+            }
         }
         let _ = writeln!(
             md,
-            "| whole cosim run command | {} ms | < 50 ms | {} |",
-            ms(command),
-            verdict(command < 0.050)
+            "\nIsolation (`--isolate`, each FMU in a child process): load {load_isolate} at the start.\n"
         );
-        let _ = writeln!(
-            md,
-            "| sweep runs/s, {cores} threads / 1 thread | {speedup:.2} | >= 1.8 | {} |",
-            verdict(speedup >= 1.8)
+
+        write_chains(
+            &mut md,
+            &chains,
+            libcosim_failure.as_deref(),
+            fmpy_cap.as_deref(),
         );
+
         if !missing.is_empty() {
             let _ = writeln!(md, "\nNot measured:\n");
             for m in &missing {
@@ -613,6 +1206,143 @@ for _ in range(reps):
         std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
         eprintln!("bench: wrote {}", file.display());
         Ok(())
+    }
+
+    /// Three significant digits, whatever the size.
+    fn fmt3(x: f64) -> String {
+        if !x.is_finite() {
+            return "-".into();
+        }
+        let digits = (2 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+        format!("{x:.digits$}")
+    }
+
+    /// The ratios of the chains: cosim against libcosim per N, and the linearity of cosim's
+    /// cost in N.
+    fn scale_figures(chains: &[Chain]) -> Vec<Figure> {
+        let mut figures = Vec::new();
+        for c in chains {
+            if !c.libcosim.is_empty() {
+                figures.push(figure(
+                    format!("chain of {}: cosim step loop / libcosim, per FMU-step", c.n),
+                    ratio(&c.step_loop, &c.libcosim),
+                    Target::AtMost(1.0 / 3.0),
+                    "wall time of the steps, loading outside the clock in both",
+                ));
+            }
+        }
+        let first = chains.first();
+        let last = chains.last();
+        if let (Some(a), Some(b)) = (first, last) {
+            let per = |c: &Chain, v: &[f64]| -> Vec<f64> {
+                v.iter().map(|s| s / (c.n as f64 * chain_steps())).collect()
+            };
+            figures.push(figure(
+                format!("cosim step loop per FMU-step, N = {} / N = {}", b.n, a.n),
+                ratio(&per(b, &b.step_loop), &per(a, &a.step_loop)),
+                Target::None,
+                "1 if the cost grows linearly with N",
+            ));
+        }
+        // The marginal cost of one more FMU, from the two longest chains and from the two
+        // shortest beyond one: equal if the growth is linear.
+        if chains.len() >= 4 {
+            let slope = |lo: &Chain, hi: &Chain| {
+                (median(&hi.step_loop) - median(&lo.step_loop))
+                    / ((hi.n - lo.n) as f64 * chain_steps())
+            };
+            let (n0, n1) = (&chains[0], &chains[2]);
+            let (m0, m1) = (&chains[chains.len() - 2], &chains[chains.len() - 1]);
+            let r = slope(m0, m1) / slope(n0, n1);
+            figures.push(figure(
+                format!(
+                    "cosim marginal cost of an FMU-step, N {}..{} / N {}..{}",
+                    m0.n, m1.n, n0.n, n1.n
+                ),
+                Ratio {
+                    median: r,
+                    min: f64::NAN,
+                    max: f64::NAN,
+                    runs: "of medians".into(),
+                },
+                Target::None,
+                format!(
+                    "{:.0} ns and {:.0} ns: 1 if linear",
+                    slope(m0, m1) * 1e9,
+                    slope(n0, n1) * 1e9
+                ),
+            ));
+        }
+        figures
+    }
+
+    fn write_chains(md: &mut String, chains: &[Chain], libcosim: Option<&str>, fmpy: Option<&str>) {
+        let steps = chain_steps();
+        let _ = writeln!(
+            md,
+            "\n## Scale: chains of N test FMUs\n\nN Dahlquist test FMUs (`x' = lambda x + u`, \
+             tests/fmus) in series, `d1.x -> d2.u -> ... -> dN.x`, one SSP per N written by the \
+             master's SSP writer, 0..{CHAIN_STOP} s at h = {CHAIN_STEP} s ({steps} steps; fmpy \
+             takes one more). Cost per FMU-step = median seconds / (N x steps), in ns. \
+             `cosim run`: the whole command, CSV of every output to a file. Step loop: \
+             `algorithm::run` in-process, Gauss-Seidel, the FMUs instantiated with \
+             loggingOn = false (cosim's default) or true (as libcosim instantiates them, which \
+             turns on the FMUs' trace of every call). libcosim (libcosimpy 0.0.6, its C++ \
+             fixed-step master, which steps the FMUs on a pool of worker threads): \
+             `simulate_until` with a last-value observer, loading outside the clock; its CPU \
+             time (all threads) beside it. fmpy: `simulate_ssp` whole.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| N | load | runs | cosim run | step loop | step loop CPU | step loop, loggingOn | libcosim | libcosim CPU | fmpy simulate_ssp |"
+        );
+        let _ = writeln!(
+            md,
+            "| ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+        );
+        for c in chains {
+            let cell = |v: &[f64], steps: f64| {
+                if v.is_empty() {
+                    "-".to_string()
+                } else {
+                    let lo = v.iter().copied().fold(f64::NAN, f64::min);
+                    let hi = v.iter().copied().fold(f64::NAN, f64::max);
+                    let k = 1e9 / (c.n as f64 * steps);
+                    format!(
+                        "{:.0} ({:.0}..{:.0})",
+                        per_fmu_step(v, c.n, steps),
+                        lo * k,
+                        hi * k
+                    )
+                }
+            };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {}/{}/{} | {} | {} | {} | {} | {} | {} | {} |",
+                c.n,
+                c.load,
+                c.step_loop.len(),
+                c.libcosim.len(),
+                c.fmpy.len(),
+                cell(&c.command, steps),
+                cell(&c.step_loop, steps),
+                cell(&c.step_loop_cpu, steps),
+                cell(&c.logging_loop, steps),
+                cell(&c.libcosim, steps),
+                cell(&c.libcosim_cpu, steps),
+                cell(&c.fmpy, steps + 1.0),
+            );
+        }
+        let _ = writeln!(
+            md,
+            "\nCells: median (min..max) ns per FMU-step; runs: cosim / libcosim / fmpy."
+        );
+        if let Some(e) = libcosim {
+            let _ = writeln!(md, "\nlibcosim: not measured or incomplete: {e}");
+        }
+        if let Some(cap) = fmpy {
+            let _ = writeln!(md, "\n{cap}.");
+        }
     }
 
     /// A fresh scratch directory for the CSVs the commands write.

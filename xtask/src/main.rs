@@ -27,7 +27,9 @@ tasks:
           coupling-error and robustness tables), every figure as PNG and SVG, and out/index.html
   bench   the performance comparison on the paper's system: cosim's step loop, the whole cosim
           run command, the monolithic simulation, fmpy's FMU2Slave master and simulate_ssp, the
-          rust-fmi host, and cosim sweep on 1 and all cores; medians and ratios to out/bench.md
+          rust-fmi host, cosim sweep on 1 and all cores, --isolate; chains of 1 to 256 test
+          FMUs against libcosim (libcosimpy, from xtask/bench-requirements.txt) and fmpy; peak
+          RSS of 10^4 and 10^6 steps; ratios (medians, min, max) to out/bench.md
   help    this text
 ";
 
