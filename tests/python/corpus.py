@@ -138,6 +138,40 @@ class Comparison:
         return not self.problems and (self.bit_identical or self.deviation <= tolerance)
 
 
+ELEMENT = re.compile(r"(.*)\[\d+(?:,\d+)*\]")
+
+
+def joined_arrays(t: Table) -> Table:
+    """FMI 3.0 arrays: cosim writes a column per element (`y[1]`, `A[1,2]`, row-major); the
+    Reference FMUs' results and fmpy one cell of space-separated values in the same order.
+    This is `t` with a column per array, its elements so joined, added."""
+    groups: dict[str, list[int]] = {}
+    for i, n in enumerate(t.names):
+        m = ELEMENT.fullmatch(n)
+        if i > 0 and m:
+            groups.setdefault(m.group(1), []).append(i)
+    extra = [(base, columns) for base, columns in groups.items() if base not in t.names]
+    if not extra:
+        return t
+    return Table(
+        names=t.names + [base for base, _ in extra],
+        times=t.times,
+        time_texts=t.time_texts,
+        cells=[row + [" ".join(row[i] for i in columns) for _, columns in extra] for row in t.cells],
+    )
+
+
+def array_names(names: list[str]) -> list[str]:
+    """Our column names with the elements of each array as the array's one name, in order."""
+    out: list[str] = []
+    for n in names:
+        m = ELEMENT.fullmatch(n)
+        base = m.group(1) if m else n
+        if base not in out:
+            out.append(base)
+    return out
+
+
 def compare(ours: Table, prefix: str, theirs: Table, at_ours: bool = False) -> Comparison:
     """Compares the columns both tables have (`ours` names them `prefix` + name). By
     default at every row of `theirs`, a reference, matched to the row of ours whose time,
@@ -145,6 +179,7 @@ def compare(ours: Table, prefix: str, theirs: Table, at_ours: bool = False) -> C
     `at_ours`, at every row of ours, matched to the row of `theirs` at the same time (another
     host on the same grid)."""
     c = Comparison()
+    ours = joined_arrays(ours)
     ours_by_name = {n[len(prefix):]: i for i, n in enumerate(ours.names) if n.startswith(prefix)}
     pairs = [(ours_by_name[n], j, n) for j, n in enumerate(theirs.names) if j > 0 and n in ours_by_name]
     c.columns = [n for _, _, n in pairs]
@@ -530,7 +565,7 @@ def evaluate(case: Case) -> Outcome:
 
     outputs = None
     if o.ours.ok:
-        outputs = [n[len(o.prefix):] for n in o.ours.table.names[1:]]
+        outputs = array_names([n[len(o.prefix):] for n in o.ours.table.names[1:]])
     o.fmpy = run_fmpy(case, s, d / "fmpy.csv", o.input_used, outputs, validate=True)
     if not o.fmpy.ok and not o.fmpy.error.startswith("timed out"):
         unvalidated = run_fmpy(case, s, d / "fmpy.csv", o.input_used, outputs, validate=False)

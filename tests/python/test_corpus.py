@@ -26,6 +26,11 @@ from corpus import CORPUS, FMPY, REF_EXACT, REF_TOOL, ROOT, Outcome
 # Why a comparison of one FMU is beyond its tolerance: {corpus path: {"reference" | "fmpy"
 # | "cosim": reason}}. "cosim": why cosim does not run an FMU that fmpy runs.
 REASONS: dict[str, dict[str, str]] = {
+    "reference-fmus/3.0/Feedthrough.fmu": {
+        "cosim": "cosim carries FMI 3.0 integers as 32-bit values so far, and Feedthrough's "
+        "input file sets its Int64 input to -2^63 (and UInt32, UInt64 inputs to their largest "
+        "values): cosim refuses the file naming the first such value rather than set another one.",
+    },
     "cross-check/EDALab-HIFSuite-2017.05/uart.fmu": {
         "fmpy": "fmpy 0.3.32 cannot load uart.fmu: its binary exports none of the FMU-state "
         "functions nor fmi2GetDirectionalDerivative (its capability flags say it has none), and "
@@ -120,7 +125,9 @@ def test_corpus_fmu(rel):
         assert any(n in o.refused_input.error for n in o.input_not_inputs), o.refused_input.error
 
     if not o.ours.ok:
-        assert_one_error_line(rel, case.fmu, o.ours.stderr)
+        # A value of the input file cosim cannot set is named with the file, not the FMU.
+        named = o.input_used if o.input_used and str(o.input_used) in o.ours.stderr else case.fmu
+        assert_one_error_line(rel, named, o.ours.stderr)
         if unsupported_version(o):
             return  # the message names the FMI version it does not support
         if not o.fmpy.ok:
@@ -162,6 +169,8 @@ def result_cell(o: Outcome) -> str:
         if unsupported_version(o):
             v = o.case.fmi_version
             return f"FMI {v}: not supported yet" if v.startswith("3.") else f"FMI {v}: not supported"
+        if o.input_used is not None and str(o.input_used) in o.ours.error:
+            return "refuses its input file: " + o.ours.error.replace(str(o.input_used), o.input_used.name).removeprefix("error: ")
         return "cannot run here: " + corpus.cannot_run_reason(o.ours.error, o.case.fmu)
     s = o.settings
     last = o.ours.table.times[-1]
