@@ -657,6 +657,40 @@ fn stopped(values: &[f64]) -> RunResult {
     }
 }
 
+/// What every run of a sweep needs, judged once: the experiment, the swept parameters and
+/// the metric columns.
+fn setup(
+    loaded: &LoadedSystem,
+    experiment: Experiment,
+    names: &[String],
+    metrics: &MetricSpec,
+) -> Result<(Vec<Target>, Columns), String> {
+    experiment.steps().map_err(|e| e.to_string())?;
+    let system = &loaded.system;
+    let targets = resolve_targets(system, names)?;
+    let plan = Plan::new(system);
+    let wanted: Vec<String> = metrics
+        .torque
+        .iter()
+        .chain(&metrics.error)
+        .cloned()
+        .collect();
+    let columns = Columns::select(system, &plan, &wanted)
+        .map_err(|e| format!("{e} (choose the metric columns with --torque and --error)"))?;
+    Ok((targets, columns))
+}
+
+/// The error [`sweep_runs`] would give before running anything, if any: for a caller that
+/// hands the runs to workers elsewhere and wants a bad sweep refused where it is made.
+pub fn check(
+    loaded: &LoadedSystem,
+    experiment: Experiment,
+    names: &[String],
+    metrics: &MetricSpec,
+) -> Result<(), String> {
+    setup(loaded, experiment, names, metrics).map(|_| ())
+}
+
 /// Runs the runs of `runs` whose indices are in `todo` on `threads` workers, passing each
 /// result to `finished(index, result)` as it comes (in the order runs finish). After a
 /// signal ([`interrupt`]) no run starts and the runs under way stop without a result.
@@ -673,18 +707,7 @@ pub fn sweep_runs(
     threads: usize,
     finished: &mut dyn FnMut(usize, RunResult),
 ) -> Result<SweepStats, String> {
-    experiment.steps().map_err(|e| e.to_string())?;
-    let system = &loaded.system;
-    let targets = resolve_targets(system, names)?;
-    let plan = Plan::new(system);
-    let wanted: Vec<String> = metrics
-        .torque
-        .iter()
-        .chain(&metrics.error)
-        .cloned()
-        .collect();
-    let columns = Columns::select(system, &plan, &wanted)
-        .map_err(|e| format!("{e} (choose the metric columns with --torque and --error)"))?;
+    let (targets, columns) = setup(loaded, experiment, names, metrics)?;
     if let Some(&bad) = todo.iter().find(|&&i| i >= runs.len()) {
         return Err(format!("run {bad} is not one of the {} runs", runs.len()));
     }
@@ -1108,8 +1131,20 @@ impl Journal {
     }
 }
 
-/// `cosim sweep`.
-pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
+/// A sweep's runs and metrics as its arguments give them, judged before anything is loaded
+/// or written: what `cosim sweep` runs, and what the Python module hands out in batches.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SweepPlan {
+    /// The swept parameters, grid axes first.
+    pub names: Vec<String>,
+    /// Every run's values, in the order of `names` (see [`SweepSpec::runs`]).
+    pub runs: Vec<Vec<f64>>,
+    pub metrics: MetricSpec,
+    pub threads: usize,
+}
+
+/// The arguments of a sweep judged on their own, and its runs.
+pub fn plan(args: &SweepArgs) -> Result<SweepPlan, String> {
     let mut spec = SweepSpec {
         grid: args
             .grid
@@ -1128,10 +1163,12 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
         spec.read_file(file)?;
     }
     if spec.grid.is_empty() && spec.random.is_empty() {
-        return Err(String::from("nothing to sweep: give --grid, --random or --file").into());
+        return Err(String::from(
+            "nothing to sweep: give --grid, --random or --file",
+        ));
     }
     if !spec.random.is_empty() && spec.samples == 0 {
-        return Err(String::from("--samples must be at least 1 with --random").into());
+        return Err(String::from("--samples must be at least 1 with --random"));
     }
     let names = spec.names();
     if let Some(dup) = names
@@ -1139,14 +1176,13 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
         .enumerate()
         .find_map(|(i, n)| names[..i].contains(n).then_some(n))
     {
-        return Err(format!("{dup} is swept twice").into());
+        return Err(format!("{dup} is swept twice"));
     }
     if !(args.tolerance.is_finite() && args.tolerance > 0.0) {
         return Err(format!(
             "--tolerance must be a positive number, got {}",
             Human(args.tolerance)
-        )
-        .into());
+        ));
     }
     for (flag, value) in [
         ("--start", args.start),
@@ -1154,7 +1190,7 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
         ("--step", args.step),
     ] {
         if let Some(v) = value.filter(|v| !v.is_finite()) {
-            return Err(format!("{flag} {v}: a time must be finite").into());
+            return Err(format!("{flag} {v}: a time must be finite"));
         }
     }
     // Judged before the journal is made; used once the system is loaded.
@@ -1171,14 +1207,73 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
     });
     if threads == 0 {
-        return Err(String::from("--threads must be at least 1").into());
+        return Err(String::from("--threads must be at least 1"));
     }
+    Ok(SweepPlan {
+        runs: spec.runs(),
+        names,
+        metrics,
+        threads,
+    })
+}
+
+/// A sweep's system loaded and its experiment settled, as every run shares them.
+#[derive(Debug)]
+pub struct Prepared {
+    pub loaded: LoadedSystem,
+    pub experiment: Experiment,
+    pub algorithm: Algorithm,
+    pub inputs: ExternalInputs,
+}
+
+/// Loads the system of a sweep with its parameter set and fixed parameters, and settles
+/// the times, the algorithm and the driven inputs from the arguments and the defaults.
+pub fn prepare(args: &SweepArgs) -> Result<Prepared, String> {
+    let params = args
+        .params
+        .iter()
+        .map(|p| parse_param_argument(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let loaded = LoadedSystem::open(&args.system, args.parameter_set.as_deref(), &params)
+        .map_err(|e| e.to_string())?;
+    let start = args.start.or(loaded.default_start).unwrap_or(0.0);
+    let stop = args.stop.or(loaded.default_stop).ok_or_else(|| {
+        format!(
+            "{}: no --stop given and no DefaultExperiment stopTime",
+            args.system.display()
+        )
+    })?;
+    let step = loaded.step(args.step).map_err(|e| e.to_string())?;
+    let algorithm = match args.algorithm.as_str() {
+        "jacobi" => Algorithm::Jacobi,
+        _ => Algorithm::GaussSeidel,
+    };
+    let inputs = match &args.input {
+        Some(file) => ExternalInputs::read(file, &loaded.system, Naming::for_source(&args.system))
+            .map_err(|e| e.to_string())?,
+        None => ExternalInputs::none(),
+    };
+    Ok(Prepared {
+        loaded,
+        experiment: Experiment { start, stop, step },
+        algorithm,
+        inputs,
+    })
+}
+
+/// `cosim sweep`.
+pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
+    let SweepPlan {
+        names,
+        runs,
+        metrics,
+        threads,
+    } = plan(args)?;
     // From here on Ctrl-C stops the sweep and keeps the finished runs.
     interrupt::install();
     // The destination is judged, and the journal made beside it, before anything runs:
     // a sweep must not finish its runs and then fail on a directory it cannot write.
     let (kind, target) = output::classify(&args.out).map_err(|e| e.to_string())?;
-    let runs = spec.runs();
     let header = header_line(&names, &metrics);
     let journal_path = output::incomplete_paths(&target).0;
     let mut journal = match (kind, args.resume) {
@@ -1224,30 +1319,12 @@ fn sweep_into(
     header: &str,
     mut journal: Option<&mut Journal>,
 ) -> Result<(), SweepFailure> {
-    let params = args
-        .params
-        .iter()
-        .map(|p| parse_param_argument(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    let loaded = LoadedSystem::open(&args.system, args.parameter_set.as_deref(), &params)
-        .map_err(|e| e.to_string())?;
-    let start = args.start.or(loaded.default_start).unwrap_or(0.0);
-    let stop = args.stop.or(loaded.default_stop).ok_or_else(|| {
-        format!(
-            "{}: no --stop given and no DefaultExperiment stopTime",
-            args.system.display()
-        )
-    })?;
-    let step = loaded.step(args.step).map_err(|e| e.to_string())?;
-    let algorithm = match args.algorithm.as_str() {
-        "jacobi" => Algorithm::Jacobi,
-        _ => Algorithm::GaussSeidel,
-    };
-    let inputs = match &args.input {
-        Some(file) => ExternalInputs::read(file, &loaded.system, Naming::for_source(&args.system))
-            .map_err(|e| e.to_string())?,
-        None => ExternalInputs::none(),
-    };
+    let Prepared {
+        loaded,
+        experiment,
+        algorithm,
+        inputs,
+    } = prepare(args)?;
     let width = metrics.names().len();
     let mut memory: Vec<Option<String>> = vec![None; runs.len()];
     let already = journal.as_ref().map_or(0, |j| j.done);
@@ -1286,7 +1363,7 @@ fn sweep_into(
     });
     let stats = sweep_runs(
         &loaded,
-        Experiment { start, stop, step },
+        experiment,
         algorithm,
         &inputs,
         names,

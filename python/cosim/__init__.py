@@ -1,0 +1,295 @@
+"""Run FMI co-simulations from Python: the `cosim` master's `run`, `info` and `sweep`.
+
+Each call does what the command line does with the same arguments, through the same compiled
+library: `run` gives a NumPy structured array holding the values `cosim run` writes to its
+CSV, `sweep` a pandas DataFrame holding the rows of `cosim sweep`'s CSV, and a failure raises
+`cosim.Error` with the command line's one-line message. Simulations run without the GIL, so
+Python threads run them in parallel; `sweep(..., client=...)` spreads a sweep over the workers
+of a `dask.distributed.Client`.
+"""
+
+import math
+import os
+import uuid
+import warnings
+
+import numpy as np
+
+from . import _cosim
+from ._cosim import Error
+
+__all__ = ["Error", "info", "run", "sweep"]
+# Named where it can be imported from, so an error raised on a Dask worker unpickles here.
+Error.__module__ = "cosim"
+__version__ = _cosim.__version__
+
+
+def _path(value, what):
+    try:
+        return os.fspath(value)
+    except TypeError:
+        raise Error(f"{what}: expected a path, got {type(value).__name__}") from None
+
+
+def _number(value):
+    """A value as the command line's text: floats in their shortest round-trip form."""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, str):
+        return value
+    raise Error(f"{value!r}: expected a number, a bool or a string")
+
+
+def _params(params):
+    if params is None:
+        return []
+    if not isinstance(params, dict):
+        raise Error("params: expected a dict {'instance.variable': value}")
+    return [f"{name}={_number(value)}" for name, value in params.items()]
+
+
+def _names(value, what):
+    if value is None:
+        return []
+    if isinstance(value, str):
+        return [v for v in value.split(",")] if value else []
+    try:
+        return [str(v) for v in value]
+    except TypeError:
+        raise Error(f"{what}: expected a list of names") from None
+
+
+def _time(value, what):
+    if value is None:
+        return None
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise Error(f"{what}: expected a number, got {value!r}") from None
+
+
+def _input_csv(array):
+    """A structured array with a `time` field as the input file's CSV text."""
+    names = array.dtype.names
+    if not names or "time" not in names:
+        raise Error("input: expected a path or a structured array with a `time` field")
+    columns = ["time"] + [n for n in names if n != "time"]
+
+    def text(value):
+        if isinstance(value, (bool, np.bool_)):
+            return "1" if value else "0"
+        if isinstance(value, (int, np.integer)):
+            return str(int(value))
+        return repr(float(value))
+
+    lines = [",".join('"' + n.replace('"', '""') + '"' for n in columns)]
+    for row in array:
+        lines.append(",".join(text(row[n]) for n in columns))
+    return "\n".join(lines) + "\n"
+
+
+def run(system, stop=None, step=None, start=None, parameter_set=None, params=None,
+        algorithm="gauss-seidel", variables=None, input=None, output_interval=None,
+        tolerance=None, lenient=False):
+    """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
+
+    Returns a NumPy structured array with one record per result row: the field `time`, then
+    one field per recorded variable named `instance.variable` (float64 for a Real, int32 for
+    an Integer or Enumeration, bool for a Boolean), each value exactly the one `cosim run`
+    writes to its CSV. `params` is a dict `{"controller.k1": 20.0}` (as `--param`),
+    `variables` a list of names or globs (as `--variables`), `input` the path of an input
+    CSV or a structured array with a `time` field (as `--input`).
+
+    A run that fails raises `cosim.Error` with the command line's message; when it failed
+    after some rows, the exception's `partial` attribute holds them.
+    """
+    input_path = None
+    input_text = None
+    if isinstance(input, np.ndarray):
+        input_text = ("input array", _input_csv(input))
+    elif input is not None:
+        input_path = _path(input, "input")
+    names, formats, data, notes, failure, ended = _cosim.run(
+        _path(system, "system"),
+        _time(stop, "stop"),
+        _time(step, "step"),
+        _time(start, "start"),
+        parameter_set,
+        _params(params),
+        algorithm,
+        _names(variables, "variables"),
+        input_path,
+        input_text,
+        _time(output_interval, "output_interval"),
+        _time(tolerance, "tolerance"),
+        bool(lenient),
+    )
+    for note in notes:
+        warnings.warn(note, stacklevel=2)
+    dtype = np.dtype({"names": names, "formats": formats})
+    rows = np.frombuffer(data, dtype=dtype)
+    if failure is not None:
+        e = Error(failure)
+        e.partial = rows
+        raise e
+    if ended is not None:
+        warnings.warn(ended, stacklevel=2)
+    return rows
+
+
+def info(system):
+    """Describes an SSP or an FMU as `cosim info` does, as a dict: `system`, `kind` ("ssp"
+    or "fmu"), `components` (each with `name`, `model`, `fmi_version`, `variables`, ...),
+    `connections` (each `{"from": "plant.q1", "to": "controller.q1"}`) and `parameter_sets`
+    (name to `{parameter: value}`)."""
+    return _cosim.info(_path(system, "system"))
+
+
+_METRIC_KEYS = {"torque", "error", "tolerance", "rms_from"}
+
+
+def _grid(grid):
+    texts = []
+    for name, values in (grid or {}).items():
+        if isinstance(values, str):
+            texts.append(f"{name}={values}")
+        else:
+            try:
+                listed = [_number(float(v)) for v in values]
+            except (TypeError, ValueError):
+                raise Error(f"grid {name}: expected a list of numbers or 'START:STOP:COUNT'") \
+                    from None
+            texts.append(f"{name}={','.join(listed)}")
+    return texts
+
+
+def _random(random):
+    texts = []
+    for name, bounds in (random or {}).items():
+        try:
+            low, high = bounds
+            texts.append(f"{name}={_number(float(low))}..{_number(float(high))}")
+        except (TypeError, ValueError):
+            raise Error(f"random {name}: expected a (LOW, HIGH) pair") from None
+    return texts
+
+
+def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, parameter_set,
+                     start, params, algorithm, threads, input):
+    """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
+    metrics = dict(metrics or {})
+    unknown = set(metrics) - _METRIC_KEYS
+    if unknown:
+        raise Error(f"metrics: unknown key {sorted(unknown)[0]!r} (expected torque, error, "
+                    "tolerance or rms_from)")
+    return (
+        _path(system, "system"),
+        tuple(_grid(grid)),
+        tuple(_random(random)),
+        16 if samples is None else int(samples),
+        1 if seed is None else int(seed),
+        _time(stop, "stop"),
+        _time(step, "step"),
+        _time(start, "start"),
+        parameter_set,
+        tuple(_params(params)),
+        algorithm,
+        None if threads is None else int(threads),
+        tuple(_names(metrics.get("torque", ["controller.tau1", "controller.tau2"]), "torque")),
+        tuple(_names(metrics.get("error", ["controller.err1", "controller.err2"]), "error")),
+        float(metrics.get("tolerance", 0.01)),
+        float(metrics.get("rms_from", 2.0)),
+        None if input is None else _path(input, "input"),
+    )
+
+
+def _open_sweep(arguments):
+    a = list(arguments)
+    for i in (1, 2, 9, 12, 13):
+        a[i] = list(a[i])
+    return _cosim.Sweep(*a)
+
+
+def _frame(sweep, outcomes):
+    """The DataFrame of `cosim sweep`'s CSV: `run`, the swept parameters, the metrics (NaN
+    where the run failed), then `error` (empty where it succeeded)."""
+    import pandas as pd
+
+    names, metric_names, runs = sweep.names, sweep.metric_names, sweep.runs
+    columns = {"run": np.arange(len(runs), dtype=np.int64)}
+    values = np.array(runs, dtype=np.float64).reshape(len(runs), len(names))
+    for j, name in enumerate(names):
+        columns[name] = values[:, j]
+    metric = np.full((len(runs), len(metric_names)), np.nan)
+    errors = []
+    for i, (m, e) in enumerate(outcomes):
+        if m is not None:
+            metric[i, :] = m
+        errors.append("" if e is None else e)
+    for j, name in enumerate(metric_names):
+        columns[name] = metric[:, j]
+    columns["error"] = pd.array(errors, dtype=object)
+    return pd.DataFrame(columns)
+
+
+def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, seed=None,
+          metrics=None, parameter_set=None, client=None, *, start=None, params=None,
+          algorithm="gauss-seidel", threads=None, input=None, batch_size=None):
+    """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
+
+    `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
+    one to a `(LOW, HIGH)` pair, drawn `samples` times (default 16) from `seed` (default 1);
+    with both, every grid point runs with every sample. `metrics` may set `torque` and
+    `error` (lists of columns), `tolerance` (the settling band) and `rms_from`, as the
+    command line's flags of those names. The rows are `cosim sweep`'s: `run`, the swept
+    values, the metrics, and `error`, empty for a run that completed and else why it failed.
+
+    Without `client` the runs go to `threads` threads here (default: every core). With a
+    `dask.distributed.Client` they are Dask tasks of `batch_size` runs each (default: about
+    four tasks per worker thread); each worker loads the system once and reuses it, and a
+    lost worker's tasks are run again elsewhere. The system's path must then name the same
+    files on every worker.
+    """
+    arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
+                                 parameter_set, start, params, algorithm, threads, input)
+    # Loaded here too, so a bad sweep is refused here with the command line's message.
+    local = _open_sweep(arguments)
+    count = len(local.runs)
+    if client is None:
+        outcomes = local.run(list(range(count)))
+    else:
+        outcomes = _run_on_dask(client, arguments, count, batch_size)
+    frame = _frame(local, outcomes)
+    if count and all(e is not None for _, e in outcomes):
+        e = Error(f"every run failed; the first: {outcomes[0][1]}")
+        e.result = frame
+        raise e
+    return frame
+
+
+def _run_on_dask(client, arguments, count, batch_size):
+    from . import _dask
+
+    if batch_size is None:
+        slots = sum(client.nthreads().values()) or 1
+        batch_size = max(1, math.ceil(count / (4 * slots)))
+    batch_size = int(batch_size)
+    if batch_size < 1:
+        raise Error(f"batch_size must be at least 1, got {batch_size}")
+    token = uuid.uuid4().hex
+    starts = list(range(0, count, batch_size))
+    futures = [
+        client.submit(_dask.run_batch, arguments, list(range(s, min(s + batch_size, count))),
+                      key=f"cosim-sweep-{token}-{n}", pure=False)
+        for n, s in enumerate(starts)
+    ]
+    try:
+        batches = client.gather(futures)
+    finally:
+        for f in futures:
+            f.release()
+    return [outcome for batch in batches for outcome in batch]

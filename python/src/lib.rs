@@ -1,0 +1,651 @@
+//! `cosim._cosim`, the compiled half of the Python module `cosim` (python/cosim/): the
+//! master's run, info and sweep over the same library calls as the `cosim` binary, so a
+//! result or a message is the command line's. The Python half turns Python arguments into
+//! the command line's texts and the raw results into NumPy and pandas objects.
+//!
+//! Every simulation runs with the GIL released: Python threads run simulations in parallel.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use master::algorithm::{self, Algorithm, Experiment, Plan, Values};
+use master::human::Human;
+use master::importer::{Fmu, InstanceOptions, LoadOptions};
+use master::inputs::{ExternalInputs, Naming};
+use master::results::{select_variables, Columns};
+use master::session::{is_fmu, LoadedSystem, OpenOptions};
+use master::ssp::{ParameterSet, ParameterValue, Ssp};
+use master::sweep::{self, Prepared, SweepArgs, SweepPlan};
+use master::system::{parse_param_argument, Carrier, ComponentModel};
+use pyo3::create_exception;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::{PyByteArray, PyDict, PyList};
+
+create_exception!(
+    _cosim,
+    Error,
+    PyException,
+    "A failure of cosim: its message is the command line's `error:` line."
+);
+
+fn error(message: impl std::fmt::Display) -> PyErr {
+    Error::new_err(message.to_string().replace('\n', "; "))
+}
+
+/// The time arguments judged on their own, with the command line's messages.
+fn check_times(start: Option<f64>, stop: Option<f64>, step: Option<f64>) -> Result<(), String> {
+    for (flag, value) in [("--start", start), ("--stop", stop), ("--step", step)] {
+        if let Some(v) = value.filter(|v| !v.is_finite()) {
+            return Err(format!("{flag} {v}: a time must be finite"));
+        }
+    }
+    if let Some(h) = step.filter(|h| *h <= 0.0) {
+        return Err(algorithm::ExperimentError::Step(h).to_string());
+    }
+    if let (Some(t0), Some(t1)) = (start, stop) {
+        if t1 <= t0 {
+            return Err(algorithm::ExperimentError::Stop {
+                start: t0,
+                stop: t1,
+            }
+            .to_string());
+        }
+    }
+    Ok(())
+}
+
+/// Where a run's driven inputs come from.
+enum InputSource {
+    None,
+    File(PathBuf),
+    /// CSV text made from a structured array, and what to call it in messages.
+    Text {
+        label: String,
+        text: String,
+    },
+}
+
+/// What `cosim.run` asks for, owned, so the run can leave the GIL behind.
+struct RunRequest {
+    system: PathBuf,
+    stop: Option<f64>,
+    step: Option<f64>,
+    start: Option<f64>,
+    parameter_set: Option<String>,
+    params: Vec<String>,
+    algorithm: Algorithm,
+    variables: Vec<String>,
+    input: InputSource,
+    output_interval: Option<f64>,
+    tolerance: Option<f64>,
+    lenient: bool,
+}
+
+/// Rows packed as NumPy records: `time` as f8, then each column as f8 (Real), i4
+/// (Integer) or u1 (Boolean), native byte order, no padding.
+struct Packed {
+    columns: Columns,
+    itemsize: usize,
+    bytes: Vec<u8>,
+    rows: u64,
+    /// Python's signal handlers get a look at this often: Ctrl-C stops a long run.
+    last_check: Instant,
+    interrupted: Option<PyErr>,
+}
+
+impl Packed {
+    fn new(columns: Columns, rows: u64) -> Packed {
+        let itemsize = 8 + columns
+            .slots
+            .iter()
+            .map(|s| match s.carrier {
+                Carrier::Real => 8,
+                Carrier::Integer => 4,
+                Carrier::Boolean => 1,
+            })
+            .sum::<usize>();
+        let capacity = usize::try_from(rows).unwrap_or(0).saturating_mul(itemsize);
+        Packed {
+            columns,
+            itemsize,
+            // Bounded: a huge run grows the buffer as it goes instead of failing up front.
+            bytes: Vec::with_capacity(capacity.min(1 << 30)),
+            rows: 0,
+            last_check: Instant::now(),
+            interrupted: None,
+        }
+    }
+
+    fn formats(&self) -> Vec<&'static str> {
+        std::iter::once("<f8")
+            .chain(self.columns.slots.iter().map(|s| match s.carrier {
+                Carrier::Real => "<f8",
+                Carrier::Integer => "<i4",
+                Carrier::Boolean => "|b1",
+            }))
+            .collect()
+    }
+}
+
+impl algorithm::Observer for Packed {
+    fn record(&mut self, time: f64, values: &Values) -> std::io::Result<()> {
+        if self.last_check.elapsed() > Duration::from_millis(100) {
+            self.last_check = Instant::now();
+            if let Err(e) = Python::attach(|py| py.check_signals()) {
+                self.interrupted = Some(e);
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::Interrupted,
+                    "interrupted",
+                ));
+            }
+        }
+        self.bytes.extend_from_slice(&time.to_le_bytes());
+        for slot in &self.columns.slots {
+            match slot.carrier {
+                Carrier::Real => self
+                    .bytes
+                    .extend_from_slice(&values.real[slot.index].to_le_bytes()),
+                Carrier::Integer => self
+                    .bytes
+                    .extend_from_slice(&values.integer[slot.index].to_le_bytes()),
+                Carrier::Boolean => self.bytes.push(u8::from(values.boolean[slot.index])),
+            }
+        }
+        self.rows += 1;
+        Ok(())
+    }
+}
+
+/// What a run gives back, besides the rows.
+struct RunOutcome {
+    packed: Packed,
+    warnings: Vec<String>,
+    /// Why the run stopped before the stop time, when it failed there: the rows so far are
+    /// in `packed`.
+    failure: Option<String>,
+    /// An FMU that ended the simulation itself, as the command line says it.
+    ended: Option<String>,
+}
+
+/// `cosim run`, from the arguments to the rows, as master/src/main.rs does it (less the
+/// results file): the same checks in the same order, so the same messages.
+fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
+    check_times(request.start, request.stop, request.step)?;
+    for (flag, value) in [
+        ("--output-interval", request.output_interval),
+        ("--tolerance", request.tolerance),
+    ] {
+        if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(format!("{flag} {v}: must be a positive number"));
+        }
+    }
+    let params = request
+        .params
+        .iter()
+        .map(|p| parse_param_argument(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let open = OpenOptions {
+        lenient: request.lenient,
+    };
+    let loaded = LoadedSystem::open_with(
+        &request.system,
+        request.parameter_set.as_deref(),
+        &params,
+        open,
+    )
+    .map_err(|e| e.to_string())?;
+    let mut warnings = loaded.warnings.clone();
+    let system = &loaded.system;
+    let start = request.start.or(loaded.default_start).unwrap_or(0.0);
+    let stop = request.stop.or(loaded.default_stop).ok_or_else(|| {
+        format!(
+            "{}: no --stop given and no DefaultExperiment stopTime",
+            request.system.display()
+        )
+    })?;
+    let step = loaded.step(request.step).map_err(|e| e.to_string())?;
+    let experiment = Experiment { start, stop, step };
+    let steps = experiment.steps().map_err(|e| e.to_string())?;
+    let output_every = match request.output_interval {
+        Some(interval) => experiment
+            .output_every(interval)
+            .map_err(|e| e.to_string())?,
+        None => 1,
+    };
+    let naming = Naming::for_source(&request.system);
+    let inputs = match &request.input {
+        InputSource::None => ExternalInputs::none(),
+        InputSource::File(file) => {
+            ExternalInputs::read(file, system, naming).map_err(|e| e.to_string())?
+        }
+        InputSource::Text { label, text } => {
+            ExternalInputs::parse(label, text, system, naming).map_err(|e| e.to_string())?
+        }
+    };
+    let mut plan = Plan::new(system);
+    let recorded = if request.variables.is_empty() {
+        loaded.default_variables()
+    } else {
+        select_variables(system, &request.variables).map_err(|e| e.to_string())?
+    };
+    let columns =
+        Columns::for_variables(system, &mut plan, &recorded).map_err(|e| e.to_string())?;
+    warnings.extend(system.warnings.iter().cloned());
+    let mut slaves = loaded
+        .instantiate(&InstanceOptions::default())
+        .map_err(|e| e.to_string())?;
+    let rows = steps / output_every + 1 + u64::from(steps % output_every != 0);
+    let mut packed = Packed::new(columns, rows);
+    let options = algorithm::RunOptions {
+        algorithm: request.algorithm,
+        inputs,
+        tolerances: loaded.tolerances(request.tolerance),
+        output_every,
+    };
+    let result = algorithm::run_with(
+        system,
+        &mut slaves,
+        &mut plan,
+        &experiment,
+        &options,
+        &mut packed,
+    );
+    // The instances go before the system they were made from.
+    drop(slaves);
+    let (failure, ended) = match result {
+        Ok(done) => (
+            None,
+            done.ended.map(|end| {
+                format!(
+                    "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep \
+                     returned fmi2Discard with fmi2Terminated): a normal end, the results are \
+                     complete",
+                    end.slave,
+                    Human(end.time),
+                    Human(stop)
+                )
+            }),
+        ),
+        Err(e) => (Some(e.to_string()), None),
+    };
+    Ok(RunOutcome {
+        packed,
+        warnings,
+        failure,
+        ended,
+    })
+}
+
+fn algorithm_named(name: &str) -> PyResult<Algorithm> {
+    match name {
+        "gauss-seidel" => Ok(Algorithm::GaussSeidel),
+        "jacobi" => Ok(Algorithm::Jacobi),
+        other => Err(error(format!(
+            "invalid value '{other}' for algorithm: expected gauss-seidel or jacobi"
+        ))),
+    }
+}
+
+/// Runs a system and returns `(names, formats, data, warnings, failure, ended)`: the
+/// columns (`time` first), their NumPy formats, the packed rows, the warnings the command
+/// line prints, why the run failed midway (the rows so far are in `data`) and whether an
+/// FMU ended it early. A failure before the first step raises `Error`.
+#[pyfunction]
+#[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
+                    variables, input_path, input_text, output_interval, tolerance, lenient))]
+#[allow(clippy::too_many_arguments)]
+fn run<'py>(
+    py: Python<'py>,
+    system: PathBuf,
+    stop: Option<f64>,
+    step: Option<f64>,
+    start: Option<f64>,
+    parameter_set: Option<String>,
+    params: Vec<String>,
+    algorithm: &str,
+    variables: Vec<String>,
+    input_path: Option<PathBuf>,
+    input_text: Option<(String, String)>,
+    output_interval: Option<f64>,
+    tolerance: Option<f64>,
+    lenient: bool,
+) -> PyResult<Bound<'py, PyAny>> {
+    let input = match (input_path, input_text) {
+        (Some(path), _) => InputSource::File(path),
+        (None, Some((label, text))) => InputSource::Text { label, text },
+        (None, None) => InputSource::None,
+    };
+    let request = RunRequest {
+        system,
+        stop,
+        step,
+        start,
+        parameter_set,
+        params,
+        algorithm: algorithm_named(algorithm)?,
+        variables,
+        input,
+        output_interval,
+        tolerance,
+        lenient,
+    };
+    let mut outcome = py.detach(move || run_request(request)).map_err(error)?;
+    if let Some(e) = outcome.packed.interrupted.take() {
+        return Err(e);
+    }
+    let names: Vec<String> = std::iter::once("time".to_string())
+        .chain(outcome.packed.columns.names.iter().cloned())
+        .collect();
+    let formats = outcome.packed.formats();
+    let bytes = &outcome.packed.bytes;
+    let data = PyByteArray::new(py, bytes);
+    debug_assert_eq!(
+        bytes.len() as u64,
+        outcome.packed.rows * outcome.packed.itemsize as u64
+    );
+    (
+        names,
+        formats,
+        data,
+        outcome.warnings,
+        outcome.failure,
+        outcome.ended,
+    )
+        .into_pyobject(py)
+        .map(|t| t.into_any())
+}
+
+fn parameter_value<'py>(py: Python<'py>, value: &ParameterValue) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match value {
+        ParameterValue::Real { value, .. } => value.into_pyobject(py)?.into_any(),
+        ParameterValue::Integer(v) => v.into_pyobject(py)?.into_any(),
+        ParameterValue::Boolean(v) => v.into_pyobject(py)?.to_owned().into_any(),
+        ParameterValue::String(v) => v.into_pyobject(py)?.into_any(),
+    })
+}
+
+fn parameter_set<'py>(py: Python<'py>, set: &ParameterSet) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for p in &set.parameters {
+        d.set_item(&p.name, parameter_value(py, &p.value)?)?;
+    }
+    Ok(d)
+}
+
+/// One component as `cosim info` shows it: its model and every variable.
+fn component<'py>(
+    py: Python<'py>,
+    name: &str,
+    source: &str,
+    fmu: &Fmu,
+) -> PyResult<Bound<'py, PyDict>> {
+    let md = fmu.description();
+    let d = PyDict::new(py);
+    d.set_item("name", name)?;
+    d.set_item("source", source)?;
+    d.set_item("model", &md.model_name)?;
+    d.set_item("fmi_version", &md.fmi_version)?;
+    d.set_item("model_identifier", fmu.model_identifier())?;
+    d.set_item("guid", &md.guid)?;
+    let experiment = md.default_experiment.as_ref();
+    let e = PyDict::new(py);
+    e.set_item("start", experiment.and_then(|e| e.start_time))?;
+    e.set_item("stop", experiment.and_then(|e| e.stop_time))?;
+    e.set_item("step", experiment.and_then(|e| e.step_size))?;
+    e.set_item("tolerance", experiment.and_then(|e| e.tolerance))?;
+    d.set_item("default_experiment", e)?;
+    d.set_item("warnings", fmu.warnings().to_vec())?;
+    let model = ComponentModel::from_model_description(md);
+    let variables = PyList::empty(py);
+    for (v, raw) in model.variables.iter().zip(&md.model_variables) {
+        let var = PyDict::new(py);
+        var.set_item("name", &v.name)?;
+        var.set_item("causality", v.causality.as_str())?;
+        var.set_item("variability", raw.variability().as_str())?;
+        var.set_item("type", v.var_type.as_str())?;
+        var.set_item("declared_type", raw.scalar_type.declared_type())?;
+        var.set_item("unit", v.unit.as_deref())?;
+        var.set_item("start", v.start.as_deref())?;
+        var.set_item("description", raw.description.as_deref())?;
+        variables.append(var)?;
+    }
+    d.set_item("variables", variables)?;
+    Ok(d)
+}
+
+/// `cosim info` as a dict: the system's name and default experiment, its components with
+/// their variables, its connections (`from` and `to` as `instance.variable`) and its
+/// parameter sets (name to `{parameter: value}`). A single FMU is a system of one
+/// component named after its model.
+#[pyfunction]
+fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    if !system.exists() {
+        return Err(error(format!(
+            "{}: no such file or directory",
+            system.display()
+        )));
+    }
+    // Leniently, as the command line: a description is worth reading even where a run
+    // would need --lenient.
+    let lenient = LoadOptions { lenient: true };
+    let out = PyDict::new(py);
+    out.set_item("path", system.display().to_string())?;
+    let components = PyList::empty(py);
+    let connections = PyList::empty(py);
+    let sets = PyDict::new(py);
+    if is_fmu(&system) {
+        let path = system.clone();
+        let fmu = py
+            .detach(move || Fmu::load_with(&path, lenient))
+            .map_err(error)?;
+        let name = fmu.description().model_name.clone();
+        out.set_item("system", &name)?;
+        out.set_item("kind", "fmu")?;
+        components.append(component(py, &name, &system.display().to_string(), &fmu)?)?;
+    } else {
+        let path = system.clone();
+        let (ssp, fmus) = py
+            .detach(move || -> Result<_, String> {
+                let ssp = Ssp::open(&path).map_err(|e| e.to_string())?;
+                let mut fmus = Vec::new();
+                for c in &ssp.ssd.system.components {
+                    let fmu_path = ssp
+                        .resource_path(&c.source, &format!("component `{}`", c.name))
+                        .map_err(|e| e.to_string())?;
+                    fmus.push(Fmu::load_with(&fmu_path, lenient).map_err(|e| e.to_string())?);
+                }
+                Ok((ssp, fmus))
+            })
+            .map_err(error)?;
+        let ssd = &ssp.ssd;
+        out.set_item("system", &ssd.system.name)?;
+        out.set_item("kind", "ssp")?;
+        let e = PyDict::new(py);
+        e.set_item("start", ssd.default_experiment.and_then(|e| e.start_time))?;
+        e.set_item("stop", ssd.default_experiment.and_then(|e| e.stop_time))?;
+        out.set_item("default_experiment", e)?;
+        for (c, fmu) in ssd.system.components.iter().zip(&fmus) {
+            components.append(component(py, &c.name, &c.source, fmu)?)?;
+        }
+        for c in &ssd.system.connections {
+            let end = |element: &Option<String>, connector: &str| match element {
+                Some(e) => format!("{e}.{connector}"),
+                None => connector.to_string(),
+            };
+            let d = PyDict::new(py);
+            d.set_item("from", end(&c.start_element, &c.start_connector))?;
+            d.set_item("to", end(&c.end_element, &c.end_connector))?;
+            connections.append(d)?;
+        }
+        for s in &ssp.parameter_sets {
+            sets.set_item(&s.set.name, parameter_set(py, &s.set)?)?;
+        }
+        // The FMUs' files live in the SSP's unpacked directory: they go first.
+        drop(fmus);
+        drop(ssp);
+    }
+    out.set_item("components", components)?;
+    out.set_item("connections", connections)?;
+    out.set_item("parameter_sets", sets)?;
+    Ok(out)
+}
+
+/// A run of a sweep as Python gets it: its metrics, or why it failed.
+type Outcome = (Option<Vec<f64>>, Option<String>);
+
+/// A sweep made ready once: its runs planned, its system loaded and checked. A Dask worker
+/// keeps one per sweep and runs batch after batch of its runs on it.
+#[pyclass(frozen, module = "cosim._cosim")]
+struct Sweep {
+    plan: SweepPlan,
+    prepared: Prepared,
+}
+
+#[pymethods]
+impl Sweep {
+    /// The sweep of these arguments, given as `cosim sweep`'s flags would give them
+    /// (`grid` and `random` as `NAME=...` texts, `params` as `NAME=VALUE`), judged as the
+    /// command line judges them.
+    #[new]
+    #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
+                        parameter_set, params, algorithm, threads, torque, error_columns,
+                        tolerance, rms_from, input))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        system: PathBuf,
+        grid: Vec<String>,
+        random: Vec<String>,
+        samples: usize,
+        seed: u64,
+        stop: Option<f64>,
+        step: Option<f64>,
+        start: Option<f64>,
+        parameter_set: Option<String>,
+        params: Vec<String>,
+        algorithm: String,
+        threads: Option<usize>,
+        torque: Vec<String>,
+        error_columns: Vec<String>,
+        tolerance: f64,
+        rms_from: f64,
+        input: Option<PathBuf>,
+    ) -> PyResult<Sweep> {
+        algorithm_named(&algorithm)?;
+        let args = SweepArgs {
+            system,
+            grid,
+            random,
+            samples,
+            seed,
+            file: None,
+            // No results file: the rows go back to Python.
+            out: PathBuf::new(),
+            stop,
+            step,
+            start,
+            parameter_set,
+            params,
+            algorithm,
+            threads,
+            torque,
+            error: error_columns,
+            tolerance,
+            rms_from,
+            quiet: true,
+            input,
+            resume: false,
+        };
+        py.detach(move || -> Result<Sweep, String> {
+            let plan = sweep::plan(&args)?;
+            let prepared = sweep::prepare(&args)?;
+            sweep::check(
+                &prepared.loaded,
+                prepared.experiment,
+                &plan.names,
+                &plan.metrics,
+            )?;
+            Ok(Sweep { plan, prepared })
+        })
+        .map_err(error)
+    }
+
+    /// The swept parameters, grid axes first.
+    #[getter]
+    fn names(&self) -> Vec<String> {
+        self.plan.names.clone()
+    }
+
+    /// The metric columns, in the results' order.
+    #[getter]
+    fn metric_names(&self) -> Vec<String> {
+        self.plan.metrics.names()
+    }
+
+    /// Every run's parameter values, in run order.
+    #[getter]
+    fn runs(&self) -> Vec<Vec<f64>> {
+        self.plan.runs.clone()
+    }
+
+    /// The worker threads the command line would use (`threads`, else every core).
+    #[getter]
+    fn threads(&self) -> usize {
+        self.plan.threads
+    }
+
+    /// Runs the runs `indices` on `threads` threads (default: the sweep's) and returns,
+    /// per index in the order given, its metrics or why it failed.
+    #[pyo3(signature = (indices, threads=None))]
+    fn run(
+        &self,
+        py: Python<'_>,
+        indices: Vec<usize>,
+        threads: Option<usize>,
+    ) -> PyResult<Vec<Outcome>> {
+        let threads = threads.unwrap_or(self.plan.threads).max(1);
+        py.detach(|| -> Result<_, String> {
+            let mut results: Vec<Option<Result<Vec<f64>, String>>> = vec![None; indices.len()];
+            let positions: std::collections::HashMap<usize, usize> =
+                indices.iter().enumerate().map(|(p, &i)| (i, p)).collect();
+            let p = &self.prepared;
+            sweep::sweep_runs(
+                &p.loaded,
+                p.experiment,
+                p.algorithm,
+                &p.inputs,
+                &self.plan.names,
+                &self.plan.runs,
+                &indices,
+                &self.plan.metrics,
+                threads,
+                &mut |index, result| {
+                    if let Some(&at) = positions.get(&index) {
+                        results[at] = Some(result.metrics);
+                    }
+                },
+            )?;
+            Ok(results
+                .into_iter()
+                .map(|r| match r {
+                    Some(Ok(m)) => (Some(m), None),
+                    Some(Err(e)) => (None, Some(e)),
+                    // As `cosim sweep` writes a run no worker finished.
+                    None => (None, Some("the worker running it stopped".to_string())),
+                })
+                .collect())
+        })
+        .map_err(error)
+    }
+}
+
+#[pymodule]
+fn _cosim(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("Error", m.py().get_type::<Error>())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(info, m)?)?;
+    m.add_class::<Sweep>()?;
+    Ok(())
+}
