@@ -471,6 +471,7 @@ impl Plan {
         values: &mut Values,
     ) -> Result<(), SlaveError> {
         for call in &self.reads {
+            flush_others(slaves, call.component)?;
             self.get(call, slaves, values)?;
         }
         Ok(())
@@ -573,7 +574,10 @@ impl Plan {
         let result = (|| {
             for call in &self.calls {
                 match call {
-                    Call::Get(g) => self.get(g, slaves, values)?,
+                    Call::Get(g) => {
+                        flush_others(slaves, g.component)?;
+                        self.get(g, slaves, values)?
+                    }
                     Call::Set(s) if ended.is_some_and(|e| e[s.component]) => {}
                     Call::Set(s) => Self::set(s, slaves, values, &mut buffers)?,
                 }
@@ -614,6 +618,22 @@ impl Plan {
         self.set_buffers = buffers;
         result
     }
+}
+
+/// The outcome of every set held back ([`Slave::hold_sets`]).
+fn flush_all(slaves: &mut [Box<dyn Slave>]) -> Result<(), SlaveError> {
+    slaves.iter_mut().try_for_each(|s| s.flush())
+}
+
+/// The outcome of the sets held back on every slave but `component`, before a call on it
+/// that could fail, so that failures surface in the order of the calls.
+fn flush_others(slaves: &mut [Box<dyn Slave>], component: usize) -> Result<(), SlaveError> {
+    for (i, slave) in slaves.iter_mut().enumerate() {
+        if i != component {
+            slave.flush()?;
+        }
+    }
+    Ok(())
 }
 
 /// What a finished run did.
@@ -755,6 +775,11 @@ pub fn run_with(
     let mut ended_slaves = vec![false; slaves.len()];
     // A copy whose buffers the loop fills: `options` is shared (a sweep runs it many times).
     let mut inputs = options.inputs.clone();
+    // Sets may wait for the next call on their slave (one message per slave and step when
+    // isolated): every call on another slave and every row is preceded by a flush.
+    for slave in slaves.iter_mut() {
+        slave.hold_sets(true);
+    }
     let result = (|| {
         let t0 = experiment.start;
         let at =
@@ -779,6 +804,7 @@ pub fn run_with(
             // At t0 the inputs were set in initialization mode, to these very values.
             if k > 0 {
                 inputs.apply(t, slaves).map_err(at(t, rows))?;
+                flush_all(slaves).map_err(at(t, rows))?;
             }
             match algorithm {
                 Algorithm::GaussSeidel => plan
@@ -786,9 +812,22 @@ pub fn run_with(
                     .map_err(at(t, rows))?,
                 Algorithm::Jacobi => plan.get_all(slaves, &mut values).map_err(at(t, rows))?,
             }
-            if k == next_row || k == steps {
+            let recorded = k == next_row || k == steps;
+            if recorded {
                 plan.read_recorded(slaves, &mut values)
                     .map_err(at(t, rows))?;
+            }
+            let next = experiment.time(k + 1, steps);
+            let h = next - t;
+            // The steps go out before the row is written, each with its slave's held sets,
+            // whose outcome the flush gives before the row, as in-process.
+            if algorithm == Algorithm::GaussSeidel && k < steps {
+                for slave in slaves.iter_mut() {
+                    slave.start_step(t, h);
+                }
+            }
+            flush_all(slaves).map_err(at(t, rows))?;
+            if recorded {
                 record(observer, t, &values, rows)?;
                 rows += 1;
                 next_row += every;
@@ -798,9 +837,11 @@ pub fn run_with(
             }
             if algorithm == Algorithm::Jacobi {
                 plan.set_all(slaves, &values).map_err(at(t, rows))?;
+                for slave in slaves.iter_mut() {
+                    slave.start_step(t, h);
+                }
+                flush_all(slaves).map_err(at(t, rows))?;
             }
-            let next = experiment.time(k + 1, steps);
-            let h = next - t;
             let mut ended: Option<Ended> = None;
             for (i, slave) in slaves.iter_mut().enumerate() {
                 match slave.do_step(t, h).map_err(at(t, rows))? {
@@ -832,6 +873,7 @@ pub fn run_with(
                 }
                 plan.read_recorded(slaves, &mut values)
                     .map_err(at(time, rows))?;
+                flush_all(slaves).map_err(at(time, rows))?;
                 record(observer, time, &values, rows)?;
                 rows += 1;
                 for slave in slaves.iter_mut() {
@@ -860,6 +902,9 @@ pub fn run_with(
         for slave in slaves.iter_mut().filter(|s| s.name() != failed) {
             let _ = slave.terminate();
         }
+    }
+    for slave in slaves.iter_mut() {
+        slave.hold_sets(false);
     }
     result
 }
@@ -921,7 +966,9 @@ fn initialize(
     // every input holds its source's initial output.
     // Inputs driven from a file first, so the initial outputs already reflect them.
     inputs.apply(experiment.start, slaves)?;
+    flush_all(slaves)?;
     plan.exchange_sequential(slaves, values, None)?;
+    flush_all(slaves)?;
     for slave in slaves.iter_mut() {
         slave.exit_initialization_mode()?;
     }

@@ -11,17 +11,26 @@
 //! and the call's arguments. A request is one [`Slave`] method; every `f64` crosses as its
 //! bit pattern, so an isolated run is bit for bit the in-process run.
 //!
+//! A round trip costs two process switches, far more than an FMI call, so the master
+//! sends a communication step's calls on one slave together: the inputs it holds back
+//! ([`Slave::hold_sets`]), the step, and the reads of the outputs that followed the
+//! previous step, in one write. A request flagged as a continuation runs only if the one
+//! before it in its batch succeeded, so the FMU sees the calls it would see in-process
+//! and stops at the same failing one. The child answers each request as soon as it
+//! returns, so that when the next one crashes or hangs the master knows which call it was.
+//!
 //! [`RemoteSlave`] is the master's side and implements [`Slave`]; the coupling algorithm
 //! does not know the difference.
 
-use std::ffi::c_int;
+use std::collections::VecDeque;
+use std::ffi::{c_int, c_ulong};
 use std::fs::File;
-use std::io::{self, BufReader, BufWriter, Read, Write};
-use std::os::fd::FromRawFd;
+use std::io::{self, BufWriter, Read, Write};
+use std::ops::Range;
+use std::os::fd::{AsRawFd, FromRawFd};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::Path;
-use std::process::{Child, ChildStdin, Command, ExitStatus, Stdio};
-use std::sync::mpsc::{self, Receiver, RecvTimeoutError};
+use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use thiserror::Error;
@@ -29,6 +38,7 @@ use thiserror::Error;
 use crate::importer::{Fmu, InstanceOptions, LoadOptions};
 use crate::interrupt;
 use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::system::Carrier;
 
 /// The hidden `cosim` subcommand that runs [`host`].
 pub const HOST_COMMAND: &str = "slave-host";
@@ -38,7 +48,7 @@ pub const DEFAULT_CALL_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// The first bytes the child sends: it is a `cosim` slave host speaking this protocol
 /// (and not, say, an FMU that printed to stdout before the host could protect it).
-const MAGIC: &[u8; 8] = b"cosim\0\x01\0";
+const MAGIC: &[u8; 8] = b"cosim\0\x02\0";
 
 /// Larger frames are garbage, not a request: refuse them rather than allocate.
 const MAX_FRAME: usize = 1 << 26;
@@ -55,6 +65,8 @@ const SET_BOOLEAN: u8 = 8;
 const GET_BOOLEAN: u8 = 9;
 const DO_STEP: u8 = 10;
 const TERMINATE: u8 = 11;
+/// Or'ed into a request's tag: run it only if the request before it succeeded.
+const CONTINUES: u8 = 0x80;
 
 // Reply tags.
 const DONE: u8 = 0;
@@ -63,6 +75,7 @@ const REALS: u8 = 2;
 const INTEGERS: u8 = 3;
 const BOOLEANS: u8 = 4;
 const TERMINATED: u8 = 5;
+const SKIPPED: u8 = 6;
 
 /// One [`Slave`] call, as the child receives it.
 #[derive(Clone, Debug, PartialEq)]
@@ -102,6 +115,29 @@ pub enum Request {
     Terminate,
 }
 
+/// A request over borrowed arrays, as the master encodes it without copying them.
+#[derive(Clone, Copy, Debug)]
+enum Req<'a> {
+    SetupExperiment {
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    },
+    EnterInitializationMode,
+    ExitInitializationMode,
+    SetReal(&'a [u32], &'a [f64]),
+    GetReal(&'a [u32]),
+    SetInteger(&'a [u32], &'a [i32]),
+    GetInteger(&'a [u32]),
+    SetBoolean(&'a [u32], &'a [bool]),
+    GetBoolean(&'a [u32]),
+    DoStep {
+        time: f64,
+        step: f64,
+    },
+    Terminate,
+}
+
 /// The child's answer to one [`Request`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum Reply {
@@ -118,51 +154,57 @@ pub enum Reply {
         status: String,
         message: String,
     },
+    /// Not called, because the request before it in its batch failed or was not called.
+    Skipped,
 }
 
-/// Builds one payload.
-struct Encoder(Vec<u8>);
+/// Appends to one payload.
+struct Encoder<'a>(&'a mut Vec<u8>);
 
-impl Encoder {
-    fn new(tag: u8) -> Encoder {
-        Encoder(vec![tag])
+impl Encoder<'_> {
+    fn u8(&mut self, v: u8) {
+        self.0.push(v);
     }
-    fn u32(mut self, v: u32) -> Self {
+    fn u32(&mut self, v: u32) {
         self.0.extend_from_slice(&v.to_le_bytes());
-        self
     }
-    fn f64(mut self, v: f64) -> Self {
+    fn f64(&mut self, v: f64) {
         self.0.extend_from_slice(&v.to_bits().to_le_bytes());
-        self
     }
     /// A flag word, then the value (0.0 when absent).
-    fn optional(self, v: Option<f64>) -> Self {
-        self.u32(u32::from(v.is_some())).f64(v.unwrap_or(0.0))
+    fn optional(&mut self, v: Option<f64>) {
+        self.u32(u32::from(v.is_some()));
+        self.f64(v.unwrap_or(0.0));
     }
-    fn count(self, n: usize) -> Self {
+    fn count(&mut self, n: usize) {
         // Frames are far below 4 GiB (MAX_FRAME), so a count always fits.
-        self.u32(u32::try_from(n).unwrap_or(u32::MAX))
+        self.u32(u32::try_from(n).unwrap_or(u32::MAX));
     }
-    fn u32s(self, vs: &[u32]) -> Self {
-        vs.iter().fold(self.count(vs.len()), |e, &v| e.u32(v))
+    fn u32s(&mut self, vs: &[u32]) {
+        self.count(vs.len());
+        for &v in vs {
+            self.u32(v);
+        }
     }
-    fn f64s(self, vs: &[f64]) -> Self {
-        vs.iter().fold(self.count(vs.len()), |e, &v| e.f64(v))
+    fn f64s(&mut self, vs: &[f64]) {
+        self.count(vs.len());
+        for &v in vs {
+            self.f64(v);
+        }
     }
-    fn i32s(self, vs: &[i32]) -> Self {
-        vs.iter().fold(self.count(vs.len()), |e, &v| {
-            e.u32(u32::from_le_bytes(v.to_le_bytes()))
-        })
+    fn i32s(&mut self, vs: &[i32]) {
+        self.count(vs.len());
+        for &v in vs {
+            self.0.extend_from_slice(&v.to_le_bytes());
+        }
     }
-    fn bools(mut self, vs: &[bool]) -> Self {
-        self = self.count(vs.len());
+    fn bools(&mut self, vs: &[bool]) {
+        self.count(vs.len());
         self.0.extend(vs.iter().map(|&b| u8::from(b)));
-        self
     }
-    fn str(mut self, s: &str) -> Self {
-        self = self.count(s.len());
+    fn str(&mut self, s: &str) {
+        self.count(s.len());
         self.0.extend_from_slice(s.as_bytes());
-        self
     }
 }
 
@@ -228,14 +270,7 @@ impl<'a> Decoder<'a> {
     }
     fn bools(&mut self) -> io::Result<Vec<bool>> {
         let n = self.count(1)?;
-        self.take(n)?
-            .iter()
-            .map(|&b| match b {
-                0 => Ok(false),
-                1 => Ok(true),
-                other => Err(invalid(format!("{other} is not a Boolean"))),
-            })
-            .collect()
+        self.take(n)?.iter().map(|&b| boolean(b)).collect()
     }
     fn str(&mut self) -> io::Result<String> {
         let n = self.count(1)?;
@@ -250,36 +285,128 @@ impl<'a> Decoder<'a> {
     }
 }
 
+fn boolean(b: u8) -> io::Result<bool> {
+    match b {
+        0 => Ok(false),
+        1 => Ok(true),
+        other => Err(invalid(format!("{other} is not a Boolean"))),
+    }
+}
+
+impl Req<'_> {
+    /// Appends the payload, its tag flagged as a continuation when `continues`.
+    fn encode(&self, out: &mut Vec<u8>, continues: bool) {
+        let flag = if continues { CONTINUES } else { 0 };
+        let mut e = Encoder(out);
+        match *self {
+            Req::SetupExperiment {
+                tolerance,
+                start,
+                stop,
+            } => {
+                e.u8(SETUP_EXPERIMENT | flag);
+                e.optional(tolerance);
+                e.f64(start);
+                e.optional(stop);
+            }
+            Req::EnterInitializationMode => e.u8(ENTER_INITIALIZATION_MODE | flag),
+            Req::ExitInitializationMode => e.u8(EXIT_INITIALIZATION_MODE | flag),
+            Req::SetReal(vrs, values) => {
+                e.u8(SET_REAL | flag);
+                e.u32s(vrs);
+                e.f64s(values);
+            }
+            Req::GetReal(vrs) => {
+                e.u8(GET_REAL | flag);
+                e.u32s(vrs);
+            }
+            Req::SetInteger(vrs, values) => {
+                e.u8(SET_INTEGER | flag);
+                e.u32s(vrs);
+                e.i32s(values);
+            }
+            Req::GetInteger(vrs) => {
+                e.u8(GET_INTEGER | flag);
+                e.u32s(vrs);
+            }
+            Req::SetBoolean(vrs, values) => {
+                e.u8(SET_BOOLEAN | flag);
+                e.u32s(vrs);
+                e.bools(values);
+            }
+            Req::GetBoolean(vrs) => {
+                e.u8(GET_BOOLEAN | flag);
+                e.u32s(vrs);
+            }
+            Req::DoStep { time, step } => {
+                e.u8(DO_STEP | flag);
+                e.f64(time);
+                e.f64(step);
+            }
+            Req::Terminate => e.u8(TERMINATE | flag),
+        }
+    }
+
+    fn get(carrier: Carrier, vrs: &[u32]) -> Req<'_> {
+        match carrier {
+            Carrier::Real => Req::GetReal(vrs),
+            Carrier::Integer => Req::GetInteger(vrs),
+            Carrier::Boolean => Req::GetBoolean(vrs),
+        }
+    }
+}
+
 impl Request {
-    pub fn encode(&self) -> Vec<u8> {
-        let e = match self {
+    fn as_req(&self) -> Req<'_> {
+        match self {
             Request::SetupExperiment {
                 tolerance,
                 start,
                 stop,
-            } => Encoder::new(SETUP_EXPERIMENT)
-                .optional(*tolerance)
-                .f64(*start)
-                .optional(*stop),
-            Request::EnterInitializationMode => Encoder::new(ENTER_INITIALIZATION_MODE),
-            Request::ExitInitializationMode => Encoder::new(EXIT_INITIALIZATION_MODE),
-            Request::SetReal { vrs, values } => Encoder::new(SET_REAL).u32s(vrs).f64s(values),
-            Request::GetReal { vrs } => Encoder::new(GET_REAL).u32s(vrs),
-            Request::SetInteger { vrs, values } => Encoder::new(SET_INTEGER).u32s(vrs).i32s(values),
-            Request::GetInteger { vrs } => Encoder::new(GET_INTEGER).u32s(vrs),
-            Request::SetBoolean { vrs, values } => {
-                Encoder::new(SET_BOOLEAN).u32s(vrs).bools(values)
-            }
-            Request::GetBoolean { vrs } => Encoder::new(GET_BOOLEAN).u32s(vrs),
-            Request::DoStep { time, step } => Encoder::new(DO_STEP).f64(*time).f64(*step),
-            Request::Terminate => Encoder::new(TERMINATE),
-        };
-        e.0
+            } => Req::SetupExperiment {
+                tolerance: *tolerance,
+                start: *start,
+                stop: *stop,
+            },
+            Request::EnterInitializationMode => Req::EnterInitializationMode,
+            Request::ExitInitializationMode => Req::ExitInitializationMode,
+            Request::SetReal { vrs, values } => Req::SetReal(vrs, values),
+            Request::GetReal { vrs } => Req::GetReal(vrs),
+            Request::SetInteger { vrs, values } => Req::SetInteger(vrs, values),
+            Request::GetInteger { vrs } => Req::GetInteger(vrs),
+            Request::SetBoolean { vrs, values } => Req::SetBoolean(vrs, values),
+            Request::GetBoolean { vrs } => Req::GetBoolean(vrs),
+            Request::DoStep { time, step } => Req::DoStep {
+                time: *time,
+                step: *step,
+            },
+            Request::Terminate => Req::Terminate,
+        }
+    }
+
+    /// The payload of a request that starts a batch.
+    pub fn encode(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        self.as_req().encode(&mut out, false);
+        out
+    }
+
+    /// The payload of a request that runs only if the one before it succeeded.
+    pub fn encode_continuing(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        self.as_req().encode(&mut out, true);
+        out
     }
 
     pub fn decode(payload: &[u8]) -> io::Result<Request> {
+        Self::decode_flagged(payload).map(|(_, request)| request)
+    }
+
+    /// The request and whether it continues the one before it.
+    pub fn decode_flagged(payload: &[u8]) -> io::Result<(bool, Request)> {
         let mut d = Decoder(payload);
-        let request = match d.u8()? {
+        let tag = d.u8()?;
+        let request = match tag & !CONTINUES {
             SETUP_EXPERIMENT => Request::SetupExperiment {
                 tolerance: d.optional()?,
                 start: d.f64()?,
@@ -309,7 +436,7 @@ impl Request {
             TERMINATE => Request::Terminate,
             other => return Err(invalid(format!("unknown request {other}"))),
         };
-        d.end(request)
+        d.end((tag & CONTINUES != 0, request))
     }
 }
 
@@ -321,16 +448,39 @@ impl Reply {
         }
     }
 
+    fn encode_into(&self, out: &mut Vec<u8>) {
+        let mut e = Encoder(out);
+        match self {
+            Reply::Done => e.u8(DONE),
+            Reply::Reals(v) => {
+                e.u8(REALS);
+                e.f64s(v);
+            }
+            Reply::Integers(v) => {
+                e.u8(INTEGERS);
+                e.i32s(v);
+            }
+            Reply::Booleans(v) => {
+                e.u8(BOOLEANS);
+                e.bools(v);
+            }
+            Reply::Terminated { time } => {
+                e.u8(TERMINATED);
+                e.optional(*time);
+            }
+            Reply::Failed { status, message } => {
+                e.u8(FAILED);
+                e.str(status);
+                e.str(message);
+            }
+            Reply::Skipped => e.u8(SKIPPED),
+        }
+    }
+
     pub fn encode(&self) -> Vec<u8> {
-        let e = match self {
-            Reply::Done => Encoder::new(DONE),
-            Reply::Reals(v) => Encoder::new(REALS).f64s(v),
-            Reply::Integers(v) => Encoder::new(INTEGERS).i32s(v),
-            Reply::Booleans(v) => Encoder::new(BOOLEANS).bools(v),
-            Reply::Terminated { time } => Encoder::new(TERMINATED).optional(*time),
-            Reply::Failed { status, message } => Encoder::new(FAILED).str(status).str(message),
-        };
-        e.0
+        let mut out = Vec::new();
+        self.encode_into(&mut out);
+        out
     }
 
     pub fn decode(payload: &[u8]) -> io::Result<Reply> {
@@ -347,21 +497,35 @@ impl Reply {
                 status: d.str()?,
                 message: d.str()?,
             },
+            SKIPPED => Reply::Skipped,
             other => return Err(invalid(format!("unknown reply {other}"))),
         };
         d.end(reply)
     }
 }
 
+/// Appends one frame, its payload written by `build`.
+fn push_frame(out: &mut Vec<u8>, build: impl FnOnce(&mut Vec<u8>)) -> io::Result<()> {
+    let at = out.len();
+    out.extend_from_slice(&[0; 4]);
+    build(out);
+    let n = out.len() - at - 4;
+    match u32::try_from(n).ok().filter(|&n| n as usize <= MAX_FRAME) {
+        Some(n) => {
+            out[at..at + 4].copy_from_slice(&n.to_le_bytes());
+            Ok(())
+        }
+        None => {
+            out.truncate(at);
+            Err(invalid(format!("a message of {n} bytes")))
+        }
+    }
+}
+
 /// Writes one frame in a single `write_all`, so that an unbuffered pipe gets it whole.
 pub fn write_frame(out: &mut impl Write, payload: &[u8]) -> io::Result<()> {
-    let n = u32::try_from(payload.len())
-        .ok()
-        .filter(|&n| n as usize <= MAX_FRAME)
-        .ok_or_else(|| invalid(format!("a message of {} bytes", payload.len())))?;
     let mut frame = Vec::with_capacity(4 + payload.len());
-    frame.extend_from_slice(&n.to_le_bytes());
-    frame.extend_from_slice(payload);
+    push_frame(&mut frame, |f| f.extend_from_slice(payload))?;
     out.write_all(&frame)?;
     out.flush()
 }
@@ -432,15 +596,28 @@ pub fn answer(slave: &mut dyn Slave, request: Request) -> Reply {
     }
 }
 
-/// Answers requests from `input` on `output` until `input` ends.
+/// Answers requests from `input` on `output` until `input` ends. A continuation after a
+/// request that failed or was skipped is skipped; each answer is written as soon as it is
+/// known, so that a later call that crashes or hangs is the one the master blames.
 pub fn serve(
     slave: &mut dyn Slave,
     input: &mut impl Read,
     output: &mut impl Write,
 ) -> io::Result<()> {
+    let mut failed = false;
+    let mut frame = Vec::new();
     while let Some(payload) = read_frame(input)? {
-        let reply = answer(slave, Request::decode(&payload)?);
-        write_frame(output, &reply.encode())?;
+        let (continues, request) = Request::decode_flagged(&payload)?;
+        let reply = if continues && failed {
+            Reply::Skipped
+        } else {
+            answer(slave, request)
+        };
+        failed = matches!(reply, Reply::Failed { .. } | Reply::Skipped);
+        frame.clear();
+        push_frame(&mut frame, |out| reply.encode_into(out))?;
+        output.write_all(&frame)?;
+        output.flush()?;
     }
     Ok(())
 }
@@ -545,21 +722,180 @@ pub enum IsolationError {
     Start { instance: String, message: String },
 }
 
-/// What the reader thread passes on: a payload, the end of the child's output, or why
-/// reading failed.
-type Incoming = io::Result<Option<Vec<u8>>>;
+/// A reply the master still waits for, in the order the requests went.
+#[derive(Clone, Copy, Debug)]
+enum Expect {
+    /// An answer of `Done`, or the failure of `call` (a set held back, or a call alone).
+    Ack(&'static str),
+    /// The answer to the step [`RemoteSlave::start_step`] sent.
+    Step,
+    /// An output read sent with a step, into `fetched[index]` of that `generation`.
+    Fetch { generation: u64, index: usize },
+    /// An answer its caller reads itself (or, abandoned after an earlier failure, drops).
+    Call(&'static str),
+}
+
+/// The outputs read right after a step, before the algorithm asks for them: the reads
+/// that followed the previous step, in the same order.
+#[derive(Debug)]
+struct Fetched {
+    carrier: Carrier,
+    vrs: Vec<u32>,
+    /// The read's request number.
+    seq: u64,
+    reals: Vec<f64>,
+    integers: Vec<i32>,
+    booleans: Vec<bool>,
+    /// Set when its answer arrived.
+    result: Option<Result<(), SlaveError>>,
+}
+
+/// A step sent ahead of its [`Slave::do_step`].
+#[derive(Debug)]
+struct Started {
+    time: f64,
+    step: f64,
+    seq: u64,
+    result: Option<Result<StepOutcome, SlaveError>>,
+}
+
+/// Where a read's values go.
+enum Out<'a> {
+    Real(&'a mut [f64]),
+    Integer(&'a mut [i32]),
+    Boolean(&'a mut [bool]),
+}
+
+impl Out<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Out::Real(v) => v.len(),
+            Out::Integer(v) => v.len(),
+            Out::Boolean(v) => v.len(),
+        }
+    }
+}
+
+fn get_call(carrier: Carrier) -> &'static str {
+    match carrier {
+        Carrier::Real => "fmi2GetReal",
+        Carrier::Integer => "fmi2GetInteger",
+        Carrier::Boolean => "fmi2GetBoolean",
+    }
+}
+
+/// Copies a reply's values into `out`, which must be as long as the reply.
+fn fill(payload: &[u8], out: Out<'_>) -> io::Result<()> {
+    let mut d = Decoder(payload);
+    let tag = d.u8()?;
+    match (tag, out) {
+        (REALS, Out::Real(out)) => {
+            if d.count(8)? != out.len() {
+                return Err(invalid("a wrong number of values"));
+            }
+            for v in out.iter_mut() {
+                *v = d.f64()?;
+            }
+        }
+        (INTEGERS, Out::Integer(out)) => {
+            if d.count(4)? != out.len() {
+                return Err(invalid("a wrong number of values"));
+            }
+            for v in out.iter_mut() {
+                *v = i32::from_le_bytes(d.u32()?.to_le_bytes());
+            }
+        }
+        (BOOLEANS, Out::Boolean(out)) => {
+            if d.count(1)? != out.len() {
+                return Err(invalid("a wrong number of values"));
+            }
+            for v in out.iter_mut() {
+                *v = boolean(d.u8()?)?;
+            }
+        }
+        _ => return Err(invalid("an answer of another kind")),
+    }
+    d.end(())
+}
+
+#[repr(C)]
+struct PollFd {
+    fd: c_int,
+    events: i16,
+    revents: i16,
+}
+
+const POLLIN: i16 = 1;
+
+extern "C" {
+    // POSIX, from the C library std links anyway.
+    fn poll(fds: *mut PollFd, nfds: c_ulong, timeout: c_int) -> c_int;
+}
+
+/// Whether `fd` has input (or its end) within `timeout`; `false` also when a signal cut
+/// the wait short.
+fn readable(fd: c_int, timeout: Duration) -> io::Result<bool> {
+    let mut entry = PollFd {
+        fd,
+        events: POLLIN,
+        revents: 0,
+    };
+    // Rounded up, so that a wait for less than a millisecond still waits.
+    let ms = c_int::try_from(timeout.as_micros().div_ceil(1000)).unwrap_or(c_int::MAX);
+    // SAFETY: one valid entry, for a descriptor this process owns.
+    let n = unsafe { poll(&mut entry, 1, ms) };
+    if n < 0 {
+        let e = io::Error::last_os_error();
+        return if e.kind() == io::ErrorKind::Interrupted {
+            Ok(false)
+        } else {
+            Err(e)
+        };
+    }
+    Ok(n > 0)
+}
 
 /// A slave in a child process.
 ///
-/// Every call waits at most the call timeout for its answer. When the child dies or does not
+/// Every answer is awaited at most the call timeout. When the child dies or does not
 /// answer in time, the call fails saying so, the child is killed, and every later call fails
 /// at once: the FMU's state is lost with its process. Dropping closes the child's stdin, on
 /// which it frees its instance and exits (it is killed if it does not within the timeout).
+///
+/// Calls go out in batches (see the module's documentation): sets held back while
+/// [`Slave::hold_sets`] is on, a step with the reads that followed the previous one. The
+/// reads are served from the step's answer as long as the algorithm asks for the same
+/// ones in the same order, before any other call on this slave; the FMU answered them
+/// right after the step, where nothing but its own calls could change them.
 pub struct RemoteSlave {
     name: String,
     child: Child,
     stdin: Option<ChildStdin>,
-    replies: Receiver<Incoming>,
+    stdout: Option<ChildStdout>,
+    /// Bytes from the child: `input[start..end]` not yet consumed.
+    input: Vec<u8>,
+    start: usize,
+    end: usize,
+    /// Requests not yet sent, as frames, and how many.
+    out: Vec<u8>,
+    unsent: usize,
+    /// The answers outstanding, oldest first; `settled` answers have been consumed and
+    /// `queued` requests made, so the front of `expect` is request `settled`.
+    expect: VecDeque<Expect>,
+    settled: u64,
+    queued: u64,
+    hold: bool,
+    /// The last set held back whose answer has not been checked.
+    last_held: Option<u64>,
+    started: Option<Started>,
+    fetched: Vec<Fetched>,
+    /// Bumped whenever the outstanding reads of `fetched` no longer belong to it.
+    generation: u64,
+    /// Since the last step, the reads of `fetched` have been asked for in order (`serving`)
+    /// up to `position`; `observing` ends with the first call that is not a read.
+    observing: bool,
+    serving: bool,
+    position: usize,
     timeout: Duration,
     /// Why the child can no longer be called, once that is so.
     gone: Option<String>,
@@ -644,39 +980,27 @@ impl RemoteSlave {
         })?;
         let stdin = child.stdin.take();
         let stdout = child.stdout.take();
-        let (sender, replies) = mpsc::channel::<Incoming>();
-        if let Some(stdout) = stdout {
-            // Reading a pipe blocks; the thread turns it into a channel that can be waited
-            // on with a timeout. It ends when the child's stdout closes, at the latest
-            // when the child is gone.
-            let read = move || {
-                let mut input = BufReader::new(stdout);
-                loop {
-                    let incoming = read_frame(&mut input);
-                    let last = !matches!(incoming, Ok(Some(_)));
-                    if sender.send(incoming).is_err() || last {
-                        break;
-                    }
-                }
-            };
-            if let Err(source) = std::thread::Builder::new()
-                .name(format!("slave {name}"))
-                .spawn(read)
-            {
-                let _ = child.kill();
-                let _ = child.wait();
-                return Err(IsolationError::Spawn {
-                    instance: name.to_owned(),
-                    host: host.display().to_string(),
-                    source,
-                });
-            }
-        }
         let mut slave = RemoteSlave {
             name: name.to_owned(),
             child,
             stdin,
-            replies,
+            stdout,
+            input: vec![0; 1 << 16],
+            start: 0,
+            end: 0,
+            out: Vec::with_capacity(1 << 12),
+            unsent: 0,
+            expect: VecDeque::new(),
+            settled: 0,
+            queued: 0,
+            hold: false,
+            last_held: None,
+            started: None,
+            fetched: Vec::new(),
+            generation: 0,
+            observing: false,
+            serving: false,
+            position: 0,
             timeout,
             gone: None,
         };
@@ -685,7 +1009,7 @@ impl RemoteSlave {
             message,
         };
         match slave.receive("fmi2Instantiate") {
-            Ok(payload) => match payload.strip_prefix(MAGIC).map(Reply::decode) {
+            Ok(range) => match slave.input[range].strip_prefix(MAGIC).map(Reply::decode) {
                 Some(Ok(Reply::Done)) => Ok(slave),
                 Some(Ok(Reply::Failed { message, .. })) => Err(start(message)),
                 _ => {
@@ -751,17 +1075,89 @@ impl RemoteSlave {
         self.error(call, "nothing", why)
     }
 
-    /// The next payload within the timeout, or the error that ends this slave.
+    fn not_understood(&mut self, call: &'static str, e: &io::Error) -> SlaveError {
+        let why = self.abandon(&format!("its answer is not understood ({e})"));
+        self.error(call, "nothing", why)
+    }
+
+    /// A whole frame at the front of the input: its payload's range in `input`.
+    fn complete_frame(&mut self) -> io::Result<Option<Range<usize>>> {
+        let available = &self.input[self.start..self.end];
+        let Some(length) = available.get(..4) else {
+            return Ok(None);
+        };
+        let mut b = [0; 4];
+        b.copy_from_slice(length);
+        let n = u32::from_le_bytes(b) as usize;
+        if n > MAX_FRAME {
+            return Err(invalid(format!("a frame of {n} bytes")));
+        }
+        if available.len() < 4 + n {
+            // Room for the whole frame, once what was consumed is dropped.
+            if 4 + n > self.input.len() {
+                self.input.resize(4 + n, 0);
+            }
+            return Ok(None);
+        }
+        let begin = self.start + 4;
+        self.start = begin + n;
+        Ok(Some(begin..begin + n))
+    }
+
+    /// Reads what the child wrote (once [`readable`] said there is something).
+    fn read_more(&mut self) -> io::Result<usize> {
+        if self.start == self.end {
+            self.start = 0;
+            self.end = 0;
+        } else if self.end == self.input.len() {
+            self.input.copy_within(self.start..self.end, 0);
+            self.end -= self.start;
+            self.start = 0;
+        }
+        match self.stdout.as_mut() {
+            Some(stdout) => {
+                let n = stdout.read(&mut self.input[self.end..])?;
+                self.end += n;
+                Ok(n)
+            }
+            None => Ok(0),
+        }
+    }
+
+    /// The next answer's payload (its range in `input`), awaited at most the timeout, or
+    /// the error that ends this slave, named as `call`.
     ///
     /// Waits in slices, so that a SIGINT while an FMU takes long (or hangs) ends the wait
     /// rather than leaving the user to wait out the timeout.
-    fn receive(&mut self, call: &'static str) -> Result<Vec<u8>, SlaveError> {
+    fn receive(&mut self, call: &'static str) -> Result<Range<usize>, SlaveError> {
         const SLICE: Duration = Duration::from_millis(100);
         let deadline = Instant::now() + self.timeout;
-        let incoming = loop {
+        let fd = match self.stdout.as_ref() {
+            Some(stdout) => stdout.as_raw_fd(),
+            None => return Err(self.lost(call)),
+        };
+        loop {
+            match self.complete_frame() {
+                Ok(Some(range)) => return Ok(range),
+                Ok(None) => {}
+                Err(e) => return Err(self.not_understood(call, &e)),
+            }
             let left = deadline.saturating_duration_since(Instant::now());
-            match self.replies.recv_timeout(left.min(SLICE)) {
-                Err(RecvTimeoutError::Timeout) if !left.is_zero() => {
+            if left.is_zero() {
+                let why = self.abandon(&format!(
+                    "no answer within {} s (the FMU hangs, or needs a longer --call-timeout)",
+                    self.timeout.as_secs_f64()
+                ));
+                return Err(self.error(call, "nothing", why));
+            }
+            match readable(fd, left.min(SLICE)) {
+                Ok(true) => match self.read_more() {
+                    Ok(0) => return Err(self.lost(call)),
+                    Ok(_) => {}
+                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                    Err(_) => return Err(self.lost(call)),
+                },
+                Ok(false) => {
                     if let Some(signum) = interrupt::received() {
                         let why = self.abandon(&format!(
                             "interrupted by {} while waiting for the answer",
@@ -770,76 +1166,288 @@ impl RemoteSlave {
                         return Err(self.error(call, "nothing", why));
                     }
                 }
-                other => break other,
-            }
-        };
-        match incoming {
-            Ok(Ok(Some(payload))) => Ok(payload),
-            Ok(Err(e)) if e.kind() == io::ErrorKind::InvalidData => {
-                let why = self.abandon(&format!("its answer is not understood ({e})"));
-                Err(self.error(call, "nothing", why))
-            }
-            Ok(_) | Err(RecvTimeoutError::Disconnected) => Err(self.lost(call)),
-            Err(RecvTimeoutError::Timeout) => {
-                let why = self.abandon(&format!(
-                    "no answer within {} s (the FMU hangs, or needs a longer --call-timeout)",
-                    self.timeout.as_secs_f64()
-                ));
-                Err(self.error(call, "nothing", why))
+                Err(_) => return Err(self.lost(call)),
             }
         }
     }
 
-    /// Sends `request` and returns the child's successful reply.
-    fn call(&mut self, call: &'static str, request: &Request) -> Result<Reply, SlaveError> {
-        if let Some(why) = &self.gone {
-            return Err(self.error(call, "not called", why.clone()));
-        }
-        let sent = match self.stdin.as_mut() {
-            Some(stdin) => write_frame(stdin, &request.encode()),
-            None => Err(io::ErrorKind::BrokenPipe.into()),
-        };
-        if sent.is_err() {
-            return Err(self.lost(call));
-        }
-        let payload = self.receive(call)?;
-        match Reply::decode(&payload) {
-            Ok(Reply::Failed { status, message }) => Err(self.error(call, &status, message)),
-            Ok(reply) => Ok(reply),
-            Err(e) => {
-                let why = self.abandon(&format!("its answer is not understood ({e})"));
-                Err(self.error(call, "nothing", why))
-            }
+    /// Fails at once when the child is gone.
+    fn usable(&self, call: &'static str) -> Result<(), SlaveError> {
+        match &self.gone {
+            Some(why) => Err(self.error(call, "not called", why.clone())),
+            None => Ok(()),
         }
     }
 
-    fn unexpected(&mut self, call: &'static str, reply: &Reply) -> SlaveError {
-        let why = self.abandon(&format!("it answered {reply:?}"));
-        self.error(call, "a wrong answer", why)
+    /// Adds a request to the next batch; returns its number.
+    fn queue(&mut self, request: Req<'_>, expect: Expect) -> io::Result<u64> {
+        let continues = self.unsent > 0;
+        push_frame(&mut self.out, |out| request.encode(out, continues))?;
+        self.unsent += 1;
+        self.expect.push_back(expect);
+        self.queued += 1;
+        Ok(self.queued - 1)
     }
 
-    fn done(&mut self, call: &'static str, request: &Request) -> Result<(), SlaveError> {
-        match self.call(call, request)? {
-            Reply::Done => Ok(()),
-            other => Err(self.unexpected(call, &other)),
-        }
-    }
-
-    fn check_lengths(
-        &self,
+    /// [`RemoteSlave::queue`] for a call that fails at once when its request is refused.
+    fn queue_call(
+        &mut self,
         call: &'static str,
-        vrs: usize,
-        values: usize,
-    ) -> Result<(), SlaveError> {
-        if vrs == values {
-            Ok(())
-        } else {
-            Err(self.error(
-                call,
-                "a length mismatch",
-                format!("{vrs} value references but {values} values"),
-            ))
+        request: Req<'_>,
+        expect: Expect,
+    ) -> Result<u64, SlaveError> {
+        self.queue(request, expect)
+            .map_err(|e| self.error(call, "not called", e.to_string()))
+    }
+
+    /// Sends the batch in one write. A child that cannot take it is gone: the answers
+    /// awaited say how.
+    fn send(&mut self) {
+        if self.unsent == 0 {
+            return;
         }
+        self.unsent = 0;
+        let sent = match self.stdin.as_mut() {
+            Some(stdin) => stdin.write_all(&self.out),
+            None => Ok(()),
+        };
+        self.out.clear();
+        if sent.is_err() {
+            drop(self.stdin.take());
+        }
+    }
+
+    /// The answers up to request `n`, taken in order: fetched reads stored, the step's
+    /// outcome kept for [`Slave::do_step`]; the first failed call's error returned.
+    fn settle(&mut self, n: u64) -> Result<(), SlaveError> {
+        while self.settled <= n {
+            let Some(&expect) = self.expect.front() else {
+                break;
+            };
+            let call = match expect {
+                Expect::Ack(call) | Expect::Call(call) => call,
+                Expect::Step => "fmi2DoStep",
+                Expect::Fetch { index, .. } => self
+                    .fetched
+                    .get(index)
+                    .map_or("fmi2GetReal", |f| get_call(f.carrier)),
+            };
+            self.usable(call)?;
+            let range = self.receive(call)?;
+            self.expect.pop_front();
+            self.settled += 1;
+            let payload = &self.input[range];
+            let tag = payload.first().copied();
+            let failed = |payload: &[u8]| match Reply::decode(payload) {
+                Ok(Reply::Failed { status, message }) => Ok((status, message)),
+                Ok(other) => Err(invalid(format!("it answered {other:?}"))),
+                Err(e) => Err(e),
+            };
+            match expect {
+                Expect::Ack(_) => match tag {
+                    Some(DONE | SKIPPED) if payload.len() == 1 => {}
+                    _ => {
+                        return match failed(payload) {
+                            Ok((status, message)) => Err(self.error(call, &status, message)),
+                            Err(e) => Err(self.not_understood(call, &e)),
+                        }
+                    }
+                },
+                Expect::Call(_) => {}
+                Expect::Step => {
+                    let outcome = match Reply::decode(payload) {
+                        Ok(Reply::Done) => Ok(StepOutcome::Complete),
+                        Ok(Reply::Terminated { time }) => Ok(StepOutcome::Terminated { time }),
+                        Ok(Reply::Failed { status, message }) => {
+                            Err(self.error(call, &status, message))
+                        }
+                        Ok(Reply::Skipped) => {
+                            Err(self.error(call, "not called", "an earlier call failed".into()))
+                        }
+                        Ok(other) => {
+                            let why = self.abandon(&format!("it answered {other:?}"));
+                            Err(self.error(call, "a wrong answer", why))
+                        }
+                        Err(e) => Err(self.not_understood(call, &e)),
+                    };
+                    if let Some(started) = self.started.as_mut() {
+                        started.result = Some(outcome);
+                    }
+                }
+                Expect::Fetch { generation, index } => {
+                    if generation != self.generation || index >= self.fetched.len() {
+                        continue;
+                    }
+                    let f = &mut self.fetched[index];
+                    let out = match f.carrier {
+                        Carrier::Real => Out::Real(&mut f.reals),
+                        Carrier::Integer => Out::Integer(&mut f.integers),
+                        Carrier::Boolean => Out::Boolean(&mut f.booleans),
+                    };
+                    let result = match (tag, fill(payload, out)) {
+                        (_, Ok(())) => Ok(()),
+                        (Some(SKIPPED), _) => {
+                            Err(self.error(call, "not called", "an earlier call failed".into()))
+                        }
+                        (_, Err(e)) => match failed(payload) {
+                            Ok((status, message)) => Err(self.error(call, &status, message)),
+                            Err(_) => Err(self.not_understood(call, &e)),
+                        },
+                    };
+                    self.fetched[index].result = Some(result);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Sends `request` with whatever is held back and returns once it is answered.
+    fn call_done(&mut self, call: &'static str, request: Req<'_>) -> Result<(), SlaveError> {
+        self.usable(call)?;
+        self.stop_observing();
+        let n = self.queue_call(call, request, Expect::Ack(call))?;
+        self.send();
+        self.settle(n)
+    }
+
+    /// A set: held back, or sent and answered.
+    fn set(&mut self, call: &'static str, request: Req<'_>) -> Result<(), SlaveError> {
+        self.usable(call)?;
+        self.stop_observing();
+        let n = self.queue_call(call, request, Expect::Ack(call))?;
+        if self.hold {
+            self.last_held = Some(n);
+            return Ok(());
+        }
+        self.send();
+        self.settle(n)
+    }
+
+    /// A call other than a read ends the reads served from the step's answer: what was
+    /// read so far is what the next step fetches.
+    fn stop_observing(&mut self) {
+        if self.observing {
+            self.observing = false;
+            if self.serving {
+                self.fetched.truncate(self.position);
+                self.generation += 1;
+            }
+        }
+    }
+
+    fn get(
+        &mut self,
+        call: &'static str,
+        carrier: Carrier,
+        vrs: &[u32],
+        out: Out<'_>,
+    ) -> Result<(), SlaveError> {
+        self.usable(call)?;
+        check_lengths(self, call, vrs.len(), out.len())?;
+        if self.observing {
+            let index = self.position;
+            let fetched = self
+                .fetched
+                .get(index)
+                .filter(|f| self.serving && f.carrier == carrier && f.vrs == vrs)
+                .map(|f| f.seq);
+            if let Some(n) = fetched {
+                self.position += 1;
+                self.settle(n)?;
+                let f = &mut self.fetched[index];
+                return match (f.result.take(), out) {
+                    (Some(Ok(())), Out::Real(out)) => {
+                        out.copy_from_slice(&f.reals);
+                        Ok(())
+                    }
+                    (Some(Ok(())), Out::Integer(out)) => {
+                        out.copy_from_slice(&f.integers);
+                        Ok(())
+                    }
+                    (Some(Ok(())), Out::Boolean(out)) => {
+                        out.copy_from_slice(&f.booleans);
+                        Ok(())
+                    }
+                    (Some(Err(e)), _) => Err(e),
+                    (None, _) => Err(self.error(call, "nothing", "no answer was read".into())),
+                };
+            }
+            if self.serving {
+                self.serving = false;
+                self.fetched.truncate(index);
+                self.generation += 1;
+            }
+            // Learnt for the next step.
+            self.fetched.push(Fetched {
+                carrier,
+                vrs: vrs.to_vec(),
+                seq: 0,
+                reals: vec![
+                    0.0;
+                    if carrier == Carrier::Real {
+                        vrs.len()
+                    } else {
+                        0
+                    }
+                ],
+                integers: vec![
+                    0;
+                    if carrier == Carrier::Integer {
+                        vrs.len()
+                    } else {
+                        0
+                    }
+                ],
+                booleans: vec![
+                    false;
+                    if carrier == Carrier::Boolean {
+                        vrs.len()
+                    } else {
+                        0
+                    }
+                ],
+                result: None,
+            });
+            self.position += 1;
+        }
+        let n = self.queue_call(call, Req::get(carrier, vrs), Expect::Call(call))?;
+        self.send();
+        if n > 0 {
+            self.settle(n - 1)?;
+        }
+        self.usable(call)?;
+        let range = self.receive(call)?;
+        self.expect.pop_front();
+        self.settled += 1;
+        let payload = &self.input[range];
+        match fill(payload, out) {
+            Ok(()) => Ok(()),
+            Err(e) => match Reply::decode(payload) {
+                Ok(Reply::Failed { status, message }) => Err(self.error(call, &status, message)),
+                Ok(other) => {
+                    let why = self.abandon(&format!("it answered {other:?}"));
+                    Err(self.error(call, "a wrong answer", why))
+                }
+                Err(_) => Err(self.not_understood(call, &e)),
+            },
+        }
+    }
+}
+
+fn check_lengths(
+    slave: &RemoteSlave,
+    call: &'static str,
+    vrs: usize,
+    values: usize,
+) -> Result<(), SlaveError> {
+    if vrs == values {
+        Ok(())
+    } else {
+        Err(slave.error(
+            call,
+            "a length mismatch",
+            format!("{vrs} value references but {values} values"),
+        ))
     }
 }
 
@@ -854,9 +1462,9 @@ impl Slave for RemoteSlave {
         start: f64,
         stop: Option<f64>,
     ) -> Result<(), SlaveError> {
-        self.done(
+        self.call_done(
             "fmi2SetupExperiment",
-            &Request::SetupExperiment {
+            Req::SetupExperiment {
                 tolerance,
                 start,
                 stop,
@@ -865,96 +1473,123 @@ impl Slave for RemoteSlave {
     }
 
     fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.done(
-            "fmi2EnterInitializationMode",
-            &Request::EnterInitializationMode,
-        )
+        self.call_done("fmi2EnterInitializationMode", Req::EnterInitializationMode)
     }
 
     fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.done(
-            "fmi2ExitInitializationMode",
-            &Request::ExitInitializationMode,
-        )
+        self.call_done("fmi2ExitInitializationMode", Req::ExitInitializationMode)
     }
 
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetReal";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        let request = Request::SetReal {
-            vrs: vrs.to_vec(),
-            values: values.to_vec(),
-        };
-        self.done(CALL, &request)
+        check_lengths(self, CALL, vrs.len(), values.len())?;
+        self.set(CALL, Req::SetReal(vrs, values))
     }
 
     fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2GetReal";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        match self.call(CALL, &Request::GetReal { vrs: vrs.to_vec() })? {
-            Reply::Reals(got) if got.len() == values.len() => {
-                values.copy_from_slice(&got);
-                Ok(())
-            }
-            other => Err(self.unexpected(CALL, &other)),
-        }
+        self.get("fmi2GetReal", Carrier::Real, vrs, Out::Real(values))
     }
 
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetInteger";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        let request = Request::SetInteger {
-            vrs: vrs.to_vec(),
-            values: values.to_vec(),
-        };
-        self.done(CALL, &request)
+        check_lengths(self, CALL, vrs.len(), values.len())?;
+        self.set(CALL, Req::SetInteger(vrs, values))
     }
 
     fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2GetInteger";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        match self.call(CALL, &Request::GetInteger { vrs: vrs.to_vec() })? {
-            Reply::Integers(got) if got.len() == values.len() => {
-                values.copy_from_slice(&got);
-                Ok(())
-            }
-            other => Err(self.unexpected(CALL, &other)),
-        }
+        self.get(
+            "fmi2GetInteger",
+            Carrier::Integer,
+            vrs,
+            Out::Integer(values),
+        )
     }
 
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetBoolean";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        let request = Request::SetBoolean {
-            vrs: vrs.to_vec(),
-            values: values.to_vec(),
-        };
-        self.done(CALL, &request)
+        check_lengths(self, CALL, vrs.len(), values.len())?;
+        self.set(CALL, Req::SetBoolean(vrs, values))
     }
 
     fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2GetBoolean";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        match self.call(CALL, &Request::GetBoolean { vrs: vrs.to_vec() })? {
-            Reply::Booleans(got) if got.len() == values.len() => {
-                values.copy_from_slice(&got);
-                Ok(())
+        self.get(
+            "fmi2GetBoolean",
+            Carrier::Boolean,
+            vrs,
+            Out::Boolean(values),
+        )
+    }
+
+    fn hold_sets(&mut self, hold: bool) {
+        self.hold = hold;
+    }
+
+    fn flush(&mut self) -> Result<(), SlaveError> {
+        match self.last_held.take() {
+            Some(n) => {
+                self.send();
+                self.settle(n)
             }
-            other => Err(self.unexpected(CALL, &other)),
+            None => Ok(()),
         }
+    }
+
+    fn start_step(&mut self, time: f64, step: f64) {
+        if self.gone.is_some() {
+            return;
+        }
+        self.stop_observing();
+        let Ok(n) = self.queue(Req::DoStep { time, step }, Expect::Step) else {
+            return;
+        };
+        self.started = Some(Started {
+            time,
+            step,
+            seq: n,
+            result: None,
+        });
+        self.generation += 1;
+        let generation = self.generation;
+        let mut fetched = std::mem::take(&mut self.fetched);
+        for (index, f) in fetched.iter_mut().enumerate() {
+            f.result = None;
+            // A read the size of one already made always fits a frame.
+            f.seq = self
+                .queue(
+                    Req::get(f.carrier, &f.vrs),
+                    Expect::Fetch { generation, index },
+                )
+                .unwrap_or(u64::MAX);
+        }
+        self.fetched = fetched;
+        self.observing = true;
+        self.serving = true;
+        self.position = 0;
+        self.send();
     }
 
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, SlaveError> {
         const CALL: &str = "fmi2DoStep";
-        match self.call(CALL, &Request::DoStep { time, step })? {
-            Reply::Done => Ok(StepOutcome::Complete),
-            Reply::Terminated { time } => Ok(StepOutcome::Terminated { time }),
-            other => Err(self.unexpected(CALL, &other)),
+        self.usable(CALL)?;
+        let same =
+            |s: &Started| s.time.to_bits() == time.to_bits() && s.step.to_bits() == step.to_bits();
+        if !self.started.as_ref().is_some_and(same) {
+            self.start_step(time, step);
+        }
+        let Some(n) = self.started.as_ref().map(|s| s.seq) else {
+            return Err(self.error(CALL, "not called", "the request was refused".into()));
+        };
+        let settled = self.settle(n);
+        let started = self.started.take();
+        settled?;
+        match started.and_then(|s| s.result) {
+            Some(outcome) => outcome,
+            None => Err(self.error(CALL, "nothing", "no answer was read".into())),
         }
     }
 
     fn terminate(&mut self) -> Result<(), SlaveError> {
-        self.done("fmi2Terminate", &Request::Terminate)
+        self.call_done("fmi2Terminate", Req::Terminate)
     }
 }
 

@@ -65,4 +65,22 @@ pub trait Slave {
     /// [`StepOutcome::Terminated`]).
     fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError>;
     fn terminate(&mut self) -> Result<(), SlaveError>;
+
+    // Batching, for a slave in another process, where a round trip costs far more than
+    // the call. In-process these do nothing and every call takes effect when made.
+
+    /// Lets the slave hold back its `set_*` calls (they return `Ok`) and send them with its
+    /// next other call, whose result is then the first failure among them and it. A caller
+    /// that turns this on calls [`Slave::flush`] wherever an error must surface where the
+    /// set was made: before a call on another slave that could fail, and before a row is
+    /// recorded.
+    fn hold_sets(&mut self, _hold: bool) {}
+    /// The outcome of the calls held back: the first that failed, named as itself.
+    fn flush(&mut self) -> Result<(), SlaveError> {
+        Ok(())
+    }
+    /// Sends `fmi2DoStep(current_time, step_size)` ahead, so that the slaves step at once
+    /// while the caller records; the next call must be [`Slave::do_step`] with the same
+    /// arguments (or [`Slave::flush`] before it), which returns the step's outcome.
+    fn start_step(&mut self, _current_time: f64, _step_size: f64) {}
 }
