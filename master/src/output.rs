@@ -21,6 +21,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use crate::algorithm::{Observer, Values};
+use crate::float_text;
 use crate::human::Human;
 use crate::interrupt;
 use crate::results::{Columns, ResultsError};
@@ -445,12 +446,18 @@ impl Observer for CsvWriter {
     fn record(&mut self, time: f64, values: &Values) -> io::Result<()> {
         let mut p = lock(&self.shared);
         let out = &mut p.buffer;
-        write!(out, "{time:?}")?;
+        // float_text writes `{:?}`'s text, the shortest that reads back as the same f64.
+        float_text::push(out, time);
         for slot in &self.columns.slots {
+            out.push(b',');
             match slot.carrier {
-                Carrier::Real => write!(out, ",{:?}", values.real[slot.index])?,
-                Carrier::Integer => write!(out, ",{}", values.integer[slot.index])?,
-                Carrier::Boolean => write!(out, ",{}", u8::from(values.boolean[slot.index]))?,
+                Carrier::Real => float_text::push(out, values.real[slot.index]),
+                Carrier::Integer => write!(out, "{}", values.integer[slot.index])?,
+                Carrier::Boolean => out.push(if values.boolean[slot.index] {
+                    b'1'
+                } else {
+                    b'0'
+                }),
             }
         }
         out.push(b'\n');
