@@ -121,11 +121,92 @@ fn unpack(archive_path: &Path, into: &Path) -> Result<(), ImportError> {
         path: archive_path.to_owned(),
         source,
     })?;
-    let mut zip =
-        zip::ZipArchive::new(io::BufReader::new(file)).map_err(|source| ImportError::NotAZip {
-            path: archive_path.to_owned(),
-            source,
-        })?;
+    unpack_from(io::BufReader::new(file), archive_path, into)
+}
+
+/// Unpacks the FMU stored uncompressed at bytes `start .. start + len` of `file` (an SSP
+/// holding it) into `into`, as [`FmuArchive::open`] unpacks a `.fmu`, without a copy of the
+/// `.fmu`: the entries are read where they lie. `shown` names the FMU in messages. Each
+/// entry's own checksum is verified as it is read; the outer entry's, over the whole
+/// `.fmu`, is not (nothing reads the whole of it).
+pub(crate) fn unpack_stored(
+    file: &fs::File,
+    start: u64,
+    len: u64,
+    shown: &Path,
+    into: &Path,
+) -> Result<(), ImportError> {
+    let window = Window {
+        file,
+        start,
+        len,
+        at: 0,
+    };
+    unpack_from(io::BufReader::new(window), shown, into)
+}
+
+/// Bytes `start .. start + len` of a file, read with `pread`, so each window keeps its own
+/// position whatever else reads the file.
+struct Window<'f> {
+    file: &'f fs::File,
+    start: u64,
+    len: u64,
+    at: u64,
+}
+
+impl io::Read for Window<'_> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        use std::os::unix::fs::FileExt;
+        let left = self.len.saturating_sub(self.at);
+        let want = buf.len().min(usize::try_from(left).unwrap_or(usize::MAX));
+        if want == 0 {
+            return Ok(0);
+        }
+        let read = self.file.read_at(&mut buf[..want], self.start + self.at)?;
+        self.at += read as u64;
+        Ok(read)
+    }
+}
+
+impl io::Seek for Window<'_> {
+    fn seek(&mut self, to: io::SeekFrom) -> io::Result<u64> {
+        let target = match to {
+            io::SeekFrom::Start(n) => Some(n),
+            io::SeekFrom::End(d) => self.len.checked_add_signed(d),
+            io::SeekFrom::Current(d) => self.at.checked_add_signed(d),
+        };
+        match target {
+            Some(n) => {
+                self.at = n;
+                Ok(n)
+            }
+            None => Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                "seek before the start of the FMU",
+            )),
+        }
+    }
+}
+
+/// Whether an entry is one the master uses: the model description, the binaries (every
+/// platform's, so a missing one is reported with what there is) and the resources.
+/// Documentation, sources and icons stay in the archive.
+fn is_needed(name: &str) -> bool {
+    let name = name.strip_prefix("./").unwrap_or(name);
+    name == MODEL_DESCRIPTION || name.starts_with("binaries/") || name.starts_with("resources/")
+}
+
+/// Unpacks the FMU `reader` reads into `into`: every entry name is checked first (nothing
+/// is written for an archive with an unsafe one), then the needed entries are written.
+fn unpack_from<R: io::Read + io::Seek>(
+    reader: R,
+    archive_path: &Path,
+    into: &Path,
+) -> Result<(), ImportError> {
+    let mut zip = zip::ZipArchive::new(reader).map_err(|source| ImportError::NotAZip {
+        path: archive_path.to_owned(),
+        source,
+    })?;
     // Check every name before writing anything, so a rejected archive leaves no files.
     for index in 0..zip.len() {
         let entry = zip
@@ -155,6 +236,9 @@ fn unpack(archive_path: &Path, into: &Path) -> Result<(), ImportError> {
             source,
         })?;
         let name = entry.name().to_owned();
+        if !is_needed(&name) {
+            continue;
+        }
         let unpack_error = |source| ImportError::Unpack {
             path: archive_path.to_owned(),
             entry: name.clone(),

@@ -293,7 +293,9 @@ impl Ssp {
             what: format!("source `{source}` (only relative paths inside the SSP)"),
         })?;
         let path = self.root.join(relative);
-        if !path.is_file() {
+        // A directory: an FMU unpacked where it lay in the archive (see `extract`), or one a
+        // user unpacked.
+        if !path.is_file() && !path.is_dir() {
             return Err(SspError::Invalid {
                 file: self.label(SSD_FILE),
                 context: context.to_string(),
@@ -406,16 +408,26 @@ pub fn parse_ssv(text: &str, label: &str) -> Result<ParameterSet, SspError> {
     read::ssv_from_xml(text, label)
 }
 
+/// Extracts an SSP archive into a temporary directory. An FMU stored uncompressed (as SSPs
+/// hold them, ours included) is not copied out: it is unpacked from where it lies in the SSP
+/// into a directory of its name (`resources/A.fmu/`), which the importer opens as an
+/// unpacked FMU, with the same checks on its entries as a `.fmu` file gets.
 fn extract(path: &Path) -> Result<tempfile::TempDir, SspError> {
     let shown = path.display().to_string();
+    let zip_error = |source| SspError::Zip {
+        path: shown.clone(),
+        source,
+    };
+    let io_error = |what: &Path, source| SspError::Io {
+        path: format!("{shown}: {}", what.display()),
+        source,
+    };
     let file = std::fs::File::open(path).map_err(|source| SspError::Io {
         path: shown.clone(),
         source,
     })?;
-    let mut archive = zip::ZipArchive::new(file).map_err(|source| SspError::Zip {
-        path: shown.clone(),
-        source,
-    })?;
+    let mut archive =
+        zip::ZipArchive::new(std::io::BufReader::new(&file)).map_err(zip_error)?;
     let dir = tempfile::Builder::new()
         .prefix("cosim-ssp-")
         .tempdir()
@@ -423,13 +435,53 @@ fn extract(path: &Path) -> Result<tempfile::TempDir, SspError> {
             path: "a temporary directory".into(),
             source,
         })?;
-    // `extract` refuses entries whose names would land outside the directory.
-    archive
-        .extract(dir.path())
-        .map_err(|source| SspError::Zip {
-            path: shown,
-            source,
-        })?;
+    for index in 0..archive.len() {
+        let entry = archive.by_index_raw(index).map_err(zip_error)?;
+        // As zip's own `extract`: no name that would land outside the directory.
+        let Some(relative) = entry.enclosed_name() else {
+            return Err(zip_error(zip::result::ZipError::InvalidArchive(
+                format!("entry {:?} would be written outside the directory", entry.name()).into(),
+            )));
+        };
+        if entry.is_symlink() {
+            return Err(zip_error(zip::result::ZipError::InvalidArchive(
+                format!("entry {:?} is a symbolic link", entry.name()).into(),
+            )));
+        }
+        let target = dir.path().join(&relative);
+        if entry.is_dir() {
+            std::fs::create_dir_all(&target).map_err(|e| io_error(&relative, e))?;
+            continue;
+        }
+        if let Some(parent) = target.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| io_error(&relative, e))?;
+        }
+        let is_fmu = relative
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("fmu"));
+        let stored_fmu = is_fmu && entry.compression() == zip::CompressionMethod::Stored;
+        let (start, len) = (entry.data_start(), entry.compressed_size());
+        drop(entry);
+        if stored_fmu {
+            std::fs::create_dir(&target).map_err(|e| io_error(&relative, e))?;
+            let unpacked = crate::importer::archive::unpack_stored(
+                &file,
+                start,
+                len,
+                &Path::new(&shown).join(&relative),
+                &target,
+            );
+            if unpacked.is_ok() {
+                continue;
+            }
+            // Not an FMU that unpacks: copied out as it is, so that the component using it
+            // (if any does) reports the problem under its own name, as for a compressed one.
+            std::fs::remove_dir_all(&target).map_err(|e| io_error(&relative, e))?;
+        }
+        let mut entry = archive.by_index(index).map_err(zip_error)?;
+        let mut out = std::fs::File::create(&target).map_err(|e| io_error(&relative, e))?;
+        std::io::copy(&mut entry, &mut out).map_err(|e| io_error(&relative, e))?;
+    }
     Ok(dir)
 }
 
