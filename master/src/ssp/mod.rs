@@ -426,8 +426,7 @@ fn extract(path: &Path) -> Result<tempfile::TempDir, SspError> {
         path: shown.clone(),
         source,
     })?;
-    let mut archive =
-        zip::ZipArchive::new(std::io::BufReader::new(&file)).map_err(zip_error)?;
+    let mut archive = zip::ZipArchive::new(std::io::BufReader::new(&file)).map_err(zip_error)?;
     let dir = tempfile::Builder::new()
         .prefix("cosim-ssp-")
         .tempdir()
@@ -440,7 +439,11 @@ fn extract(path: &Path) -> Result<tempfile::TempDir, SspError> {
         // As zip's own `extract`: no name that would land outside the directory.
         let Some(relative) = entry.enclosed_name() else {
             return Err(zip_error(zip::result::ZipError::InvalidArchive(
-                format!("entry {:?} would be written outside the directory", entry.name()).into(),
+                format!(
+                    "entry {:?} would be written outside the directory",
+                    entry.name()
+                )
+                .into(),
             )));
         };
         if entry.is_symlink() {
