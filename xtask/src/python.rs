@@ -39,8 +39,39 @@ pub fn ensure_venv() -> TaskResult {
     std::fs::write(&stamp, wanted).map_err(|e| format!("cannot write {}: {e}", stamp.display()))
 }
 
+/// Installs the Python module (python/) into the environment the way its README says,
+/// `pip install ./python`, built by the maturin of the pinned requirements (no build
+/// isolation: nothing is fetched at build time) with cargo's `profile` (`dev` shares the
+/// master's build with the tests; `release` for the benchmark).
+pub fn install_module(profile: &str) -> TaskResult {
+    let bin = venv().join("bin");
+    // maturin's build backend runs the `maturin` command of the environment.
+    let path = match std::env::var_os("PATH") {
+        Some(p) => std::env::join_paths(std::iter::once(bin).chain(std::env::split_paths(&p)))
+            .map_err(|e| format!("cannot extend PATH: {e}"))?,
+        None => bin.into_os_string(),
+    };
+    let mut pip = Command::new(venv_python());
+    pip.current_dir(root())
+        .env("PATH", path)
+        .env("MATURIN_PEP517_ARGS", format!("--profile {profile}"))
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+            "--no-build-isolation",
+            "--no-deps",
+            "--force-reinstall",
+            "./python",
+        ]);
+    run(pip)
+}
+
 pub fn checks() -> TaskResult {
     ensure_venv()?;
+    install_module("dev")?;
     // The binaries the checks run, as just built and where cargo put them
     // (tests/python/binaries.py builds them itself when pytest runs by hand).
     let mut build = crate::cargo();

@@ -1,0 +1,553 @@
+"""The Python module `cosim` (python/) against the `cosim` command line it fronts.
+
+- `cosim.run` gives the values of `cosim run`'s CSV bit for bit (fig4..fig7 of ArmControl.ssp,
+  a single FMU), and `params`, `input`, `variables` and `output_interval` do what the flags
+  `--param`, `--input`, `--variables` and `--output-interval` do.
+- A simulation leaves the GIL: Python code keeps running beside two simulations running in
+  two threads, and their results are those of the same runs one after the other.
+- `cosim.sweep` gives `cosim sweep`'s CSV bit for bit, in-process and on a Dask LocalCluster
+  of 2 worker processes (loopback only), where each worker loads the system once, and where a
+  worker killed in the middle of the sweep still leaves the complete, equal result.
+- Failures raise `cosim.Error` with the command line's one-line message, in a child Python that
+  does not crash, and leave no temporary directory behind.
+
+The module is the one `cargo xtask test` installs into the project's venv (`pip install
+./python`, xtask/src/python.rs).
+"""
+
+from __future__ import annotations
+
+import csv
+import gc
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from binaries import cosim_binary
+from conftest import ROOT, fmu_path
+
+try:
+    import cosim
+except ImportError as e:  # pragma: no cover - a setup problem, said in one line
+    raise ImportError(
+        f"the Python module cosim is not installed ({e}): run `cargo xtask test`, or "
+        "`pip install ./python` in the venv") from e
+
+FIGURES = ("fig4", "fig5", "fig6", "fig7")
+
+
+@pytest.fixture(scope="module")
+def ssp() -> Path:
+    return fmu_path("ArmControl.ssp")
+
+
+def cli(*args, check=True, env=None):
+    done = subprocess.run([str(cosim_binary()), *map(str, args)], capture_output=True,
+                          text=True, env=env)
+    if check and done.returncode != 0:
+        raise AssertionError(f"cosim {' '.join(map(str, args))} failed: {done.stderr.strip()}")
+    return done
+
+
+def cli_error(*args) -> str:
+    """The one-line message of a command that must fail, without its `error: `."""
+    done = cli(*args, check=False)
+    assert done.returncode != 0, f"cosim {' '.join(map(str, args))} succeeded"
+    lines = done.stderr.strip().splitlines()
+    assert lines and lines[-1].startswith("error: "), done.stderr
+    return lines[-1][len("error: "):]
+
+
+def read_csv(path: Path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], rows[1:]
+
+
+def same_doubles(got, texts, what):
+    """`got` (float64) holds exactly the doubles the texts read back as (NaN as NaN)."""
+    want = np.array([float(t) if t != "" else np.nan for t in texts], dtype=np.float64)
+    got = np.asarray(got, dtype=np.float64)
+    assert got.shape == want.shape, what
+    nan = np.isnan(want)
+    assert np.array_equal(np.isnan(got), nan), f"{what}: NaN at other rows"
+    bad = np.flatnonzero(got[~nan].view(np.uint64) != want[~nan].view(np.uint64))
+    assert bad.size == 0, (f"{what}: {bad.size} values differ, the first at row "
+                           f"{np.flatnonzero(~nan)[bad[0]]}: {got[~nan][bad[0]]!r} against "
+                           f"{want[~nan][bad[0]]!r}")
+
+
+def assert_same_as_csv(array, path: Path):
+    """The structured array holds the CSV's columns, in order, and its values bit for bit."""
+    header, rows = read_csv(path)
+    assert list(array.dtype.names) == header
+    assert len(array) == len(rows) > 0
+    columns = list(zip(*rows))
+    for name, texts in zip(header, columns):
+        field = array[name]
+        if field.dtype.kind == "f":
+            same_doubles(field, texts, name)
+        elif field.dtype.kind == "i":
+            assert field.tolist() == [int(t) for t in texts], name
+        elif field.dtype.kind == "b":
+            assert set(texts) <= {"0", "1"}, name
+            assert field.tolist() == [t == "1" for t in texts], name
+        else:
+            raise AssertionError(f"{name}: unexpected dtype {field.dtype}")
+
+
+def cli_run(tmp_path: Path, system, *flags) -> Path:
+    out = tmp_path / f"cli-{len(list(tmp_path.iterdir()))}.csv"
+    cli("run", system, *flags, "--out", out)
+    return out
+
+
+# ---------------------------------------------------------------------------------- run
+
+
+@pytest.mark.parametrize("figure", FIGURES)
+def test_run_equals_the_command_line_on_every_parameter_set(ssp, tmp_path, figure):
+    result = cosim.run(ssp, parameter_set=figure)
+    assert result.dtype.names[0] == "time" and "controller.tau1" in result.dtype.names
+    assert result["time"][-1] == 10.0 and len(result) == 10001
+    assert_same_as_csv(result, cli_run(tmp_path, ssp, "--parameter-set", figure))
+
+
+def test_run_equals_the_command_line_with_jacobi_and_explicit_times(ssp, tmp_path):
+    result = cosim.run(str(ssp), stop=2.5, step=0.002, start=0.5, parameter_set="fig6",
+                       algorithm="jacobi")
+    assert result["time"][0] == 0.5 and result["time"][-1] == 2.5
+    assert_same_as_csv(result, cli_run(tmp_path, ssp, "--stop", "2.5", "--step", "0.002",
+                                       "--start", "0.5", "--parameter-set", "fig6",
+                                       "--algorithm", "jacobi"))
+    # Not the Gauss-Seidel run: the algorithm is passed on.
+    gauss = cosim.run(ssp, stop=2.5, step=0.002, start=0.5, parameter_set="fig6")
+    assert not np.array_equal(gauss["controller.tau1"], result["controller.tau1"])
+
+
+def test_run_equals_the_command_line_on_a_single_fmu(plant_fmu, tmp_path):
+    result = cosim.run(plant_fmu, stop=3.0)
+    assert result.dtype.names == ("time", "TwoLinkArm.q1", "TwoLinkArm.q2", "TwoLinkArm.dq1",
+                                  "TwoLinkArm.dq2", "TwoLinkArm.x", "TwoLinkArm.y")
+    assert_same_as_csv(result, cli_run(tmp_path, plant_fmu, "--stop", "3"))
+
+
+def test_integer_columns_keep_their_type(controller_fmu, tmp_path):
+    variables = ["variant", "tau1", "k1"]
+    result = cosim.run(controller_fmu, stop=0.5, variables=variables,
+                       params={"BacksteppingSMC.variant": 3})
+    assert result.dtype["BacksteppingSMC.variant"] == np.int32
+    assert set(result["BacksteppingSMC.variant"]) == {3}
+    assert_same_as_csv(result, cli_run(tmp_path, controller_fmu, "--stop", "0.5",
+                                       "--variables", ",".join(variables),
+                                       "--param", "BacksteppingSMC.variant=3"))
+
+
+REFERENCE = ROOT.parent / "shared" / "fmus" / "reference-fmus" / "2.0" / "Feedthrough.fmu"
+
+
+def test_every_column_type_and_an_input_array_of_every_type(tmp_path):
+    """The Reference FMU Feedthrough (beside the checkout) echoes an input of each type:
+    Integer and Enumeration columns come back as int32, Booleans as bool, as the CSV says."""
+    if not REFERENCE.exists():
+        message = f"{REFERENCE.name} of the Reference FMUs is not beside the checkout"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message + "; under CI=true it is required")
+        pytest.skip(message)
+    t = np.array([0.0, 0.5, 0.5, 1.2, 2.0])
+    array = np.array(list(zip(t, [0.25, 1.0, -2.5, 3.0, 0.0], [-3, 4, 4, 7, 0],
+                              [False, True, False, True, True], [1, 2, 2, 1, 2])),
+                     dtype=[("time", np.float64), ("Float64_continuous_input", np.float64),
+                            ("Int32_input", np.int32), ("Boolean_input", np.bool_),
+                            ("Enumeration_input", np.int64)])
+    path = tmp_path / "input.csv"
+    path.write_text("time,Float64_continuous_input,Int32_input,Boolean_input,Enumeration_input\n"
+                    "0.0,0.25,-3,0,1\n0.5,1.0,4,1,2\n0.5,-2.5,4,0,2\n1.2,3.0,7,1,1\n"
+                    "2.0,0.0,0,1,2\n")
+    result = cosim.run(REFERENCE, stop=2.0, step=0.1, input=array)
+    assert result.dtype["Feedthrough.Int32_output"] == np.int32
+    assert result.dtype["Feedthrough.Boolean_output"] == np.bool_
+    assert result.dtype["Feedthrough.Enumeration_output"] == np.int32
+    assert result["Feedthrough.Boolean_output"].any() and not result[
+        "Feedthrough.Boolean_output"].all()
+    assert_same_as_csv(result, cli_run(tmp_path, REFERENCE, "--stop", "2", "--step", "0.1",
+                                       "--input", path))
+
+
+def test_params_act_as_the_param_flag(ssp, tmp_path):
+    params = {"controller.k1": 20.0, "plant.m2": 2.75, "controller.variant": 2}
+    result = cosim.run(ssp, stop=2.0, parameter_set="fig5", params=params)
+    assert_same_as_csv(result, cli_run(tmp_path, ssp, "--stop", "2", "--parameter-set", "fig5",
+                                       "--param", "controller.k1=20.0",
+                                       "--param", "plant.m2=2.75",
+                                       "--param", "controller.variant=2"))
+    plain = cosim.run(ssp, stop=2.0, parameter_set="fig5")
+    assert not np.array_equal(plain["plant.q1"], result["plant.q1"])
+    # The value goes through as the double given: the shortest text that reads back as it.
+    odd = 0.1 + 0.2
+    assert np.array_equal(
+        cosim.run(ssp, stop=1.0, params={"plant.m2": odd})["plant.q1"],
+        cosim.run(ssp, stop=1.0, params={"plant.m2": np.float64(odd)})["plant.q1"])
+    assert_same_as_csv(cosim.run(ssp, stop=1.0, params={"plant.m2": odd}),
+                       cli_run(tmp_path, ssp, "--stop", "1", "--param",
+                               f"plant.m2={odd!r}"))
+
+
+def test_variables_act_as_the_variables_flag(ssp, tmp_path):
+    wanted = ["plant.q*", "controller.err1", "controller.k?"]
+    result = cosim.run(ssp, stop=1.0, variables=wanted)
+    assert result.dtype.names[:5] == ("time", "plant.q1", "plant.q2", "plant.q1_0", "plant.q2_0")
+    assert "controller.k1" in result.dtype.names and "controller.tau1" not in result.dtype.names
+    assert_same_as_csv(result, cli_run(tmp_path, ssp, "--stop", "1",
+                                       "--variables", ",".join(wanted)))
+    # The flag's comma-separated text too.
+    assert np.array_equal(result, cosim.run(ssp, stop=1.0, variables=",".join(wanted)))
+
+
+def test_output_interval_acts_as_the_flag(ssp, tmp_path):
+    result = cosim.run(ssp, stop=1.0, step=0.001, output_interval=0.05)
+    assert len(result) == 21 and result["time"][1] == 0.05
+    assert_same_as_csv(result, cli_run(tmp_path, ssp, "--stop", "1", "--step", "0.001",
+                                       "--output-interval", "0.05"))
+    # Its rows are those of the full run at the same times, bit for bit.
+    full = cosim.run(ssp, stop=1.0, step=0.001)
+    assert np.array_equal(full[::50], result)
+
+
+def plant_input():
+    t = np.linspace(0.0, 2.0, 41)
+    return np.array(list(zip(t, 30.0 + 5.0 * np.sin(3 * t), 5.0 * np.cos(t), 0.1 * t / 3)),
+                    dtype=[("time", np.float64), ("tau1", np.float64), ("tau2", np.float64),
+                           ("tau_d1", np.float64)])
+
+
+def test_input_acts_as_the_input_flag_as_a_file_and_as_an_array(plant_fmu, tmp_path):
+    array = plant_input()
+    path = tmp_path / "input.csv"
+    with open(path, "w") as f:
+        f.write("time,tau1,tau2,tau_d1\n")
+        for row in array:
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    from_file = cosim.run(plant_fmu, stop=2.0, step=0.01, input=path)
+    from_array = cosim.run(plant_fmu, stop=2.0, step=0.01, input=array)
+    cli_out = cli_run(tmp_path, plant_fmu, "--stop", "2", "--step", "0.01", "--input", path)
+    assert_same_as_csv(from_file, cli_out)
+    assert_same_as_csv(from_array, cli_out)
+    # The input drives the plant: without it the run is another.
+    assert not np.array_equal(cosim.run(plant_fmu, stop=2.0, step=0.01)["TwoLinkArm.q1"],
+                              from_file["TwoLinkArm.q1"])
+
+
+def test_info_describes_the_system(ssp):
+    described = cosim.info(ssp)
+    assert described["kind"] == "ssp"
+    assert sorted(described["parameter_sets"]) == list(FIGURES)
+    assert {c["name"] for c in described["components"]} == {"plant", "controller"}
+    assert {"from": "plant.q1", "to": "controller.q1"} in described["connections"]
+    assert {"from": "controller.tau1", "to": "plant.tau1"} in described["connections"]
+
+
+# ---------------------------------------------------------------------------------- GIL
+
+
+def test_the_gil_is_released_while_simulations_run(ssp):
+    """Two simulations run in two threads while this thread ticks: with the GIL held by a
+    run, no tick could happen while it runs (a gap as long as a whole run)."""
+    kwargs = [dict(stop=300.0, parameter_set=f, output_interval=1.0) for f in ("fig4", "fig7")]
+    alone = [cosim.run(ssp, **k) for k in kwargs]
+    spans, results = [None, None], [None, None]
+    go = threading.Barrier(3)
+
+    def simulate(i):
+        go.wait()
+        t0 = time.perf_counter()
+        results[i] = cosim.run(ssp, **kwargs[i])
+        spans[i] = (t0, time.perf_counter())
+
+    threads = [threading.Thread(target=simulate, args=(i,)) for i in range(2)]
+    for t in threads:
+        t.start()
+    go.wait()
+    ticks = [time.perf_counter()]
+    while any(t.is_alive() for t in threads):
+        time.sleep(0.001)
+        ticks.append(time.perf_counter())
+    for t in threads:
+        t.join()
+    # Each thread got its own run's result, as run alone.
+    for got, want in zip(results, alone):
+        assert np.array_equal(got, want)
+    (a0, a1), (b0, b1) = spans
+    shortest = min(a1 - a0, b1 - b0)
+    assert shortest > 0.3, f"the runs are too short ({shortest:.3f} s) to tell"
+    # The two runs overlap in time ...
+    assert max(a0, b0) < min(a1, b1)
+    # ... and this thread kept running all along (a gap of a whole run if a run held the GIL).
+    during = [t for t in ticks if max(a0, b0) <= t <= min(a1, b1)]
+    gaps = np.diff(ticks)
+    assert len(during) > 10 and gaps.max() < 0.5 * shortest, (
+        f"longest pause of the ticking thread {gaps.max():.3f} s against runs of "
+        f"{shortest:.3f} s")
+
+
+# ---------------------------------------------------------------------------------- sweeps
+
+SWEEP = dict(stop=3.0, parameter_set="fig6", grid={"controller.k1": "10:40:3",
+                                                   "controller.lambda": [15.0, 30.0]},
+             random={"plant.m2": (1.0, 3.0)}, samples=3, seed=7)
+SWEEP_FLAGS = ["--stop", "3", "--parameter-set", "fig6", "--grid", "controller.k1=10:40:3",
+               "--grid", "controller.lambda=15,30", "--random", "plant.m2=1..3",
+               "--samples", "3", "--seed", "7"]
+# A sweep where some runs fail: Faulty fails at its fault_time, here before the stop time.
+FAULTY_SWEEP = dict(stop=1.0, grid={"Faulty.fault_time": [0.25, 2.0, 0.5, 3.0]},
+                    metrics={"torque": ["Faulty.y"], "error": ["Faulty.y"], "rms_from": 0.5})
+FAULTY_FLAGS = ["--stop", "1", "--grid", "Faulty.fault_time=0.25,2,0.5,3", "--torque", "Faulty.y",
+                "--error", "Faulty.y", "--rms-from", "0.5"]
+
+
+def cli_sweep(tmp_path: Path, system, flags) -> Path:
+    out = tmp_path / f"sweep-{len(list(tmp_path.iterdir()))}.csv"
+    cli("sweep", system, *flags, "--threads", "2", "--quiet", "--out", out)
+    return out
+
+
+def assert_frame_is_csv(frame, path: Path):
+    """The DataFrame holds the sweep CSV's rows and columns, every number bit for bit."""
+    header, rows = read_csv(path)
+    assert list(frame.columns) == header
+    assert len(frame) == len(rows) > 0
+    columns = list(zip(*rows))
+    assert frame["run"].tolist() == [int(t) for t in columns[0]]
+    for name, texts in zip(header[1:-1], columns[1:-1]):
+        assert frame[name].dtype == np.float64, name
+        same_doubles(frame[name].to_numpy(), texts, name)
+    assert frame["error"].tolist() == list(columns[-1])
+
+
+@pytest.fixture(scope="module")
+def faulty():
+    return fmu_path("test/Faulty.fmu")
+
+
+def test_sweep_in_process_equals_cosim_sweep(ssp, faulty, tmp_path):
+    frame = cosim.sweep(ssp, threads=2, **SWEEP)
+    assert len(frame) == 3 * 2 * 3 and frame["error"].eq("").all()
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, SWEEP_FLAGS))
+    frame = cosim.sweep(faulty, **FAULTY_SWEEP)
+    failed = frame["error"] != ""
+    assert failed.tolist() == [True, False, True, False]
+    assert frame["error"][0].startswith("at t = 0.25: Faulty: fmi2DoStep returned fmi2Error")
+    assert frame.loc[failed, "Faulty.y.peak_abs"].isna().all()
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, faulty, FAULTY_FLAGS))
+
+
+def local_cluster(**kwargs):
+    from dask.distributed import LocalCluster
+
+    # Loopback only, two worker processes of one thread each; no dashboard.
+    return LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address=None, scheduler_port=0,
+                        silence_logs=logging.ERROR, **kwargs)
+
+
+@pytest.fixture
+def dask_client():
+    from dask.distributed import Client
+
+    with local_cluster() as cluster, Client(cluster) as client:
+        client.wait_for_workers(2, timeout=60)
+        yield client
+
+
+def worker_loads(client):
+    def loads():
+        import cosim._dask
+
+        return cosim._dask.loads
+
+    return client.run(loads)
+
+
+def test_sweep_on_dask_equals_cosim_sweep(ssp, faulty, tmp_path, dask_client):
+    before = worker_loads(dask_client)
+    addresses = sorted(before)
+    assert len(addresses) == 2
+    assert all(a.startswith("tcp://127.0.0.1:") for a in addresses)
+    frame = cosim.sweep(ssp, client=dask_client, batch_size=2, **SWEEP)
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, SWEEP_FLAGS))
+    # Nine tasks over two workers: both took some, and each loaded the system once.
+    after = worker_loads(dask_client)
+    assert sorted(after) == addresses
+    assert [after[a] - before[a] for a in addresses] == [1, 1]
+    # A sweep with failing runs: their rows hold the command line's messages.
+    frame = cosim.sweep(faulty, client=dask_client, batch_size=1, **FAULTY_SWEEP)
+    assert (frame["error"] != "").tolist() == [True, False, True, False]
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, faulty, FAULTY_FLAGS))
+
+
+def test_sweep_on_dask_survives_a_killed_worker(ssp, tmp_path):
+    """A worker plugin kills its own worker process (SIGKILL, no goodbye) once it has
+    finished two of the sweep's tasks; Dask runs the lost tasks again on the other worker
+    (and on the one the nanny starts in its place), and the result is complete and equal."""
+    from dask.distributed import Client, WorkerPlugin
+
+    marker = tmp_path / "killed"
+
+    class KillOnce(WorkerPlugin):
+        def __init__(self, marker):
+            self.marker = str(marker)
+            self.finished = 0
+
+        def transition(self, key, start, finish, **kwargs):
+            if not (isinstance(key, str) and key.startswith("cosim-sweep-")
+                    and finish == "memory"):
+                return
+            self.finished += 1
+            if self.finished < 2:
+                return
+            try:
+                fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                return
+            os.write(fd, f"{os.getpid()} {self.finished}".encode())
+            os.close(fd)
+            os.kill(os.getpid(), signal.SIGKILL)
+
+    flags = ["--stop", "2", "--parameter-set", "fig4", "--grid", "controller.k1=10:40:8",
+             "--random", "plant.m2=1..3", "--samples", "4", "--seed", "11"]
+    with local_cluster() as cluster, Client(cluster) as client:
+        client.wait_for_workers(2, timeout=60)
+        pids = set(client.run(os.getpid).values())
+        client.register_plugin(KillOnce(marker))
+        frame = cosim.sweep(ssp, stop=2.0, parameter_set="fig4",
+                            grid={"controller.k1": "10:40:8"}, random={"plant.m2": (1, 3)},
+                            samples=4, seed=11, client=client, batch_size=2)
+        assert marker.exists(), "no worker was killed"
+        pid, finished = map(int, marker.read_text().split())
+        assert pid in pids and finished == 2
+        # The killed worker is gone for good; the nanny's new one took its place.
+        with pytest.raises(ProcessLookupError):
+            os.kill(pid, 0)
+    # 32 runs in 16 tasks: the kill came in the middle, and no run is missing.
+    assert len(frame) == 32 and frame["error"].eq("").all()
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, flags))
+
+
+# ---------------------------------------------------------------------------------- errors
+
+ERRORS_SCRIPT = textwrap.dedent("""
+    import gc, json, os, sys, threading
+    import cosim
+
+    ssp, faulty, missing, cases = sys.argv[1], sys.argv[2], sys.argv[3], {}
+    tmp = os.environ["TMPDIR"]
+
+    def ours():
+        return sorted(n for n in os.listdir(tmp) if n.startswith("cosim-"))
+
+    # The check can see a leak: a loaded sweep holds its unpacked system under TMPDIR.
+    held = cosim._open_sweep(cosim._sweep_arguments(ssp, 1.0, None, {"controller.k1": [1.0]},
+        None, None, None, None, None, None, None, "gauss-seidel", None, None))
+    seen_while_loaded = ours()
+    del held
+    gc.collect()
+
+    def case(name, call):
+        try:
+            call()
+        except cosim.Error as e:
+            cases[name] = {"message": str(e), "partial": len(getattr(e, "partial", []))}
+        else:
+            cases[name] = None
+
+    case("missing", lambda: cosim.run(missing))
+    case("parameter", lambda: cosim.run(ssp, params={"controller.nope": 1.0}))
+    case("value", lambda: cosim.run(ssp, params={"controller.k1": "fast"}))
+    case("parameter_set", lambda: cosim.run(ssp, parameter_set="fig9"))
+    case("interval", lambda: cosim.run(ssp, stop=1.0, output_interval=0.0015))
+    case("failing", lambda: cosim.run(faulty))
+    case("panicking", lambda: cosim.run(faulty, params={"Faulty.mode": 2}))
+    case("info", lambda: cosim.info(missing))
+    case("sweep_missing", lambda: cosim.sweep(missing, grid={"plant.m2": [1.0]}))
+    case("sweep_parameter", lambda: cosim.sweep(ssp, stop=1.0, grid={"plant.q1": [1.0]}))
+    case("sweep_all_failed", lambda: cosim.sweep(faulty, stop=1.0,
+        grid={"Faulty.fault_time": [0.25]}, metrics={"torque": ["Faulty.y"],
+        "error": ["Faulty.y"]}))
+    gc.collect()
+    print(json.dumps({"cases": cases, "seen_while_loaded": seen_while_loaded,
+                      "left": ours()}))
+""")
+
+
+def test_failures_raise_cosim_error_with_the_command_lines_message(ssp, faulty, tmp_path):
+    private = tmp_path / "tmp"
+    private.mkdir()
+    missing = tmp_path / "no" / "such.ssp"
+    env = {**os.environ, "TMPDIR": str(private)}
+    done = subprocess.run([sys.executable, "-c", ERRORS_SCRIPT, str(ssp), str(faulty),
+                           str(missing)], capture_output=True, text=True, env=env, timeout=300)
+    # No crash: the child ran to its end and said what it saw.
+    assert done.returncode == 0, f"exit {done.returncode}: {done.stderr[-2000:]}"
+    report = json.loads(done.stdout.strip().splitlines()[-1])
+    assert any(n.startswith("cosim-ssp-") for n in report["seen_while_loaded"])
+    assert report["left"] == [], "temporary directories left behind"
+    assert sorted(os.listdir(private)) == []
+    cases = report["cases"]
+    assert all(c is not None for c in cases.values()), [k for k, c in cases.items() if c is None]
+
+    out = tmp_path / "out.csv"
+
+    def message(name):
+        return cases[name]["message"]
+
+    assert message("missing") == cli_error("run", missing, "--out", out)
+    assert message("parameter") == cli_error("run", ssp, "--param", "controller.nope=1.0",
+                                             "--out", out)
+    assert message("value") == cli_error("run", ssp, "--param", "controller.k1=fast",
+                                         "--out", out)
+    assert message("parameter_set") == cli_error("run", ssp, "--parameter-set", "fig9",
+                                                 "--out", out)
+    assert message("interval") == cli_error("run", ssp, "--stop", "1", "--output-interval",
+                                            "0.0015", "--out", out)
+    assert message("info") == cli_error("info", missing)
+    assert message("sweep_missing") == cli_error("sweep", missing, "--grid", "plant.m2=1",
+                                                 "--out", out)
+    assert message("sweep_parameter") == cli_error("sweep", ssp, "--stop", "1", "--grid",
+                                                   "plant.q1=1", "--out", out)
+    assert not out.exists()
+    # A run that fails midway: the command line's message, less where it kept the rows, and
+    # those rows in `partial`.
+    for name, flags in (("failing", []), ("panicking", ["--param", "Faulty.mode=2"])):
+        failed = tmp_path / f"{name}.csv"
+        text = cli_error("run", faulty, *flags, "--out", failed)
+        kept = failed.with_name(f"{name}.incomplete.csv")
+        rows = cases[name]["partial"]
+        assert rows == 51
+        assert text == f"{message(name)} (the run is incomplete: {rows} rows kept in {kept})"
+        assert "t = 0.5" in message(name)
+    # Every run failed: the command line's message, less the results file it wrote.
+    swept = tmp_path / "all-failed.csv"
+    text = cli_error("sweep", faulty, "--stop", "1", "--grid", "Faulty.fault_time=0.25",
+                     "--torque", "Faulty.y", "--error", "Faulty.y", "--quiet", "--out", swept)
+    assert text == message("sweep_all_failed").replace(
+        "every run failed;", f"every run failed ({swept} written);")
+
+
+def test_a_failed_run_keeps_its_rows_as_the_command_line_does(faulty, tmp_path):
+    with pytest.raises(cosim.Error) as raised:
+        cosim.run(faulty)
+    partial = raised.value.partial
+    out = tmp_path / "f.csv"
+    cli_error("run", faulty, "--out", out)
+    assert_same_as_csv(partial, tmp_path / "f.incomplete.csv")
+    assert partial["time"][-1] == 0.5
