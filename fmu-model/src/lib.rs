@@ -6,6 +6,8 @@
 //! `fmi2` and `fmi3` crates turn any [`Model`] into an FMU of their version. One model, one
 //! variable table, two FMUs that cannot drift apart.
 
+pub mod boundary;
+pub mod shared;
 pub mod state;
 
 pub use state::{StateError, StateReader, StateWriter};
@@ -82,6 +84,19 @@ pub trait Model: Clone + Send + 'static {
         false
     }
     fn set_boolean(&mut self, _vr: u32, _value: bool) {}
+
+    /// The highest order of input time derivatives [`Model::set_real_input_derivative`]
+    /// takes: 0 (the default) for a model that holds its inputs over a step. A model that
+    /// returns more declares `canInterpolateInputs` in its table's capabilities.
+    fn max_input_derivative_order() -> i32 {
+        0
+    }
+
+    /// Sets the `order`-th time derivative of the real input `vr` at the current
+    /// communication point, for the next step (FMI 2.0 `fmi2SetRealInputDerivatives`). The
+    /// export layer has checked that `vr` is a real input and `1 <= order <=
+    /// max_input_derivative_order()`.
+    fn set_real_input_derivative(&mut self, _vr: u32, _order: i32, _value: f64) {}
 
     /// Brings outputs up to date with the inputs and parameters set since the last call, at
     /// the instance's current `time` (the start time in initialization mode); called before

@@ -1,281 +1,28 @@
 //! The C boundary: every exported `fmi2*` function lands here. Each one validates its
-//! pointers, turns them into slices, runs the instance method behind a panic barrier and maps
-//! the outcome to a status (an `fmi2Error` moves the instance to the error state, a panic to
-//! the fatal state, as the standard prescribes).
+//! pointers, turns them into slices and runs the instance method through the shared call
+//! driver (`fmu_model::boundary`): a panic barrier that maps the outcome to a status (an
+//! `fmi2Error` moves the instance to the error state, a panic to the fatal state, as the
+//! standard prescribes).
 
-use std::any::TypeId;
-use std::cell::{Cell, RefCell};
-use std::ffi::{c_char, CStr};
-use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Mutex, Once};
+use std::ffi::c_char;
 
-use super::instance::{
-    CallResult, Failure, Instance, Logger, Snapshot, LOG_ERROR, LOG_FATAL, LOG_WARNING,
+use fmu_model::boundary::{
+    self as b, c_text, c_texts, check_array, guarded, input_slice, install_panic_hook, ok,
+    output_slice,
 };
-use super::machine::{self, MachineState};
+
+use super::instance::{CallResult, Failure, Instance, Logger, Snapshot, LOG_ERROR, STATE_FIELDS};
+use super::machine;
 use super::Model;
 use crate::abi::*;
 
-/// Addresses of the live instances and FMU states this library handed out, with their model
-/// type. A host that passes a freed, foreign or garbage pointer gets `fmi2Error` instead of a
-/// dereference of it. This is bookkeeping of allocations, not model state: instances share
-/// nothing through it.
-static INSTANCES: Mutex<Vec<(usize, TypeId)>> = Mutex::new(Vec::new());
-static FMU_STATES: Mutex<Vec<(usize, TypeId)>> = Mutex::new(Vec::new());
-
-fn registry_contains(registry: &Mutex<Vec<(usize, TypeId)>>, address: usize, ty: TypeId) -> bool {
-    let list = registry.lock().unwrap_or_else(|e| e.into_inner());
-    list.iter().any(|&(a, t)| a == address && t == ty)
-}
-
-fn registry_insert(registry: &Mutex<Vec<(usize, TypeId)>>, address: usize, ty: TypeId) {
-    registry
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push((address, ty));
-}
-
-fn registry_remove(registry: &Mutex<Vec<(usize, TypeId)>>, address: usize, ty: TypeId) -> bool {
-    let mut list = registry.lock().unwrap_or_else(|e| e.into_inner());
-    match list.iter().position(|&(a, t)| a == address && t == ty) {
-        Some(i) => {
-            list.swap_remove(i);
-            if list.is_empty() {
-                // Give the buffer back: a host that unloads the library after freeing every
-                // instance must not see it as leaked.
-                *list = Vec::new();
-            }
-            true
-        }
-        None => false,
-    }
-}
-
-/// What each thread keeps, in one thread-local: in a dynamically loaded library every
-/// thread-local access is a call to `__tls_get_addr`, and every FMI call needs these.
-struct PerThread {
-    /// Set while this thread runs inside an FMI call, so the panic hook knows a panic is
-    /// ours to report through the host's logger.
-    in_fmi_call: Cell<bool>,
-    /// Where the last panic inside an FMI call happened, for the fatal message.
-    panic_location: RefCell<Option<String>>,
-    /// Recent validations of instance pointers (see `enter`).
-    validated: Cell<[Validation; VALIDATION_CACHE]>,
-    next_slot: Cell<usize>,
-}
-
-thread_local! {
-    static PER_THREAD: PerThread = const {
-        PerThread {
-            in_fmi_call: Cell::new(false),
-            panic_location: RefCell::new(None),
-            validated: Cell::new([None; VALIDATION_CACHE]),
-            next_slot: Cell::new(0),
-        }
-    };
-}
-
-static PANIC_HOOK: Once = Once::new();
-
-/// A panic inside an FMI call is reported once, through the host's logger as part of the
-/// fmi2Fatal message; the default hook would also print it to the host's stderr. Panics
-/// outside FMI calls (for example in a test binary that links a model) go to the previous hook.
-fn install_panic_hook() {
-    PANIC_HOOK.call_once(|| {
-        let previous = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if PER_THREAD.with(|t| t.in_fmi_call.get()) {
-                let location = info
-                    .location()
-                    .map(|l| format!("{}:{}", l.file(), l.line()));
-                PER_THREAD.with(|t| *t.panic_location.borrow_mut() = location);
-            } else {
-                previous(info);
-            }
-        }));
-    });
-}
-
-/// Runs `f` marked as inside an FMI call, behind the panic barrier.
-fn guarded<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
-    let outer = PER_THREAD.with(|t| t.in_fmi_call.replace(true));
-    let result = catch_unwind(AssertUnwindSafe(f));
-    leave(outer);
-    result
-}
-
-fn leave(outer: bool) {
-    PER_THREAD.with(|t| t.in_fmi_call.set(outer));
-}
-
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = payload.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = payload.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "a panic with a non-text payload".to_string()
-    }
-}
-
-/// How many instances were ever freed: a validation cached before the latest free may name a
-/// freed instance, and is not trusted.
-static INSTANCE_FREES: AtomicU64 = AtomicU64::new(0);
-
-/// The registry is a mutex every call would take; a host driving one instance (or a few) per
-/// thread hits this small per-thread cache of recent validations instead.
-const VALIDATION_CACHE: usize = 4;
-type Validation = Option<(usize, TypeId, u64)>;
-
-/// Looks the component up among the live instances of model `M` and, if it is one, marks
-/// the thread as inside an FMI call (returning the mark it had, for `leave`): one
-/// thread-local access for both. `None` for anything that is not a live instance.
-fn enter<M: Model>(c: Fmi2Component) -> Option<(*mut Instance<M>, bool)> {
-    if c.is_null() {
-        return None;
-    }
-    let (address, ty) = (c as usize, TypeId::of::<M>());
-    // Read before the registry: a free that completes after this read bumps the count and so
-    // voids what is cached below.
-    let frees = INSTANCE_FREES.load(Ordering::Acquire);
-    let entry = Some((address, ty, frees));
-    PER_THREAD.with(|t| {
-        let mut cache = t.validated.get();
-        if !cache.contains(&entry) {
-            if !registry_contains(&INSTANCES, address, ty) {
-                return None;
-            }
-            let slot = t.next_slot.get();
-            cache[slot] = entry;
-            t.validated.set(cache);
-            t.next_slot.set((slot + 1) % VALIDATION_CACHE);
-        }
-        Some((c.cast::<Instance<M>>(), t.in_fmi_call.replace(true)))
-    })
-}
-
-/// Runs one FMI call on a live instance behind a panic barrier.
+/// Runs one FMI call on a live instance of model `M`; anything else gets `fmi2Error`.
 fn call<M: Model>(
     c: Fmi2Component,
     function: &'static str,
     body: impl FnOnce(&mut Instance<M>) -> CallResult<Fmi2Status>,
 ) -> Fmi2Status {
-    // Without a valid instance there is no logger to report through: the status is all a
-    // host can get.
-    let Some((ptr, outer)) = enter::<M>(c) else {
-        return FMI2_ERROR;
-    };
-    let outcome = catch_unwind(AssertUnwindSafe(|| {
-        // SAFETY: the registry holds only addresses of live `Instance<M>` boxes we created;
-        // FMI forbids concurrent calls on one instance, so this is the only reference.
-        let inst = unsafe { &mut *ptr };
-        inst.trace(|| function.to_string());
-        body(inst)
-    }));
-    leave(outer);
-    // SAFETY: as above; the borrow inside the closure has ended.
-    let inst = unsafe { &mut *ptr };
-    match outcome {
-        Ok(Ok(status)) => status,
-        Ok(Err(failure)) => report(inst, failure),
-        Err(payload) => {
-            inst.state = MachineState::Fatal;
-            let location = PER_THREAD
-                .with(|t| t.panic_location.borrow_mut().take())
-                .map(|l| format!(" (at {l})"))
-                .unwrap_or_default();
-            let message = format!(
-                "{function}: internal error, the instance is unusable: {}{location}",
-                panic_text(payload.as_ref())
-            );
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                inst.log(FMI2_FATAL, LOG_FATAL, &message);
-            }));
-            FMI2_FATAL
-        }
-    }
-}
-
-fn report<M: Model>(inst: &mut Instance<M>, failure: Failure) -> Fmi2Status {
-    let category = match failure.status {
-        FMI2_ERROR => LOG_ERROR,
-        FMI2_FATAL => LOG_FATAL,
-        _ => LOG_WARNING,
-    };
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        inst.log(failure.status, category, &failure.message);
-    }));
-    match failure.status {
-        // Fatal is final: nothing moves an instance out of it but fmi2FreeInstance.
-        FMI2_ERROR if inst.state != MachineState::Fatal => inst.state = MachineState::Error,
-        FMI2_FATAL => inst.state = MachineState::Fatal,
-        _ => {}
-    }
-    failure.status
-}
-
-fn ok(result: CallResult) -> CallResult<Fmi2Status> {
-    result.map(|()| FMI2_OK)
-}
-
-/// A C array as a slice: NULL only with length 0, aligned, of a representable size.
-///
-/// # Safety
-/// If non-NULL, `ptr` must point to `n` readable elements (the host's promise).
-unsafe fn input_slice<'a, T>(
-    function: &str,
-    what: &str,
-    ptr: *const T,
-    n: usize,
-) -> CallResult<&'a [T]> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    check_array(function, what, ptr, n)?;
-    Ok(std::slice::from_raw_parts(ptr, n))
-}
-
-/// # Safety
-/// If non-NULL, `ptr` must point to `n` writable elements (the host's promise).
-unsafe fn output_slice<'a, T>(
-    function: &str,
-    what: &str,
-    ptr: *mut T,
-    n: usize,
-) -> CallResult<&'a mut [T]> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    check_array(function, what, ptr, n)?;
-    Ok(std::slice::from_raw_parts_mut(ptr, n))
-}
-
-fn check_array<T>(function: &str, what: &str, ptr: *const T, n: usize) -> CallResult {
-    if ptr.is_null() {
-        return Err(Failure::error(format!(
-            "{function}: {what} is NULL but its length is {n}"
-        )));
-    }
-    if ptr.align_offset(std::mem::align_of::<T>()) != 0 {
-        return Err(Failure::error(format!(
-            "{function}: {what} at {ptr:p} is not aligned for its element type"
-        )));
-    }
-    if n.checked_mul(std::mem::size_of::<T>())
-        .is_none_or(|bytes| bytes > isize::MAX as usize)
-    {
-        return Err(Failure::error(format!(
-            "{function}: length {n} of {what} is larger than any array can be"
-        )));
-    }
-    Ok(())
-}
-
-/// # Safety
-/// A non-NULL `s` must be a NUL-terminated string (the host's promise).
-unsafe fn c_text(s: *const c_char) -> Option<String> {
-    (!s.is_null()).then(|| CStr::from_ptr(s).to_string_lossy().into_owned())
+    b::call::<Instance<M>>(c, function, body)
 }
 
 pub fn types_platform() -> *const c_char {
@@ -337,9 +84,7 @@ pub unsafe fn instantiate<M: Model>(
             }
             None => return refuse("fmi2Instantiate: fmuGUID is NULL".into()),
         }
-        let ptr = Box::into_raw(Box::new(Instance::<M>::new(logger)));
-        registry_insert(&INSTANCES, ptr as usize, TypeId::of::<M>());
-        ptr.cast::<std::ffi::c_void>()
+        b::create(Instance::<M>::new(logger))
     });
     created.unwrap_or(std::ptr::null_mut())
 }
@@ -347,15 +92,7 @@ pub unsafe fn instantiate<M: Model>(
 /// # Safety
 /// Called by an FMI host; `c` is validated against the live instances before use.
 pub unsafe fn free_instance<M: Model>(c: Fmi2Component) {
-    if c.is_null() || !registry_remove(&INSTANCES, c as usize, TypeId::of::<M>()) {
-        return;
-    }
-    // After the removal: a validation read before this can no longer be trusted (see
-    // `enter`).
-    INSTANCE_FREES.fetch_add(1, Ordering::AcqRel);
-    let _ = guarded(|| {
-        drop(Box::from_raw(c.cast::<Instance<M>>()));
-    });
+    b::destroy::<Instance<M>>(c)
 }
 
 /// # Safety
@@ -368,13 +105,7 @@ pub unsafe fn set_debug_logging<M: Model>(
 ) -> Fmi2Status {
     call::<M>(c, "fmi2SetDebugLogging", |inst| {
         inst.require("fmi2SetDebugLogging", machine::SET_DEBUG_LOGGING)?;
-        let names = input_slice("fmi2SetDebugLogging", "categories[]", categories, n)?;
-        let mut list = Vec::with_capacity(n);
-        for (i, &p) in names.iter().enumerate() {
-            list.push(c_text(p).ok_or_else(|| {
-                Failure::error(format!("fmi2SetDebugLogging: categories[{i}] is NULL"))
-            })?);
-        }
+        let list = c_texts("fmi2SetDebugLogging", "categories", categories, n)?;
         let table = inst.table();
         ok(inst.logger.set_categories(table, on != FMI2_FALSE, &list))
     })
@@ -553,20 +284,11 @@ pub unsafe fn set_string<M: Model>(
     })
 }
 
+/// The FMU state `state` names, if it is a live one of model `M`.
 fn snapshot_ptr<M: Model>(function: &str, state: Fmi2FmuState) -> CallResult<*mut Snapshot<M>> {
-    if !state.is_null() && registry_contains(&FMU_STATES, state as usize, TypeId::of::<M>()) {
-        Ok(state.cast::<Snapshot<M>>())
-    } else {
-        Err(Failure::error(format!(
-            "{function}: FMUstate {state:p} is not a live FMU state of {}",
-            M::table().model_identifier
-        )))
-    }
+    b::state_ptr(function, "FMUstate", M::table().model_identifier, state)
 }
 
-/// Stores a snapshot where the host asked: into the FMU state `*slot` names if it is one of
-/// ours, or into a new allocation if `*slot` is NULL.
-///
 /// # Safety
 /// `slot` must be non-NULL and point to a writable `fmi2FMUstate` (checked by the caller).
 unsafe fn store_snapshot<M: Model>(
@@ -574,16 +296,13 @@ unsafe fn store_snapshot<M: Model>(
     slot: *mut Fmi2FmuState,
     snapshot: Snapshot<M>,
 ) -> CallResult {
-    let existing = *slot;
-    if existing.is_null() {
-        let ptr = Box::into_raw(Box::new(snapshot));
-        registry_insert(&FMU_STATES, ptr as usize, TypeId::of::<M>());
-        *slot = ptr.cast();
-    } else {
-        let ptr = snapshot_ptr::<M>(function, existing)?;
-        *ptr = snapshot;
-    }
-    Ok(())
+    b::store_state(
+        function,
+        "FMUstate",
+        M::table().model_identifier,
+        slot,
+        snapshot,
+    )
 }
 
 fn check_slot(function: &str, slot: *mut Fmi2FmuState) -> CallResult {
@@ -617,15 +336,12 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi2Component, state: *mut Fmi2FmuStat
     call::<M>(c, "fmi2FreeFMUstate", |inst| {
         inst.require("fmi2FreeFMUstate", machine::FMU_STATE_CALLS)?;
         check_slot("fmi2FreeFMUstate", state)?;
-        let existing = *state;
-        if existing.is_null() {
-            return Ok(FMI2_OK);
-        }
-        let ptr = snapshot_ptr::<M>("fmi2FreeFMUstate", existing)?;
-        registry_remove(&FMU_STATES, ptr as usize, TypeId::of::<M>());
-        drop(Box::from_raw(ptr));
-        *state = std::ptr::null_mut();
-        Ok(FMI2_OK)
+        ok(b::free_state::<Snapshot<M>>(
+            "fmi2FreeFMUstate",
+            "FMUstate",
+            M::table().model_identifier,
+            state,
+        ))
     })
 }
 
@@ -640,7 +356,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
         inst.require("fmi2SerializedFMUstateSize", machine::FMU_STATE_CALLS)?;
         let ptr = snapshot_ptr::<M>("fmi2SerializedFMUstateSize", state)?;
         let out = output_slice("fmi2SerializedFMUstateSize", "size", size, 1)?;
-        out[0] = (*ptr).serialize().len();
+        out[0] = (*ptr).serialize(&STATE_FIELDS).len();
         Ok(FMI2_OK)
     })
 }
@@ -656,7 +372,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     call::<M>(c, "fmi2SerializeFMUstate", |inst| {
         inst.require("fmi2SerializeFMUstate", machine::FMU_STATE_CALLS)?;
         let ptr = snapshot_ptr::<M>("fmi2SerializeFMUstate", state)?;
-        let data = (*ptr).serialize();
+        let data = (*ptr).serialize(&STATE_FIELDS);
         if size != data.len() {
             return Err(Failure::error(format!(
                 "fmi2SerializeFMUstate: size = {size}, but the serialized state is {} bytes (ask fmi2SerializedFMUstateSize)",
@@ -688,7 +404,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             bytes.cast::<u8>(),
             size,
         )?;
-        let snapshot = Snapshot::<M>::deserialize(raw)
+        let snapshot = Snapshot::<M>::deserialize(raw, &STATE_FIELDS)
             .map_err(|e| Failure::error(format!("fmi2DeSerializeFMUstate: {e}")))?;
         ok(store_snapshot("fmi2DeSerializeFMUstate", state, snapshot))
     })
@@ -721,20 +437,24 @@ pub unsafe fn get_directional_derivative<M: Model>(
 /// Called by an FMI host; every pointer is validated before use.
 pub unsafe fn set_real_input_derivatives<M: Model>(
     c: Fmi2Component,
-    _vr: *const Fmi2ValueReference,
-    _nvr: usize,
-    _order: *const Fmi2Integer,
-    _value: *const Fmi2Real,
+    vr: *const Fmi2ValueReference,
+    nvr: usize,
+    order: *const Fmi2Integer,
+    value: *const Fmi2Real,
 ) -> Fmi2Status {
-    call::<M>(c, "fmi2SetRealInputDerivatives", |inst| {
-        inst.require(
-            "fmi2SetRealInputDerivatives",
-            machine::SET_REAL_INPUT_DERIVATIVES,
-        )?;
-        Err(Failure::error(format!(
-            "fmi2SetRealInputDerivatives: {} cannot interpolate inputs (canInterpolateInputs=\"false\")",
-            M::table().model_identifier
-        )))
+    const F: &str = "fmi2SetRealInputDerivatives";
+    call::<M>(c, F, |inst| {
+        inst.require(F, machine::SET_REAL_INPUT_DERIVATIVES)?;
+        if !M::table().capabilities.can_interpolate_inputs {
+            return Err(Failure::error(format!(
+                "{F}: {} cannot interpolate inputs (canInterpolateInputs=\"false\")",
+                M::table().model_identifier
+            )));
+        }
+        let vrs = input_slice(F, "vr[]", vr, nvr)?;
+        let orders = input_slice(F, "order[]", order, nvr)?;
+        let values = input_slice(F, "value[]", value, nvr)?;
+        ok(inst.set_real_input_derivatives(vrs, orders, values))
     })
 }
 

@@ -3,35 +3,15 @@
 
 use std::ffi::CString;
 
-use model_description::table::{Causality, ModelTable, Variability, VariableDef, VariableType};
+use model_description::table::{ModelTable, VariableDef, VariableType};
 
 use super::machine::{self, MachineState};
-use super::{Model, ModelError, Phase, StateReader, StateWriter};
+use super::{Model, Phase};
 use crate::abi::*;
+use fmu_model::shared::{check_settable, Categories, Clock, StateFields};
 
-/// How a call failed: the status to return and the message to log.
-#[derive(Debug)]
-pub(crate) struct Failure {
-    pub status: Fmi2Status,
-    pub message: String,
-}
-
-impl Failure {
-    pub fn error(message: String) -> Failure {
-        Failure {
-            status: FMI2_ERROR,
-            message,
-        }
-    }
-    pub fn discard(message: String) -> Failure {
-        Failure {
-            status: FMI2_DISCARD,
-            message,
-        }
-    }
-}
-
-pub(crate) type CallResult<T = ()> = Result<T, Failure>;
+pub(crate) use fmu_model::boundary::{to_c_string, CallResult, Failure};
+use fmu_model::boundary::{Guarded, Status, ERROR, FATAL};
 
 /// The base types of FMI 2.0 scalar variables, used to index value references.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -89,12 +69,10 @@ pub(crate) struct Logger {
     environment: Fmi2ComponentEnvironment,
     pub name: CString,
     pub display_name: String,
-    enabled: Vec<bool>,
-    /// Whether `logCalls` is on, kept apart from `enabled` because every call asks.
-    calls_on: bool,
+    pub categories: Categories,
 }
 
-pub use fmu_model::{LOG_CALLS, LOG_ERROR, LOG_FATAL, LOG_WARNING};
+pub use fmu_model::{LOG_CALLS, LOG_ERROR};
 
 impl Logger {
     pub fn new(
@@ -107,36 +85,20 @@ impl Logger {
         // Status messages are on from the start whatever `loggingOn` says: a host that asks for
         // no debug logging still needs to be told why a call failed. Only the call trace
         // follows `loggingOn`.
-        let enabled = table
-            .log_categories
-            .iter()
-            .map(|c| c.name != LOG_CALLS || logging_on)
-            .collect();
-        let mut logger = Logger {
+        Logger {
             callback,
             environment,
             name: to_c_string(&display_name),
             display_name,
-            enabled,
-            calls_on: false,
-        };
-        logger.calls_on = logger.category_on(table, LOG_CALLS);
-        logger
-    }
-
-    fn category_on(&self, table: &ModelTable, category: &str) -> bool {
-        table
-            .log_categories
-            .iter()
-            .position(|c| c.name == category)
-            .is_some_and(|i| self.enabled.get(i).copied().unwrap_or(false))
+            categories: Categories::new(table, |name| name != LOG_CALLS || logging_on),
+        }
     }
 
     pub fn log(&self, table: &ModelTable, status: Fmi2Status, category: &str, message: &str) {
         let Some(callback) = self.callback else {
             return;
         };
-        if !self.category_on(table, category) {
+        if !self.categories.is_on(table, category) {
             return;
         }
         let category = to_c_string(category);
@@ -163,71 +125,32 @@ impl Logger {
         on: bool,
         categories: &[String],
     ) -> CallResult {
-        if categories.is_empty() {
-            self.enabled.iter_mut().for_each(|e| *e = on);
-            self.calls_on = self.category_on(table, LOG_CALLS);
-            return Ok(());
-        }
-        let mut indices = Vec::with_capacity(categories.len());
-        for name in categories {
-            let i = table
-                .log_categories
-                .iter()
-                .position(|c| c.name == name)
-                .ok_or_else(|| {
-                    let known: Vec<&str> = table.log_categories.iter().map(|c| c.name).collect();
-                    Failure::error(format!(
-                        "fmi2SetDebugLogging: unknown log category \"{name}\" (known: {})",
-                        known.join(", ")
-                    ))
-                })?;
-            indices.push(i);
-        }
-        for i in indices {
-            if let Some(e) = self.enabled.get_mut(i) {
-                *e = on;
-            }
-        }
-        self.calls_on = self.category_on(table, LOG_CALLS);
-        Ok(())
+        self.categories
+            .set("fmi2SetDebugLogging", table, on, categories)
     }
 }
 
-/// Replaces interior NULs so that a string from anywhere can be handed to C.
-pub(crate) fn to_c_string(s: &str) -> CString {
-    CString::new(s.replace('\0', "\\0")).unwrap_or_default()
-}
+/// An FMU state: the model, this layer's state machine, the clock.
+pub(crate) type Snapshot<M> = fmu_model::shared::Snapshot<M, MachineState>;
 
-/// Everything an FMU state must capture besides the model itself.
-#[derive(Clone)]
-pub(crate) struct Snapshot<M> {
-    pub model: M,
-    pub machine: MachineState,
-    pub time: f64,
-    pub start_time: f64,
-    pub stop_time: Option<f64>,
-}
+/// The fields this layer adds to the model's in a serialized FMU state.
+pub(crate) const STATE_FIELDS: StateFields = StateFields {
+    machine_state: "fmi.machineState",
+    time: "fmi.time",
+    start_time: "fmi.startTime",
+    stop_time_defined: "fmi.stopTimeDefined",
+    stop_time: "fmi.stopTime",
+};
 
 pub(crate) struct Instance<M: Model> {
     pub logger: Logger,
     pub state: MachineState,
     pub model: M,
     outputs_stale: bool,
-    time: f64,
-    start_time: f64,
-    stop_time: Option<f64>,
+    clock: Clock,
     reals: VrIndex,
     integers: VrIndex,
     booleans: VrIndex,
-}
-
-/// The relative tolerance on `currentCommunicationPoint`: hosts that add h repeatedly or count
-/// integer nanoseconds drift from `t0 + k h` by far less than this (docs/semantics.md,
-/// "Communication point tolerance").
-const TIME_TOLERANCE: f64 = 1e-9;
-
-fn time_tolerance(t: f64) -> f64 {
-    TIME_TOLERANCE * t.abs().max(1.0)
 }
 
 impl<M: Model> Instance<M> {
@@ -238,9 +161,7 @@ impl<M: Model> Instance<M> {
             state: MachineState::Instantiated,
             model: M::new(),
             outputs_stale: true,
-            time: 0.0,
-            start_time: 0.0,
-            stop_time: None,
+            clock: Clock::default(),
             reals: VrIndex::build(table, BaseType::Real),
             integers: VrIndex::build(table, BaseType::Integer),
             booleans: VrIndex::build(table, BaseType::Boolean),
@@ -256,7 +177,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn trace(&self, message: impl FnOnce() -> String) {
-        if self.logger.calls_on {
+        if self.logger.categories.calls_on {
             self.log(FMI2_OK, LOG_CALLS, &message());
         }
     }
@@ -294,32 +215,15 @@ impl<M: Model> Instance<M> {
     }
 
     /// Whether the variable may be set in the current state (standard, section 2.2.7 and the
-    /// state table): before initialization, parameters and inputs; afterwards only inputs and
-    /// tunable parameters.
+    /// state table): after initialization only inputs and tunable parameters.
     fn check_settable(&self, function: &str, v: &VariableDef) -> CallResult {
-        let settable = match (v.causality, self.state) {
-            (Causality::Input, _) => true,
-            (Causality::Parameter, MachineState::StepComplete) => {
-                v.variability == Variability::Tunable
-            }
-            (Causality::Parameter, _) => true,
-            _ => false,
-        };
-        if settable {
-            return Ok(());
-        }
-        let why = if v.causality == Causality::Parameter {
-            format!(
-                "it is a fixed parameter and the instance is in state {} (after initialization)",
-                self.state
-            )
-        } else {
-            format!("its causality is {:?}, not input or parameter", v.causality).to_lowercase()
-        };
-        Err(Failure::error(format!(
-            "{function}: cannot set \"{}\" (value reference {}): {why}",
-            v.name, v.value_reference
-        )))
+        let initialized = self.state == MachineState::StepComplete;
+        check_settable(
+            function,
+            v,
+            initialized,
+            format_args!("state {}", self.state),
+        )
     }
 
     fn refresh_outputs(&mut self, function: &str) -> CallResult {
@@ -330,7 +234,7 @@ impl<M: Model> Instance<M> {
                 Phase::Simulation
             };
             self.model
-                .calculate_outputs(self.time, phase)
+                .calculate_outputs(self.clock.time, phase)
                 .map_err(|e| Failure::error(format!("{function}: {}", e.0)))?;
             self.outputs_stale = false;
         }
@@ -439,23 +343,42 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    pub fn setup_experiment(&mut self, start_time: f64, stop_time: Option<f64>) -> CallResult {
-        self.require("fmi2SetupExperiment", machine::SETUP_EXPERIMENT)?;
-        if !start_time.is_finite() {
-            return Err(Failure::error(format!(
-                "fmi2SetupExperiment: startTime = {start_time} is not finite"
-            )));
-        }
-        if let Some(stop) = stop_time {
-            if !(stop.is_finite() && stop >= start_time) {
+    /// `fmi2SetRealInputDerivatives`: every value reference a real input and every order
+    /// one the model takes, checked before any is set.
+    pub fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> CallResult {
+        const F: &str = "fmi2SetRealInputDerivatives";
+        let max = M::max_input_derivative_order();
+        for (&vr, &order) in vrs.iter().zip(orders) {
+            let v = self.variable(F, BaseType::Real, vr)?;
+            if v.causality != model_description::table::Causality::Input {
                 return Err(Failure::error(format!(
-                    "fmi2SetupExperiment: stopTime = {stop} is not a finite time at or after startTime = {start_time}"
+                    "{F}: {} (value reference {vr}) is not an input",
+                    v.name
+                )));
+            }
+            if !(1..=max).contains(&order) {
+                return Err(Failure::error(format!(
+                    "{F}: order {order} for {}: {} takes input derivatives of order 1 to {max}",
+                    v.name,
+                    M::table().model_identifier
                 )));
             }
         }
-        self.start_time = start_time;
-        self.time = start_time;
-        self.stop_time = stop_time;
+        for ((&vr, &order), &value) in vrs.iter().zip(orders).zip(values) {
+            self.model.set_real_input_derivative(vr, order, value);
+        }
+        Ok(())
+    }
+
+    pub fn setup_experiment(&mut self, start_time: f64, stop_time: Option<f64>) -> CallResult {
+        self.require("fmi2SetupExperiment", machine::SETUP_EXPERIMENT)?;
+        self.clock
+            .start("fmi2SetupExperiment", start_time, stop_time)?;
         Ok(())
     }
 
@@ -464,7 +387,7 @@ impl<M: Model> Instance<M> {
             "fmi2EnterInitializationMode",
             machine::ENTER_INITIALIZATION_MODE,
         )?;
-        self.time = self.start_time;
+        self.clock.time = self.clock.start_time;
         self.state = MachineState::InitializationMode;
         self.outputs_stale = true;
         Ok(())
@@ -476,7 +399,7 @@ impl<M: Model> Instance<M> {
             machine::EXIT_INITIALIZATION_MODE,
         )?;
         self.model
-            .exit_initialization_mode(self.start_time)
+            .exit_initialization_mode(self.clock.start_time)
             .map_err(|e| Failure::error(format!("fmi2ExitInitializationMode: {}", e.0)))?;
         self.state = MachineState::StepComplete;
         self.outputs_stale = true;
@@ -485,30 +408,13 @@ impl<M: Model> Instance<M> {
 
     pub fn do_step(&mut self, t: f64, h: f64) -> CallResult {
         self.require("fmi2DoStep", machine::DO_STEP)?;
-        if !(h.is_finite() && h > 0.0) {
-            return Err(Failure::error(format!(
-                "fmi2DoStep: communicationStepSize = {h} must be positive and finite"
-            )));
-        }
-        if !t.is_finite() || (t - self.time).abs() > time_tolerance(self.time) {
-            return Err(Failure::error(format!(
-                "fmi2DoStep: currentCommunicationPoint = {t} is not the instance's current time {} (tolerance {:e})",
-                self.time,
-                time_tolerance(self.time)
-            )));
-        }
-        let end = t + h;
-        if let Some(stop) = self.stop_time {
-            if end > stop + time_tolerance(stop) {
-                return Err(Failure::error(format!(
-                    "fmi2DoStep: step from {t} by {h} ends at {end}, after stopTime = {stop} given to fmi2SetupExperiment"
-                )));
-            }
-        }
+        let end = self
+            .clock
+            .check_step("fmi2DoStep", t, h, "fmi2SetupExperiment")?;
         self.model
             .do_step(t, h)
             .map_err(|e| Failure::error(format!("fmi2DoStep at t = {t}: {}", e.0)))?;
-        self.time = end;
+        self.clock.time = end;
         self.outputs_stale = true;
         Ok(())
     }
@@ -523,24 +429,20 @@ impl<M: Model> Instance<M> {
         self.require("fmi2Reset", machine::RESET)?;
         self.model = M::new();
         self.state = MachineState::Instantiated;
-        self.time = 0.0;
-        self.start_time = 0.0;
-        self.stop_time = None;
+        self.clock = Clock::default();
         self.outputs_stale = true;
         Ok(())
     }
 
     pub fn time(&self) -> f64 {
-        self.time
+        self.clock.time
     }
 
     pub fn snapshot(&self) -> Snapshot<M> {
         Snapshot {
             model: self.model.clone(),
             machine: self.state,
-            time: self.time,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
+            clock: self.clock,
         }
     }
 
@@ -549,62 +451,26 @@ impl<M: Model> Instance<M> {
     pub fn restore(&mut self, s: &Snapshot<M>) {
         self.model = s.model.clone();
         self.state = s.machine;
-        self.time = s.time;
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
+        self.clock = s.clock;
         self.outputs_stale = true;
     }
 }
 
-impl<M: Model> Snapshot<M> {
-    pub fn serialize(&self) -> Vec<u8> {
-        let table = M::table();
-        let mut w = StateWriter::new();
-        w.integer("fmi.machineState", i32::from(self.machine.code()));
-        w.real("fmi.time", self.time);
-        w.real("fmi.startTime", self.start_time);
-        w.boolean("fmi.stopTimeDefined", self.stop_time.is_some());
-        w.real("fmi.stopTime", self.stop_time.unwrap_or(0.0));
-        self.model.save(&mut w);
-        w.finish(table.model_identifier, &table.guid())
+impl<M: Model> Guarded for Instance<M> {
+    fn trace_call(&self, function: &'static str) {
+        self.trace(|| function.to_string());
     }
 
-    pub fn deserialize(bytes: &[u8]) -> Result<Snapshot<M>, String> {
-        let table = M::table();
-        let guid = table.guid();
-        let mut r = StateReader::open(bytes, table.model_identifier, &guid).map_err(|e| e.0)?;
-        let code = r.integer("fmi.machineState").map_err(|e| e.0)?;
-        let machine = u8::try_from(code)
-            .ok()
-            .and_then(MachineState::from_code)
-            .filter(|m| m.is_restorable())
-            .ok_or_else(|| {
-                format!("serialized FMU state holds machine state {code}, which cannot be restored")
-            })?;
-        let time = r.real("fmi.time").map_err(|e| e.0)?;
-        let start_time = r.real("fmi.startTime").map_err(|e| e.0)?;
-        let stop_defined = r.boolean("fmi.stopTimeDefined").map_err(|e| e.0)?;
-        let stop = r.real("fmi.stopTime").map_err(|e| e.0)?;
-        if !(time.is_finite() && start_time.is_finite() && stop.is_finite()) {
-            return Err(format!(
-                "serialized FMU state holds non-finite times (time {time}, start {start_time}, stop {stop})"
-            ));
+    fn log(&self, status: Status, category: &str, message: &str) {
+        Instance::log(self, status, category, message);
+    }
+
+    fn failed(&mut self, status: Status) {
+        match status {
+            // Fatal is final: nothing moves an instance out of it but fmi2FreeInstance.
+            ERROR if self.state != MachineState::Fatal => self.state = MachineState::Error,
+            FATAL => self.state = MachineState::Fatal,
+            _ => {}
         }
-        let mut model = M::new();
-        model.restore(&mut r).map_err(|e| e.0)?;
-        r.finish().map_err(|e| e.0)?;
-        Ok(Snapshot {
-            model,
-            machine,
-            time,
-            start_time,
-            stop_time: stop_defined.then_some(stop),
-        })
-    }
-}
-
-impl From<ModelError> for Failure {
-    fn from(e: ModelError) -> Failure {
-        Failure::error(e.0)
     }
 }

@@ -1,240 +1,30 @@
 //! The C boundary: every exported `fmi3*` function lands here. Each one validates its
-//! pointers and array lengths, turns them into slices, runs the instance method behind a
-//! panic barrier and maps the outcome to a status: an `fmi3Error` moves the instance to
-//! Terminated, a panic to the fatal state, as the standard prescribes.
+//! pointers and array lengths, turns them into slices and runs the instance method through
+//! the shared call driver (`fmu_model::boundary`): a panic barrier that maps the outcome to a
+//! status (an `fmi3Error` moves the instance to Terminated, a panic to the fatal state, as
+//! the standard prescribes).
 
-use std::any::TypeId;
-use std::cell::{Cell, RefCell};
-use std::ffi::{c_char, CStr};
-use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::sync::{Mutex, Once};
+use std::ffi::c_char;
 
-use fmu_model::{Model, LOG_ERROR, LOG_FATAL};
+use fmu_model::boundary::{
+    self as b, c_text, c_texts, check_array, guarded, input_slice, install_panic_hook, ok, out_arg,
+    output_slice,
+};
+use fmu_model::{Model, LOG_ERROR};
 
-use super::instance::{category_of, CallResult, Failure, Instance, Logger, Snapshot, VariableKind};
+use super::instance::{
+    CallResult, Failure, Instance, Logger, Snapshot, VariableKind, STATE_FIELDS,
+};
 use super::machine::{self, MachineState};
 use crate::abi::*;
 
-/// Addresses of the live instances and FMU states this library handed out, with their model
-/// type. A host that passes a freed, foreign or garbage pointer gets `fmi3Error` instead of a
-/// dereference of it. This is bookkeeping of allocations, not model state: instances share
-/// nothing through it.
-static INSTANCES: Mutex<Vec<(usize, TypeId)>> = Mutex::new(Vec::new());
-static FMU_STATES: Mutex<Vec<(usize, TypeId)>> = Mutex::new(Vec::new());
-
-fn registry_contains(registry: &Mutex<Vec<(usize, TypeId)>>, address: usize, ty: TypeId) -> bool {
-    let list = registry.lock().unwrap_or_else(|e| e.into_inner());
-    list.iter().any(|&(a, t)| a == address && t == ty)
-}
-
-fn registry_insert(registry: &Mutex<Vec<(usize, TypeId)>>, address: usize, ty: TypeId) {
-    registry
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .push((address, ty));
-}
-
-fn registry_remove(registry: &Mutex<Vec<(usize, TypeId)>>, address: usize, ty: TypeId) -> bool {
-    let mut list = registry.lock().unwrap_or_else(|e| e.into_inner());
-    match list.iter().position(|&(a, t)| a == address && t == ty) {
-        Some(i) => {
-            list.swap_remove(i);
-            if list.is_empty() {
-                // Give the buffer back: a host that unloads the library after freeing every
-                // instance must not see it as leaked.
-                *list = Vec::new();
-            }
-            true
-        }
-        None => false,
-    }
-}
-
-/// What each thread keeps while it runs inside an FMI call.
-struct PerThread {
-    /// Set while this thread runs inside an FMI call, so the panic hook knows a panic is
-    /// ours to report through the host's logger.
-    in_fmi_call: Cell<bool>,
-    /// Where the last panic inside an FMI call happened, for the fatal message.
-    panic_location: RefCell<Option<String>>,
-}
-
-thread_local! {
-    static PER_THREAD: PerThread = const {
-        PerThread {
-            in_fmi_call: Cell::new(false),
-            panic_location: RefCell::new(None),
-        }
-    };
-}
-
-static PANIC_HOOK: Once = Once::new();
-
-/// A panic inside an FMI call is reported once, through the host's logger as part of the
-/// fmi3Fatal message; the default hook would also print it to the host's stderr. Panics
-/// outside our FMI calls go to the previous hook (which may be another layer's).
-fn install_panic_hook() {
-    PANIC_HOOK.call_once(|| {
-        let previous = std::panic::take_hook();
-        std::panic::set_hook(Box::new(move |info| {
-            if PER_THREAD.with(|t| t.in_fmi_call.get()) {
-                let location = info
-                    .location()
-                    .map(|l| format!("{}:{}", l.file(), l.line()));
-                PER_THREAD.with(|t| *t.panic_location.borrow_mut() = location);
-            } else {
-                previous(info);
-            }
-        }));
-    });
-}
-
-/// Runs `f` marked as inside an FMI call, behind the panic barrier.
-fn guarded<T>(f: impl FnOnce() -> T) -> std::thread::Result<T> {
-    let outer = PER_THREAD.with(|t| t.in_fmi_call.replace(true));
-    let result = catch_unwind(AssertUnwindSafe(f));
-    PER_THREAD.with(|t| t.in_fmi_call.set(outer));
-    result
-}
-
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = payload.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = payload.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "a panic with a non-text payload".to_string()
-    }
-}
-
-/// The instance behind `c` if it is a live instance of model `M`, else `None`.
-fn live<M: Model>(c: Fmi3Instance) -> Option<*mut Instance<M>> {
-    (!c.is_null() && registry_contains(&INSTANCES, c as usize, TypeId::of::<M>()))
-        .then(|| c.cast::<Instance<M>>())
-}
-
-/// Runs one FMI call on a live instance behind a panic barrier.
+/// Runs one FMI call on a live instance of model `M`; anything else gets `fmi3Error`.
 fn call<M: Model>(
     c: Fmi3Instance,
     function: &'static str,
     body: impl FnOnce(&mut Instance<M>) -> CallResult<Fmi3Status>,
 ) -> Fmi3Status {
-    // Without a valid instance there is no logger to report through: the status is all a
-    // host can get.
-    let Some(ptr) = live::<M>(c) else {
-        return FMI3_ERROR;
-    };
-    let outcome = guarded(|| {
-        // SAFETY: the registry holds only addresses of live `Instance<M>` boxes we created;
-        // FMI forbids concurrent calls on one instance, so this is the only reference.
-        let inst = unsafe { &mut *ptr };
-        inst.trace(|| function.to_string());
-        body(inst)
-    });
-    // SAFETY: as above; the borrow inside the closure has ended.
-    let inst = unsafe { &mut *ptr };
-    match outcome {
-        Ok(Ok(status)) => status,
-        Ok(Err(failure)) => report(inst, failure),
-        Err(payload) => {
-            inst.state = MachineState::Fatal;
-            let location = PER_THREAD
-                .with(|t| t.panic_location.borrow_mut().take())
-                .map(|l| format!(" (at {l})"))
-                .unwrap_or_default();
-            let message = format!(
-                "{function}: internal error, the instance is unusable: {}{location}",
-                panic_text(payload.as_ref())
-            );
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                inst.log(FMI3_FATAL, LOG_FATAL, &message);
-            }));
-            FMI3_FATAL
-        }
-    }
-}
-
-fn report<M: Model>(inst: &mut Instance<M>, failure: Failure) -> Fmi3Status {
-    let _ = catch_unwind(AssertUnwindSafe(|| {
-        inst.log(
-            failure.status,
-            category_of(failure.status),
-            &failure.message,
-        );
-    }));
-    match failure.status {
-        // Fatal is final: nothing moves an instance out of it but fmi3FreeInstance.
-        FMI3_ERROR if inst.state != MachineState::Fatal => inst.state = MachineState::Terminated,
-        FMI3_FATAL => inst.state = MachineState::Fatal,
-        _ => {}
-    }
-    failure.status
-}
-
-fn ok(result: CallResult) -> CallResult<Fmi3Status> {
-    result.map(|()| FMI3_OK)
-}
-
-/// A C array as a slice: NULL only with length 0, aligned, of a representable size.
-///
-/// # Safety
-/// If non-NULL, `ptr` must point to `n` readable elements (the host's promise).
-unsafe fn input_slice<'a, T>(
-    function: &str,
-    what: &str,
-    ptr: *const T,
-    n: usize,
-) -> CallResult<&'a [T]> {
-    if n == 0 {
-        return Ok(&[]);
-    }
-    check_array(function, what, ptr, n)?;
-    Ok(std::slice::from_raw_parts(ptr, n))
-}
-
-/// # Safety
-/// If non-NULL, `ptr` must point to `n` writable elements (the host's promise).
-unsafe fn output_slice<'a, T>(
-    function: &str,
-    what: &str,
-    ptr: *mut T,
-    n: usize,
-) -> CallResult<&'a mut [T]> {
-    if n == 0 {
-        return Ok(&mut []);
-    }
-    check_array(function, what, ptr, n)?;
-    Ok(std::slice::from_raw_parts_mut(ptr, n))
-}
-
-/// One out-argument, which the standard does not allow to be NULL.
-///
-/// # Safety
-/// If non-NULL, `ptr` must point to a writable `T` (the host's promise).
-unsafe fn out_arg<'a, T>(function: &str, what: &str, ptr: *mut T) -> CallResult<&'a mut T> {
-    check_array(function, what, ptr, 1)?;
-    Ok(&mut *ptr)
-}
-
-fn check_array<T>(function: &str, what: &str, ptr: *const T, n: usize) -> CallResult {
-    if ptr.is_null() {
-        return Err(Failure::error(format!(
-            "{function}: {what} is NULL but its length is {n}"
-        )));
-    }
-    if ptr.align_offset(std::mem::align_of::<T>()) != 0 {
-        return Err(Failure::error(format!(
-            "{function}: {what} at {ptr:p} is not aligned for its element type"
-        )));
-    }
-    if n.checked_mul(std::mem::size_of::<T>())
-        .is_none_or(|bytes| bytes > isize::MAX as usize)
-    {
-        return Err(Failure::error(format!(
-            "{function}: length {n} of {what} is larger than any array can be"
-        )));
-    }
-    Ok(())
+    b::call::<Instance<M>>(c, function, body)
 }
 
 /// Every variable of our models is a scalar, so a call names exactly one value per value
@@ -251,12 +41,6 @@ fn check_n_values<M: Model>(
         "{function}: nValues = {n_values}, but the {n_value_references} value reference(s) name {n_value_references} value(s) (every variable of {} is a scalar)",
         M::table().model_identifier
     )))
-}
-
-/// # Safety
-/// A non-NULL `s` must be a NUL-terminated string (the host's promise).
-unsafe fn c_text(s: *const c_char) -> Option<String> {
-    (!s.is_null()).then(|| CStr::from_ptr(s).to_string_lossy().into_owned())
 }
 
 pub fn version() -> *const c_char {
@@ -332,9 +116,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
                 vrs[0], table.model_identifier
             ));
         }
-        let ptr = Box::into_raw(Box::new(Instance::<M>::new(logger)));
-        registry_insert(&INSTANCES, ptr as usize, TypeId::of::<M>());
-        ptr.cast::<std::ffi::c_void>()
+        b::create(Instance::<M>::new(logger))
     });
     created.unwrap_or(std::ptr::null_mut())
 }
@@ -373,12 +155,7 @@ pub unsafe fn instantiate_other<M: Model>(
 /// # Safety
 /// Called by an FMI host; `c` is validated against the live instances before use.
 pub unsafe fn free_instance<M: Model>(c: Fmi3Instance) {
-    if c.is_null() || !registry_remove(&INSTANCES, c as usize, TypeId::of::<M>()) {
-        return;
-    }
-    let _ = guarded(|| {
-        drop(Box::from_raw(c.cast::<Instance<M>>()));
-    });
+    b::destroy::<Instance<M>>(c)
 }
 
 /// # Safety
@@ -392,13 +169,7 @@ pub unsafe fn set_debug_logging<M: Model>(
     call::<M>(c, "fmi3SetDebugLogging", |inst| {
         let f = "fmi3SetDebugLogging";
         inst.require(f, machine::SET_DEBUG_LOGGING)?;
-        let names = input_slice(f, "categories[]", categories, n)?;
-        let mut list = Vec::with_capacity(n);
-        for (i, &p) in names.iter().enumerate() {
-            list.push(
-                c_text(p).ok_or_else(|| Failure::error(format!("{f}: categories[{i}] is NULL")))?,
-            );
-        }
+        let list = c_texts(f, "categories", categories, n)?;
         let table = inst.table();
         ok(inst.logger.set_categories(table, on != FMI3_FALSE, &list))
     })
@@ -727,20 +498,11 @@ fn variable_dependencies<M: Model>(c: Fmi3Instance, function: &'static str) -> F
     })
 }
 
+/// The FMU state `state` names, if it is a live one of model `M`.
 fn snapshot_ptr<M: Model>(function: &str, state: Fmi3FmuState) -> CallResult<*mut Snapshot<M>> {
-    if !state.is_null() && registry_contains(&FMU_STATES, state as usize, TypeId::of::<M>()) {
-        Ok(state.cast::<Snapshot<M>>())
-    } else {
-        Err(Failure::error(format!(
-            "{function}: FMUState {state:p} is not a live FMU state of {}",
-            M::table().model_identifier
-        )))
-    }
+    b::state_ptr(function, "FMUState", M::table().model_identifier, state)
 }
 
-/// Stores a snapshot where the host asked: into the FMU state `*slot` names if it is one of
-/// ours, or into a new allocation if `*slot` is NULL.
-///
 /// # Safety
 /// `slot` must be non-NULL and point to a writable `fmi3FMUState` (checked by the caller).
 unsafe fn store_snapshot<M: Model>(
@@ -748,16 +510,13 @@ unsafe fn store_snapshot<M: Model>(
     slot: *mut Fmi3FmuState,
     snapshot: Snapshot<M>,
 ) -> CallResult {
-    let existing = *slot;
-    if existing.is_null() {
-        let ptr = Box::into_raw(Box::new(snapshot));
-        registry_insert(&FMU_STATES, ptr as usize, TypeId::of::<M>());
-        *slot = ptr.cast();
-    } else {
-        let ptr = snapshot_ptr::<M>(function, existing)?;
-        *ptr = snapshot;
-    }
-    Ok(())
+    b::store_state(
+        function,
+        "FMUState",
+        M::table().model_identifier,
+        slot,
+        snapshot,
+    )
 }
 
 fn check_slot(function: &str, slot: *mut Fmi3FmuState) -> CallResult {
@@ -791,15 +550,12 @@ pub unsafe fn free_fmu_state<M: Model>(c: Fmi3Instance, state: *mut Fmi3FmuState
     call::<M>(c, "fmi3FreeFMUState", |inst| {
         inst.require("fmi3FreeFMUState", machine::FMU_STATE_CALLS)?;
         check_slot("fmi3FreeFMUState", state)?;
-        let existing = *state;
-        if existing.is_null() {
-            return Ok(FMI3_OK);
-        }
-        let ptr = snapshot_ptr::<M>("fmi3FreeFMUState", existing)?;
-        registry_remove(&FMU_STATES, ptr as usize, TypeId::of::<M>());
-        drop(Box::from_raw(ptr));
-        *state = std::ptr::null_mut();
-        Ok(FMI3_OK)
+        ok(b::free_state::<Snapshot<M>>(
+            "fmi3FreeFMUState",
+            "FMUState",
+            M::table().model_identifier,
+            state,
+        ))
     })
 }
 
@@ -815,7 +571,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
         inst.require(f, machine::FMU_STATE_CALLS)?;
         let ptr = snapshot_ptr::<M>(f, state)?;
         let out = out_arg(f, "size", size)?;
-        *out = (*ptr).serialize().len();
+        *out = (*ptr).serialize(&STATE_FIELDS).len();
         Ok(FMI3_OK)
     })
 }
@@ -832,7 +588,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
     call::<M>(c, f, |inst| {
         inst.require(f, machine::FMU_STATE_CALLS)?;
         let ptr = snapshot_ptr::<M>(f, state)?;
-        let data = (*ptr).serialize();
+        let data = (*ptr).serialize(&STATE_FIELDS);
         if size != data.len() {
             return Err(Failure::error(format!(
                 "{f}: size = {size}, but the serialized state is {} bytes (ask fmi3SerializedFMUStateSize)",
@@ -858,8 +614,8 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
         inst.require(f, machine::FMU_STATE_CALLS)?;
         check_slot(f, state)?;
         let raw = input_slice(f, "serializedState", bytes, size)?;
-        let snapshot =
-            Snapshot::<M>::deserialize(raw).map_err(|e| Failure::error(format!("{f}: {e}")))?;
+        let snapshot = Snapshot::<M>::deserialize(raw, &STATE_FIELDS)
+            .map_err(|e| Failure::error(format!("{f}: {e}")))?;
         ok(store_snapshot(f, state, snapshot))
     })
 }

@@ -1,33 +1,15 @@
 //! One FMU instance: the state machine, value-reference checks, time keeping and logging,
 //! in safe Rust over slices. `entry` turns C pointers into these slices.
 
-use std::ffi::CString;
-
-use fmu_model::{
-    Model, Phase, StateReader, StateWriter, LOG_CALLS, LOG_ERROR, LOG_FATAL, LOG_WARNING,
-};
-use model_description::table::{Causality, ModelTable, Variability, VariableDef, VariableType};
+use fmu_model::{Model, Phase, LOG_CALLS};
+use model_description::table::{ModelTable, VariableDef, VariableType};
 
 use super::machine::{self, MachineState};
 use crate::abi::*;
+use fmu_model::shared::{check_settable, Categories, Clock, StateFields};
 
-/// How a call failed: the status to return and the message to log.
-#[derive(Debug)]
-pub(crate) struct Failure {
-    pub status: Fmi3Status,
-    pub message: String,
-}
-
-impl Failure {
-    pub fn error(message: String) -> Failure {
-        Failure {
-            status: FMI3_ERROR,
-            message,
-        }
-    }
-}
-
-pub(crate) type CallResult<T = ()> = Result<T, Failure>;
+pub(crate) use fmu_model::boundary::{to_c_string, CallResult, Failure};
+use fmu_model::boundary::{Guarded, Status};
 
 /// The variable types of FMI 3.0, one per `fmi3Get/Set{VariableType}` family.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -137,9 +119,7 @@ pub(crate) struct Logger {
     callback: Fmi3LogMessageCallback,
     environment: Fmi3InstanceEnvironment,
     pub display_name: String,
-    enabled: Vec<bool>,
-    /// Whether `logCalls` is on, kept apart from `enabled` because every call asks.
-    calls_on: bool,
+    pub categories: Categories,
 }
 
 impl Logger {
@@ -150,24 +130,12 @@ impl Logger {
         display_name: String,
         logging_on: bool,
     ) -> Logger {
-        let enabled = table.log_categories.iter().map(|_| logging_on).collect();
-        let mut logger = Logger {
+        Logger {
             callback,
             environment,
             display_name,
-            enabled,
-            calls_on: false,
-        };
-        logger.calls_on = logger.category_on(table, LOG_CALLS);
-        logger
-    }
-
-    fn category_on(&self, table: &ModelTable, category: &str) -> bool {
-        table
-            .log_categories
-            .iter()
-            .position(|c| c.name == category)
-            .is_some_and(|i| self.enabled.get(i).copied().unwrap_or(false))
+            categories: Categories::new(table, |_| logging_on),
+        }
     }
 
     /// Errors and fatal errors are logged whatever the logging settings (FMI 3.0.3, section
@@ -178,7 +146,7 @@ impl Logger {
         let Some(callback) = self.callback else {
             return;
         };
-        if status < FMI3_ERROR && !self.category_on(table, category) {
+        if status < FMI3_ERROR && !self.categories.is_on(table, category) {
             return;
         }
         let category = to_c_string(category);
@@ -201,77 +169,30 @@ impl Logger {
         on: bool,
         categories: &[String],
     ) -> CallResult {
-        if categories.is_empty() {
-            self.enabled.iter_mut().for_each(|e| *e = on);
-            self.calls_on = self.category_on(table, LOG_CALLS);
-            return Ok(());
-        }
-        let mut indices = Vec::with_capacity(categories.len());
-        for name in categories {
-            let i = table
-                .log_categories
-                .iter()
-                .position(|c| c.name == name)
-                .ok_or_else(|| {
-                    let known: Vec<&str> = table.log_categories.iter().map(|c| c.name).collect();
-                    Failure::error(format!(
-                        "fmi3SetDebugLogging: unknown log category \"{name}\" (known: {})",
-                        known.join(", ")
-                    ))
-                })?;
-            indices.push(i);
-        }
-        for i in indices {
-            if let Some(e) = self.enabled.get_mut(i) {
-                *e = on;
-            }
-        }
-        self.calls_on = self.category_on(table, LOG_CALLS);
-        Ok(())
+        self.categories
+            .set("fmi3SetDebugLogging", table, on, categories)
     }
 }
 
-/// The category a status is logged under.
-pub(crate) fn category_of(status: Fmi3Status) -> &'static str {
-    match status {
-        FMI3_ERROR => LOG_ERROR,
-        FMI3_FATAL => LOG_FATAL,
-        _ => LOG_WARNING,
-    }
-}
+/// An FMU state: the model, this layer's state machine, the clock.
+pub(crate) type Snapshot<M> = fmu_model::shared::Snapshot<M, MachineState>;
 
-/// Replaces interior NULs so that a string from anywhere can be handed to C.
-pub(crate) fn to_c_string(s: &str) -> CString {
-    CString::new(s.replace('\0', "\\0")).unwrap_or_default()
-}
-
-/// Everything an FMU state must capture besides the model itself.
-#[derive(Clone)]
-pub(crate) struct Snapshot<M> {
-    pub model: M,
-    pub machine: MachineState,
-    pub time: f64,
-    pub start_time: f64,
-    pub stop_time: Option<f64>,
-}
+/// The fields this layer adds to the model's in a serialized FMU state.
+pub(crate) const STATE_FIELDS: StateFields = StateFields {
+    machine_state: "fmi3.machineState",
+    time: "fmi3.time",
+    start_time: "fmi3.startTime",
+    stop_time_defined: "fmi3.stopTimeDefined",
+    stop_time: "fmi3.stopTime",
+};
 
 pub(crate) struct Instance<M: Model> {
     pub logger: Logger,
     pub state: MachineState,
     pub model: M,
     outputs_stale: bool,
-    time: f64,
-    start_time: f64,
-    stop_time: Option<f64>,
+    clock: Clock,
     index: VrIndex,
-}
-
-/// The relative tolerance on `currentCommunicationPoint`: hosts that add h repeatedly or count
-/// integer nanoseconds drift from `t0 + k h` by far less than this (the same as FMI 2.0's).
-const TIME_TOLERANCE: f64 = 1e-9;
-
-fn time_tolerance(t: f64) -> f64 {
-    TIME_TOLERANCE * t.abs().max(1.0)
 }
 
 impl<M: Model> Instance<M> {
@@ -281,9 +202,7 @@ impl<M: Model> Instance<M> {
             state: MachineState::Instantiated,
             model: M::new(),
             outputs_stale: true,
-            time: 0.0,
-            start_time: 0.0,
-            stop_time: None,
+            clock: Clock::default(),
             index: VrIndex::build(M::table()),
         }
     }
@@ -297,7 +216,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn trace(&self, message: impl FnOnce() -> String) {
-        if self.logger.calls_on {
+        if self.logger.categories.calls_on {
             self.log(FMI3_OK, LOG_CALLS, &message());
         }
     }
@@ -355,27 +274,8 @@ impl<M: Model> Instance<M> {
                 )))
             }
         };
-        let settable = match (v.causality, self.state) {
-            (Causality::Input, _) => true,
-            (Causality::Parameter, MachineState::StepMode) => v.variability == Variability::Tunable,
-            (Causality::Parameter, _) => true,
-            _ => false,
-        };
-        if settable {
-            return Ok(());
-        }
-        let why = if v.causality == Causality::Parameter {
-            format!(
-                "it is a fixed parameter and the instance is in {} (after initialization)",
-                self.state
-            )
-        } else {
-            format!("its causality is {:?}, not input or parameter", v.causality).to_lowercase()
-        };
-        Err(Failure::error(format!(
-            "{function}: cannot set \"{}\" (value reference {}): {why}",
-            v.name, v.value_reference
-        )))
+        let initialized = self.state == MachineState::StepMode;
+        check_settable(function, v, initialized, self.state)
     }
 
     fn refresh_outputs(&mut self, function: &str) -> CallResult {
@@ -386,7 +286,7 @@ impl<M: Model> Instance<M> {
                 Phase::Simulation
             };
             self.model
-                .calculate_outputs(self.time, phase)
+                .calculate_outputs(self.clock.time, phase)
                 .map_err(|e| Failure::error(format!("{function}: {}", e.0)))?;
             self.outputs_stale = false;
         }
@@ -406,7 +306,7 @@ impl<M: Model> Instance<M> {
         let time_vr = M::table().time_value_reference();
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = if vr == time_vr {
-                self.time
+                self.clock.time
             } else {
                 self.model.get_real(vr)
             };
@@ -496,21 +396,7 @@ impl<M: Model> Instance<M> {
     ) -> CallResult {
         let f = "fmi3EnterInitializationMode";
         self.require(f, machine::ENTER_INITIALIZATION_MODE)?;
-        if !start_time.is_finite() {
-            return Err(Failure::error(format!(
-                "{f}: startTime = {start_time} is not finite"
-            )));
-        }
-        if let Some(stop) = stop_time {
-            if !(stop.is_finite() && stop >= start_time) {
-                return Err(Failure::error(format!(
-                    "{f}: stopTime = {stop} is not a finite time at or after startTime = {start_time}"
-                )));
-            }
-        }
-        self.start_time = start_time;
-        self.time = start_time;
-        self.stop_time = stop_time;
+        self.clock.start(f, start_time, stop_time)?;
         self.state = MachineState::InitializationMode;
         self.outputs_stale = true;
         Ok(())
@@ -521,7 +407,7 @@ impl<M: Model> Instance<M> {
         let f = "fmi3ExitInitializationMode";
         self.require(f, machine::EXIT_INITIALIZATION_MODE)?;
         self.model
-            .exit_initialization_mode(self.start_time)
+            .exit_initialization_mode(self.clock.start_time)
             .map_err(|e| Failure::error(format!("{f}: {}", e.0)))?;
         self.state = MachineState::StepMode;
         self.outputs_stale = true;
@@ -532,30 +418,13 @@ impl<M: Model> Instance<M> {
     pub fn do_step(&mut self, t: f64, h: f64) -> CallResult<f64> {
         let f = "fmi3DoStep";
         self.require(f, machine::DO_STEP)?;
-        if !(h.is_finite() && h > 0.0) {
-            return Err(Failure::error(format!(
-                "{f}: communicationStepSize = {h} must be positive and finite"
-            )));
-        }
-        if !t.is_finite() || (t - self.time).abs() > time_tolerance(self.time) {
-            return Err(Failure::error(format!(
-                "{f}: currentCommunicationPoint = {t} is not the instance's current time {} (tolerance {:e})",
-                self.time,
-                time_tolerance(self.time)
-            )));
-        }
-        let end = t + h;
-        if let Some(stop) = self.stop_time {
-            if end > stop + time_tolerance(stop) {
-                return Err(Failure::error(format!(
-                    "{f}: step from {t} by {h} ends at {end}, after stopTime = {stop} given to fmi3EnterInitializationMode"
-                )));
-            }
-        }
+        let end = self
+            .clock
+            .check_step(f, t, h, "fmi3EnterInitializationMode")?;
         self.model
             .do_step(t, h)
             .map_err(|e| Failure::error(format!("{f} at t = {t}: {}", e.0)))?;
-        self.time = end;
+        self.clock.time = end;
         self.outputs_stale = true;
         Ok(end)
     }
@@ -570,24 +439,20 @@ impl<M: Model> Instance<M> {
         self.require("fmi3Reset", machine::RESET)?;
         self.model = M::new();
         self.state = MachineState::Instantiated;
-        self.time = 0.0;
-        self.start_time = 0.0;
-        self.stop_time = None;
+        self.clock = Clock::default();
         self.outputs_stale = true;
         Ok(())
     }
 
     pub fn time(&self) -> f64 {
-        self.time
+        self.clock.time
     }
 
     pub fn snapshot(&self) -> Snapshot<M> {
         Snapshot {
             model: self.model.clone(),
             machine: self.state,
-            time: self.time,
-            start_time: self.start_time,
-            stop_time: self.stop_time,
+            clock: self.clock,
         }
     }
 
@@ -596,58 +461,28 @@ impl<M: Model> Instance<M> {
     pub fn restore(&mut self, s: &Snapshot<M>) {
         self.model = s.model.clone();
         self.state = s.machine;
-        self.time = s.time;
-        self.start_time = s.start_time;
-        self.stop_time = s.stop_time;
+        self.clock = s.clock;
         self.outputs_stale = true;
     }
 }
 
-impl<M: Model> Snapshot<M> {
-    /// The shared format, with this layer's own field names (`fmi3.*`): an FMI 2.0 state is
-    /// refused here by name, and the other way round.
-    pub fn serialize(&self) -> Vec<u8> {
-        let table = M::table();
-        let mut w = StateWriter::new();
-        w.integer("fmi3.machineState", i32::from(self.machine.code()));
-        w.real("fmi3.time", self.time);
-        w.real("fmi3.startTime", self.start_time);
-        w.boolean("fmi3.stopTimeDefined", self.stop_time.is_some());
-        w.real("fmi3.stopTime", self.stop_time.unwrap_or(0.0));
-        self.model.save(&mut w);
-        w.finish(table.model_identifier, &table.guid())
+impl<M: Model> Guarded for Instance<M> {
+    fn trace_call(&self, function: &'static str) {
+        self.trace(|| function.to_string());
     }
 
-    pub fn deserialize(bytes: &[u8]) -> Result<Snapshot<M>, String> {
-        let table = M::table();
-        let guid = table.guid();
-        let mut r = StateReader::open(bytes, table.model_identifier, &guid).map_err(|e| e.0)?;
-        let code = r.integer("fmi3.machineState").map_err(|e| e.0)?;
-        let machine = u8::try_from(code)
-            .ok()
-            .and_then(MachineState::from_code)
-            .filter(|m| m.is_restorable())
-            .ok_or_else(|| {
-                format!("serialized FMU state holds machine state {code}, which cannot be restored")
-            })?;
-        let time = r.real("fmi3.time").map_err(|e| e.0)?;
-        let start_time = r.real("fmi3.startTime").map_err(|e| e.0)?;
-        let stop_defined = r.boolean("fmi3.stopTimeDefined").map_err(|e| e.0)?;
-        let stop = r.real("fmi3.stopTime").map_err(|e| e.0)?;
-        if !(time.is_finite() && start_time.is_finite() && stop.is_finite()) {
-            return Err(format!(
-                "serialized FMU state holds non-finite times (time {time}, start {start_time}, stop {stop})"
-            ));
+    fn log(&self, status: Status, category: &str, message: &str) {
+        Instance::log(self, status, category, message);
+    }
+
+    fn failed(&mut self, status: Status) {
+        match status {
+            // Fatal is final: nothing moves an instance out of it but fmi3FreeInstance.
+            FMI3_ERROR if self.state != MachineState::Fatal => {
+                self.state = MachineState::Terminated
+            }
+            FMI3_FATAL => self.state = MachineState::Fatal,
+            _ => {}
         }
-        let mut model = M::new();
-        model.restore(&mut r).map_err(|e| e.0)?;
-        r.finish().map_err(|e| e.0)?;
-        Ok(Snapshot {
-            model,
-            machine,
-            time,
-            start_time,
-            stop_time: stop_defined.then_some(stop),
-        })
     }
 }

@@ -53,6 +53,18 @@ impl MachineState {
     }
 }
 
+impl fmu_model::shared::MachineCode for MachineState {
+    fn code(self) -> u8 {
+        MachineState::code(self)
+    }
+    fn from_code(code: u8) -> Option<MachineState> {
+        MachineState::from_code(code)
+    }
+    fn is_restorable(self) -> bool {
+        MachineState::is_restorable(self)
+    }
+}
+
 impl fmt::Display for MachineState {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         // The standard's names of the states.
