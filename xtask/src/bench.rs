@@ -1192,6 +1192,8 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             fmpy_cap.as_deref(),
         );
 
+        md.push_str(&python_module::section());
+
         if !missing.is_empty() {
             let _ = writeln!(md, "\nNot measured:\n");
             for m in &missing {
@@ -1351,5 +1353,334 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         std::fs::create_dir_all(&dir)
             .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
         Ok(dir)
+    }
+
+    /// The Python module (issue 16): runs per second of `cosim.sweep` on 1 and 2 Dask workers
+    /// against `cosim sweep` with 1 and 2 threads (and `cosim.sweep` in-process), and what a
+    /// `cosim.run` call costs beyond the same run through the Rust library. Its own section of
+    /// out/bench.md, measured side by side in alternation as the rest; a failure is said there.
+    mod python_module {
+        use std::fmt::Write as _;
+        use std::path::Path;
+        use std::time::Instant;
+
+        use master::algorithm::{self, Algorithm, Experiment, Plan, RunOptions};
+        use master::importer::InstanceOptions;
+        use master::inputs::ExternalInputs;
+        use master::results::{Columns, FlatRecorder};
+        use master::session::LoadedSystem;
+
+        use super::{
+            cosim_binary, fmt3, load_average, median, ratio, run_python, ssp, Ratio, STEP, STOP,
+            SWEEP_RUNS,
+        };
+        use crate::python;
+
+        /// Sweep measurements after one warm-up of every case.
+        const SWEEP_REPS: usize = 3;
+        /// The tiny run (10 steps) whose per-call cost is mostly the call's own; blocks of
+        /// CALLS calls, Rust and Python in alternation.
+        const TINY_STOP: f64 = 0.01;
+        const BLOCKS: usize = 7;
+        const CALLS: usize = 100;
+        const FULL_CALLS: usize = 5;
+
+        /// Prints one line per repetition: runs/s of cosim sweep (1, 2 threads), cosim.sweep
+        /// on Dask (1, 2 workers), cosim.sweep in-process (1, 2 threads).
+        const SWEEPS: &str = r#"
+import logging, os, subprocess, sys, tempfile, time
+
+
+def cluster(n):
+    from dask.distributed import LocalCluster
+
+    # Loopback only; one thread per worker process.
+    return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                        dashboard_address=None, silence_logs=logging.ERROR)
+
+
+def main():
+    import cosim
+    from dask.distributed import Client
+
+    binary, ssp, stop, step, runs, reps = sys.argv[1:7]
+    stop, step, runs, reps = float(stop), float(step), int(runs), int(reps)
+    sweep = dict(stop=stop, step=step, random={"controller.lambda": (40.0, 120.0)},
+                 samples=runs, seed=1)
+    scratch = tempfile.mkdtemp(prefix="xtask-bench-python-")
+    flags = [binary, "sweep", ssp, "--stop", repr(stop), "--step", repr(step), "--random",
+             "controller.lambda=40..120", "--seed", "1", "--samples", str(runs), "--quiet",
+             "--out", os.path.join(scratch, "sweep.csv")]
+
+    def timed(call):
+        started = time.perf_counter()
+        result = call()
+        return runs / (time.perf_counter() - started), result
+
+    with cluster(1) as c1, Client(c1) as one, cluster(2) as c2, Client(c2) as two:
+        one.wait_for_workers(1, timeout=120)
+        two.wait_for_workers(2, timeout=120)
+        cases = [
+            lambda: subprocess.run(flags + ["--threads", "1"], check=True),
+            lambda: subprocess.run(flags + ["--threads", "2"], check=True),
+            lambda: cosim.sweep(ssp, client=one, **sweep),
+            lambda: cosim.sweep(ssp, client=two, **sweep),
+            lambda: cosim.sweep(ssp, threads=1, **sweep),
+            lambda: cosim.sweep(ssp, threads=2, **sweep),
+        ]
+        # The warm-up: the workers import the module and load the system; all compute the
+        # same rows.
+        results = [timed(c)[1] for c in cases]
+        frames = results[2:]
+        for f in frames[1:]:
+            assert f.equals(frames[0]), "cosim.sweep gave other rows on Dask than in-process"
+        assert (frames[0]["error"] == "").all(), "a run of the bench's sweep failed"
+        for _ in range(reps):
+            print(" ".join(repr(timed(c)[0]) for c in cases), flush=True)
+    os.remove(flags[-1])
+    os.rmdir(scratch)
+
+
+# The worker processes start by importing this file: only the parent measures.
+if __name__ == "__main__":
+    main()
+"#;
+
+        /// Prints the seconds of each of CALLS calls of `cosim.run(ssp, stop=STOP)` after a
+        /// warm-up, one per line.
+        const CALLS_SCRIPT: &str = r#"
+import sys, time
+import cosim
+
+ssp, stop, calls = sys.argv[1], float(sys.argv[2]), int(sys.argv[3])
+for _ in range(3):
+    cosim.run(ssp, stop=stop)
+for _ in range(calls):
+    started = time.perf_counter()
+    cosim.run(ssp, stop=stop)
+    print(time.perf_counter() - started)
+"#;
+
+        /// What `cosim.run(ssp, stop=stop)` does, through the library: open (unpack, load),
+        /// plan, instantiate, run into memory, drop; its seconds.
+        fn library_run(ssp: &Path, stop: f64) -> Result<f64, String> {
+            let started = Instant::now();
+            let loaded = LoadedSystem::open(ssp, None, &[]).map_err(|e| e.to_string())?;
+            let system = &loaded.system;
+            let step = loaded.step(None).map_err(|e| e.to_string())?;
+            let start = loaded.default_start.unwrap_or(0.0);
+            let experiment = Experiment { start, stop, step };
+            let steps = experiment.steps().map_err(|e| e.to_string())?;
+            let mut plan = Plan::new(system);
+            let columns = Columns::for_variables(system, &mut plan, &loaded.default_variables())
+                .map_err(|e| e.to_string())?;
+            let rows = usize::try_from(steps).map_err(|e| e.to_string())? + 1;
+            let mut recorder = FlatRecorder::with_capacity(&columns, rows);
+            let mut slaves = loaded
+                .instantiate(&InstanceOptions::default())
+                .map_err(|e| e.to_string())?;
+            let options = RunOptions {
+                algorithm: Algorithm::GaussSeidel,
+                tolerances: loaded.tolerances(None),
+                output_every: 1,
+                inputs: ExternalInputs::none(),
+            };
+            algorithm::run_with(
+                system,
+                &mut slaves,
+                &mut plan,
+                &experiment,
+                &options,
+                &mut recorder,
+            )
+            .map_err(|e| e.to_string())?;
+            drop(slaves);
+            drop(loaded);
+            Ok(started.elapsed().as_secs_f64())
+        }
+
+        /// Per-call medians of `blocks` blocks of `calls` calls each, Rust then Python.
+        fn per_call(
+            stop: f64,
+            blocks: usize,
+            calls: usize,
+        ) -> Result<(Vec<f64>, Vec<f64>), String> {
+            let ssp = ssp();
+            let (mut rust, mut py) = (Vec::new(), Vec::new());
+            for _ in 0..3 {
+                library_run(&ssp, stop)?;
+            }
+            for _ in 0..blocks {
+                let block = (0..calls)
+                    .map(|_| library_run(&ssp, stop))
+                    .collect::<Result<Vec<_>, _>>()?;
+                rust.push(median(&block));
+                let lines = run_python(
+                    CALLS_SCRIPT,
+                    &[
+                        ssp.display().to_string(),
+                        format!("{stop:?}"),
+                        calls.to_string(),
+                    ],
+                )?;
+                let block: Vec<f64> = lines.iter().filter_map(|l| l.first().copied()).collect();
+                if block.len() != calls {
+                    return Err(format!("cosim.run timed {} calls of {calls}", block.len()));
+                }
+                py.push(median(&block));
+            }
+            Ok((rust, py))
+        }
+
+        fn row(md: &mut String, name: &str, r: &Ratio, note: &str) {
+            let _ = writeln!(
+                md,
+                "| {name} | {} | {} | {} | {} | {note} |",
+                fmt3(r.median),
+                fmt3(r.min),
+                fmt3(r.max),
+                r.runs
+            );
+        }
+
+        fn measure(md: &mut String) -> Result<(), String> {
+            python::install_module("release")?;
+            eprintln!(
+                "bench: cosim.sweep on 1 and 2 Dask workers against cosim sweep, {SWEEP_RUNS} \
+                 runs, 1 warm-up + {SWEEP_REPS}"
+            );
+            let lines = run_python(
+                SWEEPS,
+                &[
+                    cosim_binary()?.display().to_string(),
+                    ssp().display().to_string(),
+                    format!("{STOP:?}"),
+                    format!("{STEP:?}"),
+                    SWEEP_RUNS.to_string(),
+                    SWEEP_REPS.to_string(),
+                ],
+            )?;
+            if lines.len() != SWEEP_REPS || lines.iter().any(|l| l.len() != 6) {
+                return Err(format!("the sweep script printed {lines:?}"));
+            }
+            let case = |i: usize| lines.iter().map(|l| l[i]).collect::<Vec<f64>>();
+            let (cli1, cli2, dask1, dask2, local1, local2) =
+                (case(0), case(1), case(2), case(3), case(4), case(5));
+            eprintln!(
+                "bench: cosim.run against the Rust library, {BLOCKS} blocks of {CALLS} tiny runs \
+                 and of {FULL_CALLS} full ones"
+            );
+            let (tiny_rust, tiny_py) = per_call(TINY_STOP, BLOCKS, CALLS)?;
+            let (full_rust, full_py) = per_call(STOP, BLOCKS, FULL_CALLS)?;
+            let overhead: Vec<f64> = tiny_py.iter().zip(&tiny_rust).map(|(p, r)| p - r).collect();
+
+            let _ = writeln!(
+                md,
+                "| ratio | median | min | max | of | notes |\n| --- | ---: | ---: | ---: | --- | --- |"
+            );
+            row(
+                md,
+                "cosim.sweep runs/s, 2 Dask workers / 1 Dask worker",
+                &ratio(&dask2, &dask1),
+                "the speed-up from 1 to 2 local workers (LocalCluster, one thread each)",
+            );
+            row(
+                md,
+                "`cosim sweep` runs/s, 2 threads / 1 thread",
+                &ratio(&cli2, &cli1),
+                "the same sweep on the command line",
+            );
+            row(
+                md,
+                "cosim.sweep on 1 Dask worker / `cosim sweep --threads 1`",
+                &ratio(&dask1, &cli1),
+                "runs/s",
+            );
+            row(
+                md,
+                "cosim.sweep on 2 Dask workers / `cosim sweep --threads 2`",
+                &ratio(&dask2, &cli2),
+                "runs/s",
+            );
+            row(
+                md,
+                "cosim.sweep in-process, 1 thread / `cosim sweep --threads 1`",
+                &ratio(&local1, &cli1),
+                "runs/s",
+            );
+            row(
+                md,
+                "cosim.sweep in-process, 2 threads / `cosim sweep --threads 2`",
+                &ratio(&local2, &cli2),
+                "runs/s",
+            );
+            row(
+                md,
+                &format!("cosim.run / the Rust library, {TINY_STOP} s (10 steps), per call"),
+                &ratio(&tiny_py, &tiny_rust),
+                &format!(
+                    "Python's own cost per call: {:.0} us (median; {:.0} to {:.0}) of {:.0} us",
+                    median(&overhead) * 1e6,
+                    overhead.iter().copied().fold(f64::NAN, f64::min) * 1e6,
+                    overhead.iter().copied().fold(f64::NAN, f64::max) * 1e6,
+                    median(&tiny_py) * 1e6
+                ),
+            );
+            row(
+                md,
+                &format!("cosim.run / the Rust library, {STOP} s (10^4 steps), per call"),
+                &ratio(&full_py, &full_rust),
+                &format!("{:.1} ms per call through Python", median(&full_py) * 1e3),
+            );
+            let _ = writeln!(
+                md,
+                "\nSweeps: {SWEEP_RUNS} runs of the paper's system ({STOP} s at h = {STEP} s, \
+                 `--random controller.lambda=40..120 --seed 1`), runs/s from the wall time of \
+                 the whole call (`cosim sweep`: start to exit of the command, CSV included; \
+                 `cosim.sweep`: the call, with the clusters started and warmed up before), the \
+                 six cases in alternation, {SWEEP_REPS} times; the Dask and in-process results \
+                 equal. Per call: each block's median of {CALLS} (tiny) or {FULL_CALLS} (full) \
+                 calls, opening the SSP included in both, Rust and Python blocks in \
+                 alternation, {BLOCKS} blocks.\n"
+            );
+            let _ = writeln!(
+                md,
+                "| case | runs/s median | min | max |\n| --- | ---: | ---: | ---: |"
+            );
+            for (name, rates) in [
+                ("`cosim sweep --threads 1`", &cli1),
+                ("`cosim sweep --threads 2`", &cli2),
+                ("cosim.sweep, 1 Dask worker", &dask1),
+                ("cosim.sweep, 2 Dask workers", &dask2),
+                ("cosim.sweep in-process, 1 thread", &local1),
+                ("cosim.sweep in-process, 2 threads", &local2),
+            ] {
+                let lo = rates.iter().copied().fold(f64::NAN, f64::min);
+                let hi = rates.iter().copied().fold(f64::NAN, f64::max);
+                let _ = writeln!(md, "| {name} | {:.1} | {lo:.1} | {hi:.1} |", median(rates));
+            }
+            Ok(())
+        }
+
+        /// The section of out/bench.md.
+        pub(super) fn section() -> String {
+            let mut md = String::new();
+            let before = load_average();
+            let _ = writeln!(md, "\n## The Python module (`cosim`, python/)\n");
+            let mut table = String::new();
+            match measure(&mut table) {
+                Ok(()) => {
+                    let _ = writeln!(
+                        md,
+                        "Load average {before} before, {} after.\n\n{table}",
+                        load_average()
+                    );
+                }
+                Err(e) => {
+                    let _ = writeln!(md, "Not measured: {e}");
+                }
+            }
+            md
+        }
     }
 }
