@@ -12,15 +12,31 @@
 //! costs. Then each call kind alone, repeated, so a change in one check shows in one line.
 //! Timings only: this prints figures and never passes or fails on them.
 
+use std::ffi::{c_char, c_int, c_void};
 use std::path::PathBuf;
 use std::time::Instant;
 
 use fmi2::abi::*;
 use fmi2::export::{Model, Phase};
 use libloading::Library;
+use master::importer::LogSink;
 use plant_fmu::fmu::TwoLinkArm;
 
 type Controller = controller::fmu::BacksteppingSmc;
+
+extern "C" {
+    // The importer's C logger (master/src/logger.c), whose environment is a `LogSink`.
+    fn cosim_fmi2_logger(
+        env: *mut c_void,
+        instance: *const c_char,
+        status: c_int,
+        category: *const c_char,
+        message: *const c_char,
+        ...
+    );
+    fn calloc(count: usize, size: usize) -> *mut c_void;
+    fn free(pointer: *mut c_void);
+}
 
 const STEP: f64 = 1e-3;
 const STEPS: usize = 10_000;
@@ -76,12 +92,15 @@ impl Api {
 
     fn instance<M: Model>(&self, name: &std::ffi::CStr) -> Fmi2Component {
         let guid = std::ffi::CString::new(M::table().guid()).unwrap();
+        // FMI 2.0 requires the logger and the memory callbacks; the importer's logger takes a
+        // `LogSink` as its environment. Leaked: the instances live until the program ends.
+        let sink: &'static LogSink = Box::leak(Box::new(LogSink::new("fmi_call_cost", false)));
         let functions = Fmi2CallbackFunctions {
-            logger: None,
-            allocate_memory: None,
-            free_memory: None,
+            logger: Some(cosim_fmi2_logger),
+            allocate_memory: Some(calloc),
+            free_memory: Some(free),
             step_finished: None,
-            component_environment: std::ptr::null_mut(),
+            component_environment: std::ptr::from_ref(sink).cast_mut().cast(),
         };
         // SAFETY: valid strings and callbacks; the FMU copies what it keeps.
         unsafe {
