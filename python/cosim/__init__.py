@@ -251,8 +251,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     Without `client` the runs go to `threads` threads here (default: every core). With a
     `dask.distributed.Client` they are Dask tasks of `batch_size` runs each (default: about
     four tasks per worker thread); each worker loads the system once and reuses it, and a
-    lost worker's tasks are run again elsewhere. The system's path must then name the same
-    files on every worker.
+    lost worker's tasks are run again elsewhere. The system's path (made absolute here) must
+    then name the same files on every worker.
     """
     arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
                                  parameter_set, start, params, algorithm, threads, input)
@@ -271,8 +271,20 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     return frame
 
 
+def _absolute(arguments):
+    """The arguments with the system's and the input's paths made absolute here: a worker
+    resolves a relative path in its own working directory, not in the caller's."""
+    a = list(arguments)
+    for i in (0, 16):
+        if a[i] is not None:
+            a[i] = os.path.abspath(a[i])
+    return tuple(a)
+
+
 def _run_on_dask(client, arguments, count, batch_size):
     from . import _dask
+
+    arguments = _absolute(arguments)
 
     if batch_size is None:
         slots = sum(client.nthreads().values()) or 1

@@ -378,12 +378,15 @@ def worker_loads(client):
     return client.run(loads)
 
 
-def test_sweep_on_dask_equals_cosim_sweep(ssp, faulty, tmp_path, dask_client):
+def test_sweep_on_dask_equals_cosim_sweep(ssp, faulty, tmp_path, dask_client, monkeypatch):
     before = worker_loads(dask_client)
     addresses = sorted(before)
     assert len(addresses) == 2
     assert all(a.startswith("tcp://127.0.0.1:") for a in addresses)
-    frame = cosim.sweep(ssp, client=dask_client, batch_size=2, **SWEEP)
+    # A path relative to the caller's directory, which is not the workers'.
+    monkeypatch.chdir(ssp.parent)
+    frame = cosim.sweep(ssp.name, client=dask_client, batch_size=2, **SWEEP)
+    monkeypatch.undo()
     assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, SWEEP_FLAGS))
     # Nine tasks over two workers: both took some, and each loaded the system once.
     after = worker_loads(dask_client)
