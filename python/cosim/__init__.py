@@ -10,6 +10,7 @@ of a `dask.distributed.Client`.
 
 import math
 import os
+import time
 import uuid
 import warnings
 
@@ -248,7 +249,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     command line's flags of those names. The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
-    Without `client` the runs go to `threads` threads here (default: every core). With a
+    Without `client` the runs go to `threads` threads here (default: every core), in chunks
+    of a few seconds: Ctrl-C stops the sweep between two (KeyboardInterrupt). With a
     `dask.distributed.Client` they are Dask tasks of `batch_size` runs each (default: about
     four tasks per worker thread); each worker loads the system once and reuses it, and a
     lost worker's tasks are run again elsewhere. The system's path (made absolute here) must
@@ -260,7 +262,7 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     local = _open_sweep(arguments)
     count = len(local.runs)
     if client is None:
-        outcomes = local.run(list(range(count)))
+        outcomes = _run_here(local, count)
     else:
         outcomes = _run_on_dask(client, arguments, count, batch_size)
     frame = _frame(local, outcomes)
@@ -269,6 +271,27 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
         e.result = frame
         raise e
     return frame
+
+
+# An in-process sweep runs in chunks of about this many seconds: Ctrl-C (KeyboardInterrupt)
+# stops it between two chunks, and a chunk's last runs leave few threads idle.
+_CHUNK_SECONDS = 2.0
+
+
+def _run_here(local, count):
+    """Every run of the sweep on this machine's threads, in run order."""
+    outcomes = []
+    threads = max(1, local.threads)
+    chunk = 2 * threads
+    start = 0
+    while start < count:
+        indices = list(range(start, min(start + chunk, count)))
+        began = time.perf_counter()
+        outcomes.extend(local.run(indices))
+        per_run = (time.perf_counter() - began) / len(indices)
+        start += len(indices)
+        chunk = int(min(max(_CHUNK_SECONDS / max(per_run, 1e-9), 2 * threads), 1 << 16))
+    return outcomes
 
 
 def _absolute(arguments):

@@ -554,3 +554,51 @@ def test_a_failed_run_keeps_its_rows_as_the_command_line_does(faulty, tmp_path):
     cli_error("run", faulty, "--out", out)
     assert_same_as_csv(partial, tmp_path / "f.incomplete.csv")
     assert partial["time"][-1] == 0.5
+
+
+INTERRUPT_SCRIPT = textwrap.dedent("""
+    import gc, os, sys
+    import cosim
+
+    ssp, what, stopped = sys.argv[1], sys.argv[2], False
+    print("started", flush=True)
+    try:
+        if what == "run":
+            cosim.run(ssp, stop=20000.0, output_interval=10.0)
+        else:
+            cosim.sweep(ssp, stop=10.0, random={"plant.m2": (1.0, 3.0)}, samples=5000,
+                        threads=2)
+    except KeyboardInterrupt:
+        stopped = True
+    gc.collect()
+    print("interrupted" if stopped else "finished", flush=True)
+    print(" ".join(n for n in os.listdir(os.environ["TMPDIR"]) if n.startswith("cosim-")))
+""")
+
+
+@pytest.mark.parametrize("what", ["run", "sweep"])
+def test_ctrl_c_stops_a_run_and_an_in_process_sweep(ssp, tmp_path, what):
+    """SIGINT a second into a run of 2e7 steps, or a sweep of 5000 runs (a minute or more
+    each): KeyboardInterrupt within seconds, and the unpacked system is gone."""
+    private = tmp_path / "tmp"
+    private.mkdir()
+    child = subprocess.Popen([sys.executable, "-c", INTERRUPT_SCRIPT, str(ssp), what],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             env={**os.environ, "TMPDIR": str(private)})
+    try:
+        assert child.stdout.readline().strip() == "started"
+        time.sleep(1.0)
+        sent = time.perf_counter()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+        took = time.perf_counter() - sent
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.communicate()
+    assert child.returncode == 0, err[-2000:]
+    lines = out.splitlines()
+    assert lines[0] == "interrupted", out
+    assert took < 10.0, f"KeyboardInterrupt came {took:.1f} s after SIGINT"
+    assert lines[1:] in ([], [""]), f"left behind: {lines[1:]}"
+    assert sorted(os.listdir(private)) == []
