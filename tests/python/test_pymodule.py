@@ -602,3 +602,24 @@ def test_ctrl_c_stops_a_run_and_an_in_process_sweep(ssp, tmp_path, what):
     assert took < 10.0, f"KeyboardInterrupt came {took:.1f} s after SIGINT"
     assert lines[1:] in ([], [""]), f"left behind: {lines[1:]}"
     assert sorted(os.listdir(private)) == []
+
+
+def test_the_readme_example_runs(ssp):
+    """README's five-line example, as written there, from the repository's root."""
+    readme = (ROOT / "README.md").read_text()
+    section = readme[readme.index("\n## Python\n"):]
+    section = section[:section.index("\n## ", 1)]
+    code = section[section.index("```python\n") + len("```python\n"):]
+    code = code[:code.index("```")]
+    assert len(code.strip().splitlines()) == 5
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    lines = done.stdout.splitlines()
+    final = cosim.run(ssp, parameter_set="fig6")
+    assert lines[0] == " ".join(str(v) for v in (final["time"][-1], final["plant.q1"][-1],
+                                                   final["controller.tau1"].max()))
+    # The frame's header and its four runs.
+    assert lines[1].split() == ["controller.k1", "controller.err1.settling_time", "error"]
+    assert [line.split()[:2] for line in lines[2:]] == [["0", "10.0"], ["1", "20.0"],
+                                                        ["2", "30.0"], ["3", "40.0"]]
