@@ -257,10 +257,20 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
         Ok(done) => (
             None,
             done.ended.map(|end| {
+                // As master/src/main.rs words it.
+                let when = match end.reported {
+                    Some(t) if t == end.time => String::new(),
+                    Some(t) => format!(
+                        "; its fmi2LastSuccessfulTime {} is outside the step, so the last row \
+                         is at the step's end",
+                        Human(t)
+                    ),
+                    None => "; it did not say when, so the last row is at the step's end".into(),
+                };
                 format!(
                     "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep \
                      returned fmi2Discard with fmi2Terminated): a normal end, the results are \
-                     complete",
+                     complete{when}",
                     end.slave,
                     Human(end.time),
                     Human(stop)

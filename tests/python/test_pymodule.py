@@ -339,6 +339,11 @@ def faulty():
     return fmu_path("test/Faulty.fmu")
 
 
+@pytest.fixture(scope="module")
+def rogue():
+    return fmu_path("test/Rogue.fmu")
+
+
 def test_sweep_in_process_equals_cosim_sweep(ssp, faulty, tmp_path):
     frame = cosim.sweep(ssp, threads=2, **SWEEP)
     assert len(frame) == 3 * 2 * 3 and frame["error"].eq("").all()
@@ -452,7 +457,7 @@ ERRORS_SCRIPT = textwrap.dedent("""
     import gc, json, os, sys, threading
     import cosim
 
-    ssp, faulty, missing, cases = sys.argv[1], sys.argv[2], sys.argv[3], {}
+    ssp, faulty, rogue, missing, cases = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], {}
     tmp = os.environ["TMPDIR"]
 
     def ours():
@@ -480,6 +485,9 @@ ERRORS_SCRIPT = textwrap.dedent("""
     case("interval", lambda: cosim.run(ssp, stop=1.0, output_interval=0.0015))
     case("failing", lambda: cosim.run(faulty))
     case("panicking", lambda: cosim.run(faulty, params={"Faulty.mode": 2}))
+    # Rogue's ways to fail in fmi2DoStep or after it (mode 4 hangs, 5 crashes the process).
+    for mode in (1, 2, 3, 6, 9):
+        case(f"rogue{mode}", lambda: cosim.run(rogue, params={"Rogue.mode": mode}))
     case("info", lambda: cosim.info(missing))
     case("sweep_missing", lambda: cosim.sweep(missing, grid={"plant.m2": [1.0]}))
     case("sweep_parameter", lambda: cosim.sweep(ssp, stop=1.0, grid={"plant.q1": [1.0]}))
@@ -492,13 +500,15 @@ ERRORS_SCRIPT = textwrap.dedent("""
 """)
 
 
-def test_failures_raise_cosim_error_with_the_command_lines_message(ssp, faulty, tmp_path):
+def test_failures_raise_cosim_error_with_the_command_lines_message(ssp, faulty, rogue,
+                                                                   tmp_path):
     private = tmp_path / "tmp"
     private.mkdir()
     missing = tmp_path / "no" / "such.ssp"
     env = {**os.environ, "TMPDIR": str(private)}
     done = subprocess.run([sys.executable, "-c", ERRORS_SCRIPT, str(ssp), str(faulty),
-                           str(missing)], capture_output=True, text=True, env=env, timeout=300)
+                           str(rogue), str(missing)], capture_output=True, text=True, env=env,
+                          timeout=300)
     # No crash: the child ran to its end and said what it saw.
     assert done.returncode == 0, f"exit {done.returncode}: {done.stderr[-2000:]}"
     report = json.loads(done.stdout.strip().splitlines()[-1])
@@ -530,9 +540,11 @@ def test_failures_raise_cosim_error_with_the_command_lines_message(ssp, faulty, 
     assert not out.exists()
     # A run that fails midway: the command line's message, less where it kept the rows, and
     # those rows in `partial`.
-    for name, flags in (("failing", []), ("panicking", ["--param", "Faulty.mode=2"])):
+    midway = [("failing", faulty, []), ("panicking", faulty, ["--param", "Faulty.mode=2"])]
+    midway += [(f"rogue{m}", rogue, ["--param", f"Rogue.mode={m}"]) for m in (1, 2, 3, 6, 9)]
+    for name, fmu, flags in midway:
         failed = tmp_path / f"{name}.csv"
-        text = cli_error("run", faulty, *flags, "--out", failed)
+        text = cli_error("run", fmu, *flags, "--out", failed)
         kept = failed.with_name(f"{name}.incomplete.csv")
         rows = cases[name]["partial"]
         assert rows == 51
@@ -544,6 +556,19 @@ def test_failures_raise_cosim_error_with_the_command_lines_message(ssp, faulty, 
                      "--torque", "Faulty.y", "--error", "Faulty.y", "--quiet", "--out", swept)
     assert text == message("sweep_all_failed").replace(
         "every run failed;", f"every run failed ({swept} written);")
+
+
+@pytest.mark.parametrize("mode", [7, 8])
+def test_an_fmu_that_ends_the_run_warns_as_the_command_line_does(rogue, tmp_path, mode):
+    """Rogue ends the simulation at its fault_time (7), or at the step's end without saying
+    when (8): the rows so far, complete, and the command line's note as a warning."""
+    with pytest.warns(UserWarning) as caught:
+        result = cosim.run(rogue, params={"Rogue.mode": mode})
+    out = tmp_path / "ended.csv"
+    done = cli("run", rogue, "--param", f"Rogue.mode={mode}", "--out", out)
+    assert [str(w.message) for w in caught] == done.stderr.strip().splitlines()
+    assert "ended the simulation at t = 0.5" in str(caught[0].message)
+    assert_same_as_csv(result, out)
 
 
 def test_a_failed_run_keeps_its_rows_as_the_command_line_does(faulty, tmp_path):
