@@ -242,11 +242,12 @@ impl SweepSpec {
 }
 
 /// SplitMix64 (Steele, Lea and Flood 2014): small, seedable, and the same sample on every
-/// platform, which is all a reproducible sweep needs of a generator.
-struct SplitMix64(u64);
+/// platform, which is all a reproducible sweep needs of a generator. Public so that tests
+/// draw their samples from the same stream.
+pub struct SplitMix64(pub u64);
 
 impl SplitMix64 {
-    fn next(&mut self) -> u64 {
+    pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -255,8 +256,8 @@ impl SplitMix64 {
     }
 
     /// Uniform in [0, 1), from the top 53 bits.
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    pub fn unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
     }
 }
 

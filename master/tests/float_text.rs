@@ -12,23 +12,7 @@ use master::algorithm::{self, Algorithm, Experiment, Observer, Values};
 use master::float_text;
 use master::importer::InstanceOptions;
 use master::session::LoadedSystem;
-
-/// splitmix64: a fixed, reproducible stream.
-struct Stream(u64);
-
-impl Stream {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
+use master::sweep::SplitMix64;
 
 /// Compares `x` with `{:?}`; `scratch` and `expected` are reused, as the writer reuses its
 /// buffer.
@@ -49,12 +33,12 @@ fn check(x: f64, scratch: &mut Vec<u8>, expected: &mut String) {
 /// Checks `count` random bit patterns; returns how many of them ryu alone writes otherwise
 /// than `{:?}` (ties, and the layout of `1e-5 <= |x| < 1e-4`).
 fn random_bit_patterns(count: u64, seed: u64) -> u64 {
-    let mut stream = Stream(seed);
+    let mut stream = SplitMix64(seed);
     let (mut scratch, mut expected) = (Vec::new(), String::new());
     let mut ryu = ryu::Buffer::new();
     let mut ryu_differs = 0;
     for _ in 0..count {
-        let x = f64::from_bits(stream.next());
+        let x = f64::from_bits(stream.next_u64());
         check(x, &mut scratch, &mut expected);
         if ryu.format(x) != expected {
             ryu_differs += 1;
@@ -73,10 +57,10 @@ fn random_bit_patterns_are_written_as_debug_writes_them() {
 /// near zero, of both signs, over the magnitudes a result reaches.
 #[test]
 fn random_values_of_typical_ranges_are_written_as_debug_writes_them() {
-    let mut stream = Stream(2);
+    let mut stream = SplitMix64(2);
     let (mut scratch, mut expected) = (Vec::new(), String::new());
     for _ in 0..300_000 {
-        let scale = 10f64.powi((stream.next() % 40) as i32 - 20);
+        let scale = 10f64.powi((stream.next_u64() % 40) as i32 - 20);
         let x = (stream.unit() - 0.5) * scale;
         check(x, &mut scratch, &mut expected);
         check(x as f32 as f64, &mut scratch, &mut expected);
@@ -92,7 +76,7 @@ fn random_values_of_typical_ranges_are_written_as_debug_writes_them() {
 /// shortest or nearly so.
 #[test]
 fn short_significands_at_every_exponent_are_written_as_debug_writes_them() {
-    let mut stream = Stream(3);
+    let mut stream = SplitMix64(3);
     let (mut scratch, mut expected) = (Vec::new(), String::new());
     for biased in 0u64..2047 {
         for bits in 0u32..=52 {
@@ -100,7 +84,7 @@ fn short_significands_at_every_exponent_are_written_as_debug_writes_them() {
                 let fraction = if bits == 0 {
                     0
                 } else {
-                    (stream.next() >> (64 - bits)) << (52 - bits)
+                    (stream.next_u64() >> (64 - bits)) << (52 - bits)
                 };
                 let x = f64::from_bits((biased << 52) | fraction);
                 check(x, &mut scratch, &mut expected);
@@ -117,7 +101,7 @@ fn short_significands_at_every_exponent_are_written_as_debug_writes_them() {
 /// kinds. It also proves it meets ties: ryu alone writes many of them differently.
 #[test]
 fn ties_are_written_as_debug_writes_them() {
-    let mut stream = Stream(5);
+    let mut stream = SplitMix64(5);
     let (mut scratch, mut expected) = (Vec::new(), String::new());
     let mut ryu = ryu::Buffer::new();
     let (mut tried, mut ryu_differs) = (0u64, 0u64);
@@ -128,7 +112,7 @@ fn ties_are_written_as_debug_writes_them() {
                 break;
             }
             for _ in 0..500 {
-                let m = ((stream.next() >> (64 - bits)) | (1 << (bits - 1)) | 1) as f64;
+                let m = ((stream.next_u64() >> (64 - bits)) | (1 << (bits - 1)) | 1) as f64;
                 if m >= bound {
                     continue;
                 }
