@@ -365,15 +365,6 @@ def local_cluster(**kwargs):
                         silence_logs=logging.ERROR, **kwargs)
 
 
-@pytest.fixture
-def dask_client():
-    from dask.distributed import Client
-
-    with local_cluster() as cluster, Client(cluster) as client:
-        client.wait_for_workers(2, timeout=60)
-        yield client
-
-
 def worker_loads(client):
     def loads():
         import cosim._dask
@@ -383,33 +374,51 @@ def worker_loads(client):
     return client.run(loads)
 
 
-def test_sweep_on_dask_equals_cosim_sweep(ssp, faulty, tmp_path, dask_client, monkeypatch):
-    before = worker_loads(dask_client)
-    addresses = sorted(before)
-    assert len(addresses) == 2
-    assert all(a.startswith("tcp://127.0.0.1:") for a in addresses)
-    # A path relative to the caller's directory, which is not the workers'.
-    monkeypatch.chdir(ssp.parent)
-    frame = cosim.sweep(ssp.name, client=dask_client, batch_size=2, **SWEEP)
-    monkeypatch.undo()
-    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, SWEEP_FLAGS))
-    # Nine tasks over two workers: both took some, and each loaded the system once.
-    after = worker_loads(dask_client)
-    assert sorted(after) == addresses
-    assert [after[a] - before[a] for a in addresses] == [1, 1]
-    # A sweep with failing runs: their rows hold the command line's messages.
-    frame = cosim.sweep(faulty, client=dask_client, batch_size=1, **FAULTY_SWEEP)
-    assert (frame["error"] != "").tolist() == [True, False, True, False]
-    assert_frame_is_csv(frame, cli_sweep(tmp_path, faulty, FAULTY_FLAGS))
+def test_sweep_on_dask_equals_cosim_sweep(ssp, faulty, tmp_path, monkeypatch):
+    """On 2 worker processes, with a TMPDIR of their own: the command line's rows, each worker
+    loading the system once, and nothing of ours left in TMPDIR once the cluster is closed."""
+    from dask.distributed import Client
+
+    private = tmp_path / "tmp"
+    private.mkdir()
+    monkeypatch.setenv("TMPDIR", str(private))
+    with local_cluster() as cluster, Client(cluster) as client:
+        client.wait_for_workers(2, timeout=60)
+        before = worker_loads(client)
+        addresses = sorted(before)
+        assert len(addresses) == 2
+        assert all(a.startswith("tcp://127.0.0.1:") for a in addresses)
+        # A path relative to the caller's directory, which is not the workers'.
+        with monkeypatch.context() as m:
+            m.chdir(ssp.parent)
+            frame = cosim.sweep(ssp.name, client=client, batch_size=2, **SWEEP)
+        assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, SWEEP_FLAGS))
+        # Nine tasks over two workers: both took some, and each loaded the system once.
+        after = worker_loads(client)
+        assert sorted(after) == addresses
+        assert [after[a] - before[a] for a in addresses] == [1, 1]
+        # Where the workers keep it unpacked meanwhile.
+        held = [n for n in os.listdir(private) if n.startswith("cosim-ssp-")]
+        assert len(held) == 2, held
+        # A sweep with failing runs: their rows hold the command line's messages.
+        frame = cosim.sweep(faulty, client=client, batch_size=1, **FAULTY_SWEEP)
+        assert (frame["error"] != "").tolist() == [True, False, True, False]
+        assert_frame_is_csv(frame, cli_sweep(tmp_path, faulty, FAULTY_FLAGS))
+    gc.collect()
+    assert [n for n in os.listdir(private) if n.startswith("cosim-")] == []
 
 
-def test_sweep_on_dask_survives_a_killed_worker(ssp, tmp_path):
+def test_sweep_on_dask_survives_a_killed_worker(ssp, tmp_path, monkeypatch):
     """A worker plugin kills its own worker process (SIGKILL, no goodbye) once it has
     finished two of the sweep's tasks; Dask runs the lost tasks again on the other worker
     (and on the one the nanny starts in its place), and the result is complete and equal."""
     from dask.distributed import Client, WorkerPlugin
 
     marker = tmp_path / "killed"
+    # The killed worker cannot remove its unpacked system: it stays here, not in the
+    # system's temporary directory.
+    (tmp_path / "tmp").mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp_path / "tmp"))
 
     class KillOnce(WorkerPlugin):
         def __init__(self, marker):
