@@ -452,9 +452,16 @@ def test_sweep_on_dask_survives_a_killed_worker(ssp, tmp_path, monkeypatch):
         assert marker.exists(), "no worker was killed"
         pid, finished = map(int, marker.read_text().split())
         assert pid in pids and finished == 2
-        # The killed worker is gone for good; the nanny's new one took its place.
-        with pytest.raises(ProcessLookupError):
-            os.kill(pid, 0)
+        # The killed worker is gone for good (once its nanny has reaped it).
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            raise AssertionError(f"the killed worker {pid} is still there")
     # 32 runs in 16 tasks: the kill came in the middle, and no run is missing.
     assert len(frame) == 32 and frame["error"].eq("").all()
     assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, flags))
