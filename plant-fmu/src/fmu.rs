@@ -2,11 +2,15 @@
 //! mapping of value references to the physics. No physics here beyond calling it; no C here at all.
 
 use fmu_model::{Model, ModelError, Phase, StateError, StateReader, StateWriter};
-use model_description::table::{DefaultExperimentDef, ModelTable, UnitDef, VariableDef};
+use model_description::table::{
+    CoSimulationCapabilities, DefaultExperimentDef, ModelTable, UnitDef, VariableDef,
+};
 use nalgebra::Vector2;
 
 use crate::dynamics::ArmParameters;
-use crate::integrator::{advance, ArmState, Disturbance, MAX_INTERNAL_STEP};
+use crate::integrator::{
+    advance, advance_interpolated, ArmState, Disturbance, TorquePolynomial, MAX_INTERNAL_STEP,
+};
 use crate::kinematics::forward_kinematics;
 
 /// Value references, one per variable of the table.
@@ -211,8 +215,16 @@ pub static TABLE: ModelTable = ModelTable {
     units: &UNITS,
     log_categories: &fmu_model::LOG_CATEGORIES,
     default_experiment: PAPER_EXPERIMENT,
-    capabilities: fmu_model::CAPABILITIES,
+    // The torques may be given with their first and second time derivatives at the start of
+    // a step (`fmi2SetRealInputDerivatives`): the integrator applies the polynomial.
+    capabilities: CoSimulationCapabilities {
+        can_interpolate_inputs: true,
+        ..fmu_model::CAPABILITIES
+    },
 };
+
+/// The highest input derivative order the plant takes (a quadratic over the step).
+pub const MAX_INPUT_DERIVATIVE_ORDER: i32 = 2;
 
 /// The plant as the export layer sees it.
 #[derive(Clone, Debug)]
@@ -222,6 +234,11 @@ pub struct TwoLinkArm {
     initial: ArmState,
     tau: Vector2<f64>,
     tau_external: Vector2<f64>,
+    /// The first and second time derivatives of `tau` at the current communication point
+    /// (zero unless the host set them since it last set the torque).
+    tau_derivatives: [Vector2<f64>; 2],
+    /// The same for `tau_external`.
+    tau_external_derivatives: [Vector2<f64>; 2],
     state: ArmState,
     initialized: bool,
     /// The end-effector position of the state shown, computed once when the outputs are
@@ -254,13 +271,19 @@ impl TwoLinkArm {
     }
 
     /// Every real that an FMU state must carry, by name, in the order it is serialized.
-    fn persistent_reals(&mut self) -> [(&'static str, &mut f64); 20] {
+    fn persistent_reals(&mut self) -> [(&'static str, &mut f64); 28] {
         let arm = &mut self.arm;
         let [dist_a1, dist_a2] = &mut self.disturbance.amplitude.data.0[0];
         let [q1_0, q2_0] = &mut self.initial.q.data.0[0];
         let [dq1_0, dq2_0] = &mut self.initial.dq.data.0[0];
         let [tau1, tau2] = &mut self.tau.data.0[0];
         let [tau_d1, tau_d2] = &mut self.tau_external.data.0[0];
+        let [d_tau, dd_tau] = &mut self.tau_derivatives;
+        let [d_tau1, d_tau2] = &mut d_tau.data.0[0];
+        let [dd_tau1, dd_tau2] = &mut dd_tau.data.0[0];
+        let [d_ext, dd_ext] = &mut self.tau_external_derivatives;
+        let [d_tau_d1, d_tau_d2] = &mut d_ext.data.0[0];
+        let [dd_tau_d1, dd_tau_d2] = &mut dd_ext.data.0[0];
         let [q1, q2] = &mut self.state.q.data.0[0];
         let [dq1, dq2] = &mut self.state.dq.data.0[0];
         [
@@ -280,11 +303,35 @@ impl TwoLinkArm {
             ("tau2", tau2),
             ("tau_d1", tau_d1),
             ("tau_d2", tau_d2),
+            ("der(tau1)", d_tau1),
+            ("der(tau2)", d_tau2),
+            ("der(tau_d1)", d_tau_d1),
+            ("der(tau_d2)", d_tau_d2),
+            ("der(tau1,2)", dd_tau1),
+            ("der(tau2,2)", dd_tau2),
+            ("der(tau_d1,2)", dd_tau_d1),
+            ("der(tau_d2,2)", dd_tau_d2),
             ("q1", q1),
             ("q2", q2),
             ("dq1", dq1),
             ("dq2", dq2),
         ]
+    }
+
+    /// The `order`-th derivative (1 or 2) of the input `r`, if `r` is an input.
+    fn derivative_slot(&mut self, r: u32, order: i32) -> Option<&mut f64> {
+        let i = usize::try_from(order.checked_sub(1)?).ok()?;
+        let (tau, tau_external) = (
+            self.tau_derivatives.get_mut(i)?,
+            self.tau_external_derivatives.get_mut(i)?,
+        );
+        match r {
+            vr::TAU1 => Some(&mut tau.x),
+            vr::TAU2 => Some(&mut tau.y),
+            vr::TAU_D1 => Some(&mut tau_external.x),
+            vr::TAU_D2 => Some(&mut tau_external.y),
+            _ => None,
+        }
     }
 
     fn check_initial_state(&self) -> Result<(), ModelError> {
@@ -307,6 +354,8 @@ impl Model for TwoLinkArm {
             initial: ArmState::PAPER_INITIAL,
             tau: Vector2::zeros(),
             tau_external: Vector2::zeros(),
+            tau_derivatives: [Vector2::zeros(); 2],
+            tau_external_derivatives: [Vector2::zeros(); 2],
             state: ArmState::PAPER_INITIAL,
             initialized: false,
             end_effector: forward_kinematics(&ArmParameters::PAPER, &ArmState::PAPER_INITIAL.q),
@@ -343,6 +392,13 @@ impl Model for TwoLinkArm {
     }
 
     fn set_real(&mut self, r: u32, value: f64) {
+        // A torque set anew is held over the step unless its derivatives are set after it:
+        // derivatives left over from an earlier step would not belong to the new value.
+        for order in 1..=MAX_INPUT_DERIVATIVE_ORDER {
+            if let Some(slot) = self.derivative_slot(r, order) {
+                *slot = 0.0;
+            }
+        }
         let slot = match r {
             vr::TAU1 => &mut self.tau.x,
             vr::TAU2 => &mut self.tau.y,
@@ -364,6 +420,16 @@ impl Model for TwoLinkArm {
             _ => return,
         };
         *slot = value;
+    }
+
+    fn max_input_derivative_order() -> i32 {
+        MAX_INPUT_DERIVATIVE_ORDER
+    }
+
+    fn set_real_input_derivative(&mut self, r: u32, order: i32, value: f64) {
+        if let Some(slot) = self.derivative_slot(r, order) {
+            *slot = value;
+        }
     }
 
     /// Outputs read in initialization mode come from the initial-state parameters and, for
@@ -404,8 +470,45 @@ impl Model for TwoLinkArm {
         finite("input tau2", self.tau.y)?;
         finite("input tau_d1", self.tau_external.x)?;
         finite("input tau_d2", self.tau_external.y)?;
+        let [rate, curvature] =
+            [0, 1].map(|i| self.tau_derivatives[i] + self.tau_external_derivatives[i]);
+        const NAMES: [[&str; 4]; 2] = [
+            [
+                "input der(tau1)",
+                "input der(tau2)",
+                "input der(tau_d1)",
+                "input der(tau_d2)",
+            ],
+            [
+                "input der(tau1,2)",
+                "input der(tau2,2)",
+                "input der(tau_d1,2)",
+                "input der(tau_d2,2)",
+            ],
+        ];
+        for (i, names) in NAMES.iter().enumerate() {
+            let (d, e) = (self.tau_derivatives[i], self.tau_external_derivatives[i]);
+            for (name, value) in names.iter().zip([d.x, d.y, e.x, e.y]) {
+                finite(name, value)?;
+            }
+        }
         let applied = self.tau + self.tau_external;
-        let next = advance(&self.arm, &self.disturbance, &self.state, t, h, &applied);
+        let held = self
+            .tau_derivatives
+            .iter()
+            .chain(&self.tau_external_derivatives)
+            .all(|d| *d == Vector2::zeros());
+        let next = if held {
+            // Bit for bit the step without interpolation.
+            advance(&self.arm, &self.disturbance, &self.state, t, h, &applied)
+        } else {
+            let poly = TorquePolynomial {
+                value: applied,
+                rate,
+                curvature,
+            };
+            advance_interpolated(&self.arm, &self.disturbance, &self.state, t, h, &poly)
+        };
         if !(next.q.iter().chain(next.dq.iter()).all(|v| v.is_finite())) {
             // Keep the last good state so that a post-mortem read shows where it failed.
             return Err(ModelError(format!(
@@ -433,5 +536,112 @@ impl Model for TwoLinkArm {
         }
         self.initialized = r.boolean("initialized")?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn initialized() -> TwoLinkArm {
+        let mut arm = TwoLinkArm::new();
+        arm.exit_initialization_mode(0.0).unwrap();
+        arm
+    }
+
+    fn bits(arm: &TwoLinkArm) -> [u64; 4] {
+        [vr::Q1, vr::Q2, vr::DQ1, vr::DQ2].map(|r| arm.get_real(r).to_bits())
+    }
+
+    #[test]
+    fn the_capability_matches_the_derivatives_taken() {
+        assert!(TABLE.capabilities.can_interpolate_inputs);
+        assert_eq!(TwoLinkArm::max_input_derivative_order(), 2);
+    }
+
+    #[test]
+    fn input_derivatives_reach_the_integrator() {
+        // tau1 = 3 + 40 s + 25 s^2 (der 40, der2 50) and tau_d2 = -1 - 7 s over one 10 ms
+        // step: bit for bit the interpolated advance of the summed polynomial.
+        let mut arm = initialized();
+        arm.set_real(vr::TAU1, 3.0);
+        arm.set_real(vr::TAU_D2, -1.0);
+        arm.set_real_input_derivative(vr::TAU1, 1, 40.0);
+        arm.set_real_input_derivative(vr::TAU1, 2, 50.0);
+        arm.set_real_input_derivative(vr::TAU_D2, 1, -7.0);
+        arm.do_step(0.2, 0.01).unwrap();
+        let poly = TorquePolynomial {
+            value: Vector2::new(3.0, -1.0),
+            rate: Vector2::new(40.0, -7.0),
+            curvature: Vector2::new(50.0, 0.0),
+        };
+        let want = advance_interpolated(
+            &ArmParameters::PAPER,
+            &Disturbance::PAPER,
+            &ArmState::PAPER_INITIAL,
+            0.2,
+            0.01,
+            &poly,
+        );
+        assert_eq!(arm.get_real(vr::Q1).to_bits(), want.q.x.to_bits());
+        assert_eq!(arm.get_real(vr::DQ2).to_bits(), want.dq.y.to_bits());
+        // And it differs from holding the torque.
+        let held = advance(
+            &ArmParameters::PAPER,
+            &Disturbance::PAPER,
+            &ArmState::PAPER_INITIAL,
+            0.2,
+            0.01,
+            &poly.value,
+        );
+        assert_ne!(held.dq.x, want.dq.x);
+    }
+
+    #[test]
+    fn setting_a_torque_drops_its_derivatives_and_zero_ones_hold() {
+        let mut plain = initialized();
+        let mut reset = initialized();
+        let mut zero = initialized();
+        for (k, arm) in [&mut plain, &mut reset, &mut zero].into_iter().enumerate() {
+            if k == 1 {
+                arm.set_real_input_derivative(vr::TAU1, 1, 40.0);
+                arm.set_real_input_derivative(vr::TAU2, 2, 9.0);
+            }
+            arm.set_real(vr::TAU1, 3.0);
+            arm.set_real(vr::TAU2, 2.0);
+            if k == 2 {
+                arm.set_real_input_derivative(vr::TAU1, 1, 0.0);
+                arm.set_real_input_derivative(vr::TAU2, 2, 0.0);
+            }
+            arm.do_step(0.0, 0.01).unwrap();
+        }
+        assert_eq!(bits(&plain), bits(&reset));
+        assert_eq!(bits(&plain), bits(&zero));
+    }
+
+    #[test]
+    fn input_derivatives_are_part_of_the_fmu_state() {
+        let mut arm = initialized();
+        arm.set_real(vr::TAU2, 1.0);
+        arm.set_real_input_derivative(vr::TAU2, 1, 30.0);
+        arm.set_real_input_derivative(vr::TAU_D1, 2, -20.0);
+        let mut out = StateWriter::new();
+        arm.save(&mut out);
+        let saved = out.finish("TwoLinkArm", "guid");
+        let mut copy = TwoLinkArm::new();
+        let mut reader = StateReader::open(&saved, "TwoLinkArm", "guid").unwrap();
+        copy.restore(&mut reader).unwrap();
+        reader.finish().unwrap();
+        arm.do_step(0.0, 0.01).unwrap();
+        copy.do_step(0.0, 0.01).unwrap();
+        assert_eq!(bits(&arm), bits(&copy));
+    }
+
+    #[test]
+    fn a_non_finite_derivative_fails_the_step_by_name() {
+        let mut arm = initialized();
+        arm.set_real_input_derivative(vr::TAU_D1, 2, f64::NAN);
+        let err = arm.do_step(0.0, 0.01).unwrap_err();
+        assert!(err.0.contains("der(tau_d1,2)"), "{}", err.0);
     }
 }

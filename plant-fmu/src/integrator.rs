@@ -1,7 +1,9 @@
 //! Time integration of the state equation (18) over one communication step.
 //!
 //! A co-simulation master holds the torque input constant over each communication step
-//! `[t, t + h]`; the built-in disturbance `tau_d(t)` (docs/paper-errata.md, E18) is a known
+//! `[t, t + h]` ([`advance`]), or passes its time derivatives at `t` so that the torque is a
+//! polynomial over the step ([`advance_interpolated`], each stage evaluated with the torque at
+//! its own time); the built-in disturbance `tau_d(t)` (docs/paper-errata.md, E18) is a known
 //! function of time, so it is evaluated at every stage time rather than held.
 //!
 //! # Method
@@ -134,6 +136,41 @@ pub fn advance(
     advance_with_max_step(params, disturbance, state, t, h, tau, MAX_INTERNAL_STEP)
 }
 
+/// A torque given by its value and first two time derivatives at the start `t` of a
+/// communication step: `tau(t + s) = value + s rate + s^2 / 2 curvature`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorquePolynomial {
+    /// `tau(t)`, N.m.
+    pub value: Vector2<f64>,
+    /// `d tau / dt` at `t`, N.m/s.
+    pub rate: Vector2<f64>,
+    /// `d^2 tau / dt^2` at `t`, N.m/s2.
+    pub curvature: Vector2<f64>,
+}
+
+impl TorquePolynomial {
+    /// The torque `s` seconds after the start of the step.
+    pub fn at(&self, s: f64) -> Vector2<f64> {
+        self.value + (self.rate + self.curvature * (0.5 * s)) * s
+    }
+}
+
+/// [`advance`] with the torque `tau.at(s)` at time `t + s` instead of a held one: every
+/// stage of every sub-step is evaluated with the torque at its own time, so the only error
+/// is the method's. Same guarantees as [`advance`].
+pub fn advance_interpolated(
+    params: &ArmParameters,
+    disturbance: &Disturbance,
+    state: &ArmState,
+    t: f64,
+    h: f64,
+    tau: &TorquePolynomial,
+) -> ArmState {
+    advance_with(params, disturbance, state, t, h, MAX_INTERNAL_STEP, |s| {
+        tau.at(s)
+    })
+}
+
 /// [`advance`] with the longest internal step as a parameter, for the experiments that
 /// chose [`MAX_INTERNAL_STEP`].
 fn advance_with_max_step(
@@ -144,6 +181,19 @@ fn advance_with_max_step(
     h: f64,
     tau: &Vector2<f64>,
     max_step: f64,
+) -> ArmState {
+    advance_with(params, disturbance, state, t, h, max_step, |_| *tau)
+}
+
+/// The sub-stepping of [`advance`] with the torque `torque(s)` at time `t + s`.
+fn advance_with(
+    params: &ArmParameters,
+    disturbance: &Disturbance,
+    state: &ArmState,
+    t: f64,
+    h: f64,
+    max_step: f64,
+    torque: impl Fn(f64) -> Vector2<f64>,
 ) -> ArmState {
     if !(h.is_finite() && h >= 0.0 && t.is_finite()) {
         let nan = Vector2::new(f64::NAN, f64::NAN);
@@ -157,7 +207,10 @@ fn advance_with_max_step(
     let mut x = *state;
     for i in 0..n {
         // Sub-step times counted from t, not summed, so they do not drift.
-        x = rk6_step(params, disturbance, &x, t + i as f64 * dt, dt, tau);
+        let start = i as f64 * dt;
+        x = rk6_step(params, disturbance, &x, t + start, dt, |c| {
+            torque(start + c)
+        });
     }
     x
 }
@@ -210,14 +263,15 @@ fn displaced(state: &ArmState, h: f64, rate: &StateDerivative) -> ArmState {
     }
 }
 
-/// One step of length `dt` from `(t, x)`.
+/// One step of length `dt` from `(t, x)`, with the torque `torque(c dt)` at the stage time
+/// `t + c dt`.
 fn rk6_step(
     params: &ArmParameters,
     disturbance: &Disturbance,
     x: &ArmState,
     t: f64,
     dt: f64,
-    tau: &Vector2<f64>,
+    torque: impl Fn(f64) -> Vector2<f64>,
 ) -> ArmState {
     let zero = StateDerivative {
         dq: Vector2::zeros(),
@@ -229,7 +283,8 @@ fn rk6_step(
         for (a, kj) in A[s].iter().zip(&k).take(s) {
             stage = displaced(&stage, a * dt, kj);
         }
-        k[s] = state_derivative(params, disturbance, t + C[s] * dt, &stage, tau);
+        let tau = torque(C[s] * dt);
+        k[s] = state_derivative(params, disturbance, t + C[s] * dt, &stage, &tau);
     }
     let mut next = *x;
     for (b, ks) in B.iter().zip(&k) {
@@ -567,6 +622,89 @@ mod tests {
         assert!(worst > 1e-5, "{worst:e}");
     }
 
+    /// The torque of the interpolation tests, a polynomial in time: `TAU + rate t +
+    /// curvature t^2 / 2`, strong enough in its variation (tens of N.m over the run) that
+    /// holding it over a step is visible.
+    fn varying_torque(rate: Vector2<f64>, curvature: Vector2<f64>) -> impl Fn(f64) -> Vector2<f64> {
+        move |t: f64| TAU + rate * t + curvature * (0.5 * t * t)
+    }
+
+    /// Max angle error over `t_end` of steps of `h` against the continuous reference under
+    /// the torque `tau(t) = TAU + rate t + curvature t^2/2`, the plant being given per step
+    /// the value and derivatives at the step's start (`interpolate`) or the value only.
+    fn varying_torque_error(
+        rate: Vector2<f64>,
+        curvature: Vector2<f64>,
+        h: f64,
+        t_end: f64,
+        interpolate: bool,
+    ) -> f64 {
+        let p = ArmParameters::PAPER;
+        let d = Disturbance::PAPER;
+        let tau = varying_torque(rate, curvature);
+        let steps = (t_end / h).round() as usize;
+        let times: Vec<f64> = (1..=steps).map(|k| k as f64 * h).collect();
+        let f = |t: f64, y: &Y| reference_rhs(&p, &d, &tau(t), t, y);
+        let expected = dopri5(f, 0.0, to_y(&ArmState::PAPER_INITIAL), &times, 1e-13);
+        let mut x = ArmState::PAPER_INITIAL;
+        let mut worst: f64 = 0.0;
+        for (k, y) in expected.iter().enumerate() {
+            let t = k as f64 * h;
+            x = if interpolate {
+                let poly = TorquePolynomial {
+                    value: tau(t),
+                    rate: rate + curvature * t,
+                    curvature,
+                };
+                advance_interpolated(&p, &d, &x, t, h, &poly)
+            } else {
+                advance(&p, &d, &x, t, h, &tau(t))
+            };
+            worst = worst.max((x.q[0] - y[0]).abs()).max((x.q[1] - y[1]).abs());
+        }
+        worst
+    }
+
+    #[test]
+    fn an_interpolated_torque_is_integrated_exactly() {
+        // A ramp (constant derivative) and a parabola, given exactly by their derivatives
+        // at each step's start: the plant must follow the continuous reference to the
+        // method's accuracy, the same 1e-8 rad over 5 s as a constant torque (measured
+        // 5e-13 to 3.7e-10, the largest for the ramp at 10 ms), whereas holding the torque
+        // over each step is off by 1e-4 or more (measured 0.5 to 0.6 rad: the arm turns
+        // over differently); evaluating the torque at each sub-step's start instead of at
+        // each stage's time fails the 1e-8 as well.
+        let ramp = (Vector2::new(8.0, -3.0), Vector2::zeros());
+        let parabola = (Vector2::new(8.0, -3.0), Vector2::new(-4.0, 1.5));
+        for (rate, curvature) in [ramp, parabola] {
+            for h in [0.001, 0.01, 0.0123] {
+                let err = varying_torque_error(rate, curvature, h, 5.0, true);
+                assert!(err < 1e-8, "{rate:?} {curvature:?} h {h}: {err:e}");
+            }
+            let held = varying_torque_error(rate, curvature, 0.01, 5.0, false);
+            assert!(held > 1e-4, "{rate:?} {curvature:?}: held {held:e}");
+        }
+    }
+
+    #[test]
+    fn a_zero_derivative_polynomial_is_the_held_torque_bit_for_bit() {
+        let p = ArmParameters::PAPER;
+        let d = Disturbance::PAPER;
+        let poly = TorquePolynomial {
+            value: TAU,
+            rate: Vector2::zeros(),
+            curvature: Vector2::zeros(),
+        };
+        let (mut a, mut b) = (ArmState::PAPER_INITIAL, ArmState::PAPER_INITIAL);
+        for k in 0..300 {
+            let t = k as f64 * 0.0123;
+            a = advance(&p, &d, &a, t, 0.0123, &TAU);
+            b = advance_interpolated(&p, &d, &b, t, 0.0123, &poly);
+        }
+        assert_eq!(a.q.map(f64::to_bits), b.q.map(f64::to_bits));
+        assert_eq!(a.dq.map(f64::to_bits), b.dq.map(f64::to_bits));
+    }
+
     #[test]
     fn odd_steps_land_exactly_on_t_plus_h() {
         let p = ArmParameters::PAPER;
@@ -621,7 +759,7 @@ mod tests {
         let (t0, x0) = (0.5, ArmState::PAPER_INITIAL);
         let local_error = |dt: f64| {
             let y = reference_from(x0, t0, TAU, d, 1e-14)(&[t0 + dt])[0];
-            let x = rk6_step(&p, &d, &x0, t0, dt, &TAU);
+            let x = rk6_step(&p, &d, &x0, t0, dt, |_| TAU);
             (x.q[0] - y[0]).abs().max((x.q[1] - y[1]).abs())
         };
         let errors = [0.08, 0.04, 0.02].map(local_error);

@@ -1458,6 +1458,14 @@ impl<'a> Fuzzer<'a> {
         Ok(())
     }
 
+    fn interpolates_inputs(&self) -> bool {
+        self.target
+            .fmu
+            .description()
+            .co_simulation()
+            .is_some_and(|cs| cs.can_interpolate_inputs)
+    }
+
     /// Functions behind capability flags our FMUs declare false: always refused.
     fn unsupported(&mut self, s: &mut Session) -> Result<(), String> {
         let vr = self.target.vars[0].vr;
@@ -1478,6 +1486,9 @@ impl<'a> Fuzzer<'a> {
                     None => return Ok(()),
                 },
                 2 => match self.f.set_real_input_derivatives {
+                    // An FMU that declares canInterpolateInputs takes them (its own tests
+                    // check how); refused only where the flag is off.
+                    Some(_) if self.interpolates_inputs() => return Ok(()),
                     Some(f) => ("fmi2SetRealInputDerivatives", f(s.c, &vr, 1, &order, &dv)),
                     None => return Ok(()),
                 },
