@@ -58,20 +58,17 @@ pub fn bench() -> TaskResult {
     build.args(["build", "--release", "-p", "master", "--bin", "cosim"]);
     run(build)?;
     python::ensure_venv()?;
-    // Optional: without libcosim the bench says so in out/bench.md and measures the rest.
-    if let Err(e) = ensure_bench_requirements() {
-        eprintln!("xtask bench: libcosimpy is not installed, libcosim is left out: {e}");
-    }
+    // libcosim and the rust-fmi host are what the figures compare against: without them the
+    // bench fails, saying what is missing, instead of leaving their rows out.
+    ensure_bench_requirements()?;
     if rust_fmi_host_present() {
+        crate::rust_fmi::ensure_libclang()?;
         let mut host = cargo();
         // In its own target directory, where the measuring looks for it (as rust_fmi.rs).
         host.args(["build", "--release", "--manifest-path"])
             .arg(rust_fmi_host_dir().join("Cargo.toml"))
             .env("CARGO_TARGET_DIR", rust_fmi_host_dir().join("target"));
-        // Optional: it needs libclang, which the rest of the project does not.
-        if let Err(e) = run(host) {
-            eprintln!("xtask bench: the rust-fmi host does not build, it is left out: {e}");
-        }
+        run(host)?;
     }
     let mut measure = cargo();
     measure.args([
@@ -812,6 +809,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
 
     pub fn measure() -> TaskResult {
         let date = utc_now();
+        if std::env::var_os("XTASK_BENCH_PYTHON_ONLY").is_some() { let md = python_module::section(); print!("{md}"); return Ok(()); }
         let load_before = load_average();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let loaded = load()?;

@@ -65,7 +65,7 @@ fn is_root() -> bool {
 
 /// Installs libclang when it is missing and this process may (root with apt-get);
 /// otherwise fails with the command to run.
-fn ensure_libclang() -> TaskResult {
+pub fn ensure_libclang() -> TaskResult {
     if libclang_found() {
         return Ok(());
     }
