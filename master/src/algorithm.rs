@@ -237,6 +237,111 @@ struct SetCall {
     carrier: Carrier,
     vrs: Vec<u32>,
     sources: Vec<usize>,
+    /// Per input, whether it is a continuous Real (the only inputs given derivatives).
+    continuous: Vec<bool>,
+}
+
+/// Input extrapolation ([`Plan::set_extrapolation`]): the continuous Real inputs of a slave
+/// that can interpolate inputs get, after their value at `t_k`, the derivatives at `t_k` of
+/// the polynomial through the values exchanged at the last `order` points and `t_k`.
+#[derive(Debug, Default)]
+struct Extrapolation {
+    /// 0 holds every input (no derivative call at all), 1 linear, 2 quadratic.
+    order: u8,
+    /// The time of the point being exchanged; `None` outside the step loop (no
+    /// derivatives in initialization or after the last step).
+    now: Option<f64>,
+    /// The real store at the last two points, newest first, and their times; `known` of
+    /// them are filled.
+    past: [Vec<f64>; 2],
+    times: [f64; 2],
+    known: usize,
+    /// Per component, whether its slave takes input derivatives (asked at the start of a
+    /// run).
+    interpolates: Vec<bool>,
+    /// The call's arrays, sized before the loop for the longest real set.
+    vrs: Vec<u32>,
+    orders: Vec<i32>,
+    values: Vec<f64>,
+}
+
+impl Extrapolation {
+    /// Ready for a run over `slaves` with a real store of `reals` slots.
+    fn start(&mut self, slaves: &[Box<dyn Slave>], reals: usize, longest: usize) {
+        self.now = None;
+        self.known = 0;
+        if self.order == 0 {
+            return;
+        }
+        self.interpolates = slaves.iter().map(|s| s.can_interpolate_inputs()).collect();
+        self.past = [vec![0.0; reals], vec![0.0; reals]];
+        self.vrs = vec![0; 2 * longest];
+        self.orders = vec![0; 2 * longest];
+        self.values = vec![0.0; 2 * longest];
+    }
+
+    /// Keeps the store of the point `t` for the next points' derivatives.
+    fn remember(&mut self, t: f64, values: &Values) {
+        if self.order == 0 {
+            return;
+        }
+        self.past.swap(0, 1);
+        self.past[0].copy_from_slice(&values.real);
+        self.times = [t, self.times[0]];
+        self.known = (self.known + 1).min(2);
+    }
+
+    /// After `call`'s values were set: its derivatives, when its slave takes them and
+    /// there is a past to extrapolate from.
+    fn set_derivatives(
+        &mut self,
+        call: &SetCall,
+        slave: &mut dyn Slave,
+        values: &Values,
+    ) -> Result<(), SlaveError> {
+        let Some(t) = self.now else {
+            return Ok(());
+        };
+        let order = usize::from(self.order).min(self.known);
+        if order == 0 || !self.interpolates[call.component] {
+            return Ok(());
+        }
+        let (t1, t2) = (self.times[0], self.times[1]);
+        let mut n = 0;
+        for ((&vr, &s), _) in call
+            .vrs
+            .iter()
+            .zip(&call.sources)
+            .zip(&call.continuous)
+            .filter(|(_, &c)| c)
+        {
+            let (u0, u1) = (values.real[s], self.past[0][s]);
+            let h1 = t - t1;
+            // Newton's divided differences through (t, u0), (t1, u1) [, (t2, u2)].
+            let f01 = (u0 - u1) / h1;
+            let (first, second) = if order == 1 {
+                (f01, None)
+            } else {
+                let f12 = (u1 - self.past[1][s]) / (t1 - t2);
+                let f012 = (f01 - f12) / (t - t2);
+                (f01 + f012 * h1, Some(2.0 * f012))
+            };
+            self.vrs[n] = vr;
+            self.orders[n] = 1;
+            self.values[n] = first;
+            n += 1;
+            if let Some(second) = second {
+                self.vrs[n] = vr;
+                self.orders[n] = 2;
+                self.values[n] = second;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            return Ok(());
+        }
+        slave.set_real_input_derivatives(&self.vrs[..n], &self.orders[..n], &self.values[..n])
+    }
 }
 
 #[derive(Debug)]
@@ -259,6 +364,7 @@ pub struct Plan {
     read_slots: Vec<(VarRef, Slot)>,
     template: Values,
     set_buffers: (Vec<f64>, Vec<i32>, Vec<bool>),
+    extrapolation: Extrapolation,
 }
 
 impl Plan {
@@ -313,6 +419,7 @@ impl Plan {
                     Exchange::Set { component, inputs } => {
                         let mut vrs = Vec::new();
                         let mut sources = Vec::new();
+                        let mut continuous = Vec::new();
                         for &i in inputs {
                             let to = VarRef {
                                 component: *component,
@@ -330,6 +437,11 @@ impl Plan {
                             {
                                 vrs.push(v.value_reference);
                                 sources.push(source);
+                                continuous.push(
+                                    carrier == Carrier::Real
+                                        && v.variability
+                                            == model_description::table::Variability::Continuous,
+                                );
                             }
                         }
                         if !vrs.is_empty() {
@@ -339,6 +451,7 @@ impl Plan {
                                 carrier,
                                 vrs,
                                 sources,
+                                continuous,
                             }));
                         }
                     }
@@ -366,7 +479,20 @@ impl Plan {
                 vec![0; longest[1]],
                 vec![false; longest[2]],
             ),
+            extrapolation: Extrapolation::default(),
         }
+    }
+
+    /// Input extrapolation of `order` 0 (hold: no derivative is ever passed, the default),
+    /// 1 (linear) or 2 (quadratic) for the runs made with this plan: at each communication
+    /// point after the first, every continuous Real input of a slave that can interpolate
+    /// inputs ([`Slave::can_interpolate_inputs`]) is given, after its value, the derivatives
+    /// (`fmi2SetRealInputDerivatives`, orders 1 to `order`) at that point of the polynomial
+    /// through the values its source had at the last `order` points and this one; at the
+    /// second point, where only one past value exists, order 1. Other slaves get the held
+    /// value. Larger orders are taken as 2.
+    pub fn set_extrapolation(&mut self, order: u8) {
+        self.extrapolation.order = order.min(2);
     }
 
     /// The slot holding an output, or, for a connected input, the slot of the output
@@ -534,6 +660,7 @@ impl Plan {
         slaves: &mut [Box<dyn Slave>],
         values: &Values,
         buffers: &mut (Vec<f64>, Vec<i32>, Vec<bool>),
+        extrapolation: &mut Extrapolation,
     ) -> Result<(), SlaveError> {
         let slave = &mut slaves[call.component];
         let n = call.vrs.len();
@@ -543,7 +670,8 @@ impl Plan {
                 for (b, &s) in buf.iter_mut().zip(&call.sources) {
                     *b = values.real[s];
                 }
-                slave.set_real(&call.vrs, buf)
+                slave.set_real(&call.vrs, buf)?;
+                extrapolation.set_derivatives(call, slave.as_mut(), values)
             }
             Carrier::Integer => {
                 let buf = &mut buffers.1[..n];
@@ -571,6 +699,7 @@ impl Plan {
         ended: Option<&[bool]>,
     ) -> Result<(), SlaveError> {
         let mut buffers = std::mem::take(&mut self.set_buffers);
+        let mut extrapolation = std::mem::take(&mut self.extrapolation);
         let result = (|| {
             for call in &self.calls {
                 match call {
@@ -579,12 +708,13 @@ impl Plan {
                         self.get(g, slaves, values)?
                     }
                     Call::Set(s) if ended.is_some_and(|e| e[s.component]) => {}
-                    Call::Set(s) => Self::set(s, slaves, values, &mut buffers)?,
+                    Call::Set(s) => Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?,
                 }
             }
             Ok(())
         })();
         self.set_buffers = buffers;
+        self.extrapolation = extrapolation;
         result
     }
 
@@ -607,15 +737,17 @@ impl Plan {
         values: &Values,
     ) -> Result<(), SlaveError> {
         let mut buffers = std::mem::take(&mut self.set_buffers);
+        let mut extrapolation = std::mem::take(&mut self.extrapolation);
         let result = (|| {
             for call in &self.calls {
                 if let Call::Set(s) = call {
-                    Self::set(s, slaves, values, &mut buffers)?;
+                    Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?;
                 }
             }
             Ok(())
         })();
         self.set_buffers = buffers;
+        self.extrapolation = extrapolation;
         result
     }
 }
@@ -777,6 +909,8 @@ pub fn run_with(
     let mut inputs = options.inputs.clone();
     // Sets may wait for the next call on their slave (one message per slave and step when
     // isolated): every call on another slave and every row is preceded by a flush.
+    let (reals, longest) = (plan.template.real.len(), plan.set_buffers.0.len());
+    plan.extrapolation.start(slaves, reals, longest);
     for slave in slaves.iter_mut() {
         slave.hold_sets(true);
     }
@@ -806,6 +940,7 @@ pub fn run_with(
                 inputs.apply(t, slaves).map_err(at(t, rows))?;
                 flush_all(slaves).map_err(at(t, rows))?;
             }
+            plan.extrapolation.now = Some(t);
             match algorithm {
                 Algorithm::GaussSeidel => plan
                     .exchange_sequential(slaves, &mut values, None)
@@ -842,6 +977,7 @@ pub fn run_with(
                 }
                 flush_all(slaves).map_err(at(t, rows))?;
             }
+            plan.extrapolation.remember(t, &values);
             let mut ended: Option<Ended> = None;
             for (i, slave) in slaves.iter_mut().enumerate() {
                 match slave.do_step(t, h).map_err(at(t, rows))? {
@@ -863,6 +999,7 @@ pub fn run_with(
             }
             if let Some(end) = ended {
                 let time = end.time;
+                plan.extrapolation.now = None;
                 match algorithm {
                     Algorithm::GaussSeidel => plan
                         .exchange_sequential(slaves, &mut values, Some(&ended_slaves))

@@ -149,6 +149,24 @@ struct RunArgs {
     /// mode and at every communication point before the exchange.
     #[arg(long, value_name = "FILE.csv")]
     input: Option<PathBuf>,
+    /// Input extrapolation over each step: 0 holds every input at its value at the step's
+    /// start (the default); 1 (linear) and 2 (quadratic) also pass an FMU that declares
+    /// canInterpolateInputs="true" the derivatives at the step's start
+    /// (fmi2SetRealInputDerivatives, orders 1 to ORDER) of the polynomial through the
+    /// values each continuous Real input was given at the last ORDER points and now (at
+    /// the first step after the start, with one past point, order 1). FMUs without the
+    /// capability get the held value. Not with --isolate or --compat.
+    #[arg(long, value_name = "ORDER", default_value_t = 0, value_parser = parse_extrapolation)]
+    extrapolation: u8,
+}
+
+fn parse_extrapolation(text: &str) -> Result<u8, String> {
+    match text.trim() {
+        "0" => Ok(0),
+        "1" => Ok(1),
+        "2" => Ok(2),
+        _ => Err("must be 0 (hold), 1 (linear) or 2 (quadratic)".into()),
+    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -386,6 +404,13 @@ fn check_times(start: Option<f64>, stop: Option<f64>, step: Option<f64>) -> Resu
 fn run(args: &RunArgs) -> Result<(), CliError> {
     // What can be judged from the arguments alone is judged before anything is loaded.
     check_times(args.start, args.stop, args.step)?;
+    if args.extrapolation > 0 && (args.compat.is_some() || args.isolate) {
+        return Err(CliError::Usage(format!(
+            "--extrapolation {} is not available with {}: only in-process runs pass input derivatives",
+            args.extrapolation,
+            if args.isolate { "--isolate" } else { "--compat" }
+        )));
+    }
     for (flag, value) in [
         ("--output-interval", args.output_interval),
         ("--tolerance", args.tolerance),
@@ -467,6 +492,7 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         None => ExternalInputs::none(),
     };
     let mut plan = Plan::new(system);
+    plan.set_extrapolation(args.extrapolation);
     let recorded = if args.variables.is_empty() {
         loaded.default_variables()
     } else {

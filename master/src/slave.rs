@@ -66,6 +66,28 @@ pub trait Slave {
     fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError>;
     fn terminate(&mut self) -> Result<(), SlaveError>;
 
+    /// Whether the slave takes input derivatives (FMI 2.0 `canInterpolateInputs`): false
+    /// unless it says so, and then a master passes it the plain held values.
+    fn can_interpolate_inputs(&self) -> bool {
+        false
+    }
+    /// `fmi2SetRealInputDerivatives`: `values[i]` is the `orders[i]`-th time derivative of
+    /// the real input `vrs[i]` at the current communication point. Refused by a slave that
+    /// does not implement it.
+    fn set_real_input_derivatives(
+        &mut self,
+        _vrs: &[u32],
+        _orders: &[i32],
+        _values: &[f64],
+    ) -> Result<(), SlaveError> {
+        Err(SlaveError {
+            slave: self.name().to_string(),
+            call: "fmi2SetRealInputDerivatives",
+            status: "not supported".into(),
+            message: "this slave takes no input derivatives".into(),
+        })
+    }
+
     // Batching, for a slave in another process, where a round trip costs far more than
     // the call. In-process these do nothing and every call takes effect when made.
 

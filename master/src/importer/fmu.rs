@@ -102,6 +102,20 @@ impl Slave for AnyInstance {
     fn terminate(&mut self) -> Result<(), SlaveError> {
         self.slave().terminate()
     }
+    fn can_interpolate_inputs(&self) -> bool {
+        match self {
+            AnyInstance::Fmi2(i) => Slave::can_interpolate_inputs(i),
+            AnyInstance::Fmi3(i) => Slave::can_interpolate_inputs(i),
+        }
+    }
+    fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        self.slave().set_real_input_derivatives(vrs, orders, values)
+    }
 }
 
 /// How strictly to read an FMU.
@@ -274,14 +288,20 @@ impl Fmu {
                 what: "this use of it takes FMI 2.0 FMUs only",
             });
         };
-        Instance::instantiate(
+        let mut instance = Instance::instantiate(
             Arc::clone(library),
             name,
             &self.description.guid,
             &self.resource_uri(),
             options,
         )
-        .map_err(|e| name_the_source(e, self.archive.root(), self.archive.source()))
+        .map_err(|e| name_the_source(e, self.archive.root(), self.archive.source()))?;
+        instance.set_interpolates_inputs(
+            self.description
+                .co_simulation()
+                .is_some_and(|cs| cs.can_interpolate_inputs),
+        );
+        Ok(instance)
     }
 
     pub fn description(&self) -> &ModelDescription {

@@ -66,6 +66,10 @@ pub struct Instance {
     // happens) to the strings it was instantiated with: they live as long as the instance.
     _callbacks: Box<Fmi2CallbackFunctions>,
     _arguments: [CString; 3],
+    /// The model description's `canInterpolateInputs` (set by [`Fmu::instantiate`]).
+    ///
+    /// [`Fmu::instantiate`]: super::Fmu::instantiate
+    interpolates_inputs: bool,
     // Last: the code the pointers above call into stays loaded until after the free.
     library: Arc<FmuLibrary>,
 }
@@ -157,7 +161,31 @@ impl Instance {
             sink,
             _callbacks: callbacks,
             _arguments: arguments,
+            interpolates_inputs: false,
             library,
+        })
+    }
+
+    /// Declares whether the FMU takes input derivatives (its `canInterpolateInputs`):
+    /// [`Slave::can_interpolate_inputs`] answers it.
+    pub fn set_interpolates_inputs(&mut self, interpolates: bool) {
+        self.interpolates_inputs = interpolates;
+    }
+
+    /// `fmi2SetRealInputDerivatives`.
+    pub fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2SetRealInputDerivatives";
+        self.check_lengths(CALL, vrs.len(), orders.len())?;
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        let set = self.optional(CALL, self.library.functions().set_real_input_derivatives)?;
+        // SAFETY: the three buffers hold `vrs.len()` elements.
+        self.call(CALL, |_, c| unsafe {
+            set(c, vrs.as_ptr(), vrs.len(), orders.as_ptr(), values.as_ptr())
         })
     }
 
@@ -724,5 +752,16 @@ impl Slave for Instance {
     }
     fn terminate(&mut self) -> Result<(), SlaveError> {
         Instance::terminate(self)
+    }
+    fn can_interpolate_inputs(&self) -> bool {
+        self.interpolates_inputs
+    }
+    fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        Instance::set_real_input_derivatives(self, vrs, orders, values)
     }
 }
