@@ -809,7 +809,6 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
 
     pub fn measure() -> TaskResult {
         let date = utc_now();
-        if std::env::var_os("XTASK_BENCH_PYTHON_ONLY").is_some() { let md = python_module::section(); print!("{md}"); return Ok(()); }
         let load_before = load_average();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let loaded = load()?;
