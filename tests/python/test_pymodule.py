@@ -126,6 +126,8 @@ def test_run_equals_the_command_line_on_every_parameter_set(ssp, tmp_path, figur
 def test_run_equals_the_command_line_with_jacobi_and_explicit_times(ssp, tmp_path):
     result = cosim.run(str(ssp), stop=2.5, step=0.002, start=0.5, parameter_set="fig6",
                        algorithm="jacobi")
+    # The contract's order of the arguments.
+    assert np.array_equal(result, cosim.run(ssp, 2.5, 0.002, 0.5, "fig6", None, "jacobi"))
     assert result["time"][0] == 0.5 and result["time"][-1] == 2.5
     assert_same_as_csv(result, cli_run(tmp_path, ssp, "--stop", "2.5", "--step", "0.002",
                                        "--start", "0.5", "--parameter-set", "fig6",
@@ -348,6 +350,10 @@ def test_sweep_in_process_equals_cosim_sweep(ssp, faulty, tmp_path):
     frame = cosim.sweep(ssp, threads=2, **SWEEP)
     assert len(frame) == 3 * 2 * 3 and frame["error"].eq("").all()
     assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, SWEEP_FLAGS))
+    # The contract's order of the arguments.
+    s = SWEEP
+    assert frame.equals(cosim.sweep(ssp, s["stop"], None, s["grid"], s["random"], s["samples"],
+                                    s["seed"], None, s["parameter_set"], None))
     frame = cosim.sweep(faulty, **FAULTY_SWEEP)
     failed = frame["error"] != ""
     assert failed.tolist() == [True, False, True, False]
