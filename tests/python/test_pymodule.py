@@ -9,7 +9,9 @@
   of 2 worker processes (loopback only), where each worker loads the system once, and where a
   worker killed in the middle of the sweep still leaves the complete, equal result.
 - Failures raise `cosim.Error` with the command line's one-line message, in a child Python that
-  does not crash, and leave no temporary directory behind.
+  does not crash, and leave no temporary directory behind; an FMU that ends the run early warns
+  as the command line does; Ctrl-C stops a run and an in-process sweep.
+- README's example runs as written.
 
 The module is the one `cargo xtask test` installs into the project's venv (`pip install
 ./python`, xtask/src/python.rs).
