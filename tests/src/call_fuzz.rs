@@ -28,8 +28,8 @@ use crate::rng::Rng;
 
 extern "C" {
     // The importer's C logger (master/src/logger.c), for the raw fmi2Instantiate calls that
-    // must be refused: its environment is a `LogSink`.
-    fn cosim_fmi2_logger(
+    // must be refused (and for other raw hosts of this crate): its environment is a `LogSink`.
+    pub fn cosim_fmi2_logger(
         env: *mut c_void,
         instance: *const c_char,
         status: c_int,
@@ -37,8 +37,8 @@ extern "C" {
         message: *const c_char,
         ...
     );
-    fn calloc(count: usize, size: usize) -> *mut c_void;
-    fn free(pointer: *mut c_void);
+    pub fn calloc(count: usize, size: usize) -> *mut c_void;
+    pub fn free(pointer: *mut c_void);
 }
 
 /// One variable, as the fuzzer needs it.

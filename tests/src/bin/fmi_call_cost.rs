@@ -12,31 +12,17 @@
 //! costs. Then each call kind alone, repeated, so a change in one check shows in one line.
 //! Timings only: this prints figures and never passes or fails on them.
 
-use std::ffi::{c_char, c_int, c_void};
 use std::path::PathBuf;
 use std::time::Instant;
 
 use fmi2::abi::*;
 use fmi2::export::{Model, Phase};
+use fmu_tests::call_fuzz::{calloc, cosim_fmi2_logger, free};
 use libloading::Library;
 use master::importer::LogSink;
 use plant_fmu::fmu::TwoLinkArm;
 
 type Controller = controller::fmu::BacksteppingSmc;
-
-extern "C" {
-    // The importer's C logger (master/src/logger.c), whose environment is a `LogSink`.
-    fn cosim_fmi2_logger(
-        env: *mut c_void,
-        instance: *const c_char,
-        status: c_int,
-        category: *const c_char,
-        message: *const c_char,
-        ...
-    );
-    fn calloc(count: usize, size: usize) -> *mut c_void;
-    fn free(pointer: *mut c_void);
-}
 
 const STEP: f64 = 1e-3;
 const STEPS: usize = 10_000;
