@@ -2,7 +2,7 @@
 //! model descriptions and validated, ready to instantiate. The `cosim` binary, the
 //! benchmarks and the tests all start here, so they run exactly the same system.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use thiserror::Error;
@@ -138,10 +138,17 @@ impl LoadedSystem {
         let mut assignments = ssp_assignments(&ssp, parameter_set).map_err(LoadError::Usage)?;
         assignments.extend(params.iter().cloned());
         let mut specs = Vec::new();
-        let mut fmus = Vec::new();
+        let mut fmus: Vec<Fmu> = Vec::new();
+        let mut sources: Vec<PathBuf> = Vec::new();
         for c in &ssp.ssd.system.components {
             let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
-            let fmu = Fmu::load_with(&fmu_path, load)?;
+            let mut fmu = Fmu::load_with(&fmu_path, load)?;
+            // Components of one source share its library (an FMU stored in the SSP is
+            // unpacked once, in place), unless the FMU forbids a second instance in it.
+            if sources.contains(&fmu_path) && fmu.instantiable_once_per_process() {
+                fmu = Fmu::load_private(&fmu_path, load)?;
+            }
+            sources.push(fmu_path.clone());
             specs.push(ComponentSpec {
                 name: c.name.clone(),
                 source: c.source.clone(),

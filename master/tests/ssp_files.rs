@@ -315,3 +315,87 @@ fn written_xml_has_what_fmpy_and_the_schema_require() {
     assert_eq!(parse_ssv(&written, "again").unwrap(), set);
     assert!(written.contains(r#"<ssv:Real value="0.1"/>"#), "{written}");
 }
+
+/// An SSP directory whose two components `a` and `b` both come from one unpacked test FMU
+/// (`resources/D.fmu/`, as an FMU stored in an SSP archive is unpacked), its
+/// `canBeInstantiatedOnlyOncePerProcess` set to `once`.
+fn two_of_one_fmu(once: bool) -> tempfile::TempDir {
+    let fmu = std::env::var_os("COSIM_FMU_DIR")
+        .map_or_else(
+            || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
+            std::path::PathBuf::from,
+        )
+        .join("test/Dahlquist.fmu");
+    assert!(
+        fmu.exists(),
+        "{} is missing: run `cargo xtask fmus` first (cargo xtask test does)",
+        fmu.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let unpacked = dir.path().join("resources/D.fmu");
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&fmu).unwrap()).unwrap();
+    zip.extract(&unpacked).unwrap();
+    let description = unpacked.join("modelDescription.xml");
+    let xml = std::fs::read_to_string(&description).unwrap();
+    let flag = format!("canBeInstantiatedOnlyOncePerProcess=\"{once}\"");
+    let patched = xml.replace("canBeInstantiatedOnlyOncePerProcess=\"false\"", &flag);
+    assert!(
+        patched.contains(&flag),
+        "the test FMU's description changed"
+    );
+    std::fs::write(&description, patched).unwrap();
+    let component =
+        |name: &str| format!(r#"<ssd:Component name="{name}" source="resources/D.fmu"/>"#);
+    let ssd = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" version="1.0" name="Two">
+  <ssd:System name="Two"><ssd:Elements>{}{}</ssd:Elements></ssd:System>
+</ssd:SystemStructureDescription>
+"#,
+        component("a"),
+        component("b")
+    );
+    std::fs::write(dir.path().join(SSD_FILE), ssd).unwrap();
+    dir
+}
+
+/// The directories the two components' libraries were loaded from.
+fn library_roots(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let loaded = master::session::LoadedSystem::open(dir, None, &[]).unwrap();
+    let roots: Vec<_> = loaded
+        .fmus
+        .iter()
+        .map(|f| f.archive().root().to_path_buf())
+        .collect();
+    assert_eq!(roots.len(), 2);
+    (roots[0].clone(), roots[1].clone())
+}
+
+#[test]
+fn components_of_one_fmu_share_its_library_unless_it_allows_one_instance_per_process() {
+    // Shared: one unpacked copy, one `dlopen`ed library, two instances in it.
+    let shared = two_of_one_fmu(false);
+    let (a, b) = library_roots(shared.path());
+    assert_eq!(a, b);
+    // canBeInstantiatedOnlyOncePerProcess: the second component gets a copy of its own,
+    // which is removed with the system.
+    let once = two_of_one_fmu(true);
+    let loaded = master::session::LoadedSystem::open(once.path(), None, &[]).unwrap();
+    let (a, b) = (
+        loaded.fmus[0].archive().root(),
+        loaded.fmus[1].archive().root(),
+    );
+    assert_eq!(
+        a,
+        std::fs::canonicalize(once.path().join("resources/D.fmu")).unwrap()
+    );
+    assert_ne!(a, b);
+    assert!(
+        b.join("binaries/linux64/Dahlquist.so").is_file(),
+        "{}",
+        b.display()
+    );
+    let copy = b.to_path_buf();
+    drop(loaded);
+    assert!(!copy.exists(), "{} left behind", copy.display());
+}

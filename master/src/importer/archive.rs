@@ -60,6 +60,31 @@ impl FmuArchive {
         })
     }
 
+    /// As [`FmuArchive::open`], but a directory is copied into a temporary one first, so
+    /// that its binary is a file no other load shares: `dlopen` returns the library already
+    /// loaded for a path, and an FMU that can be instantiated only once per process needs
+    /// a library of its own for each instance.
+    pub fn open_private(path: &Path) -> Result<Self, ImportError> {
+        if !path.is_dir() {
+            return FmuArchive::open(path);
+        }
+        let open_error = |source| ImportError::Open {
+            path: path.to_owned(),
+            source,
+        };
+        let temp = tempfile::Builder::new()
+            .prefix("cosim-fmu-")
+            .tempdir()
+            .map_err(open_error)?;
+        copy_tree(path, temp.path()).map_err(open_error)?;
+        let root = fs::canonicalize(temp.path()).map_err(open_error)?;
+        Ok(FmuArchive {
+            source: path.to_owned(),
+            root,
+            _temp: Some(temp),
+        })
+    }
+
     /// The path the FMU was opened from.
     pub fn source(&self) -> &Path {
         &self.source
@@ -88,6 +113,21 @@ impl FmuArchive {
         fs::read_to_string(&path)
             .map_err(|source| ImportError::ReadModelDescription { path, source })
     }
+}
+
+/// Copies the files and directories under `from` into the existing directory `into`.
+fn copy_tree(from: &Path, into: &Path) -> io::Result<()> {
+    for entry in fs::read_dir(from)? {
+        let entry = entry?;
+        let target = into.join(entry.file_name());
+        if entry.file_type()?.is_dir() {
+            fs::create_dir(&target)?;
+            copy_tree(&entry.path(), &target)?;
+        } else {
+            fs::copy(entry.path(), &target)?;
+        }
+    }
+    Ok(())
 }
 
 /// Why an entry name is unsafe to join onto the unpack directory, if it is.

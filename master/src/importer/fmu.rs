@@ -162,6 +162,24 @@ impl Fmu {
         Fmu::from_archive(archive, options).map_err(|e| name_the_source(e, &root, path))
     }
 
+    /// As [`Fmu::load_with`], from a private copy when `path` is a directory: for a
+    /// further instance of an FMU that [`Fmu::instantiable_once_per_process`] (a `.fmu`
+    /// file is unpacked afresh at every load anyway).
+    pub fn load_private(path: &Path, options: LoadOptions) -> Result<Fmu, ImportError> {
+        let archive = FmuArchive::open_private(path)?;
+        let root = archive.root().to_path_buf();
+        Fmu::from_archive(archive, options).map_err(|e| name_the_source(e, &root, path))
+    }
+
+    /// Whether the FMU says one process may hold only one instance of it
+    /// (`canBeInstantiatedOnlyOncePerProcess`): a second instance needs its own copy of
+    /// the binary.
+    pub fn instantiable_once_per_process(&self) -> bool {
+        self.description
+            .co_simulation()
+            .is_some_and(|cs| cs.can_be_instantiated_only_once_per_process)
+    }
+
     fn from_archive(archive: FmuArchive, options: LoadOptions) -> Result<Fmu, ImportError> {
         let description_path = archive.model_description_path();
         let xml = archive.read_model_description()?;
