@@ -88,12 +88,17 @@ struct Live<I> {
     inner: I,
 }
 
-/// Addresses of live instances, scanned without a lock: slots at or above `LIVE_USED` have
-/// never held one, so a process with a few instances reads a few words. A process with more
-/// live instances than slots keeps the rest in `OVERFLOW`, behind a lock.
-const SLOTS: usize = 64;
-static LIVE: [AtomicUsize; SLOTS] = [const { AtomicUsize::new(0) }; SLOTS];
-static LIVE_USED: AtomicUsize = AtomicUsize::new(0);
+/// Addresses of live instances in an open-addressing hash table read without a lock: a call
+/// hashes its instance's address and probes from there, so finding it costs the same for one
+/// instance as for hundreds (one library serves every instance of an FMU in a process). A
+/// freed slot becomes `TOMBSTONE`, never `EMPTY` again, so probes for other addresses still
+/// pass it; inserts reuse it. Beyond `SLOTS` live instances the rest go to `OVERFLOW`,
+/// behind a lock.
+const SLOTS: usize = 1024;
+const EMPTY: usize = 0;
+/// No instance address is 1: a `Live<I>` is aligned to at least a `TypeId`'s alignment.
+const TOMBSTONE: usize = 1;
+static LIVE: [AtomicUsize; SLOTS] = [const { AtomicUsize::new(EMPTY) }; SLOTS];
 /// Per slot, the thread running a call on that instance (0: none), for the panic hook.
 static BUSY: [AtomicUsize; SLOTS] = [const { AtomicUsize::new(0) }; SLOTS];
 static OVERFLOW: Mutex<Vec<usize>> = Mutex::new(Vec::new());
@@ -105,26 +110,39 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
+/// The slots an address probes, in order: from its hash (Fibonacci hashing of the address
+/// without its alignment bits) around the table once.
+fn probe(address: usize) -> impl Iterator<Item = usize> {
+    const BITS: u32 = SLOTS.trailing_zeros();
+    let hash = ((address as u64 >> 4).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - BITS)) as usize;
+    (0..SLOTS).map(move |i| (hash + i) % SLOTS)
+}
+
 /// The slot of the live instance at `address`, `NO_SLOT` if it is one in `OVERFLOW`.
 fn find(address: usize) -> Option<usize> {
-    let used = LIVE_USED.load(Ordering::Acquire).min(SLOTS);
-    if let Some(i) = LIVE[..used]
-        .iter()
-        .position(|a| a.load(Ordering::Acquire) == address)
-    {
-        return Some(i);
+    if address == EMPTY || address == TOMBSTONE {
+        return None;
+    }
+    for i in probe(address) {
+        match LIVE[i].load(Ordering::Acquire) {
+            a if a == address => return Some(i),
+            EMPTY => break,
+            _ => {}
+        }
     }
     (OVERFLOW_LEN.load(Ordering::Acquire) > 0 && lock(&OVERFLOW).contains(&address))
         .then_some(NO_SLOT)
 }
 
 fn insert(address: usize) {
-    for (i, a) in LIVE.iter().enumerate() {
-        if a.compare_exchange(0, address, Ordering::AcqRel, Ordering::Relaxed)
-            .is_ok()
-        {
-            LIVE_USED.fetch_max(i + 1, Ordering::AcqRel);
-            return;
+    for i in probe(address) {
+        let slot = &LIVE[i];
+        let mut seen = slot.load(Ordering::Acquire);
+        while seen == EMPTY || seen == TOMBSTONE {
+            match slot.compare_exchange(seen, address, Ordering::AcqRel, Ordering::Acquire) {
+                Ok(_) => return,
+                Err(now) => seen = now,
+            }
         }
     }
     lock(&OVERFLOW).push(address);
@@ -148,7 +166,7 @@ fn remove(address: usize) -> bool {
             true
         }
         Some(i) => LIVE[i]
-            .compare_exchange(address, 0, Ordering::AcqRel, Ordering::Relaxed)
+            .compare_exchange(address, TOMBSTONE, Ordering::AcqRel, Ordering::Relaxed)
             .is_ok(),
         None => false,
     }
@@ -227,8 +245,7 @@ fn in_fmi_call() -> bool {
     #[cfg(unix)]
     {
         let me = thread_id();
-        let used = LIVE_USED.load(Ordering::Acquire).min(SLOTS);
-        BUSY[..used].iter().any(|b| b.load(Ordering::Relaxed) == me)
+        BUSY.iter().any(|b| b.load(Ordering::Relaxed) == me)
     }
     #[cfg(not(unix))]
     false

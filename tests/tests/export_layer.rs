@@ -100,3 +100,45 @@ fn initialize_without_setup(
     inst.enter_initialization_mode().unwrap();
     inst.exit_initialization_mode().unwrap();
 }
+
+/// The export layer finds a call's instance in a table of live instances: one library
+/// serves every instance of an FMU in a process (dlopen gives each path one library), so the
+/// table holds all of them. More than its lock-free part holds, freed in part and refilled:
+/// each instance keeps its own values, and none is mistaken for another.
+#[test]
+fn a_thousand_instances_of_one_library_stay_apart() {
+    let fmu = load("test/Dahlquist.fmu");
+    let (x0, x, u, lambda) = (
+        vr(&fmu, "x0"),
+        vr(&fmu, "x"),
+        vr(&fmu, "u"),
+        vr(&fmu, "lambda"),
+    );
+    let start = |i: usize| {
+        let mut inst = instantiate(&fmu, &format!("d{i}"));
+        inst.setup_experiment(0.0, None).unwrap();
+        inst.set_real(&[x0, lambda], &[i as f64, 0.0]).unwrap();
+        inst.enter_initialization_mode().unwrap();
+        inst.exit_initialization_mode().unwrap();
+        inst
+    };
+    let mut instances: Vec<Option<_>> = (0..1100).map(|i| Some(start(i))).collect();
+    // Free every third: their slots become reusable, the rest stay live.
+    for slot in instances.iter_mut().step_by(3) {
+        *slot = None;
+    }
+    for (i, slot) in instances.iter_mut().enumerate() {
+        if slot.is_none() && i % 2 == 0 {
+            *slot = Some(start(i));
+        }
+    }
+    for (i, slot) in instances.iter_mut().enumerate() {
+        let Some(inst) = slot else { continue };
+        // lambda = 0: x(h) = x0 + h u.
+        inst.set_real(&[u], &[1.0]).unwrap();
+        inst.do_step(0.0, 0.1).unwrap();
+        let mut value = [f64::NAN];
+        inst.get_real(&[x], &mut value).unwrap();
+        assert_eq!(value[0], i as f64 + 0.1, "instance d{i}");
+    }
+}
