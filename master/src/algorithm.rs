@@ -365,6 +365,10 @@ pub struct Plan {
     template: Values,
     set_buffers: (Vec<f64>, Vec<i32>, Vec<bool>),
     extrapolation: Extrapolation,
+    /// Whether some slave holds its sets back during the run ([`Slave::hold_sets`]): only
+    /// then must a call on one slave be preceded by flushing the others, which would make
+    /// an exchange cost the square of the number of slaves.
+    holding: bool,
 }
 
 impl Plan {
@@ -480,6 +484,7 @@ impl Plan {
                 vec![false; longest[2]],
             ),
             extrapolation: Extrapolation::default(),
+            holding: false,
         }
     }
 
@@ -597,7 +602,9 @@ impl Plan {
         values: &mut Values,
     ) -> Result<(), SlaveError> {
         for call in &self.reads {
-            flush_others(slaves, call.component)?;
+            if self.holding {
+                flush_others(slaves, call.component)?;
+            }
             self.get(call, slaves, values)?;
         }
         Ok(())
@@ -704,7 +711,9 @@ impl Plan {
             for call in &self.calls {
                 match call {
                     Call::Get(g) => {
-                        flush_others(slaves, g.component)?;
+                        if self.holding {
+                            flush_others(slaves, g.component)?;
+                        }
                         self.get(g, slaves, values)?
                     }
                     Call::Set(s) if ended.is_some_and(|e| e[s.component]) => {}
@@ -911,8 +920,9 @@ pub fn run_with(
     // isolated): every call on another slave and every row is preceded by a flush.
     let (reals, longest) = (plan.template.real.len(), plan.set_buffers.0.len());
     plan.extrapolation.start(slaves, reals, longest);
+    plan.holding = false;
     for slave in slaves.iter_mut() {
-        slave.hold_sets(true);
+        plan.holding |= slave.hold_sets(true);
     }
     let result = (|| {
         let t0 = experiment.start;
@@ -1041,7 +1051,7 @@ pub fn run_with(
         }
     }
     for slave in slaves.iter_mut() {
-        slave.hold_sets(false);
+        let _ = slave.hold_sets(false);
     }
     result
 }

@@ -1520,8 +1520,9 @@ impl Slave for RemoteSlave {
         )
     }
 
-    fn hold_sets(&mut self, hold: bool) {
+    fn hold_sets(&mut self, hold: bool) -> bool {
         self.hold = hold;
+        hold
     }
 
     fn flush(&mut self) -> Result<(), SlaveError> {

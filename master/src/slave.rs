@@ -95,8 +95,11 @@ pub trait Slave {
     /// next other call, whose result is then the first failure among them and it. A caller
     /// that turns this on calls [`Slave::flush`] wherever an error must surface where the
     /// set was made: before a call on another slave that could fail, and before a row is
-    /// recorded.
-    fn hold_sets(&mut self, _hold: bool) {}
+    /// recorded. Returns whether the slave holds sets back (an in-process slave never does,
+    /// so a caller whose slaves all say no need not flush).
+    fn hold_sets(&mut self, _hold: bool) -> bool {
+        false
+    }
     /// The outcome of the calls held back: the first that failed, named as itself.
     fn flush(&mut self) -> Result<(), SlaveError> {
         Ok(())
