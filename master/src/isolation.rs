@@ -1150,7 +1150,9 @@ impl RemoteSlave {
                 ));
                 return Err(self.error(call, "nothing", why));
             }
-            match readable(fd, left.min(SLICE)) {
+            let slice = left.min(SLICE);
+            let waiting = Instant::now();
+            match readable(fd, slice) {
                 Ok(true) => match self.read_more() {
                     Ok(0) => return Err(self.lost(call)),
                     Ok(_) => {}
@@ -1158,7 +1160,12 @@ impl RemoteSlave {
                     Err(_) => return Err(self.lost(call)),
                 },
                 Ok(false) => {
-                    if let Some(signum) = interrupt::received() {
+                    // The signal itself cuts a wait short (EINTR): the answer is given up
+                    // only when a whole slice passed without it, so that a SIGINT during a
+                    // quick call stops the run at the next row, as in-process, and only an
+                    // FMU that takes long is abandoned.
+                    let whole_slice = waiting.elapsed() >= slice;
+                    if let Some(signum) = interrupt::received().filter(|_| whole_slice) {
                         let why = self.abandon(&format!(
                             "interrupted by {} while waiting for the answer",
                             interrupt::signal_name(signum)
