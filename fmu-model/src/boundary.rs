@@ -222,7 +222,12 @@ fn thread_id() -> usize {
 fn mark(slot: usize) -> usize {
     #[cfg(unix)]
     if let Some(busy) = BUSY.get(slot) {
-        return busy.swap(thread_id(), Ordering::Relaxed);
+        // A load and a store, not a swap: only one thread calls into an instance at a time
+        // (FMI forbids concurrent calls on one), and a locked instruction on every call is
+        // a cost the step loop pays six times per step.
+        let previous = busy.load(Ordering::Relaxed);
+        busy.store(thread_id(), Ordering::Relaxed);
+        return previous;
     }
     usize::from(PER_THREAD.with(|t| t.in_fmi_call.replace(true)))
 }
