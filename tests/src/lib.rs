@@ -30,14 +30,21 @@ pub fn fmu_path(relative: &str) -> PathBuf {
     root.join("target").join("fmu").join(relative)
 }
 
-/// Loads a packaged FMU, failing loudly (never skipping) when it has not been built.
-pub fn load(relative: &str) -> Fmu {
+/// The path of a packaged FMU or system, failing loudly (never skipping) when it has not
+/// been built.
+pub fn packaged(relative: &str) -> PathBuf {
     let path = fmu_path(relative);
     assert!(
         path.exists(),
         "{} is missing: run `cargo xtask fmus` first (cargo xtask test does)",
         path.display()
     );
+    path
+}
+
+/// Loads a packaged FMU, failing loudly (never skipping) when it has not been built.
+pub fn load(relative: &str) -> Fmu {
+    let path = packaged(relative);
     match Fmu::load(&path) {
         Ok(fmu) => fmu,
         Err(e) => panic!("cannot load {}: {e}", path.display()),

@@ -16,18 +16,8 @@ use std::time::{Duration, Instant};
 
 use std::os::unix::process::ExitStatusExt;
 
-use fmu_tests::fmu_path;
+use fmu_tests::packaged;
 use fmu_tests::systems::cosim_binary;
-
-fn packaged(relative: &str) -> PathBuf {
-    let path = fmu_path(relative);
-    assert!(
-        path.exists(),
-        "{} is missing: run `cargo xtask fmus` first (cargo xtask test does)",
-        path.display()
-    );
-    path
-}
 
 /// A fresh, empty directory for one test's results.
 fn scratch(name: &str) -> PathBuf {

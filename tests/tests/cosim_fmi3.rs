@@ -7,18 +7,8 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use fmu_tests::fmu_path;
+use fmu_tests::packaged;
 use fmu_tests::systems::{cosim, rewrite_zip, Edit};
-
-fn packaged(relative: &str) -> PathBuf {
-    let path = fmu_path(relative);
-    assert!(
-        path.exists(),
-        "{} is missing: run `cargo xtask fmus` first (cargo xtask test does)",
-        path.display()
-    );
-    path
-}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
