@@ -798,6 +798,17 @@ pub struct Ended {
     pub reported: Option<f64>,
 }
 
+/// The order of `--extrapolation` (see [`Plan::set_extrapolation`]), as the command line
+/// and the Python module read it.
+pub fn parse_extrapolation(text: &str) -> Result<u8, String> {
+    match text.trim() {
+        "0" => Ok(0),
+        "1" => Ok(1),
+        "2" => Ok(2),
+        _ => Err("must be 0 (hold), 1 (linear) or 2 (quadratic)".into()),
+    }
+}
+
 /// How to run an experiment, beyond its grid.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunOptions {

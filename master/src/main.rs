@@ -156,17 +156,8 @@ struct RunArgs {
     /// values each continuous Real input was given at the last ORDER points and now (at
     /// the first step after the start, with one past point, order 1). FMUs without the
     /// capability get the held value. Not with --isolate or --compat.
-    #[arg(long, value_name = "ORDER", default_value_t = 0, value_parser = parse_extrapolation)]
+    #[arg(long, value_name = "ORDER", default_value_t = 0, value_parser = master::algorithm::parse_extrapolation)]
     extrapolation: u8,
-}
-
-fn parse_extrapolation(text: &str) -> Result<u8, String> {
-    match text.trim() {
-        "0" => Ok(0),
-        "1" => Ok(1),
-        "2" => Ok(2),
-        _ => Err("must be 0 (hold), 1 (linear) or 2 (quadratic)".into()),
-    }
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]

@@ -438,6 +438,19 @@ impl Slave for Lent {
     fn terminate(&mut self) -> Result<(), SlaveError> {
         self.instance.borrow_mut().terminate()
     }
+    fn can_interpolate_inputs(&self) -> bool {
+        self.instance.borrow().can_interpolate_inputs()
+    }
+    fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        self.instance
+            .borrow_mut()
+            .set_real_input_derivatives(vrs, orders, values)
+    }
 }
 
 /// Everything a worker needs, shared read-only by all of them.
@@ -445,6 +458,8 @@ struct Job<'a> {
     loaded: &'a LoadedSystem,
     experiment: Experiment,
     algorithm: Algorithm,
+    /// The order of input extrapolation ([`Plan::set_extrapolation`]).
+    extrapolation: u8,
     /// Driven the same in every run.
     inputs: &'a ExternalInputs,
     names: &'a [String],
@@ -552,10 +567,12 @@ impl Job<'_> {
             inputs: self.inputs.clone(),
             ..algorithm::RunOptions::default()
         };
+        let mut plan = Plan::new(system);
+        plan.set_extrapolation(self.extrapolation);
         algorithm::run_with(
             system,
             &mut slaves,
-            &mut Plan::new(system),
+            &mut plan,
             &self.experiment,
             &options,
             &mut StopOnSignal(recorder),
@@ -617,6 +634,7 @@ pub fn sweep(
     loaded: &LoadedSystem,
     experiment: Experiment,
     algorithm: Algorithm,
+    extrapolation: u8,
     names: &[String],
     runs: &[Vec<f64>],
     metrics: &MetricSpec,
@@ -630,6 +648,7 @@ pub fn sweep(
         loaded,
         experiment,
         algorithm,
+        extrapolation,
         &ExternalInputs::none(),
         names,
         runs,
@@ -700,6 +719,7 @@ pub fn sweep_runs(
     loaded: &LoadedSystem,
     experiment: Experiment,
     algorithm: Algorithm,
+    extrapolation: u8,
     inputs: &ExternalInputs,
     names: &[String],
     runs: &[Vec<f64>],
@@ -716,6 +736,7 @@ pub fn sweep_runs(
         loaded,
         experiment,
         algorithm,
+        extrapolation,
         inputs,
         names,
         targets,
@@ -862,6 +883,10 @@ pub struct SweepArgs {
     #[arg(long, value_name = "ALGORITHM", default_value = "gauss-seidel",
           value_parser = ["gauss-seidel", "jacobi"])]
     pub algorithm: String,
+    /// Input extrapolation, as for `cosim run`: 0 (hold), 1 (linear) or 2 (quadratic).
+    #[arg(long, value_name = "ORDER", default_value_t = 0,
+          value_parser = crate::algorithm::parse_extrapolation)]
+    pub extrapolation: u8,
     /// Worker threads; default: every available core.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -1224,6 +1249,7 @@ pub struct Prepared {
     pub loaded: LoadedSystem,
     pub experiment: Experiment,
     pub algorithm: Algorithm,
+    pub extrapolation: u8,
     pub inputs: ExternalInputs,
 }
 
@@ -1258,6 +1284,7 @@ pub fn prepare(args: &SweepArgs) -> Result<Prepared, String> {
         loaded,
         experiment: Experiment { start, stop, step },
         algorithm,
+        extrapolation: args.extrapolation,
         inputs,
     })
 }
@@ -1324,6 +1351,7 @@ fn sweep_into(
         loaded,
         experiment,
         algorithm,
+        extrapolation,
         inputs,
     } = prepare(args)?;
     let width = metrics.names().len();
@@ -1366,6 +1394,7 @@ fn sweep_into(
         &loaded,
         experiment,
         algorithm,
+        extrapolation,
         &inputs,
         names,
         runs,

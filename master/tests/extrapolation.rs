@@ -388,3 +388,87 @@ fn the_plant_fmu_takes_input_derivatives_through_the_c_boundary() {
         assert!(err.to_string().contains(says), "{bad:?}: {err}");
     }
 }
+
+/// `cosim sweep --extrapolation` runs each run as `cosim run` with the same flag does: the
+/// peak |dq1| the sweep reports for fig5 is the largest |dq1| of the run's CSV, bit for
+/// bit, and it differs from the held run's.
+#[test]
+fn the_sweep_takes_the_flag_as_the_run_does() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("extrapolation-sweep");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cosim = env!("CARGO_BIN_EXE_cosim");
+    let ssp = ssp_path();
+    let common = ["--parameter-set", "fig5", "--stop", "2", "--step", "4e-3"];
+    let run_peak = |order: &str| -> f64 {
+        let out = dir.join(format!("run{order}.csv"));
+        let result = Command::new(cosim)
+            .arg("run")
+            .arg(&ssp)
+            .args(common)
+            .args(["--param", "controller.lambda=0", "--extrapolation", order])
+            .args(["--variables", "plant.dq1", "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(result.status.success(), "{result:?}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        text.lines()
+            .skip(1)
+            .map(|l| l.split(',').nth(1).unwrap().parse::<f64>().unwrap().abs())
+            .fold(0.0, f64::max)
+    };
+    let sweep_peak = |order: &str| -> f64 {
+        let out = dir.join(format!("sweep{order}.csv"));
+        let result = Command::new(cosim)
+            .arg("sweep")
+            .arg(&ssp)
+            .args(common)
+            .args(["--grid", "controller.lambda=0:0:1", "--torque", "plant.dq1"])
+            .args(["--error", "plant.q2", "--threads", "1", "--quiet"])
+            .args(["--extrapolation", order, "--out"])
+            .arg(&out)
+            .output()
+            .unwrap();
+        assert!(result.status.success(), "{result:?}");
+        let text = std::fs::read_to_string(&out).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let at = header
+            .iter()
+            .position(|h| *h == "plant.dq1.peak_abs")
+            .unwrap();
+        lines
+            .next()
+            .unwrap()
+            .split(',')
+            .nth(at)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let (held, linear) = (sweep_peak("0"), sweep_peak("1"));
+    assert_eq!(held.to_bits(), run_peak("0").to_bits());
+    assert_eq!(linear.to_bits(), run_peak("1").to_bits());
+    assert_ne!(held, linear, "the flag changed nothing");
+    let bad = Command::new(cosim)
+        .arg("sweep")
+        .arg(&ssp)
+        .args([
+            "--grid",
+            "controller.lambda=0:0:1",
+            "--extrapolation",
+            "3",
+            "--out",
+        ])
+        .arg(dir.join("bad.csv"))
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        stderr.contains("must be 0 (hold), 1 (linear) or 2 (quadratic)"),
+        "{stderr}"
+    );
+    assert!(!dir.join("bad.csv").exists());
+}

@@ -95,7 +95,7 @@ def _input_csv(array):
 
 def run(system, stop=None, step=None, start=None, parameter_set=None, params=None,
         algorithm="gauss-seidel", variables=None, input=None, output_interval=None,
-        tolerance=None, lenient=False):
+        tolerance=None, lenient=False, extrapolation=0):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -103,7 +103,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     an Integer or Enumeration, bool for a Boolean), each value exactly the one `cosim run`
     writes to its CSV. `params` is a dict `{"controller.k1": 20.0}` (as `--param`),
     `variables` a list of names or globs (as `--variables`), `input` the path of an input
-    CSV or a structured array with a `time` field (as `--input`).
+    CSV or a structured array with a `time` field (as `--input`), `extrapolation` 0, 1 or 2
+    (as `--extrapolation`).
 
     A run that fails raises `cosim.Error` with the command line's message; when it failed
     after some rows, the exception's `partial` attribute holds them.
@@ -128,6 +129,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _time(output_interval, "output_interval"),
         _time(tolerance, "tolerance"),
         bool(lenient),
+        str(extrapolation),
     )
     for note in notes:
         warnings.warn(note, stacklevel=2)
@@ -180,7 +182,7 @@ def _random(random):
 
 
 def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, parameter_set,
-                     start, params, algorithm, threads, input):
+                     start, params, algorithm, threads, input, extrapolation=0):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
     unknown = set(metrics) - _METRIC_KEYS
@@ -205,6 +207,7 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         float(metrics.get("tolerance", 0.01)),
         float(metrics.get("rms_from", 2.0)),
         None if input is None else _path(input, "input"),
+        str(extrapolation),
     )
 
 
@@ -239,14 +242,15 @@ def _frame(sweep, outcomes):
 
 def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, seed=None,
           metrics=None, parameter_set=None, client=None, *, start=None, params=None,
-          algorithm="gauss-seidel", threads=None, input=None, batch_size=None):
+          algorithm="gauss-seidel", threads=None, input=None, batch_size=None,
+          extrapolation=0):
     """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
     one to a `(LOW, HIGH)` pair, drawn `samples` times (default 16) from `seed` (default 1);
     with both, every grid point runs with every sample. `metrics` may set `torque` and
     `error` (lists of columns), `tolerance` (the settling band) and `rms_from`, as the
-    command line's flags of those names. The rows are `cosim sweep`'s: `run`, the swept
+    command line's flags of those names; `extrapolation` is `--extrapolation`. The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
     Without `client` the runs go to `threads` threads here (default: every core), in chunks
@@ -257,7 +261,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     then name the same files on every worker.
     """
     arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
-                                 parameter_set, start, params, algorithm, threads, input)
+                                 parameter_set, start, params, algorithm, threads, input,
+                                 extrapolation)
     # Loaded here too, so a bad sweep is refused here with the command line's message.
     local = _open_sweep(arguments)
     count = len(local.runs)

@@ -75,6 +75,7 @@ struct RunRequest {
     parameter_set: Option<String>,
     params: Vec<String>,
     algorithm: Algorithm,
+    extrapolation: u8,
     variables: Vec<String>,
     input: InputSource,
     output_interval: Option<f64>,
@@ -224,6 +225,7 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
         }
     };
     let mut plan = Plan::new(system);
+    plan.set_extrapolation(request.extrapolation);
     let recorded = if request.variables.is_empty() {
         loaded.default_variables()
     } else {
@@ -287,6 +289,12 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
     })
 }
 
+/// `extrapolation` as the command line reads `--extrapolation`.
+fn extrapolation_order(text: &str) -> PyResult<u8> {
+    algorithm::parse_extrapolation(text)
+        .map_err(|why| error(format!("invalid value '{text}' for extrapolation: {why}")))
+}
+
 fn algorithm_named(name: &str) -> PyResult<Algorithm> {
     match name {
         "gauss-seidel" => Ok(Algorithm::GaussSeidel),
@@ -303,7 +311,8 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
 /// FMU ended it early. A failure before the first step raises `Error`.
 #[pyfunction]
 #[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
-                    variables, input_path, input_text, output_interval, tolerance, lenient))]
+                    variables, input_path, input_text, output_interval, tolerance, lenient,
+                    extrapolation))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -320,6 +329,7 @@ fn run<'py>(
     output_interval: Option<f64>,
     tolerance: Option<f64>,
     lenient: bool,
+    extrapolation: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     let input = match (input_path, input_text) {
         (Some(path), _) => InputSource::File(path),
@@ -334,6 +344,7 @@ fn run<'py>(
         parameter_set,
         params,
         algorithm: algorithm_named(algorithm)?,
+        extrapolation: extrapolation_order(extrapolation)?,
         variables,
         input,
         output_interval,
@@ -520,7 +531,7 @@ impl Sweep {
     #[new]
     #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
                         parameter_set, params, algorithm, threads, torque, error_columns,
-                        tolerance, rms_from, input))]
+                        tolerance, rms_from, input, extrapolation))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -541,8 +552,10 @@ impl Sweep {
         tolerance: f64,
         rms_from: f64,
         input: Option<PathBuf>,
+        extrapolation: &str,
     ) -> PyResult<Sweep> {
         algorithm_named(&algorithm)?;
+        let extrapolation = extrapolation_order(extrapolation)?;
         let args = SweepArgs {
             system,
             grid,
@@ -558,6 +571,7 @@ impl Sweep {
             parameter_set,
             params,
             algorithm,
+            extrapolation,
             threads,
             torque,
             error: error_columns,
@@ -624,6 +638,7 @@ impl Sweep {
                 &p.loaded,
                 p.experiment,
                 p.algorithm,
+                p.extrapolation,
                 &p.inputs,
                 &self.plan.names,
                 &self.plan.runs,

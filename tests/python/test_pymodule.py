@@ -319,6 +319,22 @@ FAULTY_FLAGS = ["--stop", "1", "--grid", "Faulty.fault_time=0.25,2,0.5,3", "--to
                 "--error", "Faulty.y", "--rms-from", "0.5"]
 
 
+def test_extrapolation_acts_as_the_flag_in_run_and_sweep(ssp, tmp_path):
+    flags = ["--parameter-set", "fig5", "--stop", "2", "--step", "0.004"]
+    for order in (1, 2):
+        result = cosim.run(ssp, stop=2, step=0.004, parameter_set="fig5", extrapolation=order)
+        assert_same_as_csv(result, cli_run(tmp_path, ssp, *flags, "--extrapolation", order))
+    held = cosim.run(ssp, stop=2, step=0.004, parameter_set="fig5")
+    assert not np.array_equal(held, result), "extrapolation changed nothing"
+    grid = {"controller.lambda": [0.0, 40.0]}
+    frame = cosim.sweep(ssp, stop=2, step=0.004, grid=grid, parameter_set="fig5", threads=2,
+                        extrapolation=1)
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, [*flags, "--extrapolation", "1",
+                                                         "--grid", "controller.lambda=0,40"]))
+    with pytest.raises(cosim.Error, match=r"must be 0 \(hold\), 1 \(linear\) or 2"):
+        cosim.run(ssp, stop=1, extrapolation=3)
+
+
 def cli_sweep(tmp_path: Path, system, flags) -> Path:
     out = tmp_path / f"sweep-{len(list(tmp_path.iterdir()))}.csv"
     cli("sweep", system, *flags, "--threads", "2", "--quiet", "--out", out)
