@@ -118,29 +118,14 @@ pub struct FmuLibrary {
 impl FmuLibrary {
     /// Loads `binaries/linux64/<model_identifier>.so` under `fmu_root`.
     pub fn load_from_fmu(fmu_root: &Path, model_identifier: &str) -> Result<Self, ImportError> {
-        let binaries = fmu_root.join("binaries");
-        let expected = binaries
-            .join(PLATFORM)
-            .join(format!("{model_identifier}.so"));
-        if !expected.is_file() {
-            return Err(ImportError::MissingBinary {
-                found: list_files(&binaries),
-                expected,
-            });
-        }
-        Self::load(&expected)
+        Self::load(&binary_path(fmu_root, PLATFORM, model_identifier)?)
     }
 
     /// Loads the FMI 2.0 binary at `path` and resolves its functions.
     ///
     /// A path without a slash is looked up by the dynamic loader's search rules.
     pub fn load(path: &Path) -> Result<Self, ImportError> {
-        // SAFETY: loading runs the library's initialisers; an FMU binary is trusted code by
-        // the nature of co-simulation.
-        let library = unsafe { open(path) }.map_err(|source| ImportError::LoadLibrary {
-            path: path.to_owned(),
-            reason: loader_reason(path, &source),
-        })?;
+        let library = load_library(path)?;
         // SAFETY: the symbols are FMI 2.0 functions with the standard's signatures.
         let functions = unsafe { Fmi2Functions::resolve(&library, path) }?;
         let loaded = FmuLibrary {
@@ -285,6 +270,37 @@ pub(crate) unsafe fn c_text(text: *const std::ffi::c_char) -> Option<String> {
 }
 
 /// Every file under `dir`, relative to it, sorted; empty if `dir` cannot be read.
+/// `binaries/<platform>/<model_identifier>.so` under `fmu_root`, or the error that lists
+/// the binaries there are.
+pub(crate) fn binary_path(
+    fmu_root: &Path,
+    platform: &str,
+    model_identifier: &str,
+) -> Result<PathBuf, ImportError> {
+    let binaries = fmu_root.join("binaries");
+    let expected = binaries
+        .join(platform)
+        .join(format!("{model_identifier}.so"));
+    if expected.is_file() {
+        Ok(expected)
+    } else {
+        Err(ImportError::MissingBinary {
+            found: list_files(&binaries),
+            expected,
+        })
+    }
+}
+
+/// Opens an FMU's binary (of either version), the loader's complaint made readable.
+pub(crate) fn load_library(path: &Path) -> Result<Library, ImportError> {
+    // SAFETY: loading runs the library's initialisers; an FMU binary is trusted code by the
+    // nature of co-simulation.
+    unsafe { open(path) }.map_err(|source| ImportError::LoadLibrary {
+        path: path.to_owned(),
+        reason: loader_reason(path, &source),
+    })
+}
+
 pub(crate) fn list_files(dir: &Path) -> Vec<String> {
     fn walk(base: &Path, dir: &Path, found: &mut Vec<String>) {
         let Ok(entries) = std::fs::read_dir(dir) else {

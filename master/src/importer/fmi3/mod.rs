@@ -19,7 +19,7 @@ use libloading::Library;
 
 use self::layout::{Element, ElementType, Layout};
 use super::error::ImportError;
-use super::library::{c_text, list_files, loader_reason, open};
+use super::library::{binary_path, c_text, load_library};
 use super::logger::{LogMessage, LogSink};
 use super::MASTER_CATEGORY;
 use crate::slave::{Slave, SlaveError, StepOutcome};
@@ -77,26 +77,11 @@ pub struct Fmi3Library {
 impl Fmi3Library {
     /// Loads `binaries/x86_64-linux/<model_identifier>.so` under `fmu_root`.
     pub fn load_from_fmu(fmu_root: &Path, model_identifier: &str) -> Result<Self, ImportError> {
-        let binaries = fmu_root.join("binaries");
-        let expected = binaries
-            .join(PLATFORM)
-            .join(format!("{model_identifier}.so"));
-        if !expected.is_file() {
-            return Err(ImportError::MissingBinary {
-                found: list_files(&binaries),
-                expected,
-            });
-        }
-        Self::load(&expected)
+        Self::load(&binary_path(fmu_root, PLATFORM, model_identifier)?)
     }
 
     pub fn load(path: &Path) -> Result<Self, ImportError> {
-        // SAFETY: loading runs the library's initialisers; an FMU binary is trusted code by
-        // the nature of co-simulation.
-        let library = unsafe { open(path) }.map_err(|source| ImportError::LoadLibrary {
-            path: path.to_owned(),
-            reason: loader_reason(path, &source),
-        })?;
+        let library = load_library(path)?;
         macro_rules! resolve {
             ($($field:ident = $name:literal),* $(,)?) => {
                 Fmi3Functions {
