@@ -42,6 +42,15 @@ pub enum StepOutcome {
     Terminated { time: Option<f64> },
 }
 
+fn unsupported(slave: &str, call: &'static str) -> SlaveError {
+    SlaveError {
+        slave: slave.to_string(),
+        call,
+        status: "not supported".into(),
+        message: "this slave cannot save and restore its state".into(),
+    }
+}
+
 pub trait Slave {
     /// The instance name, used in every message about this slave.
     fn name(&self) -> &str;
@@ -86,6 +95,22 @@ pub trait Slave {
             status: "not supported".into(),
             message: "this slave takes no input derivatives".into(),
         })
+    }
+
+    /// Whether the slave can save and restore its state (FMI `canGetAndSetFMUstate`),
+    /// which retrying a rejected communication step needs.
+    fn can_save_state(&self) -> bool {
+        false
+    }
+    /// Saves the slave's current state, replacing the one saved before and reusing its
+    /// memory (`fmi2GetFMUstate` on the previous state), so that saving at every point
+    /// allocates nothing after the first.
+    fn save_state(&mut self) -> Result<(), SlaveError> {
+        Err(unsupported(self.name(), "fmi2GetFMUstate"))
+    }
+    /// Returns the slave to the state saved last ([`Slave::save_state`]).
+    fn restore_state(&mut self) -> Result<(), SlaveError> {
+        Err(unsupported(self.name(), "fmi2SetFMUstate"))
     }
 
     // Batching, for a slave in another process, where a round trip costs far more than

@@ -451,6 +451,15 @@ impl Slave for Lent {
             .borrow_mut()
             .set_real_input_derivatives(vrs, orders, values)
     }
+    fn can_save_state(&self) -> bool {
+        self.instance.borrow().can_save_state()
+    }
+    fn save_state(&mut self) -> Result<(), SlaveError> {
+        self.instance.borrow_mut().save_state()
+    }
+    fn restore_state(&mut self) -> Result<(), SlaveError> {
+        self.instance.borrow_mut().restore_state()
+    }
 }
 
 /// Everything a worker needs, shared read-only by all of them.

@@ -116,6 +116,18 @@ impl Slave for AnyInstance {
     ) -> Result<(), SlaveError> {
         self.slave().set_real_input_derivatives(vrs, orders, values)
     }
+    fn can_save_state(&self) -> bool {
+        match self {
+            AnyInstance::Fmi2(i) => Slave::can_save_state(i),
+            AnyInstance::Fmi3(i) => Slave::can_save_state(i),
+        }
+    }
+    fn save_state(&mut self) -> Result<(), SlaveError> {
+        self.slave().save_state()
+    }
+    fn restore_state(&mut self) -> Result<(), SlaveError> {
+        self.slave().restore_state()
+    }
 }
 
 /// How strictly to read an FMU.
@@ -318,6 +330,11 @@ impl Fmu {
             self.description
                 .co_simulation()
                 .is_some_and(|cs| cs.can_interpolate_inputs),
+        );
+        instance.set_saves_state(
+            self.description
+                .co_simulation()
+                .is_some_and(|cs| cs.can_get_and_set_fmu_state),
         );
         Ok(instance)
     }

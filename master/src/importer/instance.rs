@@ -70,6 +70,13 @@ pub struct Instance {
     ///
     /// [`Fmu::instantiate`]: super::Fmu::instantiate
     interpolates_inputs: bool,
+    /// The model description's `canGetAndSetFMUstate` (set by [`Fmu::instantiate`]).
+    ///
+    /// [`Fmu::instantiate`]: super::Fmu::instantiate
+    saves_state: bool,
+    /// The state [`Slave::save_state`] keeps, overwritten by each save and freed with the
+    /// instance.
+    saved: Option<FmuState>,
     // Last: the code the pointers above call into stays loaded until after the free.
     library: Arc<FmuLibrary>,
 }
@@ -162,6 +169,8 @@ impl Instance {
             _callbacks: callbacks,
             _arguments: arguments,
             interpolates_inputs: false,
+            saves_state: false,
+            saved: None,
             library,
         })
     }
@@ -170,6 +179,12 @@ impl Instance {
     /// [`Slave::can_interpolate_inputs`] answers it.
     pub fn set_interpolates_inputs(&mut self, interpolates: bool) {
         self.interpolates_inputs = interpolates;
+    }
+
+    /// Declares whether the FMU can save and restore its state (its
+    /// `canGetAndSetFMUstate`): [`Slave::can_save_state`] answers it.
+    pub fn set_saves_state(&mut self, saves: bool) {
+        self.saves_state = saves;
     }
 
     /// `fmi2SetRealInputDerivatives`.
@@ -575,6 +590,20 @@ impl Instance {
         self.new_state(CALL, pointer)
     }
 
+    /// `fmi2GetFMUstate` into `state`, which the FMU overwrites instead of allocating a
+    /// new one.
+    pub fn get_fmu_state_into(&mut self, state: &mut FmuState) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2GetFMUstate";
+        let get = self.optional(CALL, self.library.functions().get_fmu_state)?;
+        self.own_state(CALL, state)?;
+        let mut pointer: Fmi2FmuState = state.pointer.as_ptr();
+        // SAFETY: a state this instance made and has not freed; the standard lets the FMU
+        // reuse it and write back the pointer, which may change.
+        self.call(CALL, |_, c| unsafe { get(c, &mut pointer) })?;
+        *state = self.new_state(CALL, pointer)?;
+        Ok(())
+    }
+
     pub fn set_fmu_state(&mut self, state: &FmuState) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetFMUstate";
         let set = self.optional(CALL, self.library.functions().set_fmu_state)?;
@@ -695,6 +724,10 @@ impl Drop for Instance {
         if self.library.is_fatal() {
             return;
         }
+        if let Some(state) = self.saved.take() {
+            // Nothing to report it to: a failure only leaks the state.
+            let _ = self.free_fmu_state(state);
+        }
         // SAFETY: the component is live and freed exactly here, once.
         unsafe { (self.library.functions().free_instance)(self.component.as_ptr()) };
     }
@@ -755,6 +788,36 @@ impl Slave for Instance {
     }
     fn can_interpolate_inputs(&self) -> bool {
         self.interpolates_inputs
+    }
+    fn can_save_state(&self) -> bool {
+        self.saves_state
+    }
+    fn save_state(&mut self) -> Result<(), SlaveError> {
+        match self.saved.take() {
+            Some(mut state) => {
+                let result = self.get_fmu_state_into(&mut state);
+                self.saved = Some(state);
+                result
+            }
+            None => {
+                self.saved = Some(self.get_fmu_state()?);
+                Ok(())
+            }
+        }
+    }
+    fn restore_state(&mut self) -> Result<(), SlaveError> {
+        match self.saved.take() {
+            Some(state) => {
+                let result = self.set_fmu_state(&state);
+                self.saved = Some(state);
+                result
+            }
+            None => Err(self.error(
+                "fmi2SetFMUstate",
+                "no state saved",
+                "restore_state before any save_state".into(),
+            )),
+        }
     }
     fn set_real_input_derivatives(
         &mut self,
