@@ -13,6 +13,7 @@
 //! [`compat`] reproduces another master's semantics (fmpy's `simulate_ssp`) for the
 //! cross-checks; it is not ours.
 
+pub mod adaptive;
 pub mod compat;
 
 use std::ops::Range;
@@ -259,6 +260,10 @@ struct Extrapolation {
     /// Per component, whether its slave takes input derivatives (asked at the start of a
     /// run).
     interpolates: Vec<bool>,
+    /// The memory above as [`Extrapolation::checkpoint`] saved it.
+    saved_past: [Vec<f64>; 2],
+    saved_times: [f64; 2],
+    saved_known: usize,
     /// The call's arrays, sized before the loop for the longest real set.
     vrs: Vec<u32>,
     orders: Vec<i32>,
@@ -275,6 +280,7 @@ impl Extrapolation {
         }
         self.interpolates = slaves.iter().map(|s| s.can_interpolate_inputs()).collect();
         self.past = [vec![0.0; reals], vec![0.0; reals]];
+        self.saved_past = self.past.clone();
         self.vrs = vec![0; 2 * longest];
         self.orders = vec![0; 2 * longest];
         self.values = vec![0.0; 2 * longest];
@@ -289,6 +295,31 @@ impl Extrapolation {
         self.past[0].copy_from_slice(&values.real);
         self.times = [t, self.times[0]];
         self.known = (self.known + 1).min(2);
+    }
+
+    /// Saves the memory of past points, so that points remembered after it can be
+    /// forgotten ([`Extrapolation::rollback`]) when a step is retried.
+    fn checkpoint(&mut self) {
+        if self.order == 0 {
+            return;
+        }
+        for (saved, past) in self.saved_past.iter_mut().zip(&self.past) {
+            saved.copy_from_slice(past);
+        }
+        self.saved_times = self.times;
+        self.saved_known = self.known;
+    }
+
+    /// Back to the memory [`Extrapolation::checkpoint`] saved.
+    fn rollback(&mut self) {
+        if self.order == 0 {
+            return;
+        }
+        for (past, saved) in self.past.iter_mut().zip(&self.saved_past) {
+            past.copy_from_slice(saved);
+        }
+        self.times = self.saved_times;
+        self.known = self.saved_known;
     }
 
     /// After `call`'s values were set: its derivatives, when its slave takes them and

@@ -9,6 +9,7 @@ use std::time::Duration;
 use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
+use master::algorithm::adaptive::ErrorControl;
 use master::algorithm::{self, Algorithm, Experiment, Plan};
 use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
@@ -158,6 +159,35 @@ struct RunArgs {
     /// capability get the held value. Not with --isolate or --compat.
     #[arg(long, value_name = "ORDER", default_value_t = 0, value_parser = master::algorithm::parse_extrapolation)]
     extrapolation: u8,
+    /// Choose each communication step from an estimate of the coupling error, with this
+    /// relative tolerance: from each point every FMU saves its state, takes one step of
+    /// 2h and, back in the saved state, two of h; the Real outputs exchanged after the two
+    /// differ from those after the one by about the local error, which must be within
+    /// ATOL + RTOL |y|, else the pair is retried with a smaller h. The run keeps the two
+    /// steps. h then grows or shrinks with the error, within --min-step and --max-step, and
+    /// the steps land exactly on every row time t0 + j DT (--output-interval, default the
+    /// step). --step is the first h. Needs FMUs that can get and set their state
+    /// (canGetAndSetFMUstate); not with --compat or --isolate.
+    #[arg(long, value_name = "RTOL")]
+    adaptive: Option<f64>,
+    /// With --adaptive: the absolute tolerance [default: RTOL].
+    #[arg(long, requires = "adaptive", value_name = "ATOL")]
+    atol: Option<f64>,
+    /// With --adaptive: the smallest communication step [s]; a pair of steps this small is
+    /// kept even when its error is above the tolerance, with a warning at the end
+    /// [default: 1e-12 times the interval].
+    #[arg(long, requires = "adaptive", value_name = "H")]
+    min_step: Option<f64>,
+    /// With --adaptive: the largest communication step [s] [default: half the output
+    /// interval].
+    #[arg(long, requires = "adaptive", value_name = "H")]
+    max_step: Option<f64>,
+    /// Write the run's counts to this JSON file: {"steps": accepted communication steps,
+    /// "rejected": rejected pairs of steps (--adaptive), "do_step_calls": fmi2DoStep calls
+    /// over all FMUs, "min_step", "max_step": the smallest and largest accepted step [s],
+    /// "wall_s": the run's wall-clock time [s]}. Written only when the run completes.
+    #[arg(long, value_name = "FILE.json")]
+    stats: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -402,9 +432,28 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
             if args.isolate { "--isolate" } else { "--compat" }
         )));
     }
+    if args.adaptive.is_some() && (args.compat.is_some() || args.isolate) {
+        return Err(CliError::Usage(format!(
+            "--adaptive is not available with {}: only in-process runs save and restore FMU states",
+            if args.isolate {
+                "--isolate"
+            } else {
+                "--compat"
+            }
+        )));
+    }
+    if args.stats.is_some() && args.compat.is_some() {
+        return Err(CliError::Usage(
+            "--stats counts our algorithms' steps: it is not available with --compat".into(),
+        ));
+    }
     for (flag, value) in [
         ("--output-interval", args.output_interval),
         ("--tolerance", args.tolerance),
+        ("--adaptive", args.adaptive),
+        ("--atol", args.atol),
+        ("--min-step", args.min_step),
+        ("--max-step", args.max_step),
     ] {
         if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(CliError::Usage(format!(
@@ -438,6 +487,11 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     // The destination is checked, and a regular file's temporary file made beside it,
     // before anything is loaded: a run must not end on a directory it cannot write.
     let output = Output::open(&args.out)?;
+    let stats_file = args
+        .stats
+        .as_deref()
+        .map(|path| StatsFile::create(path, &args.out))
+        .transpose()?;
     let open = OpenOptions {
         lenient: args.lenient,
     };
@@ -472,10 +526,19 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         return run_fmpy_compat(args, &loaded, (start, stop, step), call_timeout, output);
     }
     let experiment = Experiment { start, stop, step };
+    let adaptive = match args.adaptive {
+        Some(rtol) => Some(adaptive_settings(args, rtol, &experiment)?),
+        None => None,
+    };
+    // An adaptive run's grid is its rows': the steps it takes are its own.
+    let experiment = match &adaptive {
+        Some(a) => a.grid,
+        None => experiment,
+    };
     let steps = experiment.steps()?;
-    let output_every = match args.output_interval {
-        Some(interval) => experiment.output_every(interval)?,
-        None => 1,
+    let output_every = match (args.output_interval, &adaptive) {
+        (Some(interval), None) => experiment.output_every(interval)?,
+        _ => 1,
     };
     let inputs = match &args.input {
         Some(file) => ExternalInputs::read(file, system, Naming::for_source(&args.system))
@@ -504,6 +567,9 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         verbose: args.verbose,
     };
     let mut slaves = instantiate(args, &loaded, &options, call_timeout)?;
+    if adaptive.is_some() {
+        algorithm::adaptive::check_states(&slaves).map_err(|e| CliError::Usage(e.to_string()))?;
+    }
     let algorithm = match args.algorithm {
         AlgorithmArg::GaussSeidel => Algorithm::GaussSeidel,
         AlgorithmArg::Jacobi => Algorithm::Jacobi,
@@ -523,18 +589,56 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
             tolerances: loaded.tolerances(args.tolerance),
             output_every,
         };
-        algorithm::run_with(
-            system,
-            &mut slaves,
-            &mut plan,
-            &experiment,
-            &options,
-            &mut observer,
-        )
+        match &adaptive {
+            None => algorithm::run_with(
+                system,
+                &mut slaves,
+                &mut plan,
+                &experiment,
+                &options,
+                &mut observer,
+            )
+            .map(|done| {
+                let stats = algorithm::adaptive::Stats::of_fixed(&experiment, &done, slaves.len());
+                (done, stats)
+            }),
+            Some(a) => {
+                let mut control = ErrorControl::new(a.initial_step, a.min_step, a.max_step);
+                algorithm::adaptive::run_adaptive(
+                    system,
+                    &mut slaves,
+                    &mut plan,
+                    &experiment,
+                    &options,
+                    a.tolerances,
+                    &mut control,
+                    &mut observer,
+                )
+            }
+        }
+    };
+    let wall = started.elapsed();
+    let (result, stats) = match result {
+        Ok((done, stats)) => (Ok(done), Some(stats)),
+        Err(e) => (Err(e), None),
     };
     interrupt::acknowledge();
     let ended = result.as_ref().ok().and_then(|done| done.ended.clone());
     let done = conclude(writer, result.map(|done| done.rows))?;
+    if let Some(stats) = &stats {
+        if stats.forced > 0 {
+            eprintln!(
+                "warning: {} pairs of steps at --min-step {} were kept with an error estimate \
+                 above the tolerance (at worst {} times it)",
+                stats.forced,
+                Human(adaptive.as_ref().map_or(0.0, |a| a.min_step)),
+                Human(stats.worst_forced_error)
+            );
+        }
+    }
+    if let (Some(file), Some(stats)) = (stats_file, &stats) {
+        file.write(stats, wall)?;
+    }
     if let Some(end) = ended {
         let when = match end.reported {
             Some(t) if t == end.time => String::new(),
@@ -566,6 +670,126 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         eprintln!("{line}");
     }
     Ok(())
+}
+
+/// The settings of `--adaptive`, checked.
+struct AdaptiveSettings {
+    /// The rows' grid: the experiment with the output interval as its step.
+    grid: Experiment,
+    tolerances: algorithm::adaptive::Tolerances,
+    initial_step: f64,
+    min_step: f64,
+    max_step: f64,
+}
+
+fn adaptive_settings(
+    args: &RunArgs,
+    rtol: f64,
+    experiment: &Experiment,
+) -> Result<AdaptiveSettings, CliError> {
+    let interval = args.output_interval.unwrap_or(experiment.step);
+    let grid = Experiment {
+        step: interval,
+        ..*experiment
+    };
+    grid.steps()?;
+    let span = experiment.stop - experiment.start;
+    // Consecutive points must stay distinct doubles at the largest time.
+    let largest = experiment.start.abs().max(experiment.stop.abs());
+    let floor = 8.0 * f64::EPSILON * largest;
+    let min_step = args.min_step.unwrap_or((1e-12 * span).max(floor));
+    if min_step <= floor {
+        return Err(CliError::Usage(format!(
+            "--min-step {} is too small for times around {}: consecutive points would not be distinct doubles",
+            Human(min_step),
+            Human(largest)
+        )));
+    }
+    let max_step = args.max_step.unwrap_or(interval / 2.0);
+    if max_step < min_step {
+        return Err(CliError::Usage(format!(
+            "--max-step {} is below --min-step {}",
+            Human(max_step),
+            Human(min_step)
+        )));
+    }
+    Ok(AdaptiveSettings {
+        grid,
+        tolerances: algorithm::adaptive::Tolerances {
+            rtol,
+            atol: args.atol.unwrap_or(rtol),
+        },
+        initial_step: experiment.step,
+        min_step,
+        max_step,
+    })
+}
+
+/// The `--stats` file: its temporary file made beside it before the run, renamed into
+/// place when the run completes, so an earlier file stays until a complete one replaces it.
+struct StatsFile {
+    path: PathBuf,
+    temporary: tempfile::NamedTempFile,
+}
+
+impl StatsFile {
+    fn create(path: &Path, out: &Path) -> Result<StatsFile, CliError> {
+        if path == out {
+            return Err(CliError::Usage(format!(
+                "--stats {} is also the --out file",
+                path.display()
+            )));
+        }
+        if path.is_dir() {
+            return Err(CliError::Usage(format!(
+                "--stats {}: is a directory",
+                path.display()
+            )));
+        }
+        let dir = match path.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p,
+            _ => Path::new("."),
+        };
+        let temporary = tempfile::Builder::new()
+            .prefix(".cosim-stats-")
+            .suffix(".tmp")
+            .tempfile_in(dir)
+            .map_err(|e| CliError::Usage(format!("--stats {}: {e}", path.display())))?;
+        Ok(StatsFile {
+            path: path.to_owned(),
+            temporary,
+        })
+    }
+
+    fn write(mut self, stats: &algorithm::adaptive::Stats, wall: Duration) -> Result<(), CliError> {
+        let text = format!(
+            "{{\"steps\": {}, \"rejected\": {}, \"do_step_calls\": {}, \"min_step\": {}, \"max_step\": {}, \"wall_s\": {}}}\n",
+            stats.steps,
+            stats.rejected,
+            stats.do_step_calls,
+            json_number(stats.min_step),
+            json_number(stats.max_step),
+            json_number(wall.as_secs_f64()),
+        );
+        let failed =
+            |e: std::io::Error| CliError::Usage(format!("--stats {}: {e}", self.path.display()));
+        self.temporary.write_all(text.as_bytes()).map_err(failed)?;
+        self.temporary.as_file().sync_all().map_err(failed)?;
+        let path = self.path.clone();
+        self.temporary
+            .persist(&path)
+            .map_err(|e| CliError::Usage(format!("--stats {}: {}", path.display(), e.error)))?;
+        Ok(())
+    }
+}
+
+/// `x` as a JSON number: Rust's shortest round-trip text, which JSON reads (`1e-5`, `0.001`).
+fn json_number(x: f64) -> String {
+    if x.is_finite() {
+        format!("{x:?}")
+    } else {
+        "null".into()
+    }
 }
 
 /// What a complete run wrote.

@@ -1,0 +1,573 @@
+//! The error-controlled communication step (`cosim run --adaptive`, contract section
+//! "Adaptive communication step").
+//!
+//! The local coupling error is estimated by step doubling: from the point `t`, whose state
+//! every slave saved, the slaves take one step of `2h` and the exchange at its end is kept
+//! aside; then every slave returns to the saved state and takes two steps of `h` with the
+//! exchange between them, as a fixed-step run at `h` would. The difference of the two
+//! exchanges' Real outputs, scaled by `atol + rtol |y|`, is the estimate: coupling at a
+//! fixed step is first order, so the local error is of order `h^2` and the two-step result
+//! is about that difference closer to the exact coupling. The two-step result is what the
+//! run keeps. A step whose estimate is above 1 is retried from the saved states with a
+//! smaller `h`; the next `h` comes from the estimate with limits
+//! ([`ErrorControl`]), and is shortened so that a pair of steps ends exactly on the next
+//! point of the output grid.
+//!
+//! Step doubling costs three `fmi2DoStep` per two communication steps, but it needs
+//! nothing of the FMUs beyond getting and setting their state, and it measures the error
+//! in the very outputs the coupling passes, whatever the FMUs do inside a step (the
+//! controller's estimate, sampled once per step, makes any input extrapolation first order
+//! again; comparing predicted and exchanged inputs would miss that).
+//!
+//! A rejected pair leaves no trace: the states are restored, the exchanges of the rejected
+//! pair forgotten by the input extrapolation, and nothing was recorded. A run whose pairs
+//! are all accepted is the fixed-step run over the same points, bit for bit
+//! (`master/tests/adaptive.rs`).
+
+use thiserror::Error;
+
+use super::{
+    flush_all, initialize, Algorithm, Completed, Ended, Experiment, Observer, Plan, RunError,
+    RunOptions, Values,
+};
+use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::system::{Carrier, System};
+
+/// What `--adaptive` asks for, beyond the experiment (whose `step` is the output interval).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    pub rtol: f64,
+    pub atol: f64,
+}
+
+/// How a pair of steps is judged and the next step chosen.
+pub trait StepControl {
+    /// The first communication step.
+    fn initial(&mut self) -> f64;
+    /// After a pair of steps of `h` whose error estimate (already scaled by the tolerance)
+    /// is `error`: whether to keep it, and the step to try next.
+    fn judge(&mut self, h: f64, error: f64) -> Judgement;
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Judgement {
+    pub accept: bool,
+    /// The next step to try (after a rejection, the retry of the same pair).
+    pub next: f64,
+    /// Accepted although the error is above the tolerance, because the step is at its floor.
+    pub forced: bool,
+}
+
+/// The step controller of `--adaptive`: the elementary controller for a local error of
+/// order `h^2`, `h' = h min(GROW, max(SHRINK, SAFETY / sqrt(error)))`, with `h'` kept
+/// within `[min_step, max_step]`, no growth right after a rejection, and a pair at
+/// `min_step` accepted whatever its error (counted as forced, so the caller can warn).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ErrorControl {
+    pub initial_step: f64,
+    pub min_step: f64,
+    pub max_step: f64,
+    rejected_last: bool,
+}
+
+impl ErrorControl {
+    const SAFETY: f64 = 0.9;
+    const GROW: f64 = 2.0;
+    const SHRINK: f64 = 0.2;
+
+    pub fn new(initial_step: f64, min_step: f64, max_step: f64) -> ErrorControl {
+        ErrorControl {
+            initial_step,
+            min_step,
+            max_step,
+            rejected_last: false,
+        }
+    }
+}
+
+impl StepControl for ErrorControl {
+    fn initial(&mut self) -> f64 {
+        self.initial_step.clamp(self.min_step, self.max_step)
+    }
+
+    fn judge(&mut self, h: f64, error: f64) -> Judgement {
+        let factor = if error > 0.0 {
+            (Self::SAFETY / error.sqrt()).clamp(Self::SHRINK, Self::GROW)
+        } else {
+            Self::GROW
+        };
+        let at_floor = h <= self.min_step * (1.0 + 1e-12);
+        let accept = error <= 1.0 || at_floor;
+        let factor = if self.rejected_last {
+            factor.min(1.0)
+        } else {
+            factor
+        };
+        self.rejected_last = !accept;
+        Judgement {
+            accept,
+            next: (h * factor).clamp(self.min_step, self.max_step),
+            forced: accept && error > 1.0,
+        }
+    }
+}
+
+/// What an adaptive (or fixed-step) run did, as `--stats` reports it (contract section
+/// "Statistics").
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stats {
+    /// Accepted communication steps.
+    pub steps: u64,
+    /// Rejected pairs of steps.
+    pub rejected: u64,
+    /// `fmi2DoStep` calls over all slaves, rejected and discarded ones included.
+    pub do_step_calls: u64,
+    /// The smallest and largest accepted communication step (0 when none was taken).
+    pub min_step: f64,
+    pub max_step: f64,
+    /// Pairs accepted at the step floor with an error above the tolerance, and the largest
+    /// such error (scaled, so 1 is the tolerance).
+    pub forced: u64,
+    pub worst_forced_error: f64,
+}
+
+impl Stats {
+    fn took(&mut self, h: f64) {
+        if self.steps == 0 {
+            self.min_step = h;
+            self.max_step = h;
+        } else {
+            self.min_step = self.min_step.min(h);
+            self.max_step = self.max_step.max(h);
+        }
+        self.steps += 1;
+    }
+
+    /// The account of a fixed-step run that took `completed.steps` steps of
+    /// `experiment` over `slaves` slaves. Every step is measured: `t_{k+1} - t_k` differs
+    /// from the nominal step in its last bits, and the last one may be shorter.
+    pub fn of_fixed(experiment: &Experiment, completed: &Completed, slaves: usize) -> Stats {
+        let mut stats = Stats::default();
+        let total = experiment.steps().unwrap_or(0);
+        let taken = completed.steps.min(total);
+        for k in 0..taken {
+            let h = match &completed.ended {
+                // The slave that ended the run cut its last step short.
+                Some(end) if k + 1 == taken => end.time - experiment.time(k, total),
+                _ => experiment.step_size(k, total),
+            };
+            stats.took(h);
+        }
+        stats.do_step_calls = taken * slaves as u64;
+        stats
+    }
+}
+
+#[derive(Debug, Error)]
+#[error(
+    "--adaptive retries steps from saved FMU states, which {} cannot get and set \
+     (canGetAndSetFMUstate is not true); the fixed-step algorithms run it",
+    names.join(", ")
+)]
+pub struct CannotSaveState {
+    pub names: Vec<String>,
+}
+
+/// The slaves that cannot save and restore their state, by name: `--adaptive` refuses a
+/// system with any.
+pub fn check_states(slaves: &[Box<dyn Slave>]) -> Result<(), CannotSaveState> {
+    let names: Vec<String> = slaves
+        .iter()
+        .filter(|s| !s.can_save_state())
+        .map(|s| s.name().to_string())
+        .collect();
+    if names.is_empty() {
+        Ok(())
+    } else {
+        Err(CannotSaveState { names })
+    }
+}
+
+/// `|a - b| / (atol + rtol max(|a|, |b|))`.
+fn scaled_difference(a: f64, b: f64, tolerances: Tolerances) -> f64 {
+    (a - b).abs() / (tolerances.atol + tolerances.rtol * a.abs().max(b.abs()))
+}
+
+/// Runs `experiment` with the communication step chosen by `control`, a row at each point
+/// `start + j step` of the experiment's grid (its `step` is the output interval) and at the
+/// stop time, which the steps land on exactly. The order of calls at each point is
+/// [`super::run_with`]'s. Every slave must be able to save its state ([`check_states`]).
+///
+/// Returns what [`super::run_with`] returns, with the [`Stats`].
+#[allow(clippy::too_many_arguments)]
+pub fn run_adaptive(
+    system: &System,
+    slaves: &mut [Box<dyn Slave>],
+    plan: &mut Plan,
+    experiment: &Experiment,
+    options: &RunOptions,
+    tolerances: Tolerances,
+    control: &mut dyn StepControl,
+    observer: &mut dyn Observer,
+) -> Result<(Completed, Stats), RunError> {
+    let grid = experiment.steps()?;
+    if slaves.len() != system.components.len() {
+        return Err(RunError::SlaveCount {
+            file: system.file.clone(),
+            expected: system.components.len(),
+            given: slaves.len(),
+        });
+    }
+    if let Err(e) = check_states(slaves) {
+        return Err(RunError::Slave {
+            time: experiment.start,
+            rows: 0,
+            source: SlaveError {
+                slave: e.names.join(", "),
+                call: "fmi2GetFMUstate",
+                status: "not supported".into(),
+                message: e.to_string(),
+            },
+        });
+    }
+    let mut values = plan.template.clone();
+    let mut inputs = options.inputs.clone();
+    let (reals, longest) = (plan.template.real.len(), plan.set_buffers.0.len());
+    plan.extrapolation.start(slaves, reals, longest);
+    plan.holding = false;
+    for slave in slaves.iter_mut() {
+        plan.holding |= slave.hold_sets(true);
+    }
+    // The exchange's own Real outputs (not the extra reads of recorded variables), which
+    // the estimate compares.
+    let compared: Vec<usize> = plan
+        .slots
+        .iter()
+        .filter(|(_, s)| s.carrier == Carrier::Real)
+        .map(|(_, s)| s.index)
+        .collect();
+    let mut run = Adaptive {
+        plan,
+        algorithm: options.algorithm,
+        stats: Stats::default(),
+        rows: 0,
+        compared,
+        doubled: vec![0.0; 0],
+        ended: vec![false; slaves.len()],
+    };
+    run.doubled = vec![0.0; run.compared.len()];
+    let result = run.go(
+        system,
+        slaves,
+        experiment,
+        grid,
+        options,
+        tolerances,
+        control,
+        observer,
+        &mut values,
+        &mut inputs,
+    );
+    if let Err(RunError::Slave { source, .. }) = &result {
+        let failed = source.slave.clone();
+        for slave in slaves.iter_mut().filter(|s| s.name() != failed) {
+            let _ = slave.terminate();
+        }
+    }
+    for slave in slaves.iter_mut() {
+        let _ = slave.hold_sets(false);
+    }
+    let stats = run.stats;
+    result.map(|completed| (completed, stats))
+}
+
+struct Adaptive<'p> {
+    plan: &'p mut Plan,
+    algorithm: Algorithm,
+    stats: Stats,
+    rows: u64,
+    compared: Vec<usize>,
+    /// The compared outputs at the end of the double step.
+    doubled: Vec<f64>,
+    ended: Vec<bool>,
+}
+
+/// How a round of steps ended.
+enum Round {
+    Complete,
+    /// A slave ended the simulation; the earliest time reported.
+    Ended(Ended),
+}
+
+impl Adaptive<'_> {
+    #[allow(clippy::too_many_arguments)]
+    fn go(
+        &mut self,
+        system: &System,
+        slaves: &mut [Box<dyn Slave>],
+        experiment: &Experiment,
+        grid: u64,
+        options: &RunOptions,
+        tolerances: Tolerances,
+        control: &mut dyn StepControl,
+        observer: &mut dyn Observer,
+        values: &mut Values,
+        inputs: &mut crate::inputs::ExternalInputs,
+    ) -> Result<Completed, RunError> {
+        let t0 = experiment.start;
+        initialize(
+            system, slaves, experiment, options, self.plan, values, inputs,
+        )
+        .map_err(|e| self.at(t0, e))?;
+        self.point(slaves, values, t0, observer)?;
+        let mut t = t0;
+        let mut j = 1u64;
+        let mut h = control.initial();
+        while j <= grid {
+            let target = experiment.time(j, grid);
+            // A pair of steps of h, shortened to land on the grid point without leaving a
+            // sliver of a step before it.
+            let remaining = target - t;
+            let (step, lands) = if 2.0 * h >= remaining {
+                (remaining / 2.0, true)
+            } else if 4.0 * h > remaining {
+                (remaining / 4.0, false)
+            } else {
+                (h, false)
+            };
+            let middle = t + step;
+            let end = if lands { target } else { t + 2.0 * step };
+            for slave in slaves.iter_mut() {
+                slave.save_state().map_err(|e| self.at(t, e))?;
+            }
+            self.plan.extrapolation.checkpoint();
+            // The double step, whose exchange is only compared.
+            let doubled = self.round(slaves, t, end - t).map_err(|e| self.at(t, e))?;
+            let compare = matches!(doubled, Round::Complete);
+            if compare {
+                self.exchange(slaves, values, inputs, end)
+                    .map_err(|e| self.at(end, e))?;
+                for (d, &i) in self.doubled.iter_mut().zip(&self.compared) {
+                    *d = values.real[i];
+                }
+            }
+            for slave in slaves.iter_mut() {
+                slave.restore_state().map_err(|e| self.at(t, e))?;
+            }
+            self.ended.fill(false);
+            self.plan.extrapolation.rollback();
+            // The two steps the run keeps. A slave that ended the double step will end one
+            // of them, and the run with it.
+            if let Round::Ended(ended) = self
+                .round(slaves, t, middle - t)
+                .map_err(|e| self.at(t, e))?
+            {
+                self.stats.took(ended.time - t);
+                return self.finish_early(slaves, values, ended, observer);
+            }
+            self.exchange(slaves, values, inputs, middle)
+                .map_err(|e| self.at(middle, e))?;
+            self.after_exchange(slaves, values, middle)
+                .map_err(|e| self.at(middle, e))?;
+            if let Round::Ended(ended) = self
+                .round(slaves, middle, end - middle)
+                .map_err(|e| self.at(middle, e))?
+            {
+                self.stats.took(middle - t);
+                self.stats.took(ended.time - middle);
+                return self.finish_early(slaves, values, ended, observer);
+            }
+            self.exchange(slaves, values, inputs, end)
+                .map_err(|e| self.at(end, e))?;
+            let error = if compare {
+                self.compared
+                    .iter()
+                    .zip(&self.doubled)
+                    .fold(0.0, |worst: f64, (&i, &d)| {
+                        worst.max(scaled_difference(values.real[i], d, tolerances))
+                    })
+            } else {
+                0.0
+            };
+            let verdict = control.judge(step, error);
+            h = verdict.next;
+            if !verdict.accept {
+                self.stats.rejected += 1;
+                for slave in slaves.iter_mut() {
+                    slave.restore_state().map_err(|e| self.at(t, e))?;
+                }
+                self.plan.extrapolation.rollback();
+                continue;
+            }
+            if verdict.forced {
+                self.stats.forced += 1;
+                self.stats.worst_forced_error = self.stats.worst_forced_error.max(error);
+            }
+            self.stats.took(middle - t);
+            self.stats.took(end - middle);
+            self.point_after_exchange(slaves, values, end, lands, lands && j == grid, observer)?;
+            t = end;
+            if lands {
+                j += 1;
+            }
+        }
+        for slave in slaves.iter_mut() {
+            slave.terminate().map_err(|e| self.at(experiment.stop, e))?;
+        }
+        Ok(Completed {
+            rows: self.rows,
+            steps: self.stats.steps,
+            ended: None,
+        })
+    }
+
+    fn at(&self, time: f64, source: SlaveError) -> RunError {
+        RunError::Slave {
+            time,
+            rows: self.rows,
+            source,
+        }
+    }
+
+    /// Every slave steps from `t` by `h`.
+    fn round(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        t: f64,
+        h: f64,
+    ) -> Result<Round, SlaveError> {
+        let mut ended: Option<Ended> = None;
+        let next = t + h;
+        for (i, slave) in slaves.iter_mut().enumerate() {
+            self.stats.do_step_calls += 1;
+            if let StepOutcome::Terminated { time: reported } = slave.do_step(t, h)? {
+                self.ended[i] = true;
+                let time = reported
+                    .filter(|&r| r >= t && r <= next + 1e-9 * next.abs().max(1.0))
+                    .unwrap_or(next);
+                if ended.as_ref().is_none_or(|e| time < e.time) {
+                    ended = Some(Ended {
+                        slave: slave.name().to_string(),
+                        time,
+                        reported,
+                    });
+                }
+            }
+        }
+        Ok(ended.map_or(Round::Complete, Round::Ended))
+    }
+
+    /// The exchange at `t` (inputs from a file first); Jacobi reads every output here and
+    /// sets the inputs in [`Adaptive::after_exchange`].
+    fn exchange(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        values: &mut Values,
+        inputs: &mut crate::inputs::ExternalInputs,
+        t: f64,
+    ) -> Result<(), SlaveError> {
+        inputs.apply(t, slaves)?;
+        flush_all(slaves)?;
+        self.plan.extrapolation.now = Some(t);
+        match self.algorithm {
+            Algorithm::GaussSeidel => self.plan.exchange_sequential(slaves, values, None),
+            Algorithm::Jacobi => self.plan.get_all(slaves, values),
+        }
+    }
+
+    /// What follows the exchange at a point the run keeps and steps on from: (Jacobi) the
+    /// inputs set, and the point remembered for the input extrapolation.
+    fn after_exchange(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        values: &Values,
+        t: f64,
+    ) -> Result<(), SlaveError> {
+        if self.algorithm == Algorithm::Jacobi {
+            self.plan.set_all(slaves, values)?;
+        }
+        flush_all(slaves)?;
+        self.plan.extrapolation.remember(t, values);
+        Ok(())
+    }
+
+    /// The first point: the exchange, its row, and what follows.
+    fn point(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        values: &mut Values,
+        t: f64,
+        observer: &mut dyn Observer,
+    ) -> Result<(), RunError> {
+        // At t0 the inputs were set in initialization mode, to these very values.
+        self.plan.extrapolation.now = Some(t);
+        match self.algorithm {
+            Algorithm::GaussSeidel => self.plan.exchange_sequential(slaves, values, None),
+            Algorithm::Jacobi => self.plan.get_all(slaves, values),
+        }
+        .map_err(|e| self.at(t, e))?;
+        self.point_after_exchange(slaves, values, t, true, false, observer)
+    }
+
+    /// A kept point after its exchange: its row if it is on the grid, then the inputs
+    /// (Jacobi) and the extrapolation's memory.
+    fn point_after_exchange(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        values: &mut Values,
+        t: f64,
+        recorded: bool,
+        last: bool,
+        observer: &mut dyn Observer,
+    ) -> Result<(), RunError> {
+        if recorded {
+            self.plan
+                .read_recorded(slaves, values)
+                .map_err(|e| self.at(t, e))?;
+            flush_all(slaves).map_err(|e| self.at(t, e))?;
+            observer
+                .record(t, values)
+                .map_err(|source| RunError::Observer {
+                    time: t,
+                    rows: self.rows,
+                    source,
+                })?;
+            self.rows += 1;
+        }
+        if last {
+            return Ok(());
+        }
+        self.after_exchange(slaves, values, t)
+            .map_err(|e| self.at(t, e))
+    }
+
+    /// A slave ended the simulation in a kept step: the last exchange (no input set on the
+    /// slaves that ended) and row, as [`super::run_with`] ends.
+    fn finish_early(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        values: &mut Values,
+        end: Ended,
+        observer: &mut dyn Observer,
+    ) -> Result<Completed, RunError> {
+        let time = end.time;
+        self.plan.extrapolation.now = None;
+        match self.algorithm {
+            Algorithm::GaussSeidel => {
+                self.plan
+                    .exchange_sequential(slaves, values, Some(&self.ended))
+            }
+            Algorithm::Jacobi => self.plan.get_all(slaves, values),
+        }
+        .map_err(|e| self.at(time, e))?;
+        self.point_after_exchange(slaves, values, time, true, true, observer)?;
+        for slave in slaves.iter_mut() {
+            slave.terminate().map_err(|e| self.at(time, e))?;
+        }
+        Ok(Completed {
+            rows: self.rows,
+            steps: self.stats.steps,
+            ended: Some(end),
+        })
+    }
+}
