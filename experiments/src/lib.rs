@@ -4,6 +4,7 @@
 
 pub mod claims;
 pub mod continuous;
+pub mod methods;
 pub mod metrics;
 pub mod monolithic;
 pub mod plots;

@@ -16,6 +16,7 @@ use plant_fmu::kinematics::forward_kinematics;
 use thiserror::Error;
 
 use crate::claims;
+use crate::methods;
 use crate::metrics::{
     self, CsvError, Summary, Trajectory, INITIAL_PHASE, SETTLE_THRESHOLD, STEADY_FROM,
 };
@@ -267,7 +268,19 @@ pub fn write(out: &Path, sets: &[&str], options: Options) -> Result<Report, Repo
         let lambda = studies::lambda_sweep(&swept);
         progress("searching the k1 at which fig5's link 1 settles in 1 s");
         let k1 = studies::k1_for_settle_time("fig5", 0, 1.0);
+        // The methods exist only in the master: they run on the system's FMUs.
+        let methods = match &options.system {
+            Some(ssp) => {
+                progress("running the coupling study by method (extrapolation, adaptive step)");
+                Some(
+                    methods::method_study(ssp, &methods::MethodPlan::report())
+                        .map_err(ReportError::Parameters)?,
+                )
+            }
+            None => None,
+        };
         Some(Studies {
+            methods,
             coupling,
             robustness,
             anti_windup,
@@ -385,6 +398,21 @@ pub fn write(out: &Path, sets: &[&str], options: Options) -> Result<Report, Repo
                     data: vec!["coupling.csv".into()],
                 },
             ));
+        }
+        if let Some(m) = &st.methods {
+            figures.push((
+                paper::methods_figure(m),
+                FigureEntry {
+                    stem: "methods".into(),
+                    caption: "Coupling error against cost for every method of the study by \
+                              method: fixed step holding or extrapolating the inputs, and the \
+                              error-controlled step holding or extrapolating them; one marker per \
+                              run, fmi2DoStep calls as --stats counts them."
+                        .into(),
+                    data: vec!["methods.csv".into()],
+                },
+            ));
+            write_file(&out.join("methods.csv"), &m.to_csv())?;
         }
         figures.push((
             paper::robustness_figure(&st.robustness),
@@ -507,6 +535,16 @@ pub fn write(out: &Path, sets: &[&str], options: Options) -> Result<Report, Repo
     if let Some(st) = &studies {
         md.push_str("\n## Coupling error against the communication step\n\n");
         md.push_str(&or_pending(st.coupling.to_markdown()));
+        md.push_str("\n## Coupling error by method: input extrapolation and the adaptive step\n\n");
+        match &st.methods {
+            Some(m) => {
+                md.push_str(&m.to_markdown());
+                md.push_str("\nFigure: [methods.png](methods.png).\n");
+            }
+            None => md.push_str(
+                "Not run: the study runs the system's FMUs, and no system was named (`report --system`).\n",
+            ),
+        }
         md.push_str("\n## Robustness\n\n");
         md.push_str(&or_pending(st.robustness.to_markdown()));
         md.push_str("\nFigure: [robustness.png](robustness.png).\n");
@@ -550,6 +588,7 @@ pub fn write(out: &Path, sets: &[&str], options: Options) -> Result<Report, Repo
 
 /// The studies of the report.
 struct Studies {
+    methods: Option<methods::MethodStudy>,
     coupling: studies::CouplingStudy,
     robustness: studies::RobustnessStudy,
     anti_windup: studies::AntiWindup,

@@ -25,7 +25,7 @@ pub const STEPS: [f64; 7] = [1e-2, 5e-3, 2e-3, 1e-3, 5e-4, 2e-4, 1e-4];
 pub const T_END: f64 = 10.0;
 
 /// Runs `jobs` on up to `available_parallelism` threads, results in job order.
-fn parallel<J: Sync, R: Send>(jobs: &[J], run: impl Fn(&J) -> R + Sync) -> Vec<R> {
+pub(crate) fn parallel<J: Sync, R: Send>(jobs: &[J], run: impl Fn(&J) -> R + Sync) -> Vec<R> {
     let workers = thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(jobs.len().max(1));

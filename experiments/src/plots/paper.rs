@@ -900,3 +900,38 @@ pub fn anti_windup_figure(study: &AntiWindup, window: f64) -> Figure {
     }
     figure.with(tau).with(hat).with(err)
 }
+
+/// Error against cost for every method of the study by method: one panel per set, the
+/// largest |q - q_ref| against the fmi2DoStep calls, each run a marker joined along its
+/// series (fixed steps from long to short, tolerances from loose to tight).
+pub fn methods_figure(study: &crate::methods::MethodStudy) -> Figure {
+    let mut figure = Figure::new(
+        "Coupling error against cost: max |q - q_ref| against fmi2DoStep calls, per method",
+        study.plan.sets.len().max(1),
+    );
+    for set in &study.plan.sets {
+        let mut p = Panel::new(
+            format!("{}, Gauss-Seidel", short_label(set)),
+            "fmi2DoStep calls over both FMUs",
+            "max |q - q_ref| [rad]",
+        )
+        .scales(Scale::Log, Scale::Log)
+        // Errors fall with cost: the upper right is where no data is.
+        .legend(Corner::LowerLeft);
+        for (color, s) in study.series.iter().filter(|s| &s.set == set).enumerate() {
+            let points: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .filter(|p| p.q_error.is_finite() && p.q_error > 0.0)
+                .map(|p| (p.stats.do_step_calls as f64, p.q_error))
+                .collect();
+            let mut label = s.method.label();
+            if let Some(order) = s.order.filter(|o| o.is_finite()) {
+                let _ = write!(label, " (order {order:.2})");
+            }
+            p = p.with(Series::new(label, points, color).with_stroke(Stroke::Markers));
+        }
+        figure = figure.with(p);
+    }
+    figure
+}
