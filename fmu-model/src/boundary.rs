@@ -57,6 +57,7 @@ impl From<crate::ModelError> for Failure {
 
 pub type CallResult<T = ()> = Result<T, Failure>;
 
+#[inline]
 pub fn ok(result: CallResult) -> CallResult<Status> {
     result.map(|()| OK)
 }
@@ -112,6 +113,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 
 /// The slots an address probes, in order: from its hash (Fibonacci hashing of the address
 /// without its alignment bits) around the table once.
+#[inline]
 fn probe(address: usize) -> impl Iterator<Item = usize> {
     const BITS: u32 = SLOTS.trailing_zeros();
     let hash = ((address as u64 >> 4).wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - BITS)) as usize;
@@ -119,6 +121,7 @@ fn probe(address: usize) -> impl Iterator<Item = usize> {
 }
 
 /// The slot of the live instance at `address`, `NO_SLOT` if it is one in `OVERFLOW`.
+#[inline]
 fn find(address: usize) -> Option<usize> {
     if address == EMPTY || address == TOMBSTONE {
         return None;
@@ -130,8 +133,15 @@ fn find(address: usize) -> Option<usize> {
             _ => {}
         }
     }
-    (OVERFLOW_LEN.load(Ordering::Acquire) > 0 && lock(&OVERFLOW).contains(&address))
-        .then_some(NO_SLOT)
+    if OVERFLOW_LEN.load(Ordering::Acquire) == 0 {
+        return None;
+    }
+    find_in_overflow(address)
+}
+
+#[cold]
+fn find_in_overflow(address: usize) -> Option<usize> {
+    lock(&OVERFLOW).contains(&address).then_some(NO_SLOT)
 }
 
 fn insert(address: usize) {
@@ -173,6 +183,7 @@ fn remove(address: usize) -> bool {
 }
 
 /// The live instance of type `I` at `c`, with its slot.
+#[inline]
 fn live<I: 'static>(c: *mut c_void) -> Option<(*mut Live<I>, usize)> {
     if c.is_null() {
         return None;
@@ -210,6 +221,7 @@ pub unsafe fn destroy<I: 'static>(c: *mut c_void) {
 }
 
 #[cfg(unix)]
+#[inline]
 fn thread_id() -> usize {
     extern "C" {
         fn pthread_self() -> usize;
@@ -219,6 +231,7 @@ fn thread_id() -> usize {
 }
 
 /// Marks the slot's instance as running a call on this thread, returning the previous mark.
+#[inline]
 fn mark(slot: usize) -> usize {
     #[cfg(unix)]
     if let Some(busy) = BUSY.get(slot) {
@@ -232,6 +245,7 @@ fn mark(slot: usize) -> usize {
     usize::from(PER_THREAD.with(|t| t.in_fmi_call.replace(true)))
 }
 
+#[inline]
 fn unmark(slot: usize, previous: usize) {
     #[cfg(unix)]
     if let Some(busy) = BUSY.get(slot) {
@@ -313,6 +327,7 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 
 /// Runs one FMI call on a live instance behind a panic barrier: a failure is logged and moves
 /// the instance as its layer says ([`Guarded::failed`]), a panic makes it fatal.
+#[inline]
 pub fn call<I: Guarded>(
     c: *mut c_void,
     function: &'static str,
@@ -332,39 +347,53 @@ pub fn call<I: Guarded>(
         body(inst)
     }));
     unmark(slot, outer);
-    // SAFETY: as above; the borrow inside the closure has ended.
-    let inst = unsafe { &mut (*ptr).inner };
     match outcome {
         Ok(Ok(status)) => status,
-        Ok(Err(failure)) => {
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                inst.log(
-                    failure.status,
-                    category_of(failure.status),
-                    &failure.message,
-                );
-            }));
-            if failure.status == ERROR || failure.status == FATAL {
-                inst.failed(failure.status);
-            }
-            failure.status
-        }
-        Err(payload) => {
-            inst.failed(FATAL);
-            let location = PER_THREAD
-                .with(|t| t.panic_location.borrow_mut().take())
-                .map(|l| format!(" (at {l})"))
-                .unwrap_or_default();
-            let message = format!(
-                "{function}: internal error, the instance is unusable: {}{location}",
-                panic_text(payload.as_ref())
-            );
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                inst.log(FATAL, LOG_FATAL, &message);
-            }));
-            FATAL
-        }
+        // SAFETY: as above; the borrow inside the closure has ended.
+        Ok(Err(failure)) => refused(unsafe { &mut (*ptr).inner }, failure),
+        // SAFETY: as above.
+        Err(payload) => panicked(unsafe { &mut (*ptr).inner }, function, payload),
     }
+}
+
+/// A call that failed: logged, and the instance moved as its layer says.
+#[cold]
+#[inline(never)]
+fn refused<I: Guarded>(inst: &mut I, failure: Failure) -> Status {
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        inst.log(
+            failure.status,
+            category_of(failure.status),
+            &failure.message,
+        );
+    }));
+    if failure.status == ERROR || failure.status == FATAL {
+        inst.failed(failure.status);
+    }
+    failure.status
+}
+
+/// A call that panicked: the instance is fatal, and the host is told where.
+#[cold]
+#[inline(never)]
+fn panicked<I: Guarded>(
+    inst: &mut I,
+    function: &'static str,
+    payload: Box<dyn std::any::Any + Send>,
+) -> Status {
+    inst.failed(FATAL);
+    let location = PER_THREAD
+        .with(|t| t.panic_location.borrow_mut().take())
+        .map(|l| format!(" (at {l})"))
+        .unwrap_or_default();
+    let message = format!(
+        "{function}: internal error, the instance is unusable: {}{location}",
+        panic_text(payload.as_ref())
+    );
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        inst.log(FATAL, LOG_FATAL, &message);
+    }));
+    FATAL
 }
 
 /// Addresses of the live FMU states this library handed out, with their type: a host that
@@ -450,6 +479,7 @@ pub unsafe fn free_state<T: 'static>(
 ///
 /// # Safety
 /// If non-NULL, `ptr` must point to `n` readable elements (the host's promise).
+#[inline]
 pub unsafe fn input_slice<'a, T>(
     function: &str,
     what: &str,
@@ -465,6 +495,7 @@ pub unsafe fn input_slice<'a, T>(
 
 /// # Safety
 /// If non-NULL, `ptr` must point to `n` writable elements (the host's promise).
+#[inline]
 pub unsafe fn output_slice<'a, T>(
     function: &str,
     what: &str,
@@ -482,30 +513,40 @@ pub unsafe fn output_slice<'a, T>(
 ///
 /// # Safety
 /// If non-NULL, `ptr` must point to a writable `T` (the host's promise).
+#[inline]
 pub unsafe fn out_arg<'a, T>(function: &str, what: &str, ptr: *mut T) -> CallResult<&'a mut T> {
     check_array(function, what, ptr, 1)?;
     Ok(&mut *ptr)
 }
 
+#[inline]
 pub fn check_array<T>(function: &str, what: &str, ptr: *const T, n: usize) -> CallResult {
-    if ptr.is_null() {
-        return Err(Failure::error(format!(
-            "{function}: {what} is NULL but its length is {n}"
-        )));
-    }
-    if !ptr.is_aligned() {
-        return Err(Failure::error(format!(
-            "{function}: {what} at {ptr:p} is not aligned for its element type"
-        )));
-    }
-    if n.checked_mul(std::mem::size_of::<T>())
-        .is_none_or(|bytes| bytes > isize::MAX as usize)
+    if !ptr.is_null()
+        && ptr.is_aligned()
+        && n.checked_mul(std::mem::size_of::<T>())
+            .is_some_and(|bytes| bytes <= isize::MAX as usize)
     {
-        return Err(Failure::error(format!(
-            "{function}: length {n} of {what} is larger than any array can be"
-        )));
+        Ok(())
+    } else {
+        Err(bad_array(function, what, ptr, n))
     }
-    Ok(())
+}
+
+/// What is wrong with an array [`check_array`] refused.
+#[cold]
+#[inline(never)]
+fn bad_array<T>(function: &str, what: &str, ptr: *const T, n: usize) -> Failure {
+    if ptr.is_null() {
+        Failure::error(format!("{function}: {what} is NULL but its length is {n}"))
+    } else if !ptr.is_aligned() {
+        Failure::error(format!(
+            "{function}: {what} at {ptr:p} is not aligned for its element type"
+        ))
+    } else {
+        Failure::error(format!(
+            "{function}: length {n} of {what} is larger than any array can be"
+        ))
+    }
 }
 
 /// # Safety

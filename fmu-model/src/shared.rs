@@ -150,29 +150,43 @@ impl Clock {
 /// Whether a variable may be set (the standards' tables agree): before initialization ends,
 /// parameters and inputs; after it, only inputs and tunable parameters. `state` describes
 /// where the instance is, for the message.
+#[inline]
 pub fn check_settable(
     function: &str,
     v: &VariableDef,
     initialized: bool,
     state: impl Display,
 ) -> CallResult {
-    let settable = match v.causality {
+    if settable(v, initialized) {
+        Ok(())
+    } else {
+        Err(not_settable(function, v, state))
+    }
+}
+
+/// Whether `v` may be set, before (`initialized` false) or after initialization.
+#[inline]
+pub fn settable(v: &VariableDef, initialized: bool) -> bool {
+    match v.causality {
         Causality::Input => true,
         Causality::Parameter => !initialized || v.variability == Variability::Tunable,
         _ => false,
-    };
-    if settable {
-        return Ok(());
     }
+}
+
+/// Why [`check_settable`] refused.
+#[cold]
+#[inline(never)]
+pub fn not_settable(function: &str, v: &VariableDef, state: impl Display) -> Failure {
     let why = if v.causality == Causality::Parameter {
         format!("it is a fixed parameter and the instance is in {state} (after initialization)")
     } else {
         format!("its causality is {:?}, not input or parameter", v.causality).to_lowercase()
     };
-    Err(Failure::error(format!(
+    Failure::error(format!(
         "{function}: cannot set \"{}\" (value reference {}): {why}",
         v.name, v.value_reference
-    )))
+    ))
 }
 
 /// A layer's state machine, as an FMU state stores it.

@@ -58,6 +58,7 @@ impl VrIndex {
         }
         VrIndex { slots }
     }
+    #[inline]
     fn get(&self, vr: u32) -> Option<&'static VariableDef> {
         self.slots.get(vr as usize).copied().flatten()
     }
@@ -176,6 +177,7 @@ impl<M: Model> Instance<M> {
         self.logger.log(M::table(), status, category, message);
     }
 
+    #[inline]
     pub fn trace(&self, message: impl FnOnce() -> String) {
         if self.logger.categories.calls_on {
             self.log(FMI2_OK, LOG_CALLS, &message());
@@ -183,17 +185,25 @@ impl<M: Model> Instance<M> {
     }
 
     /// Checks the call against the state table of the standard.
+    #[inline]
     pub fn require(&self, function: &str, legal: u16) -> CallResult {
         if legal & self.state.bit() != 0 {
             Ok(())
         } else {
-            Err(Failure::error(format!(
-                "{function}: illegal call sequence: instance \"{}\" is in state {}",
-                self.logger.display_name, self.state
-            )))
+            Err(self.illegal(function))
         }
     }
 
+    #[cold]
+    #[inline(never)]
+    fn illegal(&self, function: &str) -> Failure {
+        Failure::error(format!(
+            "{function}: illegal call sequence: instance \"{}\" is in state {}",
+            self.logger.display_name, self.state
+        ))
+    }
+
+    #[inline]
     fn variable(
         &self,
         function: &str,
@@ -205,17 +215,25 @@ impl<M: Model> Instance<M> {
             BaseType::Integer => &self.integers,
             BaseType::Boolean => &self.booleans,
         };
-        index.get(vr).ok_or_else(|| {
-            Failure::error(format!(
-                "{function}: unknown value reference {vr}: {} has no {} variable with it",
-                M::table().model_identifier,
-                base.name()
-            ))
-        })
+        match index.get(vr) {
+            Some(v) => Ok(v),
+            None => Err(Self::unknown(function, base, vr)),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn unknown(function: &str, base: BaseType, vr: u32) -> Failure {
+        Failure::error(format!(
+            "{function}: unknown value reference {vr}: {} has no {} variable with it",
+            M::table().model_identifier,
+            base.name()
+        ))
     }
 
     /// Whether the variable may be set in the current state (standard, section 2.2.7 and the
     /// state table): after initialization only inputs and tunable parameters.
+    #[inline]
     fn check_settable(&self, function: &str, v: &VariableDef) -> CallResult {
         let initialized = self.state == MachineState::StepComplete;
         check_settable(
@@ -241,8 +259,11 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    // The get and set functions below check value references, settability and the
+    // arrays' contents; the state machine is checked by their caller (`entry`), before it
+    // makes the arrays, so that an illegal call is refused as such whatever it passes.
+
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
-        self.require("fmi2GetReal", machine::GET_VALUES)?;
         for &vr in vrs {
             self.variable("fmi2GetReal", BaseType::Real, vr)?;
         }
@@ -254,7 +275,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
-        self.require("fmi2GetInteger", machine::GET_VALUES)?;
         for &vr in vrs {
             self.variable("fmi2GetInteger", BaseType::Integer, vr)?;
         }
@@ -266,7 +286,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
-        self.require("fmi2GetBoolean", machine::GET_VALUES)?;
         for &vr in vrs {
             self.variable("fmi2GetBoolean", BaseType::Boolean, vr)?;
         }
@@ -283,12 +302,10 @@ impl<M: Model> Instance<M> {
 
     /// The models have no String variables: any value reference is unknown.
     pub fn get_string(&mut self, vrs: &[u32]) -> CallResult {
-        self.require("fmi2GetString", machine::GET_VALUES)?;
         self.no_strings("fmi2GetString", vrs)
     }
 
     pub fn set_string(&mut self, vrs: &[u32]) -> CallResult {
-        self.require("fmi2SetString", machine::SET_OTHER)?;
         self.no_strings("fmi2SetString", vrs)
     }
 
@@ -305,7 +322,6 @@ impl<M: Model> Instance<M> {
     /// All value references are checked before any value is written, so a rejected call
     /// leaves the instance as it was.
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> CallResult {
-        self.require("fmi2SetReal", machine::SET_REAL)?;
         for &vr in vrs {
             let v = self.variable("fmi2SetReal", BaseType::Real, vr)?;
             self.check_settable("fmi2SetReal", v)?;
@@ -318,7 +334,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> CallResult {
-        self.require("fmi2SetInteger", machine::SET_OTHER)?;
         for &vr in vrs {
             let v = self.variable("fmi2SetInteger", BaseType::Integer, vr)?;
             self.check_settable("fmi2SetInteger", v)?;
@@ -331,7 +346,6 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> CallResult {
-        self.require("fmi2SetBoolean", machine::SET_OTHER)?;
         for &vr in vrs {
             let v = self.variable("fmi2SetBoolean", BaseType::Boolean, vr)?;
             self.check_settable("fmi2SetBoolean", v)?;
@@ -457,6 +471,7 @@ impl<M: Model> Instance<M> {
 }
 
 impl<M: Model> Guarded for Instance<M> {
+    #[inline]
     fn trace_call(&self, function: &'static str) {
         self.trace(|| function.to_string());
     }

@@ -109,6 +109,7 @@ impl VrIndex {
         VrIndex { slots }
     }
 
+    #[inline]
     fn get(&self, vr: u32) -> Option<Slot> {
         self.slots.get(vr as usize).copied().flatten()
     }
@@ -215,6 +216,7 @@ impl<M: Model> Instance<M> {
         self.logger.log(M::table(), status, category, message);
     }
 
+    #[inline]
     pub fn trace(&self, message: impl FnOnce() -> String) {
         if self.logger.categories.calls_on {
             self.log(FMI3_OK, LOG_CALLS, &message());
@@ -222,34 +224,49 @@ impl<M: Model> Instance<M> {
     }
 
     /// Checks the call against the state table of the standard.
+    #[inline]
     pub fn require(&self, function: &str, legal: u8) -> CallResult {
         if legal & self.state.bit() != 0 {
             Ok(())
         } else {
-            Err(Failure::error(format!(
-                "{function}: illegal call sequence: instance \"{}\" is in state {}",
-                self.logger.display_name, self.state
-            )))
+            Err(self.illegal(function))
         }
     }
 
+    #[cold]
+    #[inline(never)]
+    fn illegal(&self, function: &str) -> Failure {
+        Failure::error(format!(
+            "{function}: illegal call sequence: instance \"{}\" is in state {}",
+            self.logger.display_name, self.state
+        ))
+    }
+
     /// The variable `vr` names, which must be of type `kind`.
+    #[inline]
     pub fn variable(&self, function: &str, kind: VariableKind, vr: u32) -> CallResult<Slot> {
+        match self.index.get(vr) {
+            Some(slot) if slot.kind() == kind => Ok(slot),
+            found => Err(Self::wrong_variable(function, kind, vr, found)),
+        }
+    }
+
+    /// Why [`Instance::variable`] refused `vr`.
+    #[cold]
+    #[inline(never)]
+    fn wrong_variable(function: &str, kind: VariableKind, vr: u32, found: Option<Slot>) -> Failure {
         let model = M::table().model_identifier;
-        let slot = self.index.get(vr).ok_or_else(|| {
-            Failure::error(format!(
+        match found {
+            None => Failure::error(format!(
                 "{function}: unknown value reference {vr}: {model} has no variable with it"
-            ))
-        })?;
-        if slot.kind() != kind {
-            return Err(Failure::error(format!(
+            )),
+            Some(slot) => Failure::error(format!(
                 "{function}: value reference {vr} is the {} variable \"{}\" of {model}, not of type {}",
                 slot.kind().name(),
                 slot.name(),
                 kind.name()
-            )));
+            )),
         }
-        Ok(slot)
     }
 
     /// Every value reference of a call, checked before any value moves, so that a rejected
@@ -264,6 +281,7 @@ impl<M: Model> Instance<M> {
     /// Whether the variable may be set in the current state (standard, section 2.3 and the
     /// Step Mode table): before initialization ends, parameters and inputs; in Step Mode
     /// only inputs and tunable parameters; the independent variable never.
+    #[inline]
     fn check_settable(&self, function: &str, slot: Slot) -> CallResult {
         let v = match slot {
             Slot::Variable(v) => v,
@@ -298,9 +316,12 @@ impl<M: Model> Instance<M> {
     /// (Step Mode: "calling fmi3Get{VariableType} is not allowed after fmi3Set{VariableType}
     /// without calling fmi3DoStep in between") but not an FMU answering it, and the project's
     /// master reads the controller's direct-feedthrough torque that way.
+    ///
+    /// The get and set functions and `do_step` check value references, settability and the
+    /// arrays' contents; the state machine is checked by their caller (`entry`), before it
+    /// makes the arrays, so that an illegal call is refused as such whatever it passes.
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
         let f = "fmi3GetFloat64";
-        self.require(f, machine::GET_VALUES)?;
         self.variables(f, VariableKind::Float64, vrs)?;
         self.refresh_outputs(f)?;
         let time_vr = M::table().time_value_reference();
@@ -316,7 +337,6 @@ impl<M: Model> Instance<M> {
 
     pub fn get_int32(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
         let f = "fmi3GetInt32";
-        self.require(f, machine::GET_VALUES)?;
         self.variables(f, VariableKind::Int32, vrs)?;
         self.refresh_outputs(f)?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
@@ -327,7 +347,6 @@ impl<M: Model> Instance<M> {
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [Fmi3Boolean]) -> CallResult {
         let f = "fmi3GetBoolean";
-        self.require(f, machine::GET_VALUES)?;
         self.variables(f, VariableKind::Boolean, vrs)?;
         self.refresh_outputs(f)?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
@@ -354,7 +373,6 @@ impl<M: Model> Instance<M> {
     }
 
     fn settable(&self, function: &str, kind: VariableKind, vrs: &[u32]) -> CallResult {
-        self.require(function, machine::SET_VALUES)?;
         for &vr in vrs {
             let slot = self.variable(function, kind, vr)?;
             self.check_settable(function, slot)?;
@@ -417,7 +435,6 @@ impl<M: Model> Instance<M> {
     /// Steps to exactly `t + h` and returns that time (the step's `lastSuccessfulTime`).
     pub fn do_step(&mut self, t: f64, h: f64) -> CallResult<f64> {
         let f = "fmi3DoStep";
-        self.require(f, machine::DO_STEP)?;
         let end = self
             .clock
             .check_step(f, t, h, "fmi3EnterInitializationMode")?;
@@ -467,6 +484,7 @@ impl<M: Model> Instance<M> {
 }
 
 impl<M: Model> Guarded for Instance<M> {
+    #[inline]
     fn trace_call(&self, function: &'static str) {
         self.trace(|| function.to_string());
     }
