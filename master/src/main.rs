@@ -9,7 +9,7 @@ use std::time::Duration;
 use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
-use master::algorithm::adaptive::ErrorControl;
+use master::algorithm::adaptive::Settings;
 use master::algorithm::{self, Algorithm, Experiment, Plan};
 use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
@@ -532,7 +532,7 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     };
     // An adaptive run's grid is its rows': the steps it takes are its own.
     let experiment = match &adaptive {
-        Some(a) => a.grid,
+        Some((grid, _)) => *grid,
         None => experiment,
     };
     let steps = experiment.steps()?;
@@ -602,8 +602,8 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
                 let stats = algorithm::adaptive::Stats::of_fixed(&experiment, &done, slaves.len());
                 (done, stats)
             }),
-            Some(a) => {
-                let mut control = ErrorControl::new(a.initial_step, a.min_step, a.max_step);
+            Some((_, a)) => {
+                let mut control = a.control();
                 algorithm::adaptive::run_adaptive(
                     system,
                     &mut slaves,
@@ -631,7 +631,7 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
                 "warning: {} pairs of steps at --min-step {} were kept with an error estimate \
                  above the tolerance (at worst {} times it)",
                 stats.forced,
-                Human(adaptive.as_ref().map_or(0.0, |a| a.min_step)),
+                Human(adaptive.as_ref().map_or(0.0, |(_, a)| a.min_step)),
                 Human(stats.worst_forced_error)
             );
         }
@@ -672,57 +672,28 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     Ok(())
 }
 
-/// The settings of `--adaptive`, checked.
-struct AdaptiveSettings {
-    /// The rows' grid: the experiment with the output interval as its step.
-    grid: Experiment,
-    tolerances: algorithm::adaptive::Tolerances,
-    initial_step: f64,
-    min_step: f64,
-    max_step: f64,
-}
-
+/// The settings of `--adaptive`, checked, and the rows' grid: the experiment with the
+/// output interval as its step (default: the step).
 fn adaptive_settings(
     args: &RunArgs,
     rtol: f64,
     experiment: &Experiment,
-) -> Result<AdaptiveSettings, CliError> {
-    let interval = args.output_interval.unwrap_or(experiment.step);
+) -> Result<(Experiment, Settings), CliError> {
     let grid = Experiment {
-        step: interval,
+        step: args.output_interval.unwrap_or(experiment.step),
         ..*experiment
     };
     grid.steps()?;
-    let span = experiment.stop - experiment.start;
-    // Consecutive points must stay distinct doubles at the largest time.
-    let largest = experiment.start.abs().max(experiment.stop.abs());
-    let floor = 8.0 * f64::EPSILON * largest;
-    let min_step = args.min_step.unwrap_or((1e-12 * span).max(floor));
-    if min_step <= floor {
-        return Err(CliError::Usage(format!(
-            "--min-step {} is too small for times around {}: consecutive points would not be distinct doubles",
-            Human(min_step),
-            Human(largest)
-        )));
-    }
-    let max_step = args.max_step.unwrap_or(interval / 2.0);
-    if max_step < min_step {
-        return Err(CliError::Usage(format!(
-            "--max-step {} is below --min-step {}",
-            Human(max_step),
-            Human(min_step)
-        )));
-    }
-    Ok(AdaptiveSettings {
-        grid,
-        tolerances: algorithm::adaptive::Tolerances {
-            rtol,
-            atol: args.atol.unwrap_or(rtol),
-        },
-        initial_step: experiment.step,
-        min_step,
-        max_step,
-    })
+    let settings = Settings::new(
+        rtol,
+        args.atol,
+        experiment.step,
+        args.min_step,
+        args.max_step,
+        &grid,
+    )
+    .map_err(CliError::Usage)?;
+    Ok((grid, settings))
 }
 
 /// The `--stats` file: its temporary file made beside it before the run, renamed into

@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use crate::algorithm::adaptive::{Settings, Stepping};
 use crate::algorithm::{self, Algorithm, Experiment, Plan};
 use crate::human::{self, Human};
 use crate::importer::{Instance, InstanceOptions};
@@ -467,8 +468,8 @@ struct Job<'a> {
     loaded: &'a LoadedSystem,
     experiment: Experiment,
     algorithm: Algorithm,
-    /// The order of input extrapolation ([`Plan::set_extrapolation`]).
-    extrapolation: u8,
+    /// Input extrapolation and the adaptive step, as `cosim run` takes them.
+    stepping: Stepping,
     /// Driven the same in every run.
     inputs: &'a ExternalInputs,
     names: &'a [String],
@@ -577,15 +578,29 @@ impl Job<'_> {
             ..algorithm::RunOptions::default()
         };
         let mut plan = Plan::new(system);
-        plan.set_extrapolation(self.extrapolation);
-        algorithm::run_with(
-            system,
-            &mut slaves,
-            &mut plan,
-            &self.experiment,
-            &options,
-            &mut StopOnSignal(recorder),
-        )
+        plan.set_extrapolation(self.stepping.extrapolation);
+        match &self.stepping.adaptive {
+            None => algorithm::run_with(
+                system,
+                &mut slaves,
+                &mut plan,
+                &self.experiment,
+                &options,
+                &mut StopOnSignal(recorder),
+            )
+            .map(|_| ()),
+            Some(settings) => algorithm::adaptive::run_adaptive(
+                system,
+                &mut slaves,
+                &mut plan,
+                &self.experiment,
+                &options,
+                settings.tolerances,
+                &mut settings.control(),
+                &mut StopOnSignal(recorder),
+            )
+            .map(|_| ()),
+        }
         .map_err(|e| e.to_string())?;
         Ok(self.metrics.compute(recorder))
     }
@@ -643,7 +658,7 @@ pub fn sweep(
     loaded: &LoadedSystem,
     experiment: Experiment,
     algorithm: Algorithm,
-    extrapolation: u8,
+    stepping: Stepping,
     names: &[String],
     runs: &[Vec<f64>],
     metrics: &MetricSpec,
@@ -657,7 +672,7 @@ pub fn sweep(
         loaded,
         experiment,
         algorithm,
-        extrapolation,
+        stepping,
         &ExternalInputs::none(),
         names,
         runs,
@@ -728,7 +743,7 @@ pub fn sweep_runs(
     loaded: &LoadedSystem,
     experiment: Experiment,
     algorithm: Algorithm,
-    extrapolation: u8,
+    stepping: Stepping,
     inputs: &ExternalInputs,
     names: &[String],
     runs: &[Vec<f64>],
@@ -745,7 +760,7 @@ pub fn sweep_runs(
         loaded,
         experiment,
         algorithm,
-        extrapolation,
+        stepping,
         inputs,
         names,
         targets,
@@ -896,6 +911,21 @@ pub struct SweepArgs {
     #[arg(long, value_name = "ORDER", default_value_t = 0,
           value_parser = crate::algorithm::parse_extrapolation)]
     pub extrapolation: u8,
+    /// The error-controlled communication step, as for `cosim run`, with this relative
+    /// tolerance; the rows the metrics are computed from stay on the --step grid, which
+    /// is also the first step. Needs FMUs that can get and set their state.
+    #[arg(long, value_name = "RTOL")]
+    pub adaptive: Option<f64>,
+    /// With --adaptive: the absolute tolerance [default: RTOL].
+    #[arg(long, requires = "adaptive", value_name = "ATOL")]
+    pub atol: Option<f64>,
+    /// With --adaptive: the smallest communication step [s] [default: 1e-12 times the
+    /// interval].
+    #[arg(long, requires = "adaptive", value_name = "H")]
+    pub min_step: Option<f64>,
+    /// With --adaptive: the largest communication step [s] [default: half the step].
+    #[arg(long, requires = "adaptive", value_name = "H")]
+    pub max_step: Option<f64>,
     /// Worker threads; default: every available core.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -1258,7 +1288,7 @@ pub struct Prepared {
     pub loaded: LoadedSystem,
     pub experiment: Experiment,
     pub algorithm: Algorithm,
-    pub extrapolation: u8,
+    pub stepping: Stepping,
     pub inputs: ExternalInputs,
 }
 
@@ -1289,11 +1319,26 @@ pub fn prepare(args: &SweepArgs) -> Result<Prepared, String> {
             .map_err(|e| e.to_string())?,
         None => ExternalInputs::none(),
     };
+    let experiment = Experiment { start, stop, step };
+    let adaptive = match args.adaptive {
+        Some(rtol) => Some(Settings::new(
+            rtol,
+            args.atol,
+            step,
+            args.min_step,
+            args.max_step,
+            &experiment,
+        )?),
+        None => None,
+    };
     Ok(Prepared {
         loaded,
-        experiment: Experiment { start, stop, step },
+        experiment,
         algorithm,
-        extrapolation: args.extrapolation,
+        stepping: Stepping {
+            extrapolation: args.extrapolation,
+            adaptive,
+        },
         inputs,
     })
 }
@@ -1360,7 +1405,7 @@ fn sweep_into(
         loaded,
         experiment,
         algorithm,
-        extrapolation,
+        stepping,
         inputs,
     } = prepare(args)?;
     let width = metrics.names().len();
@@ -1403,7 +1448,7 @@ fn sweep_into(
         &loaded,
         experiment,
         algorithm,
-        extrapolation,
+        stepping,
         &inputs,
         names,
         runs,

@@ -8,8 +8,10 @@ Python threads run them in parallel; `sweep(..., client=...)` spreads a sweep ov
 of a `dask.distributed.Client`.
 """
 
+import json
 import math
 import os
+import tempfile
 import time
 import uuid
 import warnings
@@ -95,7 +97,8 @@ def _input_csv(array):
 
 def run(system, stop=None, step=None, start=None, parameter_set=None, params=None,
         algorithm="gauss-seidel", variables=None, input=None, output_interval=None,
-        tolerance=None, lenient=False, extrapolation=0):
+        tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
+        min_step=None, max_step=None, stats=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -104,7 +107,11 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     writes to its CSV. `params` is a dict `{"controller.k1": 20.0}` (as `--param`),
     `variables` a list of names or globs (as `--variables`), `input` the path of an input
     CSV or a structured array with a `time` field (as `--input`), `extrapolation` 0, 1 or 2
-    (as `--extrapolation`).
+    (as `--extrapolation`). `adaptive` is the relative tolerance of the error-controlled
+    step, with `atol`, `min_step` and `max_step` (as `--adaptive`, `--atol`, `--min-step`,
+    `--max-step`); its rows are on the `output_interval` grid (default: `step`). `stats`
+    names a JSON file to write the run's counts to, as `--stats` does, once the run has
+    completed.
 
     A run that fails raises `cosim.Error` with the command line's message; when it failed
     after some rows, the exception's `partial` attribute holds them.
@@ -115,7 +122,9 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         input_text = ("input array", _input_csv(input))
     elif input is not None:
         input_path = _path(input, "input")
-    names, formats, data, notes, failure, ended = _cosim.run(
+    stats_path = None if stats is None else _path(stats, "stats")
+    began = time.perf_counter()
+    names, formats, data, notes, failure, ended, counted = _cosim.run(
         _path(system, "system"),
         _time(stop, "stop"),
         _time(step, "step"),
@@ -130,7 +139,12 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _time(tolerance, "tolerance"),
         bool(lenient),
         str(extrapolation),
+        _time(adaptive, "adaptive"),
+        _time(atol, "atol"),
+        _time(min_step, "min_step"),
+        _time(max_step, "max_step"),
     )
+    wall = time.perf_counter() - began
     for note in notes:
         warnings.warn(note, stacklevel=2)
     dtype = np.dtype({"names": names, "formats": formats})
@@ -141,7 +155,26 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         raise e
     if ended is not None:
         warnings.warn(ended, stacklevel=2)
+    if stats_path is not None and counted is not None:
+        _write_stats(stats_path, counted, wall)
     return rows
+
+
+def _write_stats(path, counted, wall):
+    """The `--stats` JSON, written beside `path` and renamed onto it, as the command line
+    writes it."""
+    steps, rejected, calls, min_step, max_step = counted
+    text = json.dumps({"steps": steps, "rejected": rejected, "do_step_calls": calls,
+                       "min_step": min_step, "max_step": max_step, "wall_s": wall})
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, temporary = tempfile.mkstemp(prefix=".cosim-stats-", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text + "\n")
+        os.replace(temporary, path)
+    except BaseException:
+        os.unlink(temporary)
+        raise
 
 
 def info(system):
@@ -182,7 +215,8 @@ def _random(random):
 
 
 def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, parameter_set,
-                     start, params, algorithm, threads, input, extrapolation=0):
+                     start, params, algorithm, threads, input, extrapolation=0, adaptive=None,
+                     atol=None, min_step=None, max_step=None):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
     unknown = set(metrics) - _METRIC_KEYS
@@ -208,6 +242,10 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         float(metrics.get("rms_from", 2.0)),
         None if input is None else _path(input, "input"),
         str(extrapolation),
+        _time(adaptive, "adaptive"),
+        _time(atol, "atol"),
+        _time(min_step, "min_step"),
+        _time(max_step, "max_step"),
     )
 
 
@@ -243,14 +281,15 @@ def _frame(sweep, outcomes):
 def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, seed=None,
           metrics=None, parameter_set=None, client=None, *, start=None, params=None,
           algorithm="gauss-seidel", threads=None, input=None, batch_size=None,
-          extrapolation=0):
+          extrapolation=0, adaptive=None, atol=None, min_step=None, max_step=None):
     """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
     one to a `(LOW, HIGH)` pair, drawn `samples` times (default 16) from `seed` (default 1);
     with both, every grid point runs with every sample. `metrics` may set `torque` and
     `error` (lists of columns), `tolerance` (the settling band) and `rms_from`, as the
-    command line's flags of those names; `extrapolation` is `--extrapolation`. The rows are `cosim sweep`'s: `run`, the swept
+    command line's flags of those names; `extrapolation` is `--extrapolation`, and
+    `adaptive`, `atol`, `min_step` and `max_step` are `--adaptive` and its companions. The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
     Without `client` the runs go to `threads` threads here (default: every core), in chunks
@@ -262,7 +301,7 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     """
     arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
                                  parameter_set, start, params, algorithm, threads, input,
-                                 extrapolation)
+                                 extrapolation, adaptive, atol, min_step, max_step)
     # Loaded here too, so a bad sweep is refused here with the command line's message.
     local = _open_sweep(arguments)
     count = len(local.runs)

@@ -8,6 +8,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+use master::algorithm::adaptive::{self, Settings, Stats};
 use master::algorithm::{self, Algorithm, Experiment, Plan, Values};
 use master::human::Human;
 use master::importer::{Fmu, InstanceOptions, LoadOptions};
@@ -81,6 +82,11 @@ struct RunRequest {
     output_interval: Option<f64>,
     tolerance: Option<f64>,
     lenient: bool,
+    /// `--adaptive RTOL`, `--atol`, `--min-step`, `--max-step`.
+    adaptive: Option<f64>,
+    atol: Option<f64>,
+    min_step: Option<f64>,
+    max_step: Option<f64>,
 }
 
 /// Rows packed as NumPy records: `time` as f8, then each column as f8 (Real), i4
@@ -167,6 +173,8 @@ struct RunOutcome {
     failure: Option<String>,
     /// An FMU that ended the simulation itself, as the command line says it.
     ended: Option<String>,
+    /// What `--stats` writes, for a run that completed.
+    stats: Option<Stats>,
 }
 
 /// `cosim run`, from the arguments to the rows, as master/src/main.rs does it (less the
@@ -207,12 +215,31 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
     })?;
     let step = loaded.step(request.step).map_err(|e| e.to_string())?;
     let experiment = Experiment { start, stop, step };
+    // As `cosim run` takes them: an adaptive run's grid is its rows'.
+    let (experiment, adaptive) = match request.adaptive {
+        Some(rtol) => {
+            let grid = Experiment {
+                step: request.output_interval.unwrap_or(step),
+                ..experiment
+            };
+            let settings = Settings::new(
+                rtol,
+                request.atol,
+                step,
+                request.min_step,
+                request.max_step,
+                &grid,
+            )?;
+            (grid, Some(settings))
+        }
+        None => (experiment, None),
+    };
     let steps = experiment.steps().map_err(|e| e.to_string())?;
-    let output_every = match request.output_interval {
-        Some(interval) => experiment
+    let output_every = match (request.output_interval, &adaptive) {
+        (Some(interval), None) => experiment
             .output_every(interval)
             .map_err(|e| e.to_string())?,
-        None => 1,
+        _ => 1,
     };
     let naming = Naming::for_source(&request.system);
     let inputs = match &request.input {
@@ -237,6 +264,9 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
     let mut slaves = loaded
         .instantiate(&InstanceOptions::default())
         .map_err(|e| e.to_string())?;
+    if adaptive.is_some() {
+        adaptive::check_states(&slaves).map_err(|e| e.to_string())?;
+    }
     let rows = steps / output_every + 1 + u64::from(steps % output_every != 0);
     let mut packed = Packed::new(columns, rows);
     let options = algorithm::RunOptions {
@@ -245,40 +275,62 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
         tolerances: loaded.tolerances(request.tolerance),
         output_every,
     };
-    let result = algorithm::run_with(
-        system,
-        &mut slaves,
-        &mut plan,
-        &experiment,
-        &options,
-        &mut packed,
-    );
+    let result = match &adaptive {
+        None => algorithm::run_with(
+            system,
+            &mut slaves,
+            &mut plan,
+            &experiment,
+            &options,
+            &mut packed,
+        )
+        .map(|done| {
+            let stats = Stats::of_fixed(&experiment, &done, slaves.len());
+            (done, stats)
+        }),
+        Some(settings) => adaptive::run_adaptive(
+            system,
+            &mut slaves,
+            &mut plan,
+            &experiment,
+            &options,
+            settings.tolerances,
+            &mut settings.control(),
+            &mut packed,
+        ),
+    };
     // The instances go before the system they were made from.
     drop(slaves);
+    let mut stats = None;
     let (failure, ended) = match result {
-        Ok(done) => (
-            None,
-            done.ended.map(|end| {
-                // As master/src/main.rs words it.
-                let when = match end.reported {
-                    Some(t) if t == end.time => String::new(),
-                    Some(t) => format!(
-                        "; its fmi2LastSuccessfulTime {} is outside the step, so the last row \
+        Ok((done, counted)) => {
+            stats = Some(counted);
+            (
+                None,
+                done.ended.map(|end| {
+                    // As master/src/main.rs words it.
+                    let when = match end.reported {
+                        Some(t) if t == end.time => String::new(),
+                        Some(t) => format!(
+                            "; its fmi2LastSuccessfulTime {} is outside the step, so the last row \
                          is at the step's end",
-                        Human(t)
-                    ),
-                    None => "; it did not say when, so the last row is at the step's end".into(),
-                };
-                format!(
-                    "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep \
+                            Human(t)
+                        ),
+                        None => {
+                            "; it did not say when, so the last row is at the step's end".into()
+                        }
+                    };
+                    format!(
+                        "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep \
                      returned fmi2Discard with fmi2Terminated): a normal end, the results are \
                      complete{when}",
-                    end.slave,
-                    Human(end.time),
-                    Human(stop)
-                )
-            }),
-        ),
+                        end.slave,
+                        Human(end.time),
+                        Human(stop)
+                    )
+                }),
+            )
+        }
         Err(e) => (Some(e.to_string()), None),
     };
     Ok(RunOutcome {
@@ -286,6 +338,7 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
         warnings,
         failure,
         ended,
+        stats,
     })
 }
 
@@ -312,7 +365,7 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
 #[pyfunction]
 #[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
                     variables, input_path, input_text, output_interval, tolerance, lenient,
-                    extrapolation))]
+                    extrapolation, adaptive, atol, min_step, max_step))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -330,6 +383,10 @@ fn run<'py>(
     tolerance: Option<f64>,
     lenient: bool,
     extrapolation: &str,
+    adaptive: Option<f64>,
+    atol: Option<f64>,
+    min_step: Option<f64>,
+    max_step: Option<f64>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let input = match (input_path, input_text) {
         (Some(path), _) => InputSource::File(path),
@@ -350,6 +407,10 @@ fn run<'py>(
         output_interval,
         tolerance,
         lenient,
+        adaptive,
+        atol,
+        min_step,
+        max_step,
     };
     let mut outcome = py.detach(move || run_request(request)).map_err(error)?;
     if let Some(e) = outcome.packed.interrupted.take() {
@@ -372,6 +433,9 @@ fn run<'py>(
         outcome.warnings,
         outcome.failure,
         outcome.ended,
+        outcome
+            .stats
+            .map(|s| (s.steps, s.rejected, s.do_step_calls, s.min_step, s.max_step)),
     )
         .into_pyobject(py)
         .map(|t| t.into_any())
@@ -531,7 +595,8 @@ impl Sweep {
     #[new]
     #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
                         parameter_set, params, algorithm, threads, torque, error_columns,
-                        tolerance, rms_from, input, extrapolation))]
+                        tolerance, rms_from, input, extrapolation, adaptive, atol, min_step,
+                        max_step))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -553,6 +618,10 @@ impl Sweep {
         rms_from: f64,
         input: Option<PathBuf>,
         extrapolation: &str,
+        adaptive: Option<f64>,
+        atol: Option<f64>,
+        min_step: Option<f64>,
+        max_step: Option<f64>,
     ) -> PyResult<Sweep> {
         algorithm_named(&algorithm)?;
         let extrapolation = extrapolation_order(extrapolation)?;
@@ -572,6 +641,10 @@ impl Sweep {
             params,
             algorithm,
             extrapolation,
+            adaptive,
+            atol,
+            min_step,
+            max_step,
             threads,
             torque,
             error: error_columns,
@@ -638,7 +711,7 @@ impl Sweep {
                 &p.loaded,
                 p.experiment,
                 p.algorithm,
-                p.extrapolation,
+                p.stepping,
                 &p.inputs,
                 &self.plan.names,
                 &self.plan.runs,

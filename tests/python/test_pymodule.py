@@ -335,6 +335,38 @@ def test_extrapolation_acts_as_the_flag_in_run_and_sweep(ssp, tmp_path):
         cosim.run(ssp, stop=1, extrapolation=3)
 
 
+def test_adaptive_acts_as_the_flag_in_run_and_sweep(ssp, tmp_path):
+    flags = ["--parameter-set", "fig6", "--stop", "1", "--step", "0.01",
+             "--output-interval", "0.05"]
+    result = cosim.run(ssp, stop=1, step=0.01, parameter_set="fig6", output_interval=0.05,
+                       adaptive=1e-6, atol=1e-7, extrapolation=1, stats=tmp_path / "py.json")
+    cli_stats = tmp_path / "cli.json"
+    csv = cli_run(tmp_path, ssp, *flags, "--adaptive", "1e-6", "--atol", "1e-7",
+                  "--extrapolation", "1", "--stats", cli_stats)
+    assert_same_as_csv(result, csv)
+    assert result["time"].tolist() == [j * 0.05 for j in range(21)]
+    ours, theirs = (json.loads(p.read_text()) for p in (tmp_path / "py.json", cli_stats))
+    assert list(ours) == ["steps", "rejected", "do_step_calls", "min_step", "max_step",
+                          "wall_s"]
+    for key in ("steps", "rejected", "do_step_calls", "min_step", "max_step"):
+        assert ours[key] == theirs[key], key
+    assert ours["rejected"] > 0 and ours["min_step"] < ours["max_step"]
+    grid = {"controller.lambda": [0.0, 40.0]}
+    frame = cosim.sweep(ssp, stop=1, step=0.01, grid=grid, parameter_set="fig6", threads=2,
+                        adaptive=1e-6, max_step=2e-3)
+    sweep_flags = ["--parameter-set", "fig6", "--stop", "1", "--step", "0.01"]
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, [*sweep_flags, "--adaptive", "1e-6",
+                                                         "--max-step", "2e-3", "--grid",
+                                                         "controller.lambda=0,40"]))
+    fixed = cosim.sweep(ssp, stop=1, step=0.01, grid=grid, parameter_set="fig6", threads=2)
+    assert not frame.equals(fixed), "the adaptive step changed nothing"
+    with pytest.raises(cosim.Error, match=r"--adaptive -1: must be a positive number"):
+        cosim.run(ssp, stop=1, adaptive=-1)
+    with pytest.raises(cosim.Error, match=r"--max-step"):
+        cosim.sweep(ssp, stop=1, step=0.01, grid=grid, adaptive=1e-6, min_step=1e-3,
+                    max_step=1e-4)
+
+
 def cli_sweep(tmp_path: Path, system, flags) -> Path:
     out = tmp_path / f"sweep-{len(list(tmp_path.iterdir()))}.csv"
     cli("sweep", system, *flags, "--threads", "2", "--quiet", "--out", out)

@@ -30,6 +30,7 @@ use super::{
     flush_all, initialize, Algorithm, Completed, Ended, Experiment, Observer, Plan, RunError,
     RunOptions, Values,
 };
+use crate::human::Human;
 use crate::slave::{Slave, SlaveError, StepOutcome};
 use crate::system::{Carrier, System};
 
@@ -38,6 +39,85 @@ use crate::system::{Carrier, System};
 pub struct Tolerances {
     pub rtol: f64,
     pub atol: f64,
+}
+
+/// `--adaptive` and its companions, checked: what [`run_adaptive`] needs beyond the grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    pub tolerances: Tolerances,
+    pub initial_step: f64,
+    pub min_step: f64,
+    pub max_step: f64,
+}
+
+impl Settings {
+    /// From `--adaptive RTOL [--atol ATOL] [--min-step H] [--max-step H]`, the first step
+    /// `initial_step` (`--step`), for rows on `grid` (its step is the output interval).
+    /// Defaults: ATOL = RTOL, the smallest step 1e-12 of the interval, the largest half the
+    /// output interval (a pair of steps spans at most one row). Each bad value is refused
+    /// with the flag's name.
+    pub fn new(
+        rtol: f64,
+        atol: Option<f64>,
+        initial_step: f64,
+        min_step: Option<f64>,
+        max_step: Option<f64>,
+        grid: &Experiment,
+    ) -> Result<Settings, String> {
+        for (flag, value) in [
+            ("--adaptive", Some(rtol)),
+            ("--atol", atol),
+            ("--min-step", min_step),
+            ("--max-step", max_step),
+        ] {
+            if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(format!("{flag} {v}: must be a positive number"));
+            }
+        }
+        grid.steps().map_err(|e| e.to_string())?;
+        // Consecutive points must stay distinct doubles at the largest time.
+        let largest = grid.start.abs().max(grid.stop.abs());
+        let floor = 8.0 * f64::EPSILON * largest;
+        let min_step = min_step.unwrap_or((1e-12 * (grid.stop - grid.start)).max(2.0 * floor));
+        if min_step <= floor {
+            return Err(format!(
+                "--min-step {} is too small for times around {}: consecutive points would not be distinct doubles",
+                Human(min_step),
+                Human(largest)
+            ));
+        }
+        let max_step = max_step.unwrap_or(grid.step / 2.0);
+        if max_step < min_step {
+            return Err(format!(
+                "--max-step {} is below --min-step {}",
+                Human(max_step),
+                Human(min_step)
+            ));
+        }
+        Ok(Settings {
+            tolerances: Tolerances {
+                rtol,
+                atol: atol.unwrap_or(rtol),
+            },
+            initial_step,
+            min_step,
+            max_step,
+        })
+    }
+
+    /// The step controller of `--adaptive` with these limits.
+    pub fn control(&self) -> ErrorControl {
+        ErrorControl::new(self.initial_step, self.min_step, self.max_step)
+    }
+}
+
+/// How the communication steps and the inputs over them are chosen, as `cosim run`,
+/// `cosim sweep` and the Python module take it: `--extrapolation` and `--adaptive`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stepping {
+    pub extrapolation: u8,
+    /// `None`: the fixed step.
+    pub adaptive: Option<Settings>,
 }
 
 /// How a pair of steps is judged and the next step chosen.
