@@ -287,3 +287,44 @@ fn a_failed_run_leaves_an_earlier_stats_file_as_it_was() {
     assert_eq!(text(&stats), "earlier");
     assert_eq!(entries(dir.path()), ["s.json"], "no temporary file is left");
 }
+
+#[test]
+fn the_fmi3_system_takes_the_same_adaptive_steps_as_the_fmi2_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut texts = Vec::new();
+    for (ssp, name) in [("ArmControl.ssp", "2"), ("fmi3/ArmControl.ssp", "3")] {
+        let (out, stats) = (
+            dir.path().join(format!("{name}.csv")),
+            dir.path().join(format!("{name}.json")),
+        );
+        let (o, s) = (out.display().to_string(), stats.display().to_string());
+        let system = packaged(ssp).display().to_string();
+        let outcome = run(&[
+            &system,
+            "--parameter-set",
+            "fig5",
+            "--stop",
+            "0.5",
+            "--step",
+            "1e-2",
+            "--output-interval",
+            "0.01",
+            "--adaptive",
+            "1e-7",
+            "--out",
+            &o,
+            "--stats",
+            &s,
+        ]);
+        assert_eq!(outcome.code, Some(0), "{ssp}: {outcome:?}");
+        let json = text(&stats);
+        assert!(field(&json, "rejected") >= 1.0, "{ssp}: {json}");
+        let without_wall = json[..json.find("\"wall_s\"").unwrap()].to_string();
+        texts.push((text(&out), without_wall));
+    }
+    assert!(
+        texts[0].0 == texts[1].0,
+        "the FMI 3.0 rows differ from the FMI 2.0 ones"
+    );
+    assert_eq!(texts[0].1, texts[1].1);
+}

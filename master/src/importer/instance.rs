@@ -434,7 +434,10 @@ impl Instance {
         current_time: f64,
         step_size: f64,
     ) -> Result<StepOutcome, SlaveError> {
-        let error = match self.do_step(current_time, step_size) {
+        // Once a state is saved the master may go back to it from a later point (a
+        // rejected pair of steps of --adaptive), so the FMU must keep what that needs.
+        let rollback = self.saved.is_some();
+        let error = match self.do_step_with(current_time, step_size, !rollback) {
             Ok(()) => return Ok(StepOutcome::Complete),
             Err(e) => e,
         };

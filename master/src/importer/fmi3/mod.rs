@@ -62,6 +62,10 @@ pub struct Fmi3Functions {
     pub set_int64: Fmi3SetFn<i64>,
     pub set_uint64: Fmi3SetFn<u64>,
     pub set_boolean: Fmi3SetFn<Fmi3Boolean>,
+    /// `None` where the binary does not export them.
+    pub get_fmu_state: Option<Fmi3GetFmuStateFn>,
+    pub set_fmu_state: Option<Fmi3SetFmuStateFn>,
+    pub free_fmu_state: Option<Fmi3FreeFmuStateFn>,
 }
 
 /// A loaded FMI 3.0 binary, shared by its instances.
@@ -83,7 +87,7 @@ impl Fmi3Library {
     pub fn load(path: &Path) -> Result<Self, ImportError> {
         let library = load_library(path)?;
         macro_rules! resolve {
-            ($($field:ident = $name:literal),* $(,)?) => {
+            ($($field:ident = $name:literal),* $(,)?; optional: $($optional:ident = $oname:literal),* $(,)?) => {
                 Fmi3Functions {
                     $($field: {
                         // SAFETY: the symbol is the FMI 3.0 function of that name, whose
@@ -94,6 +98,14 @@ impl Fmi3Library {
                                 symbol: $name,
                             })?;
                         *symbol
+                    },)*
+                    // An FMU without the capability may leave these out; a call then says
+                    // the function is missing.
+                    $($optional: {
+                        // SAFETY: as above.
+                        unsafe { library.get(concat!($oname, "\0").as_bytes()) }
+                            .ok()
+                            .map(|symbol| *symbol)
                     },)*
                 }
             };
@@ -127,7 +139,11 @@ impl Fmi3Library {
             set_uint32 = "fmi3SetUInt32",
             set_int64 = "fmi3SetInt64",
             set_uint64 = "fmi3SetUInt64",
-            set_boolean = "fmi3SetBoolean",
+            set_boolean = "fmi3SetBoolean";
+            optional:
+            get_fmu_state = "fmi3GetFMUState",
+            set_fmu_state = "fmi3SetFMUState",
+            free_fmu_state = "fmi3FreeFMUState",
         };
         // A binary of another major version would be called with the wrong layouts.
         // SAFETY: takes no arguments, returns a static string or NULL.
@@ -210,6 +226,9 @@ pub struct Fmi3Instance {
     experiment: (Option<f64>, f64, Option<f64>),
     /// The FMU's value references of the current call, reused between calls.
     vrs: Vec<u32>,
+    /// The state [`Slave::save_state`] keeps, overwritten by each save and freed with the
+    /// instance.
+    saved: Option<NonNull<c_void>>,
     _arguments: [CString; 3],
     // Last: the code the instance calls into stays loaded until after the free.
     library: Arc<Fmi3Library>,
@@ -298,6 +317,7 @@ impl Fmi3Instance {
             layout,
             experiment: (None, 0.0, None),
             vrs: Vec::new(),
+            saved: None,
             _arguments: arguments,
             library,
         })
@@ -541,6 +561,13 @@ impl Drop for Fmi3Instance {
         if self.library.is_fatal() {
             return;
         }
+        if let (Some(state), Some(free)) =
+            (self.saved.take(), self.library.functions().free_fmu_state)
+        {
+            let mut pointer = state.as_ptr();
+            // SAFETY: a state this instance made, freed once; a failure only leaks it.
+            unsafe { free(self.instance.as_ptr(), &mut pointer) };
+        }
         // SAFETY: the instance is live and freed exactly here, once.
         unsafe { (self.library.functions().free_instance)(self.instance.as_ptr()) };
     }
@@ -718,7 +745,9 @@ impl Slave for Fmi3Instance {
                 self.instance.as_ptr(),
                 current_time,
                 step_size,
-                FMI3_TRUE,
+                // noSetFMUStatePriorToCurrentPoint: not once a state is saved, since the
+                // master may go back to it from a later point (a rejected pair of steps).
+                u8::from(self.saved.is_none()),
                 &mut event_needed,
                 &mut terminate,
                 &mut early,
@@ -756,5 +785,66 @@ impl Slave for Fmi3Instance {
     fn terminate(&mut self) -> Result<(), SlaveError> {
         // SAFETY: the instance is live.
         self.call("fmi3Terminate", |f, i| unsafe { (f.terminate)(i) })
+    }
+
+    fn can_save_state(&self) -> bool {
+        let functions = self.library.functions();
+        self.layout
+            .view
+            .co_simulation()
+            .is_some_and(|cs| cs.can_get_and_set_fmu_state)
+            && functions.get_fmu_state.is_some()
+            && functions.set_fmu_state.is_some()
+    }
+
+    /// `fmi3GetFMUState`, into the state saved before when there is one (the standard lets
+    /// the FMU overwrite it).
+    fn save_state(&mut self) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3GetFMUState";
+        let get = self.library.functions().get_fmu_state.ok_or_else(|| {
+            self.error(
+                CALL,
+                "not exported",
+                "the binary has no fmi3GetFMUState".into(),
+            )
+        })?;
+        let mut pointer = self.saved.map_or(std::ptr::null_mut(), NonNull::as_ptr);
+        // SAFETY: NULL or a state this instance made and has not freed; the FMU writes the
+        // state's pointer back.
+        let result = self.call(CALL, |_, i| unsafe { get(i, &mut pointer) });
+        match (result, NonNull::new(pointer)) {
+            (Ok(()), Some(state)) => {
+                self.saved = Some(state);
+                Ok(())
+            }
+            (Ok(()), None) => {
+                self.saved = None;
+                Err(self.error(CALL, "a NULL FMU state", "returned with fmi3OK".into()))
+            }
+            (Err(e), state) => {
+                self.saved = state;
+                Err(e)
+            }
+        }
+    }
+
+    fn restore_state(&mut self) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3SetFMUState";
+        let set = self.library.functions().set_fmu_state.ok_or_else(|| {
+            self.error(
+                CALL,
+                "not exported",
+                "the binary has no fmi3SetFMUState".into(),
+            )
+        })?;
+        let Some(state) = self.saved else {
+            return Err(self.error(
+                CALL,
+                "no state saved",
+                "restore_state before any save_state".into(),
+            ));
+        };
+        // SAFETY: a state this instance made and has not freed.
+        self.call(CALL, |_, i| unsafe { set(i, state.as_ptr()) })
     }
 }
