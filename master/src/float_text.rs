@@ -46,25 +46,37 @@ pub fn push(out: &mut Vec<u8>, x: f64) {
         });
         return;
     }
-    let mut buffer = ryu::Buffer::new();
-    let text = buffer.format_finite(x).as_bytes();
-    let (sign, body) = match text.split_first() {
-        Some((b'-', rest)) => (&text[..1], rest),
-        _ => (&text[..0], text),
+    // ryu writes straight into `out`: its text stands as it is for almost every value.
+    out.reserve(RYU_MAX);
+    let at = out.len();
+    // SAFETY: `RYU_MAX` bytes are reserved past `at`, as many as ryu writes at most, and
+    // `n` of them are initialized by it.
+    let n = unsafe {
+        let n = ryu::raw::format64(x, out.as_mut_ptr().add(at));
+        out.set_len(at + n);
+        n
     };
-    if may_tie(x) {
+    let sign = usize::from(x.is_sign_negative());
+    let tie = may_tie(x);
+    if !tie && !out[at + sign..].starts_with(b"0.0000") {
+        return;
+    }
+    let mut buffer = [0u8; RYU_MAX];
+    buffer[..n].copy_from_slice(&out[at..]);
+    out.truncate(at + sign);
+    let body = &buffer[sign..n];
+    if tie {
         let mut decimal = Decimal::parse(body);
         decimal.round_ties_away(x);
-        out.extend_from_slice(sign);
         decimal.write_debug(out);
     } else if let Some(digits) = body.strip_prefix(b"0.0000") {
         // 1e-5 <= |x| < 1e-4: `{:?}`'s exponent form, digits as they are.
-        out.extend_from_slice(sign);
         push_exponential(out, digits, -5);
-    } else {
-        out.extend_from_slice(text);
     }
 }
+
+/// The most bytes `ryu::raw::format64` writes.
+const RYU_MAX: usize = 24;
 
 /// `5^j` for `j` in `0..=27` (the largest power that fits a `u64`).
 const POW5: [u64; 28] = {
