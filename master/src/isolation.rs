@@ -4,14 +4,22 @@
 //! call and, through the algorithm, at what time.
 //!
 //! The child is the `cosim` binary itself, run as `cosim slave-host FMU_DIR NAME`
-//! ([`host`]): it loads the FMU, instantiates it and answers requests on its stdin with
-//! replies on its stdout. Its stderr is the master's, so the FMU's log goes where it goes
-//! in-process. The protocol is small and private to one build of `cosim` (the binary talks
+//! ([`host`]): it loads the FMU, instantiates it and answers requests. Its stderr is the
+//! master's, so the FMU's log goes where it goes in-process. The protocol is small and private to one build of `cosim` (the binary talks
 //! to itself): frames of a little-endian `u32` length and a payload, the payload a tag byte
 //! and the call's arguments. A request is one [`Slave`] method; every `f64` crosses as its
 //! bit pattern, so an isolated run is bit for bit the in-process run.
 //!
-//! A round trip costs two process switches, far more than an FMI call, so the master
+//! The frames go through shared memory ([`shm`]), two rings the master maps and passes to
+//! the child; the child's stdin and stdout stay, to wake a side that sleeps (one byte) and
+//! to tell of the other's end: the master closes the child's stdin when it is done, and
+//! the child's death closes its stdout, which ends the master's wait at once. A side that
+//! waits first spins for a few microseconds, then looks between yields of its core (on
+//! two cores, the master and two slaves take turns that way), and sleeps on its pipe only
+//! when nothing came for longer: a wake-up through a pipe costs tens of microseconds on a
+//! virtual machine, a turn a few.
+//!
+//! A round trip still costs process switches, far more than an FMI call, so the master
 //! sends a communication step's calls on one slave together: the inputs it holds back
 //! ([`Slave::hold_sets`]), the step, and the reads of the outputs that followed the
 //! previous step, in one write. A request flagged as a continuation runs only if the one
@@ -27,7 +35,7 @@ use std::ffi::{c_int, c_ulong};
 use std::fs::File;
 use std::io::{self, BufWriter, Read, Write};
 use std::ops::Range;
-use std::os::fd::{AsRawFd, FromRawFd};
+use std::os::fd::{AsRawFd, FromRawFd, OwnedFd, RawFd};
 use std::os::unix::process::{CommandExt, ExitStatusExt};
 use std::path::Path;
 use std::process::{Child, ChildStdin, ChildStdout, Command, ExitStatus, Stdio};
@@ -40,6 +48,8 @@ use crate::interrupt;
 use crate::slave::{Slave, SlaveError, StepOutcome};
 use crate::system::Carrier;
 
+mod shm;
+
 /// The hidden `cosim` subcommand that runs [`host`].
 pub const HOST_COMMAND: &str = "slave-host";
 
@@ -48,7 +58,17 @@ pub const DEFAULT_CALL_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// The first bytes the child sends: it is a `cosim` slave host speaking this protocol
 /// (and not, say, an FMU that printed to stdout before the host could protect it).
-const MAGIC: &[u8; 8] = b"cosim\0\x02\0";
+const MAGIC: &[u8; 8] = b"cosim\0\x03\0";
+
+/// The environment variable that gives the child the descriptor of the shared memory
+/// ([`shm`]) the master made for it.
+const SHM_ENV: &str = "COSIM_SLAVE_SHM";
+
+// The capabilities the child's first answer carries after [`MAGIC`], as bits of one byte:
+// [`Slave::can_interpolate_inputs`] and [`Slave::can_save_state`] take `&self`, so the
+// master must know them without asking.
+const CAN_INTERPOLATE_INPUTS: u8 = 1;
+const CAN_SAVE_STATE: u8 = 2;
 
 /// Larger frames are garbage, not a request: refuse them rather than allocate.
 const MAX_FRAME: usize = 1 << 26;
@@ -65,6 +85,9 @@ const SET_BOOLEAN: u8 = 8;
 const GET_BOOLEAN: u8 = 9;
 const DO_STEP: u8 = 10;
 const TERMINATE: u8 = 11;
+const SET_REAL_INPUT_DERIVATIVES: u8 = 12;
+const SAVE_STATE: u8 = 13;
+const RESTORE_STATE: u8 = 14;
 /// Or'ed into a request's tag: run it only if the request before it succeeded.
 const CONTINUES: u8 = 0x80;
 
@@ -113,6 +136,13 @@ pub enum Request {
         step: f64,
     },
     Terminate,
+    SetRealInputDerivatives {
+        vrs: Vec<u32>,
+        orders: Vec<i32>,
+        values: Vec<f64>,
+    },
+    SaveState,
+    RestoreState,
 }
 
 /// A request over borrowed arrays, as the master encodes it without copying them.
@@ -136,6 +166,9 @@ enum Req<'a> {
         step: f64,
     },
     Terminate,
+    SetRealInputDerivatives(&'a [u32], &'a [i32], &'a [f64]),
+    SaveState,
+    RestoreState,
 }
 
 /// The child's answer to one [`Request`].
@@ -344,6 +377,14 @@ impl Req<'_> {
                 e.f64(step);
             }
             Req::Terminate => e.u8(TERMINATE | flag),
+            Req::SetRealInputDerivatives(vrs, orders, values) => {
+                e.u8(SET_REAL_INPUT_DERIVATIVES | flag);
+                e.u32s(vrs);
+                e.i32s(orders);
+                e.f64s(values);
+            }
+            Req::SaveState => e.u8(SAVE_STATE | flag),
+            Req::RestoreState => e.u8(RESTORE_STATE | flag),
         }
     }
 
@@ -381,6 +422,13 @@ impl Request {
                 step: *step,
             },
             Request::Terminate => Req::Terminate,
+            Request::SetRealInputDerivatives {
+                vrs,
+                orders,
+                values,
+            } => Req::SetRealInputDerivatives(vrs, orders, values),
+            Request::SaveState => Req::SaveState,
+            Request::RestoreState => Req::RestoreState,
         }
     }
 
@@ -434,6 +482,13 @@ impl Request {
                 step: d.f64()?,
             },
             TERMINATE => Request::Terminate,
+            SET_REAL_INPUT_DERIVATIVES => Request::SetRealInputDerivatives {
+                vrs: d.u32s()?,
+                orders: d.i32s()?,
+                values: d.f64s()?,
+            },
+            SAVE_STATE => Request::SaveState,
+            RESTORE_STATE => Request::RestoreState,
             other => return Err(invalid(format!("unknown request {other}"))),
         };
         d.end((tag & CONTINUES != 0, request))
@@ -593,6 +648,13 @@ pub fn answer(slave: &mut dyn Slave, request: Request) -> Reply {
             Err(e) => Reply::failed(e),
         },
         Request::Terminate => done(slave.terminate()),
+        Request::SetRealInputDerivatives {
+            vrs,
+            orders,
+            values,
+        } => done(slave.set_real_input_derivatives(&vrs, &orders, &values)),
+        Request::SaveState => done(slave.save_state()),
+        Request::RestoreState => done(slave.restore_state()),
     }
 }
 
@@ -622,8 +684,9 @@ pub fn serve(
     Ok(())
 }
 
-fn hello(reply: &Reply) -> Vec<u8> {
+fn hello(capabilities: u8, reply: &Reply) -> Vec<u8> {
     let mut payload = MAGIC.to_vec();
+    payload.push(capabilities);
     payload.extend(reply.encode());
     payload
 }
@@ -669,14 +732,151 @@ fn exit_with_parent() {
         .spawn(watch);
 }
 
+/// How long a slave host waits awake for the next request before it sleeps on its stdin:
+/// the next batch usually follows within microseconds (the set and the read of an
+/// exchange, then the step, then the next exchange), while a sleep costs a wake-up of tens
+/// of microseconds. Past the first microsecond the host yields its core between looks, so
+/// that the master and the other slaves it shares a core with run.
+const HOST_SPIN: shm::Spin = shm::Spin {
+    busy: Duration::from_micros(1),
+    yielding: Duration::from_micros(100),
+};
+
+/// The requests, from the shared ring, and the end of input, from stdin: the master writes
+/// a byte there to wake a host that sleeps, and closes it when it is done.
+struct HostInput<'a> {
+    rx: shm::Receiver,
+    /// The master's announcement that it sleeps, and its pipe.
+    master: shm::Peer,
+    wake: &'a File,
+    stdin: io::StdinLock<'static>,
+}
+
+/// Wakes the master if it sleeps waiting for what was written.
+fn wake_master(master: &shm::Peer, mut wake: &File) -> io::Result<()> {
+    if master.take_sleep() {
+        wake.write_all(&[0])?;
+    }
+    Ok(())
+}
+
+impl Read for HostInput<'_> {
+    fn read(&mut self, buffer: &mut [u8]) -> io::Result<usize> {
+        loop {
+            let n = self.rx.read(buffer)?;
+            if n > 0 || buffer.is_empty() {
+                return Ok(n);
+            }
+            // Nothing left to do: every answer is written, so the master that sleeps
+            // waiting for one is woken now (and only now: once per batch).
+            wake_master(&self.master, self.wake)?;
+            if self.rx.spin(HOST_SPIN) || !self.rx.announce_sleep() {
+                continue;
+            }
+            let mut bytes = [0u8; 64];
+            let read = self.stdin.read(&mut bytes);
+            self.rx.awake();
+            match read {
+                // The master closed the pipe: the end of input.
+                Ok(0) => return Ok(0),
+                Ok(_) => {}
+                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+}
+
+/// The answers, into the shared ring.
+struct HostOutput<'a> {
+    tx: shm::Sender,
+    master: shm::Peer,
+    wake: &'a File,
+}
+
+impl Write for HostOutput<'_> {
+    fn write(&mut self, bytes: &[u8]) -> io::Result<usize> {
+        loop {
+            let n = self.tx.write(bytes)?;
+            if n > 0 || bytes.is_empty() {
+                return Ok(n);
+            }
+            // The ring is full of answers: the master makes room once it is awake.
+            wake_master(&self.master, self.wake)?;
+            if hung_up(0) {
+                return Err(io::ErrorKind::BrokenPipe.into());
+            }
+            std::thread::sleep(Duration::from_micros(50));
+        }
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        // Every write is published at once.
+        Ok(())
+    }
+}
+
+/// The descriptor of the shared memory the master passed, taken out of the environment
+/// so that nothing the FMU starts sees it.
+fn take_shm() -> Result<Option<OwnedFd>, String> {
+    let Some(value) = std::env::var_os(SHM_ENV) else {
+        return Ok(None);
+    };
+    std::env::remove_var(SHM_ENV);
+    let fd: RawFd = value
+        .to_str()
+        .and_then(|v| v.parse().ok())
+        .filter(|&fd| fd > 2)
+        .ok_or_else(|| format!("{SHM_ENV}={value:?} is not a descriptor"))?;
+    // SAFETY: the master made this descriptor for this process, and nothing else here
+    // knows of it.
+    Ok(Some(unsafe { OwnedFd::from_raw_fd(fd) }))
+}
+
 /// The child's side: loads the FMU at `fmu` (a file or an unpacked directory),
 /// instantiates it as `name`, says whether that worked, then serves requests until stdin
 /// closes. Errors are for the child's stderr; the master learns of them from its exit.
+///
+/// Started by [`RemoteSlave::spawn`], it talks through the shared memory it was given;
+/// without it (run by hand), through stdin and stdout.
 pub fn host(fmu: &Path, name: &str, options: &InstanceOptions) -> Result<(), String> {
-    let mut output = BufWriter::new(take_stdout().map_err(|e| format!("stdout: {e}"))?);
+    // Before any thread starts: the environment is changed here.
+    let shm = take_shm()?;
+    let output = take_stdout().map_err(|e| format!("stdout: {e}"))?;
     exit_with_parent();
-    let send = |output: &mut BufWriter<File>, reply: Reply| {
-        write_frame(output, &hello(&reply)).map_err(|e| format!("cannot answer the master: {e}"))
+    match shm {
+        Some(fd) => {
+            let ends = shm::open(fd).map_err(|e| format!("the shared memory: {e}"))?;
+            let mut input = HostInput {
+                rx: ends.rx,
+                master: ends.peer.clone(),
+                wake: &output,
+                stdin: io::stdin().lock(),
+            };
+            let mut answers = HostOutput {
+                tx: ends.tx,
+                master: ends.peer,
+                wake: &output,
+            };
+            run_host(fmu, name, options, &mut input, &mut answers)
+        }
+        None => {
+            let mut answers = BufWriter::new(&output);
+            run_host(fmu, name, options, &mut io::stdin().lock(), &mut answers)
+        }
+    }
+}
+
+fn run_host(
+    fmu: &Path,
+    name: &str,
+    options: &InstanceOptions,
+    input: &mut impl Read,
+    output: &mut impl Write,
+) -> Result<(), String> {
+    let mut send = |capabilities: u8, reply: Reply| {
+        write_frame(output, &hello(capabilities, &reply))
+            .map_err(|e| format!("cannot answer the master: {e}"))
     };
     // Leniently: the master validated this very FMU before it started the host, and said
     // what it accepted; the host must not refuse what the master agreed to run.
@@ -693,7 +893,7 @@ pub fn host(fmu: &Path, name: &str, options: &InstanceOptions) -> Result<(), Str
         Ok(loaded) => loaded,
         Err(message) => {
             send(
-                &mut output,
+                0,
                 Reply::Failed {
                     status: "not instantiated".into(),
                     message: message.clone(),
@@ -702,10 +902,15 @@ pub fn host(fmu: &Path, name: &str, options: &InstanceOptions) -> Result<(), Str
             return Err(message);
         }
     };
-    send(&mut output, Reply::Done)?;
-    let stdin = io::stdin();
-    serve(&mut instance, &mut stdin.lock(), &mut output)
-        .map_err(|e| format!("talking to the master: {e}"))
+    let mut capabilities = 0;
+    if instance.can_interpolate_inputs() {
+        capabilities |= CAN_INTERPOLATE_INPUTS;
+    }
+    if instance.can_save_state() {
+        capabilities |= CAN_SAVE_STATE;
+    }
+    send(capabilities, Reply::Done)?;
+    serve(&mut instance, input, output).map_err(|e| format!("talking to the master: {e}"))
     // The instance is freed here, before its FMU.
 }
 
@@ -826,6 +1031,7 @@ struct PollFd {
 }
 
 const POLLIN: i16 = 1;
+const POLLHUP: i16 = 0x10;
 
 extern "C" {
     // POSIX, from the C library std links anyway.
@@ -855,6 +1061,26 @@ fn readable(fd: c_int, timeout: Duration) -> io::Result<bool> {
     Ok(n > 0)
 }
 
+/// Whether the other end of the pipe `fd` reads from is closed.
+fn hung_up(fd: c_int) -> bool {
+    let mut entry = PollFd {
+        fd,
+        events: POLLIN,
+        revents: 0,
+    };
+    // SAFETY: one valid entry; a timeout of 0 only looks.
+    let n = unsafe { poll(&mut entry, 1, 0) };
+    n > 0 && entry.revents & POLLHUP != 0
+}
+
+/// How long the master waits awake for an answer before it sleeps on the child's pipe:
+/// longer than a quick FMU step and the child's turn to run, yielding its core past the
+/// first microsecond so that the child it waits for runs if they share it.
+const MASTER_SPIN: shm::Spin = shm::Spin {
+    busy: Duration::from_micros(1),
+    yielding: Duration::from_micros(100),
+};
+
 /// A slave in a child process.
 ///
 /// Every answer is awaited at most the call timeout. When the child dies or does not
@@ -870,8 +1096,16 @@ fn readable(fd: c_int, timeout: Duration) -> io::Result<bool> {
 pub struct RemoteSlave {
     name: String,
     child: Child,
+    /// The requests go through `ring`'s sender, the answers come through its receiver; the
+    /// pipes only wake a side that sleeps (a byte) and tell of the other's end: the child's
+    /// stdin closes when the master is done, its stdout when it dies.
+    ring: shm::Ends,
     stdin: Option<ChildStdin>,
     stdout: Option<ChildStdout>,
+    /// The child's stdout reached its end: no more answers beyond those in the ring.
+    ended: bool,
+    /// What the child said it can do in its first answer.
+    capabilities: u8,
     /// Bytes from the child: `input[start..end]` not yet consumed.
     input: Vec<u8>,
     start: usize,
@@ -957,8 +1191,21 @@ impl RemoteSlave {
         options: &InstanceOptions,
         timeout: Duration,
     ) -> Result<RemoteSlave, IsolationError> {
+        let shared = |source: io::Error| IsolationError::Spawn {
+            instance: name.to_owned(),
+            host: host.display().to_string(),
+            source: io::Error::new(source.kind(), format!("shared memory: {source}")),
+        };
+        let (shared_fd, ring) = shm::create().map_err(shared)?;
+        let passed = shared_fd.as_raw_fd();
         let mut command = Command::new(host);
         command.arg(HOST_COMMAND).arg(fmu).arg(name);
+        command.env(SHM_ENV, passed.to_string());
+        // SAFETY: the closure only calls fcntl, which is async-signal-safe, on a descriptor
+        // open in the parent (so in the child between fork and exec).
+        unsafe {
+            command.pre_exec(move || shm::inherit(passed));
+        }
         if options.logging_on {
             command.arg("--logging-on");
         }
@@ -973,7 +1220,10 @@ impl RemoteSlave {
             // stops the run between steps and ends the children itself, rather than
             // killing the children under a master still waiting for their answers.
             .process_group(0);
-        let mut child = command.spawn().map_err(|source| IsolationError::Spawn {
+        let spawned = command.spawn();
+        // The child has its own descriptor now (and the mapping stays in this process).
+        drop(shared_fd);
+        let mut child = spawned.map_err(|source| IsolationError::Spawn {
             instance: name.to_owned(),
             host: host.display().to_string(),
             source,
@@ -983,8 +1233,11 @@ impl RemoteSlave {
         let mut slave = RemoteSlave {
             name: name.to_owned(),
             child,
+            ring,
             stdin,
             stdout,
+            ended: false,
+            capabilities: 0,
             input: vec![0; 1 << 16],
             start: 0,
             end: 0,
@@ -1009,9 +1262,16 @@ impl RemoteSlave {
             message,
         };
         match slave.receive("fmi2Instantiate") {
-            Ok(range) => match slave.input[range].strip_prefix(MAGIC).map(Reply::decode) {
-                Some(Ok(Reply::Done)) => Ok(slave),
-                Some(Ok(Reply::Failed { message, .. })) => Err(start(message)),
+            Ok(range) => match slave.input[range]
+                .strip_prefix(MAGIC)
+                .and_then(|rest| rest.split_first())
+                .map(|(&capabilities, reply)| (capabilities, Reply::decode(reply)))
+            {
+                Some((capabilities, Ok(Reply::Done))) => {
+                    slave.capabilities = capabilities;
+                    Ok(slave)
+                }
+                Some((_, Ok(Reply::Failed { message, .. }))) => Err(start(message)),
                 _ => {
                     let why = slave.abandon("the slave process does not speak the protocol");
                     Err(start(why))
@@ -1104,45 +1364,77 @@ impl RemoteSlave {
         Ok(Some(begin..begin + n))
     }
 
-    /// Reads what the child wrote (once [`readable`] said there is something).
+    /// Takes what the child wrote into the ring since the last look, making room in
+    /// `input` (by dropping what was consumed, or growing it) when it is full.
     fn read_more(&mut self) -> io::Result<usize> {
         if self.start == self.end {
             self.start = 0;
             self.end = 0;
         } else if self.end == self.input.len() {
-            self.input.copy_within(self.start..self.end, 0);
-            self.end -= self.start;
-            self.start = 0;
-        }
-        match self.stdout.as_mut() {
-            Some(stdout) => {
-                let n = stdout.read(&mut self.input[self.end..])?;
-                self.end += n;
-                Ok(n)
+            if self.start > 0 {
+                self.input.copy_within(self.start..self.end, 0);
+                self.end -= self.start;
+                self.start = 0;
+            } else {
+                let grown = 2 * self.input.len();
+                self.input.resize(grown, 0);
             }
-            None => Ok(0),
         }
+        let n = self.ring.rx.read(&mut self.input[self.end..])?;
+        self.end += n;
+        Ok(n)
+    }
+
+    /// Waits at most `timeout` for the child's pipe: a byte (a wake-up, discarded) or its
+    /// end, which is noted in `ended`. Says whether the wait was cut short by a signal or
+    /// its time ran out without either (`Ok(false)`).
+    fn wait_pipe(&mut self, fd: c_int, timeout: Duration) -> io::Result<bool> {
+        if !readable(fd, timeout)? {
+            return Ok(false);
+        }
+        let mut bytes = [0u8; 64];
+        match self.stdout.as_mut().map(|stdout| stdout.read(&mut bytes)) {
+            Some(Ok(0)) | Some(Err(_)) | None => self.ended = true,
+            Some(Ok(_)) => {}
+        }
+        Ok(true)
     }
 
     /// The next answer's payload (its range in `input`), awaited at most the timeout, or
     /// the error that ends this slave, named as `call`.
     ///
-    /// Waits in slices, so that a SIGINT while an FMU takes long (or hangs) ends the wait
-    /// rather than leaving the user to wait out the timeout.
+    /// Spins briefly for it, then sleeps on the child's pipe, in slices, so that a SIGINT
+    /// while an FMU takes long (or hangs) ends the wait rather than leaving the user to
+    /// wait out the timeout. The child wakes the master once it answered every request it
+    /// has; answers it wrote before it crashed or hung are in the ring, and taken before
+    /// the crash or the hang is reported, so the call blamed is the one that did not answer.
     fn receive(&mut self, call: &'static str) -> Result<Range<usize>, SlaveError> {
         const SLICE: Duration = Duration::from_millis(100);
-        let deadline = Instant::now() + self.timeout;
         let fd = match self.stdout.as_ref() {
             Some(stdout) => stdout.as_raw_fd(),
             None => return Err(self.lost(call)),
         };
+        let mut deadline = None;
         loop {
             match self.complete_frame() {
                 Ok(Some(range)) => return Ok(range),
                 Ok(None) => {}
                 Err(e) => return Err(self.not_understood(call, &e)),
             }
-            let left = deadline.saturating_duration_since(Instant::now());
+            match self.read_more() {
+                Ok(0) => {}
+                Ok(_) => continue,
+                Err(e) => return Err(self.not_understood(call, &e)),
+            }
+            if self.ended {
+                return Err(self.lost(call));
+            }
+            if self.ring.rx.spin(MASTER_SPIN) {
+                continue;
+            }
+            let now = Instant::now();
+            let deadline = *deadline.get_or_insert(now + self.timeout);
+            let left = deadline.saturating_duration_since(now);
             if left.is_zero() {
                 let why = self.abandon(&format!(
                     "no answer within {} s (the FMU hangs, or needs a longer --call-timeout)",
@@ -1150,15 +1442,15 @@ impl RemoteSlave {
                 ));
                 return Err(self.error(call, "nothing", why));
             }
+            if !self.ring.rx.announce_sleep() {
+                continue;
+            }
             let slice = left.min(SLICE);
             let waiting = Instant::now();
-            match readable(fd, slice) {
-                Ok(true) => match self.read_more() {
-                    Ok(0) => return Err(self.lost(call)),
-                    Ok(_) => {}
-                    Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                    Err(_) => return Err(self.lost(call)),
-                },
+            let woken = self.wait_pipe(fd, slice);
+            self.ring.rx.awake();
+            match woken {
+                Ok(true) => {}
                 Ok(false) => {
                     // The signal itself cuts a wait short (EINTR): the answer is given up
                     // only when a whole slice passed without it, so that a SIGINT during a
@@ -1166,6 +1458,10 @@ impl RemoteSlave {
                     // FMU that takes long is abandoned.
                     let whole_slice = waiting.elapsed() >= slice;
                     if let Some(signum) = interrupt::received().filter(|_| whole_slice) {
+                        // What the child answered in the meantime counts.
+                        if self.ring.rx.pending() {
+                            continue;
+                        }
                         let why = self.abandon(&format!(
                             "interrupted by {} while waiting for the answer",
                             interrupt::signal_name(signum)
@@ -1207,20 +1503,56 @@ impl RemoteSlave {
             .map_err(|e| self.error(call, "not called", e.to_string()))
     }
 
-    /// Sends the batch in one write. A child that cannot take it is gone: the answers
-    /// awaited say how.
+    /// Sends the batch: writes it into the ring and wakes the child if it sleeps. A batch
+    /// larger than the ring goes in turns, the answers taken meanwhile so that the child
+    /// never waits for room on its side while the master waits on this one. A child that
+    /// cannot take it is gone: the answers awaited say how.
     fn send(&mut self) {
         if self.unsent == 0 {
             return;
         }
         self.unsent = 0;
-        let sent = match self.stdin.as_mut() {
-            Some(stdin) => stdin.write_all(&self.out),
-            None => Ok(()),
-        };
+        let mut at = 0;
+        let mut deadline = None;
+        while at < self.out.len() {
+            let written = self.ring.tx.write(&self.out[at..]);
+            self.wake_child();
+            match written {
+                Ok(n) => at += n,
+                Err(e) => {
+                    self.abandon(&format!(
+                        "its side of the shared memory is not understood ({e})"
+                    ));
+                    break;
+                }
+            }
+            if at == self.out.len() {
+                break;
+            }
+            // The ring is full: the child takes it in as it answers.
+            let now = Instant::now();
+            let deadline = *deadline.get_or_insert(now + self.timeout);
+            let Some(fd) = self.stdout.as_ref().map(AsRawFd::as_raw_fd) else {
+                break;
+            };
+            if now >= deadline || self.ended || self.read_more().is_err() {
+                // The wait for the answers reports it.
+                break;
+            }
+            let _ = self.wait_pipe(fd, Duration::from_millis(1));
+        }
         self.out.clear();
-        if sent.is_err() {
-            drop(self.stdin.take());
+    }
+
+    /// Writes a byte down the child's stdin if it sleeps waiting for requests.
+    fn wake_child(&mut self) {
+        if !self.ring.peer.take_sleep() {
+            return;
+        }
+        if let Some(stdin) = self.stdin.as_mut() {
+            if stdin.write_all(&[0]).is_err() {
+                drop(self.stdin.take());
+            }
         }
     }
 
@@ -1527,6 +1859,35 @@ impl Slave for RemoteSlave {
         )
     }
 
+    fn can_interpolate_inputs(&self) -> bool {
+        self.capabilities & CAN_INTERPOLATE_INPUTS != 0
+    }
+
+    /// Held back with the sets, and sent with the step they are for.
+    fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2SetRealInputDerivatives";
+        check_lengths(self, CALL, vrs.len(), orders.len())?;
+        check_lengths(self, CALL, vrs.len(), values.len())?;
+        self.set(CALL, Req::SetRealInputDerivatives(vrs, orders, values))
+    }
+
+    fn can_save_state(&self) -> bool {
+        self.capabilities & CAN_SAVE_STATE != 0
+    }
+
+    fn save_state(&mut self) -> Result<(), SlaveError> {
+        self.call_done("fmi2GetFMUstate", Req::SaveState)
+    }
+
+    fn restore_state(&mut self) -> Result<(), SlaveError> {
+        self.call_done("fmi2SetFMUstate", Req::RestoreState)
+    }
+
     fn hold_sets(&mut self, hold: bool) -> bool {
         self.hold = hold;
         hold
@@ -1653,6 +2014,13 @@ mod tests {
                 step: 1e-3,
             },
             Request::Terminate,
+            Request::SetRealInputDerivatives {
+                vrs: vec![2, 2, 3],
+                orders: vec![1, 2, 1],
+                values: vec![-1.5e300, f64::from_bits(0xfff8_0000_0000_0042), 0.0],
+            },
+            Request::SaveState,
+            Request::RestoreState,
         ]
     }
 
