@@ -1030,25 +1030,7 @@ pub fn run_with(
                 flush_all(slaves).map_err(at(t, rows))?;
             }
             plan.extrapolation.remember(t, &values);
-            let mut ended: Option<Ended> = None;
-            for (i, slave) in slaves.iter_mut().enumerate() {
-                match slave.do_step(t, h).map_err(at(t, rows))? {
-                    StepOutcome::Complete => {}
-                    StepOutcome::Terminated { time: reported } => {
-                        ended_slaves[i] = true;
-                        let time = reported
-                            .filter(|&r| r >= t && r <= next + 1e-9 * next.abs().max(1.0))
-                            .unwrap_or(next);
-                        if ended.as_ref().is_none_or(|e| time < e.time) {
-                            ended = Some(Ended {
-                                slave: slave.name().to_string(),
-                                time,
-                                reported,
-                            });
-                        }
-                    }
-                }
-            }
+            let ended = step_all(slaves, t, next, &mut ended_slaves).map_err(at(t, rows))?;
             if let Some(end) = ended {
                 let time = end.time;
                 plan.extrapolation.now = None;
@@ -1096,6 +1078,36 @@ pub fn run_with(
         let _ = slave.hold_sets(false);
     }
     result
+}
+
+/// `fmi2DoStep(t, next - t)` on every slave. Those that end the simulation in it
+/// ([`StepOutcome::Terminated`]) are marked in `ended`; the earliest end is returned, at
+/// the time its slave reported if that lies within the step (1e-9 relative slack at its
+/// end), else at `next`.
+pub(crate) fn step_all(
+    slaves: &mut [Box<dyn Slave>],
+    t: f64,
+    next: f64,
+    ended: &mut [bool],
+) -> Result<Option<Ended>, SlaveError> {
+    let h = next - t;
+    let mut earliest: Option<Ended> = None;
+    for (i, slave) in slaves.iter_mut().enumerate() {
+        if let StepOutcome::Terminated { time: reported } = slave.do_step(t, h)? {
+            ended[i] = true;
+            let time = reported
+                .filter(|&r| r >= t && r <= next + 1e-9 * next.abs().max(1.0))
+                .unwrap_or(next);
+            if earliest.as_ref().is_none_or(|e| time < e.time) {
+                earliest = Some(Ended {
+                    slave: slave.name().to_string(),
+                    time,
+                    reported,
+                });
+            }
+        }
+    }
+    Ok(earliest)
 }
 
 /// Sets a component's parameters with one call per base type (before initialization mode,

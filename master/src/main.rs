@@ -9,7 +9,7 @@ use std::time::Duration;
 use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
-use master::algorithm::adaptive::Settings;
+use master::algorithm::adaptive::{Settings, Stepping};
 use master::algorithm::{self, Algorithm, Experiment, Plan};
 use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
@@ -546,7 +546,6 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         None => ExternalInputs::none(),
     };
     let mut plan = Plan::new(system);
-    plan.set_extrapolation(args.extrapolation);
     let recorded = if args.variables.is_empty() {
         loaded.default_variables()
     } else {
@@ -589,33 +588,19 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
             tolerances: loaded.tolerances(args.tolerance),
             output_every,
         };
-        match &adaptive {
-            None => algorithm::run_with(
-                system,
-                &mut slaves,
-                &mut plan,
-                &experiment,
-                &options,
-                &mut observer,
-            )
-            .map(|done| {
-                let stats = algorithm::adaptive::Stats::of_fixed(&experiment, &done, slaves.len());
-                (done, stats)
-            }),
-            Some((_, a)) => {
-                let mut control = a.control();
-                algorithm::adaptive::run_adaptive(
-                    system,
-                    &mut slaves,
-                    &mut plan,
-                    &experiment,
-                    &options,
-                    a.tolerances,
-                    &mut control,
-                    &mut observer,
-                )
-            }
-        }
+        let stepping = Stepping {
+            extrapolation: args.extrapolation,
+            adaptive: adaptive.map(|(_, settings)| settings),
+        };
+        algorithm::adaptive::run_stepping(
+            system,
+            &mut slaves,
+            &mut plan,
+            &experiment,
+            &options,
+            &stepping,
+            &mut observer,
+        )
     };
     let wall = started.elapsed();
     let (result, stats) = match result {

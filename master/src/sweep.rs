@@ -578,29 +578,15 @@ impl Job<'_> {
             ..algorithm::RunOptions::default()
         };
         let mut plan = Plan::new(system);
-        plan.set_extrapolation(self.stepping.extrapolation);
-        match &self.stepping.adaptive {
-            None => algorithm::run_with(
-                system,
-                &mut slaves,
-                &mut plan,
-                &self.experiment,
-                &options,
-                &mut StopOnSignal(recorder),
-            )
-            .map(|_| ()),
-            Some(settings) => algorithm::adaptive::run_adaptive(
-                system,
-                &mut slaves,
-                &mut plan,
-                &self.experiment,
-                &options,
-                settings.tolerances,
-                &mut settings.control(),
-                &mut StopOnSignal(recorder),
-            )
-            .map(|_| ()),
-        }
+        algorithm::adaptive::run_stepping(
+            system,
+            &mut slaves,
+            &mut plan,
+            &self.experiment,
+            &options,
+            &self.stepping,
+            &mut StopOnSignal(recorder),
+        )
         .map_err(|e| e.to_string())?;
         Ok(self.metrics.compute(recorder))
     }

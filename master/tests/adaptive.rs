@@ -8,27 +8,13 @@
 // Helpers outside #[test] functions may fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::PathBuf;
+mod common;
 
 use master::algorithm::adaptive::{run_adaptive, Judgement, Stats, StepControl, Tolerances};
 use master::algorithm::{Algorithm, Experiment, Observer, Plan, RunOptions, Values};
 use master::importer::InstanceOptions;
 use master::session::LoadedSystem;
 use master::system::VarRef;
-
-fn ssp_path() -> PathBuf {
-    let dir = std::env::var_os("COSIM_FMU_DIR").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
-        PathBuf::from,
-    );
-    let path = dir.join("ArmControl.ssp");
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask fmus` first to build and package the FMUs",
-        path.display()
-    );
-    path
-}
 
 /// Every row whole, as bits.
 #[derive(Default)]
@@ -70,7 +56,7 @@ impl StepControl for Scripted {
 
 /// fig6 over `stop` s, rows every 10 ms, every variable of both FMUs recorded.
 fn run(script: Vec<(f64, bool)>, extrapolation: u8, algorithm: Algorithm) -> (Rows, Stats) {
-    let loaded = LoadedSystem::open(&ssp_path(), Some("fig6"), &[]).unwrap();
+    let loaded = LoadedSystem::open(&common::arm_control_ssp(), Some("fig6"), &[]).unwrap();
     let system = &loaded.system;
     let mut plan = Plan::new(system);
     plan.set_extrapolation(extrapolation);

@@ -11,6 +11,8 @@
 // Helpers outside #[test] functions may fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System as SystemAllocator};
 use std::cell::Cell;
 use std::path::PathBuf;
@@ -57,27 +59,13 @@ fn allocations() -> u64 {
     ALLOCATIONS.with(Cell::get)
 }
 
-fn ssp_path() -> PathBuf {
-    let dir = std::env::var_os("COSIM_FMU_DIR").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
-        PathBuf::from,
-    );
-    let path = dir.join("ArmControl.ssp");
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask fmus` first to build and package the FMUs",
-        path.display()
-    );
-    path
-}
-
 /// fig5, with the extra parameters `params` (`instance.name=value`).
 fn open(params: &[&str]) -> LoadedSystem {
     let params: Vec<_> = params
         .iter()
         .map(|p| parse_param_argument(p).unwrap())
         .collect();
-    LoadedSystem::open(&ssp_path(), Some("fig5"), &params).unwrap()
+    LoadedSystem::open(&common::arm_control_ssp(), Some("fig5"), &params).unwrap()
 }
 
 /// Keeps `(time, q1, q2)` of each row, into a buffer sized before the run.
@@ -214,7 +202,7 @@ fn the_command_line_flag_0_writes_the_same_file_and_bad_values_are_one_line() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("extrapolation-cli");
     std::fs::create_dir_all(&dir).unwrap();
     let cosim = env!("CARGO_BIN_EXE_cosim");
-    let ssp = ssp_path();
+    let ssp = common::arm_control_ssp();
     let run = |extra: &[&str], out: &str| {
         let out = dir.join(out);
         let _ = std::fs::remove_file(&out);
@@ -330,13 +318,57 @@ fn extrapolating_allocates_nothing_per_step() {
 }
 
 #[test]
+fn the_adaptive_step_allocates_nothing_per_step() {
+    // Saving the states (overwritten in place), the double step and the rollback of a
+    // rejected pair all reuse what the first point made: a run twice as long allocates
+    // the same. The tolerance is tight enough for pairs to be rejected.
+    use master::algorithm::adaptive::{run_adaptive, Settings};
+    let loaded = open(&[]);
+    let system = &loaded.system;
+    let counted = |stop: f64| {
+        let mut plan = Plan::new(system);
+        plan.set_extrapolation(1);
+        let mut angles = Angles {
+            slots: [0, 1],
+            rows: Vec::with_capacity(4096),
+        };
+        let grid = Experiment {
+            start: 0.0,
+            stop,
+            step: 1e-2,
+        };
+        let settings = Settings::new(1e-8, None, 1e-2, None, None, &grid).unwrap();
+        let mut slaves = loaded.instantiate(&InstanceOptions::default()).unwrap();
+        let before = allocations();
+        let (_, stats) = run_adaptive(
+            system,
+            &mut slaves,
+            &mut plan,
+            &grid,
+            &RunOptions::default(),
+            settings.tolerances,
+            &mut settings.control(),
+            &mut angles,
+        )
+        .unwrap();
+        (allocations() - before, stats)
+    };
+    let (short, short_stats) = counted(0.5);
+    let (long, long_stats) = counted(1.0);
+    assert!(short_stats.rejected > 0, "{short_stats:?}");
+    assert!(long_stats.steps > short_stats.steps, "{long_stats:?}");
+    assert!(short > 0, "the counting allocator saw nothing");
+    assert_eq!(short, long, "the adaptive loop allocates");
+}
+
+#[test]
 fn the_plant_fmu_takes_input_derivatives_through_the_c_boundary() {
     // The importer's fmi2SetRealInputDerivatives against the plant's export layer: orders
     // 1 and 2 of an input are taken and change the step (zero ones do not); an output, an
     // unknown value reference or an order outside 1..=2 is refused with the reason.
     use master::importer::Fmu;
     use master::slave::Slave;
-    let dir = ssp_path().parent().unwrap().to_path_buf();
+    let dir = common::arm_control_ssp().parent().unwrap().to_path_buf();
     let fmu = Fmu::load(&dir.join("TwoLinkArm.fmu")).unwrap();
     let step = |derivatives: &[(u32, i32, f64)]| {
         let mut plant: Box<dyn Slave> = Box::new(
@@ -398,7 +430,7 @@ fn the_sweep_takes_the_flag_as_the_run_does() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let cosim = env!("CARGO_BIN_EXE_cosim");
-    let ssp = ssp_path();
+    let ssp = common::arm_control_ssp();
     let common = ["--parameter-set", "fig5", "--stop", "2", "--step", "4e-3"];
     let run_peak = |order: &str| -> f64 {
         let out = dir.join(format!("run{order}.csv"));

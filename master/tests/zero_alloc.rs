@@ -18,10 +18,11 @@
 // Helpers outside #[test] functions may fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+mod common;
+
 use std::alloc::{GlobalAlloc, Layout, System as SystemAllocator};
 use std::cell::{Cell, RefCell};
 use std::ffi::CString;
-use std::path::PathBuf;
 use std::rc::Rc;
 
 use fmi2::abi::{Fmi2CallbackFunctions, Fmi2Component, FMI2_CO_SIMULATION, FMI2_FALSE, FMI2_OK};
@@ -70,16 +71,8 @@ fn allocations() -> u64 {
     ALLOCATIONS.with(Cell::get)
 }
 
-fn ssp_path() -> PathBuf {
-    let dir = std::env::var_os("COSIM_FMU_DIR").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
-        PathBuf::from,
-    );
-    dir.join("ArmControl.ssp")
-}
-
 fn open(parameter_set: &str) -> LoadedSystem {
-    let path = ssp_path();
+    let path = common::arm_control_ssp();
     assert!(
         path.is_file(),
         "{} is missing: run `cargo xtask fmus` first to build and package the FMUs",
@@ -468,7 +461,7 @@ fn each_fmu_is_read_once_and_written_once_per_step() {
     // A parameter set on top, so that initialization has parameters to set in the same
     // calls; they must not leak into the step counts.
     let param = parse_param_argument("controller.k2=30").unwrap();
-    let path = ssp_path();
+    let path = common::arm_control_ssp();
     assert!(
         path.is_file(),
         "{} is missing: run `cargo xtask fmus`",

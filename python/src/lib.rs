@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use master::algorithm::adaptive::{self, Settings, Stats};
+use master::algorithm::adaptive::{self, Settings, Stats, Stepping};
 use master::algorithm::{self, Algorithm, Experiment, Plan, Values};
 use master::human::Human;
 use master::importer::{Fmu, InstanceOptions, LoadOptions};
@@ -252,7 +252,6 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
         }
     };
     let mut plan = Plan::new(system);
-    plan.set_extrapolation(request.extrapolation);
     let recorded = if request.variables.is_empty() {
         loaded.default_variables()
     } else {
@@ -275,30 +274,19 @@ fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
         tolerances: loaded.tolerances(request.tolerance),
         output_every,
     };
-    let result = match &adaptive {
-        None => algorithm::run_with(
-            system,
-            &mut slaves,
-            &mut plan,
-            &experiment,
-            &options,
-            &mut packed,
-        )
-        .map(|done| {
-            let stats = Stats::of_fixed(&experiment, &done, slaves.len());
-            (done, stats)
-        }),
-        Some(settings) => adaptive::run_adaptive(
-            system,
-            &mut slaves,
-            &mut plan,
-            &experiment,
-            &options,
-            settings.tolerances,
-            &mut settings.control(),
-            &mut packed,
-        ),
+    let stepping = Stepping {
+        extrapolation: request.extrapolation,
+        adaptive,
     };
+    let result = adaptive::run_stepping(
+        system,
+        &mut slaves,
+        &mut plan,
+        &experiment,
+        &options,
+        &stepping,
+        &mut packed,
+    );
     // The instances go before the system they were made from.
     drop(slaves);
     let mut stats = None;

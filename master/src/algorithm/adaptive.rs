@@ -27,11 +27,11 @@
 use thiserror::Error;
 
 use super::{
-    flush_all, initialize, Algorithm, Completed, Ended, Experiment, Observer, Plan, RunError,
-    RunOptions, Values,
+    flush_all, initialize, step_all, Algorithm, Completed, Ended, Experiment, Observer, Plan,
+    RunError, RunOptions, Values,
 };
 use crate::human::Human;
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::{Slave, SlaveError};
 use crate::system::{Carrier, System};
 
 /// What `--adaptive` asks for, beyond the experiment (whose `step` is the output interval).
@@ -118,6 +118,36 @@ pub struct Stepping {
     pub extrapolation: u8,
     /// `None`: the fixed step.
     pub adaptive: Option<Settings>,
+}
+
+/// Runs `experiment` as `stepping` says: [`super::run_with`] at the fixed step, with its
+/// [`Stats`] counted, or [`run_adaptive`] on the experiment's grid of rows.
+pub fn run_stepping(
+    system: &System,
+    slaves: &mut [Box<dyn Slave>],
+    plan: &mut Plan,
+    experiment: &Experiment,
+    options: &RunOptions,
+    stepping: &Stepping,
+    observer: &mut dyn Observer,
+) -> Result<(Completed, Stats), RunError> {
+    plan.set_extrapolation(stepping.extrapolation);
+    match &stepping.adaptive {
+        None => super::run_with(system, slaves, plan, experiment, options, observer).map(|done| {
+            let stats = Stats::of_fixed(experiment, &done, slaves.len());
+            (done, stats)
+        }),
+        Some(settings) => run_adaptive(
+            system,
+            slaves,
+            plan,
+            experiment,
+            options,
+            settings.tolerances,
+            &mut settings.control(),
+            observer,
+        ),
+    }
 }
 
 /// How a pair of steps is judged and the next step chosen.
@@ -422,7 +452,7 @@ impl Adaptive<'_> {
             }
             self.plan.extrapolation.checkpoint();
             // The double step, whose exchange is only compared.
-            let doubled = self.round(slaves, t, end - t).map_err(|e| self.at(t, e))?;
+            let doubled = self.round(slaves, t, end).map_err(|e| self.at(t, e))?;
             let compare = matches!(doubled, Round::Complete);
             if compare {
                 self.exchange(slaves, values, inputs, end)
@@ -438,10 +468,7 @@ impl Adaptive<'_> {
             self.plan.extrapolation.rollback();
             // The two steps the run keeps. A slave that ended the double step will end one
             // of them, and the run with it.
-            if let Round::Ended(ended) = self
-                .round(slaves, t, middle - t)
-                .map_err(|e| self.at(t, e))?
-            {
+            if let Round::Ended(ended) = self.round(slaves, t, middle).map_err(|e| self.at(t, e))? {
                 self.stats.took(ended.time - t);
                 return self.finish_early(slaves, values, ended, observer);
             }
@@ -450,7 +477,7 @@ impl Adaptive<'_> {
             self.after_exchange(slaves, values, middle)
                 .map_err(|e| self.at(middle, e))?;
             if let Round::Ended(ended) = self
-                .round(slaves, middle, end - middle)
+                .round(slaves, middle, end)
                 .map_err(|e| self.at(middle, e))?
             {
                 self.stats.took(middle - t);
@@ -509,31 +536,15 @@ impl Adaptive<'_> {
         }
     }
 
-    /// Every slave steps from `t` by `h`.
+    /// Every slave steps from `t` to `next`.
     fn round(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
         t: f64,
-        h: f64,
+        next: f64,
     ) -> Result<Round, SlaveError> {
-        let mut ended: Option<Ended> = None;
-        let next = t + h;
-        for (i, slave) in slaves.iter_mut().enumerate() {
-            self.stats.do_step_calls += 1;
-            if let StepOutcome::Terminated { time: reported } = slave.do_step(t, h)? {
-                self.ended[i] = true;
-                let time = reported
-                    .filter(|&r| r >= t && r <= next + 1e-9 * next.abs().max(1.0))
-                    .unwrap_or(next);
-                if ended.as_ref().is_none_or(|e| time < e.time) {
-                    ended = Some(Ended {
-                        slave: slave.name().to_string(),
-                        time,
-                        reported,
-                    });
-                }
-            }
-        }
+        self.stats.do_step_calls += slaves.len() as u64;
+        let ended = step_all(slaves, t, next, &mut self.ended)?;
         Ok(ended.map_or(Round::Complete, Round::Ended))
     }
 

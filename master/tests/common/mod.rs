@@ -238,3 +238,19 @@ impl Slave for Mock {
         Ok(())
     }
 }
+
+/// `ArmControl.ssp` as `cargo xtask fmus` packages it (or under `COSIM_FMU_DIR`), failing
+/// loudly, never skipping, when it has not been built.
+pub fn arm_control_ssp() -> std::path::PathBuf {
+    let dir = std::env::var_os("COSIM_FMU_DIR").map_or_else(
+        || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
+        std::path::PathBuf::from,
+    );
+    let path = dir.join("ArmControl.ssp");
+    assert!(
+        path.is_file(),
+        "{} is missing: run `cargo xtask fmus` first to build and package the FMUs",
+        path.display()
+    );
+    path
+}
