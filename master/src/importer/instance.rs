@@ -234,18 +234,25 @@ impl Instance {
 
     /// The function table, or a refusal once the FMU went fatal.
     // By reference: the table is some forty pointers, and this runs on every FMU call.
+    #[inline]
     fn functions(&self, call: &'static str) -> Result<&Fmi2Functions, SlaveError> {
         if self.library.is_fatal() {
-            return Err(self.error(
-                call,
-                "refused after fmi2Fatal",
-                format!(
-                    "an instance of {} returned fmi2Fatal earlier; only dropping is allowed",
-                    self.library.path().display()
-                ),
-            ));
+            return Err(self.refused_after_fatal(call));
         }
         Ok(self.library.functions())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refused_after_fatal(&self, call: &'static str) -> SlaveError {
+        self.error(
+            call,
+            "refused after fmi2Fatal",
+            format!(
+                "an instance of {} returned fmi2Fatal earlier; only dropping is allowed",
+                self.library.path().display()
+            ),
+        )
     }
 
     fn optional<F>(&self, call: &'static str, function: Option<F>) -> Result<F, SlaveError> {
@@ -258,6 +265,7 @@ impl Instance {
         })
     }
 
+    #[inline]
     fn check_lengths(
         &self,
         call: &'static str,
@@ -267,16 +275,23 @@ impl Instance {
         if vrs == values {
             Ok(())
         } else {
-            Err(self.error(
-                call,
-                "a length mismatch",
-                format!("{vrs} value references but {values} values"),
-            ))
+            Err(self.length_mismatch(call, vrs, values))
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn length_mismatch(&self, call: &'static str, vrs: usize, values: usize) -> SlaveError {
+        self.error(
+            call,
+            "a length mismatch",
+            format!("{vrs} value references but {values} values"),
+        )
     }
 
     /// Runs one FMU call and maps its status; `logged_before` is the sink's count before it,
     /// so the messages the FMU logged during the call can be quoted in the error.
+    #[inline]
     fn check(
         &self,
         call: &'static str,
@@ -287,6 +302,18 @@ impl Instance {
         if status == FMI2_OK {
             return Ok(());
         }
+        self.check_not_ok(call, status, logged_before)
+    }
+
+    /// [`Instance::check`] of a status other than `fmi2OK`.
+    #[cold]
+    #[inline(never)]
+    fn check_not_ok(
+        &self,
+        call: &'static str,
+        status: Fmi2Status,
+        logged_before: usize,
+    ) -> Result<(), SlaveError> {
         let quote = |mut error: SlaveError| {
             let logged = self.sink.messages_since(logged_before);
             let skip = logged.len().saturating_sub(QUOTED_MESSAGES);
@@ -317,6 +344,7 @@ impl Instance {
     }
 
     /// Calls `f` with the function table and the component, then checks its status.
+    #[inline]
     fn call(
         &mut self,
         call: &'static str,
