@@ -156,7 +156,7 @@ struct RunArgs {
     /// (fmi2SetRealInputDerivatives, orders 1 to ORDER) of the polynomial through the
     /// values each continuous Real input was given at the last ORDER points and now (at
     /// the first step after the start, with one past point, order 1). FMUs without the
-    /// capability get the held value. Not with --isolate or --compat.
+    /// capability get the held value. Not with --compat.
     #[arg(long, value_name = "ORDER", default_value_t = 0, value_parser = master::algorithm::parse_extrapolation)]
     extrapolation: u8,
     /// Choose each communication step from an estimate of the coupling error, with this
@@ -167,7 +167,7 @@ struct RunArgs {
     /// steps. h then grows or shrinks with the error, within --min-step and --max-step, and
     /// the steps land exactly on every row time t0 + j DT (--output-interval, default the
     /// step). --step is the first h. Needs FMUs that can get and set their state
-    /// (canGetAndSetFMUstate); not with --compat or --isolate.
+    /// (canGetAndSetFMUstate); not with --compat.
     #[arg(long, value_name = "RTOL")]
     adaptive: Option<f64>,
     /// With --adaptive: the absolute tolerance [default: RTOL].
@@ -425,22 +425,17 @@ fn check_times(start: Option<f64>, stop: Option<f64>, step: Option<f64>) -> Resu
 fn run(args: &RunArgs) -> Result<(), CliError> {
     // What can be judged from the arguments alone is judged before anything is loaded.
     check_times(args.start, args.stop, args.step)?;
-    if args.extrapolation > 0 && (args.compat.is_some() || args.isolate) {
+    if args.extrapolation > 0 && args.compat.is_some() {
         return Err(CliError::Usage(format!(
-            "--extrapolation {} is not available with {}: only in-process runs pass input derivatives",
+            "--extrapolation {} is not available with --compat: fmpy's simulate_ssp passes no input derivatives",
             args.extrapolation,
-            if args.isolate { "--isolate" } else { "--compat" }
         )));
     }
-    if args.adaptive.is_some() && (args.compat.is_some() || args.isolate) {
-        return Err(CliError::Usage(format!(
-            "--adaptive is not available with {}: only in-process runs save and restore FMU states",
-            if args.isolate {
-                "--isolate"
-            } else {
-                "--compat"
-            }
-        )));
+    if args.adaptive.is_some() && args.compat.is_some() {
+        return Err(CliError::Usage(
+            "--adaptive is not available with --compat: fmpy's simulate_ssp steps at a fixed size"
+                .into(),
+        ));
     }
     if args.stats.is_some() && args.compat.is_some() {
         return Err(CliError::Usage(

@@ -234,8 +234,8 @@ fn the_command_line_flag_0_writes_the_same_file_and_bad_values_are_one_line() {
             "must be 0 (hold), 1 (linear) or 2 (quadratic)",
         ),
         (
-            &["--extrapolation", "1", "--isolate"][..],
-            "--extrapolation 1 is not available with --isolate",
+            &["--extrapolation", "1", "--compat", "fmpy"][..],
+            "--extrapolation 1 is not available with --compat",
         ),
     ] {
         let out = dir.join("bad.csv");

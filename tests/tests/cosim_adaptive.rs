@@ -231,7 +231,7 @@ fn bad_adaptive_flags_are_one_line_each() {
         (&["--adaptive", "nan"], "--adaptive NaN"),
         (&["--adaptive", "1e-6", "--atol", "0"], "--atol 0"),
         (&["--atol", "1e-6"], "--adaptive"),
-        (&["--adaptive", "1e-6", "--isolate"], "--isolate"),
+        (&["--adaptive", "1e-6", "--compat", "fmpy"], "--compat"),
         (
             &[
                 "--adaptive",
@@ -327,4 +327,58 @@ fn the_fmi3_system_takes_the_same_adaptive_steps_as_the_fmi2_one() {
         "the FMI 3.0 rows differ from the FMI 2.0 ones"
     );
     assert_eq!(texts[0].1, texts[1].1);
+}
+
+#[test]
+fn isolated_adaptive_and_extrapolated_runs_are_the_in_process_ones_byte_for_byte() {
+    // The child processes carry the input derivatives and the saving and restoring of the
+    // state: the same steps are taken, rejected and kept.
+    let dir = tempfile::tempdir().unwrap();
+    let arm = arm();
+    let base = [
+        arm.as_str(),
+        "--parameter-set",
+        "fig6",
+        "--stop",
+        "0.3",
+        "--output-interval",
+        "0.01",
+        "--extrapolation",
+        "1",
+    ];
+    for (name, extra) in [
+        ("adaptive", &["--step", "1e-2", "--adaptive", "1e-7"][..]),
+        ("fixed", &["--step", "1e-3"][..]),
+    ] {
+        let mut texts = Vec::new();
+        for isolate in [false, true] {
+            let tag = format!("{name}-{isolate}");
+            let (out, stats) = (
+                dir.path().join(format!("{tag}.csv")),
+                dir.path().join(format!("{tag}.json")),
+            );
+            let (o, s) = (out.display().to_string(), stats.display().to_string());
+            let mut args = base.to_vec();
+            args.extend_from_slice(extra);
+            args.extend(["--out", &o, "--stats", &s]);
+            if isolate {
+                args.push("--isolate");
+            }
+            let outcome = run(&args);
+            assert_eq!(outcome.code, Some(0), "{tag}: {outcome:?}");
+            let json = text(&stats);
+            let counts = json[..json.find("\"wall_s\"").unwrap()].to_string();
+            texts.push((text(&out), counts));
+        }
+        assert!(texts[0].0 == texts[1].0, "{name}: the isolated rows differ");
+        assert_eq!(texts[0].1, texts[1].1, "{name}");
+        if name == "adaptive" {
+            assert!(
+                field(
+                    &texts[1].1.replace(", ", "}").replace("}}", "}"),
+                    "rejected"
+                ) >= 0.0
+            );
+        }
+    }
 }

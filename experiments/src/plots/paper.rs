@@ -917,8 +917,17 @@ pub fn methods_figure(study: &crate::methods::MethodStudy) -> Figure {
         )
         .scales(Scale::Log, Scale::Log)
         // Errors fall with cost: the upper right is where no data is.
-        .legend(Corner::LowerLeft);
-        for (color, s) in study.series.iter().filter(|s| &s.set == set).enumerate() {
+        .legend(Corner::UpperRight);
+        for s in study.series.iter().filter(|s| &s.set == set) {
+            use crate::methods::Method;
+            // The two linear extrapolations far apart in the palette, the fixed ones cool.
+            let color = match s.method {
+                Method::Fixed { extrapolation: 0 } => 0,
+                Method::Fixed { extrapolation: 1 } => 5,
+                Method::Fixed { .. } => 2,
+                Method::Adaptive { extrapolation: 0 } => 3,
+                Method::Adaptive { .. } => 1,
+            };
             let points: Vec<(f64, f64)> = s
                 .points
                 .iter()
