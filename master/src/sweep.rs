@@ -948,7 +948,9 @@ pub struct SweepArgs {
     /// Continue an interrupted sweep: the runs already in NAME.incomplete.csv (beside the
     /// --out file, where finished runs are written as they finish) are not run again, and
     /// the results file is the one an uninterrupted sweep would have written. The other
-    /// arguments must be those of the interrupted sweep.
+    /// arguments must be those of the interrupted sweep: NAME.incomplete.txt holds its
+    /// settings (times, step, algorithm, extrapolation, adaptive step, parameters, input,
+    /// metrics), and a resume with others is refused, naming the first that differs.
     #[arg(long)]
     pub resume: bool,
 }
@@ -1058,12 +1060,54 @@ impl From<String> for SweepFailure {
     }
 }
 
+/// What a sweep's runs depend on beyond the swept values (which the journal's lines hold
+/// and `--resume` checks run by run): a line per flag as given, for `NAME.incomplete.txt`.
+fn settings_text(args: &SweepArgs) -> String {
+    let number = |v: Option<f64>| v.map_or("default".to_string(), |v| format!("{v:?}"));
+    let mut text = String::from(
+        "The settings of an interrupted cosim sweep, which --resume checks: the same \
+         command with --resume continues it.\n",
+    );
+    let mut line = |key: &str, value: String| {
+        text.push_str(&format!("{key}: {value}\n"));
+    };
+    line("system", args.system.display().to_string());
+    line(
+        "parameter-set",
+        args.parameter_set.clone().unwrap_or_else(|| "none".into()),
+    );
+    line("param", args.params.join(" "));
+    line("start", number(args.start));
+    line("stop", number(args.stop));
+    line("step", number(args.step));
+    line("algorithm", args.algorithm.clone());
+    line("extrapolation", args.extrapolation.to_string());
+    line("adaptive", number(args.adaptive));
+    line("atol", number(args.atol));
+    line("min-step", number(args.min_step));
+    line("max-step", number(args.max_step));
+    line(
+        "input",
+        args.input
+            .as_ref()
+            .map_or("none".to_string(), |p| p.display().to_string()),
+    );
+    line("torque", args.torque.join(","));
+    line("error", args.error.join(","));
+    line("tolerance", format!("{:?}", args.tolerance));
+    line("rms-from", format!("{:?}", args.rms_from));
+    text
+}
+
 /// The journal of a sweep: `NAME.incomplete.csv` beside the results file, the header then
 /// one line per finished run in the order runs finish, each written (one `write`) as soon
 /// as its run is done. A crash loses only the runs under way; `--resume` reads it back.
 #[derive(Debug)]
 struct Journal {
     path: PathBuf,
+    /// `NAME.incomplete.txt`: the settings the runs were made with ([`settings_text`]),
+    /// which `--resume` must match, or it would mix results of two experiments.
+    settings: PathBuf,
     file: std::fs::File,
     /// Per run, its line once it is done.
     lines: Vec<Option<String>>,
@@ -1071,9 +1115,43 @@ struct Journal {
 }
 
 impl Journal {
-    /// A new journal; an existing one is an interrupted sweep, which is not this run's to
-    /// replace.
-    fn create(path: &Path, header: &str, runs: usize) -> Result<Journal, String> {
+    /// A new journal, with its settings file; an existing one is an interrupted sweep,
+    /// which is not this run's to replace.
+    fn create(
+        path: &Path,
+        settings_path: &Path,
+        settings: &str,
+        header: &str,
+        runs: usize,
+    ) -> Result<Journal, String> {
+        let journal = Self::create_journal(path, header, runs, settings_path)?;
+        let note = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(settings_path)
+            .and_then(|mut note| note.write_all(settings.as_bytes()));
+        if let Err(e) = note {
+            // The journal was made just now, and is empty: nothing in it is worth keeping.
+            drop(journal);
+            let _ = std::fs::remove_file(path);
+            return Err(if e.kind() == std::io::ErrorKind::AlreadyExists {
+                format!(
+                    "{} is in the way of this sweep's journal (left by an earlier run?): move it away",
+                    settings_path.display()
+                )
+            } else {
+                format!("{}: {e}", settings_path.display())
+            });
+        }
+        Ok(journal)
+    }
+
+    fn create_journal(
+        path: &Path,
+        header: &str,
+        runs: usize,
+        settings: &Path,
+    ) -> Result<Journal, String> {
         let mut file = std::fs::OpenOptions::new()
             .write(true)
             .create_new(true)
@@ -1093,6 +1171,7 @@ impl Journal {
             .map_err(|e| format!("{}: {e}", path.display()))?;
         Ok(Journal {
             path: path.to_path_buf(),
+            settings: settings.to_path_buf(),
             file,
             lines: vec![None; runs],
             done: 0,
@@ -1104,11 +1183,40 @@ impl Journal {
     /// by a crash is dropped (its run is run again).
     fn resume(
         path: &Path,
+        settings_path: &Path,
+        settings: &str,
         header: &str,
         runs: &[Vec<f64>],
         names: &[String],
     ) -> Result<Journal, String> {
         let at = |e: std::io::Error| format!("{}: {e}", path.display());
+        match std::fs::read_to_string(settings_path) {
+            Ok(there) => {
+                if let Some((was, is)) = there
+                    .lines()
+                    .zip(settings.lines())
+                    .find(|(a, b)| a != b)
+                    .or_else(|| {
+                        (there.lines().count() != settings.lines().count())
+                            .then_some(("(other settings)", "(these)"))
+                    })
+                {
+                    return Err(format!(
+                        "--resume: {} is the journal of a sweep with other settings ({was}, here {is}): \
+                         resume it with the same flags, or move it away",
+                        path.display()
+                    ));
+                }
+            }
+            // A journal without its settings (left by an older cosim) cannot be checked.
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && path.exists() => eprintln!(
+                "warning: {} is missing: the interrupted sweep's settings cannot be checked \
+                 against these",
+                settings_path.display()
+            ),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(format!("{}: {e}", settings_path.display())),
+        }
         let text = std::fs::read_to_string(path).map_err(|e| {
             if e.kind() == std::io::ErrorKind::NotFound {
                 format!(
@@ -1164,8 +1272,13 @@ impl Journal {
         if whole < text.len() {
             file.set_len(whole as u64).map_err(at)?;
         }
+        if !settings_path.exists() {
+            std::fs::write(settings_path, settings)
+                .map_err(|e| format!("{}: {e}", settings_path.display()))?;
+        }
         Ok(Journal {
             path: path.to_path_buf(),
+            settings: settings_path.to_path_buf(),
             file,
             lines,
             done,
@@ -1343,7 +1456,8 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
     // a sweep must not finish its runs and then fail on a directory it cannot write.
     let (kind, target) = output::classify(&args.out).map_err(|e| e.to_string())?;
     let header = header_line(&names, &metrics);
-    let journal_path = output::incomplete_paths(&target).0;
+    let (journal_path, settings_path) = output::incomplete_paths(&target);
+    let settings = settings_text(args);
     let mut journal = match (kind, args.resume) {
         (Kind::Stdout | Kind::Stream, true) => {
             return Err(format!(
@@ -1354,8 +1468,21 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
         }
         // A stream gets the rows at the end, in run order; there is no journal beside it.
         (Kind::Stdout | Kind::Stream, false) => None,
-        (_, false) => Some(Journal::create(&journal_path, &header, runs.len())?),
-        (_, true) => Some(Journal::resume(&journal_path, &header, &runs, &names)?),
+        (_, false) => Some(Journal::create(
+            &journal_path,
+            &settings_path,
+            &settings,
+            &header,
+            runs.len(),
+        )?),
+        (_, true) => Some(Journal::resume(
+            &journal_path,
+            &settings_path,
+            &settings,
+            &header,
+            &runs,
+            &names,
+        )?),
     };
     let result = sweep_into(
         args,
@@ -1371,6 +1498,7 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
         if let Some(j) = &journal {
             if !args.resume && j.done == 0 {
                 let _ = std::fs::remove_file(&j.path);
+                let _ = std::fs::remove_file(&j.settings);
             }
         }
     }
@@ -1519,6 +1647,7 @@ fn sweep_into(
     if let Some(j) = journal {
         // Every line of it is in the results file now.
         let _ = std::fs::remove_file(&j.path);
+        let _ = std::fs::remove_file(&j.settings);
     }
     if !args.quiet {
         let kib = |v: Option<u64>| v.map_or("-".to_string(), |v| v.to_string());
@@ -1725,14 +1854,48 @@ mod tests {
         // Runs 2 and 0 finished, run 1 was being written when the process died.
         let whole = format!("{header}{}{}", done(2), done(0));
         std::fs::write(&path, format!("{whole}1,2.0,0.")).unwrap();
-        let journal = Journal::resume(&path, &header, &runs, &names).unwrap();
+        let settings = dir.path().join("sw.incomplete.txt");
+        std::fs::write(&settings, "note\nstep: 0.001\n").unwrap();
+        let journal = Journal::resume(
+            &path,
+            &settings,
+            "note\nstep: 0.001\n",
+            &header,
+            &runs,
+            &names,
+        )
+        .unwrap();
         assert_eq!(journal.done, 2);
         assert_eq!(journal.lines[0].as_deref(), Some(done(0).as_str()));
         assert!(journal.lines[1].is_none());
         assert_eq!(std::fs::read_to_string(&path).unwrap(), whole);
+        // The same runs made with another step are refused, the files left as they were.
+        let e = Journal::resume(
+            &path,
+            &settings,
+            "note\nstep: 0.002\n",
+            &header,
+            &runs,
+            &names,
+        )
+        .unwrap_err();
+        assert!(e.contains("(step: 0.001, here step: 0.002)"), "{e}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), whole);
+        assert_eq!(
+            std::fs::read_to_string(&settings).unwrap(),
+            "note\nstep: 0.001\n"
+        );
         // Another sweep's journal (run 1 with another value) is refused.
         std::fs::write(&path, format!("{header}1,2.5,1.0,\n")).unwrap();
-        let e = Journal::resume(&path, &header, &runs, &names).unwrap_err();
+        let e = Journal::resume(
+            &path,
+            &settings,
+            "note\nstep: 0.001\n",
+            &header,
+            &runs,
+            &names,
+        )
+        .unwrap_err();
         assert!(e.contains("run 1 has c.k = 2.5 there, 2 here"), "{e}");
     }
 }

@@ -973,6 +973,14 @@ fn an_interrupted_sweep_keeps_its_finished_runs_and_resumes_to_the_same_file() {
     assert_eq!(code, 1, "{stderr}");
     assert!(stderr.contains("--resume"), "{stderr}");
     assert_eq!(std::fs::read(&journal).unwrap(), before);
+    // Resumed with another stop time, its runs would not be the journal's: refused.
+    let (code, stderr) = run_cosim(&sweep_args(&out, grid, "0.2", &["--resume"]));
+    assert_eq!(code, 1, "{stderr}");
+    assert!(
+        stderr.contains("other settings (stop: 0.3, here stop: 0.2)"),
+        "{stderr}"
+    );
+    assert_eq!(std::fs::read(&journal).unwrap(), before);
 
     // A crash: SIGKILL during the resumed sweep loses only the runs under way.
     let mut child = spawn_cosim(&sweep_args(&out, grid, "0.3", &["--resume"]));
