@@ -236,3 +236,44 @@ fn saving_and_restoring_go_with_the_sets_held_back() {
     );
     plant.hold_sets(false);
 }
+
+#[test]
+fn frames_larger_than_the_shared_rings_cross_whole() {
+    // A set and a read of 40000 values each take several turns of the rings (64 KiB each
+    // way): the master writes the request in parts while it takes the answers, the child
+    // writes its answer in parts while the master takes them.
+    const N: usize = 40_000;
+    let (mut plant, vrs) = isolated_plant();
+    let tau1 = {
+        let loaded = LoadedSystem::open(&ssp_path(), None, &[]).unwrap();
+        let model = &loaded
+            .system
+            .components
+            .iter()
+            .find(|c| c.name == "plant")
+            .unwrap()
+            .model;
+        model
+            .variables
+            .iter()
+            .find(|v| v.name == "tau1")
+            .unwrap()
+            .value_reference
+    };
+    // The last of the values set to the same input is the one it keeps.
+    let values: Vec<f64> = (0..N).map(|i| i as f64 * 1e-4).collect();
+    plant.set_real(&vec![tau1; N], &values).unwrap();
+    let mut back = vec![0.0; N];
+    plant.get_real(&vec![tau1; N], &mut back).unwrap();
+    assert!(back.iter().all(|&v| v == values[N - 1]), "{:?}", &back[..3]);
+    // Many outputs, read many times over: the same values as one read each.
+    let wide: Vec<u32> = vrs.iter().copied().cycle().take(N).collect();
+    let mut many = vec![0.0; N];
+    plant.get_real(&wide, &mut many).unwrap();
+    let once = outputs(&mut *plant, &vrs);
+    for (i, v) in many.iter().enumerate() {
+        assert_eq!(v.to_bits(), once[i % vrs.len()], "value {i}");
+    }
+    // And the slave still steps afterwards.
+    plant.do_step(0.0, 0.01).unwrap();
+}

@@ -32,8 +32,10 @@ use std::sync::atomic::{fence, AtomicU32, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Bytes in each ring (a power of two).
-const CAPACITY: usize = 1 << 20;
+/// Bytes in each ring (a power of two): as much as a pipe holds. A step's batch takes a
+/// few hundred bytes; a larger frame goes round in turns. The rings are written round and
+/// round, so every page of them ends up resident: 128 KiB a slave.
+const CAPACITY: usize = 1 << 16;
 /// The control words, each on a cache line of its own.
 const HEADER: usize = 4096;
 const LENGTH: usize = HEADER + 2 * CAPACITY;
