@@ -16,9 +16,12 @@ use master::importer::InstanceOptions;
 use master::session::LoadedSystem;
 use master::system::VarRef;
 
+/// One row whole: the time's bits, then the Reals' bits, the Integers and the Booleans.
+type Row = (u64, Vec<u64>, Vec<i32>, Vec<bool>);
+
 /// Every row whole, as bits.
 #[derive(Default)]
-struct Rows(Vec<(u64, Vec<u64>, Vec<i32>, Vec<bool>)>);
+struct Rows(Vec<Row>);
 
 impl Observer for Rows {
     fn record(&mut self, time: f64, values: &Values) -> std::io::Result<()> {
