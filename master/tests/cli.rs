@@ -733,11 +733,11 @@ fn finish(mut child: std::process::Child, limit: std::time::Duration) -> (Option
     (status.code(), reader.join().unwrap())
 }
 
-/// Waits until a file whose name ends with `suffix` in `dir` holds `bytes`.
+/// Waits until a file whose name ends with `suffix` in `dir` holds at least `lines` lines.
 fn wait_for_file(
     dir: &std::path::Path,
     suffix: &str,
-    bytes: u64,
+    lines: usize,
     child: &mut std::process::Child,
 ) -> std::path::PathBuf {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
@@ -748,7 +748,8 @@ fn wait_for_file(
             .find(|p| {
                 p.file_name()
                     .is_some_and(|n| n.to_string_lossy().ends_with(suffix))
-                    && std::fs::metadata(p).is_ok_and(|m| m.len() >= bytes)
+                    && std::fs::read(p)
+                        .is_ok_and(|t| t.iter().filter(|&&b| b == b'\n').count() >= lines)
             });
         if let Some(p) = found {
             return p;
@@ -774,7 +775,9 @@ fn ctrl_c_in_fmpy_compat_mode_keeps_the_rows_like_the_default_path() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("long.csv");
     let mut child = spawn_cosim(&arm(&out, "100000", &["--compat", "fmpy"]));
-    wait_for_file(dir.path(), ".partial.csv", 1, &mut child);
+    // The header is written before the first row: wait for a row, or the signal may come
+    // before anything was recorded, which is another test's case.
+    wait_for_file(dir.path(), ".partial.csv", 2, &mut child);
     send("-INT", child.id());
     let (code, stderr) = finish(child, std::time::Duration::from_secs(30));
     assert_eq!(code, Some(130), "{stderr}");
