@@ -531,6 +531,19 @@ impl Plan {
         self.extrapolation.order = order.min(2);
     }
 
+    /// Ready for a run over `slaves`: the extrapolation's memory cleared, and sets allowed
+    /// to wait for the next call on their slave (one message per slave and step when
+    /// isolated), after which every call on another slave and every row is preceded by a
+    /// flush.
+    pub(crate) fn start(&mut self, slaves: &mut [Box<dyn Slave>]) {
+        let (reals, longest) = (self.template.real.len(), self.set_buffers.0.len());
+        self.extrapolation.start(slaves, reals, longest);
+        self.holding = false;
+        for slave in slaves.iter_mut() {
+            self.holding |= slave.hold_sets(true);
+        }
+    }
+
     /// The slot holding an output, or, for a connected input, the slot of the output
     /// driving it.
     pub fn slot(&self, system: &System, r: VarRef) -> Option<Slot> {
@@ -958,14 +971,7 @@ pub fn run_with(
     let mut ended_slaves = vec![false; slaves.len()];
     // A copy whose buffers the loop fills: `options` is shared (a sweep runs it many times).
     let mut inputs = options.inputs.clone();
-    // Sets may wait for the next call on their slave (one message per slave and step when
-    // isolated): every call on another slave and every row is preceded by a flush.
-    let (reals, longest) = (plan.template.real.len(), plan.set_buffers.0.len());
-    plan.extrapolation.start(slaves, reals, longest);
-    plan.holding = false;
-    for slave in slaves.iter_mut() {
-        plan.holding |= slave.hold_sets(true);
-    }
+    plan.start(slaves);
     let result = (|| {
         let t0 = experiment.start;
         let at =
@@ -1066,9 +1072,15 @@ pub fn run_with(
             ended: None,
         })
     })();
-    if let Err(RunError::Slave { source, .. }) = &result {
-        // The others may still hold resources their terminate releases; the failing one
-        // may no longer accept the call, and its answer would add nothing.
+    wind_up(slaves, &result);
+    result
+}
+
+/// After a run, whatever its end: when a slave failed, the others terminated (they may
+/// still hold resources their terminate releases; the failing one may no longer accept the
+/// call, and its answer would add nothing), and every slave back to sending each call.
+pub(crate) fn wind_up<T>(slaves: &mut [Box<dyn Slave>], result: &Result<T, RunError>) {
+    if let Err(RunError::Slave { source, .. }) = result {
         let failed = source.slave.clone();
         for slave in slaves.iter_mut().filter(|s| s.name() != failed) {
             let _ = slave.terminate();
@@ -1077,7 +1089,6 @@ pub fn run_with(
     for slave in slaves.iter_mut() {
         let _ = slave.hold_sets(false);
     }
-    result
 }
 
 /// `fmi2DoStep(t, next - t)` on every slave. Those that end the simulation in it

@@ -11,7 +11,9 @@
 // Helpers outside #[test] functions may fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use std::path::Path;
 use std::time::Duration;
 
 use master::algorithm::{run_with, Algorithm, Experiment, Observer, Plan, RunOptions, Values};
@@ -19,20 +21,6 @@ use master::importer::InstanceOptions;
 use master::session::LoadedSystem;
 use master::slave::Slave;
 use master::system::Causality;
-
-fn ssp_path() -> PathBuf {
-    let dir = std::env::var_os("COSIM_FMU_DIR").map_or_else(
-        || PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
-        PathBuf::from,
-    );
-    let path = dir.join("ArmControl.ssp");
-    assert!(
-        path.is_file(),
-        "{} is missing: run `cargo xtask fmus` first to build and package the FMUs",
-        path.display()
-    );
-    path
-}
 
 fn host() -> &'static Path {
     Path::new(env!("CARGO_BIN_EXE_cosim"))
@@ -81,7 +69,7 @@ fn run(loaded: &LoadedSystem, slaves: &mut [Box<dyn Slave>], order: u8) -> Rows 
 
 #[test]
 fn isolated_extrapolation_1_is_the_in_process_run_bit_for_bit() {
-    let loaded = LoadedSystem::open(&ssp_path(), Some("fig5"), &[]).unwrap();
+    let loaded = LoadedSystem::open(&common::arm_control_ssp(), Some("fig5"), &[]).unwrap();
     let options = InstanceOptions::default();
     let mut isolated = loaded
         .instantiate_isolated(host(), &options, TIMEOUT)
@@ -112,7 +100,7 @@ fn isolated_extrapolation_1_is_the_in_process_run_bit_for_bit() {
 
 /// The plant, isolated, initialized, with torques on its inputs; its output references.
 fn isolated_plant() -> (Box<dyn Slave>, Vec<u32>) {
-    let loaded = LoadedSystem::open(&ssp_path(), None, &[]).unwrap();
+    let loaded = LoadedSystem::open(&common::arm_control_ssp(), None, &[]).unwrap();
     let plant = loaded
         .system
         .components
@@ -199,7 +187,7 @@ fn saving_and_restoring_go_with_the_sets_held_back() {
     const H: f64 = 0.01;
     let (mut plant, vrs) = isolated_plant();
     let (tau1, tau2) = {
-        let loaded = LoadedSystem::open(&ssp_path(), None, &[]).unwrap();
+        let loaded = LoadedSystem::open(&common::arm_control_ssp(), None, &[]).unwrap();
         let model = &loaded
             .system
             .components
@@ -245,7 +233,7 @@ fn frames_larger_than_the_shared_rings_cross_whole() {
     const N: usize = 40_000;
     let (mut plant, vrs) = isolated_plant();
     let tau1 = {
-        let loaded = LoadedSystem::open(&ssp_path(), None, &[]).unwrap();
+        let loaded = LoadedSystem::open(&common::arm_control_ssp(), None, &[]).unwrap();
         let model = &loaded
             .system
             .components

@@ -27,8 +27,8 @@
 use thiserror::Error;
 
 use super::{
-    flush_all, initialize, step_all, Algorithm, Completed, Ended, Experiment, Observer, Plan,
-    RunError, RunOptions, Values,
+    flush_all, initialize, step_all, wind_up, Algorithm, Completed, Ended, Experiment, Observer,
+    Plan, RunError, RunOptions, Values,
 };
 use crate::human::Human;
 use crate::slave::{Slave, SlaveError};
@@ -342,12 +342,7 @@ pub fn run_adaptive(
     }
     let mut values = plan.template.clone();
     let mut inputs = options.inputs.clone();
-    let (reals, longest) = (plan.template.real.len(), plan.set_buffers.0.len());
-    plan.extrapolation.start(slaves, reals, longest);
-    plan.holding = false;
-    for slave in slaves.iter_mut() {
-        plan.holding |= slave.hold_sets(true);
-    }
+    plan.start(slaves);
     // The exchange's own Real outputs (not the extra reads of recorded variables), which
     // the estimate compares.
     let compared: Vec<usize> = plan
@@ -378,15 +373,7 @@ pub fn run_adaptive(
         &mut values,
         &mut inputs,
     );
-    if let Err(RunError::Slave { source, .. }) = &result {
-        let failed = source.slave.clone();
-        for slave in slaves.iter_mut().filter(|s| s.name() != failed) {
-            let _ = slave.terminate();
-        }
-    }
-    for slave in slaves.iter_mut() {
-        let _ = slave.hold_sets(false);
-    }
+    wind_up(slaves, &result);
     let stats = run.stats;
     result.map(|completed| (completed, stats))
 }
