@@ -264,7 +264,15 @@ struct Extrapolation {
     saved_past: [Vec<f64>; 2],
     saved_times: [f64; 2],
     saved_known: usize,
-    /// The call's arrays, sized before the loop for the longest real set.
+    /// Per component, how many orders of derivatives of its Real outputs the slave
+    /// computes itself and the extrapolation uses instead of the polynomial's (its
+    /// `maxOutputDerivativeOrder`, at most `order`).
+    provided: Vec<u8>,
+    /// Per real slot, the derivatives of orders 1 and 2 its slave gave at the current
+    /// point, and how many of them it gave there.
+    own: [Vec<f64>; 2],
+    own_orders: Vec<u8>,
+    /// The call's arrays, sized before the loop for the longest real set or get.
     vrs: Vec<u32>,
     orders: Vec<i32>,
     values: Vec<f64>,
@@ -279,6 +287,12 @@ impl Extrapolation {
             return;
         }
         self.interpolates = slaves.iter().map(|s| s.can_interpolate_inputs()).collect();
+        self.provided = slaves
+            .iter()
+            .map(|s| s.max_output_derivative_order().min(u32::from(self.order)) as u8)
+            .collect();
+        self.own = [vec![0.0; reals], vec![0.0; reals]];
+        self.own_orders = vec![0; reals];
         self.past = [vec![0.0; reals], vec![0.0; reals]];
         self.saved_past = self.past.clone();
         self.vrs = vec![0; 2 * longest];
@@ -322,8 +336,49 @@ impl Extrapolation {
         self.known = self.saved_known;
     }
 
-    /// After `call`'s values were set: its derivatives, when its slave takes them and
-    /// there is a past to extrapolate from.
+    /// After `call` read its outputs at the current point: the derivatives its slave
+    /// computes of them, when it computes any (`fmi2GetRealOutputDerivatives`, orders 1 up
+    /// to [`Extrapolation::provided`]), for the inputs they drive.
+    fn fetch_derivatives(
+        &mut self,
+        call: &GetCall,
+        slave: &mut dyn Slave,
+    ) -> Result<(), SlaveError> {
+        if self.now.is_none() || call.carrier != Carrier::Real {
+            return Ok(());
+        }
+        let Some(&provided) = self.provided.get(call.component) else {
+            return Ok(());
+        };
+        if provided == 0 {
+            return Ok(());
+        }
+        let mut n = 0;
+        for order in 1..=i32::from(provided) {
+            for &vr in &call.vrs {
+                self.vrs[n] = vr;
+                self.orders[n] = order;
+                n += 1;
+            }
+        }
+        slave.get_real_output_derivatives(
+            &self.vrs[..n],
+            &self.orders[..n],
+            &mut self.values[..n],
+        )?;
+        let count = call.vrs.len();
+        for (i, slot) in call.slots.clone().enumerate() {
+            for order in 0..usize::from(provided) {
+                self.own[order][slot] = self.values[order * count + i];
+            }
+            self.own_orders[slot] = provided;
+        }
+        Ok(())
+    }
+
+    /// After `call`'s values were set: its derivatives, when its slave takes them: those
+    /// the source computed itself where it did, else the polynomial's where there is a
+    /// past to extrapolate from.
     fn set_derivatives(
         &mut self,
         call: &SetCall,
@@ -333,10 +388,11 @@ impl Extrapolation {
         let Some(t) = self.now else {
             return Ok(());
         };
-        let order = usize::from(self.order).min(self.known);
-        if order == 0 || !self.interpolates[call.component] {
+        let wanted = usize::from(self.order);
+        if wanted == 0 || !self.interpolates[call.component] {
             return Ok(());
         }
+        let polynomial = wanted.min(self.known);
         let (t1, t2) = (self.times[0], self.times[1]);
         let mut n = 0;
         for ((&vr, &s), _) in call
@@ -346,26 +402,35 @@ impl Extrapolation {
             .zip(&call.continuous)
             .filter(|(_, &c)| c)
         {
-            let (u0, u1) = (values.real[s], self.past[0][s]);
-            let h1 = t - t1;
-            // Newton's divided differences through (t, u0), (t1, u1) [, (t2, u2)].
-            let f01 = (u0 - u1) / h1;
-            let (first, second) = if order == 1 {
-                (f01, None)
-            } else {
-                let f12 = (u1 - self.past[1][s]) / (t1 - t2);
-                let f012 = (f01 - f12) / (t - t2);
-                (f01 + f012 * h1, Some(2.0 * f012))
-            };
-            self.vrs[n] = vr;
-            self.orders[n] = 1;
-            self.values[n] = first;
-            n += 1;
-            if let Some(second) = second {
-                self.vrs[n] = vr;
-                self.orders[n] = 2;
-                self.values[n] = second;
-                n += 1;
+            let (mut first, mut second) = (None, None);
+            if polynomial >= 1 {
+                let (u0, u1) = (values.real[s], self.past[0][s]);
+                let h1 = t - t1;
+                // Newton's divided differences through (t, u0), (t1, u1) [, (t2, u2)].
+                let f01 = (u0 - u1) / h1;
+                if polynomial == 1 {
+                    first = Some(f01);
+                } else {
+                    let f12 = (u1 - self.past[1][s]) / (t1 - t2);
+                    let f012 = (f01 - f12) / (t - t2);
+                    first = Some(f01 + f012 * h1);
+                    second = Some(2.0 * f012);
+                }
+            }
+            let own = self.own_orders.get(s).copied().unwrap_or(0);
+            if own >= 1 {
+                first = Some(self.own[0][s]);
+            }
+            if own >= 2 {
+                second = Some(self.own[1][s]);
+            }
+            for (order, value) in [(1, first), (2, second)] {
+                if let Some(value) = value {
+                    self.vrs[n] = vr;
+                    self.orders[n] = order;
+                    self.values[n] = value;
+                    n += 1;
+                }
             }
         }
         if n == 0 {
@@ -536,7 +601,19 @@ impl Plan {
     /// isolated), after which every call on another slave and every row is preceded by a
     /// flush.
     pub(crate) fn start(&mut self, slaves: &mut [Box<dyn Slave>]) {
-        let (reals, longest) = (self.template.real.len(), self.set_buffers.0.len());
+        let longest_get = self
+            .calls
+            .iter()
+            .filter_map(|c| match c {
+                Call::Get(g) if g.carrier == Carrier::Real => Some(g.vrs.len()),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0);
+        let (reals, longest) = (
+            self.template.real.len(),
+            self.set_buffers.0.len().max(longest_get),
+        );
         self.extrapolation.start(slaves, reals, longest);
         self.holding = false;
         for slave in slaves.iter_mut() {
@@ -758,7 +835,8 @@ impl Plan {
                         if self.holding {
                             flush_others(slaves, g.component)?;
                         }
-                        self.get(g, slaves, values)?
+                        self.get(g, slaves, values)?;
+                        extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
                     }
                     Call::Set(s) if ended.is_some_and(|e| e[s.component]) => {}
                     Call::Set(s) => Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?,
@@ -772,16 +850,22 @@ impl Plan {
     }
 
     fn get_all(
-        &self,
+        &mut self,
         slaves: &mut [Box<dyn Slave>],
         values: &mut Values,
     ) -> Result<(), SlaveError> {
-        for call in &self.calls {
-            if let Call::Get(g) = call {
-                self.get(g, slaves, values)?;
+        let mut extrapolation = std::mem::take(&mut self.extrapolation);
+        let result = (|| {
+            for call in &self.calls {
+                if let Call::Get(g) = call {
+                    self.get(g, slaves, values)?;
+                    extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
+                }
             }
-        }
-        Ok(())
+            Ok(())
+        })();
+        self.extrapolation = extrapolation;
+        result
     }
 
     fn set_all(

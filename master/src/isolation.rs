@@ -69,6 +69,8 @@ const SHM_ENV: &str = "COSIM_SLAVE_SHM";
 // master must know them without asking.
 const CAN_INTERPOLATE_INPUTS: u8 = 1;
 const CAN_SAVE_STATE: u8 = 2;
+/// [`Slave::max_output_derivative_order`], at most 3, in bits 2 and 3.
+const OUTPUT_DERIVATIVE_ORDER_SHIFT: u8 = 2;
 
 /// Larger frames are garbage, not a request: refuse them rather than allocate.
 const MAX_FRAME: usize = 1 << 26;
@@ -88,6 +90,7 @@ const TERMINATE: u8 = 11;
 const SET_REAL_INPUT_DERIVATIVES: u8 = 12;
 const SAVE_STATE: u8 = 13;
 const RESTORE_STATE: u8 = 14;
+const GET_REAL_OUTPUT_DERIVATIVES: u8 = 15;
 /// Or'ed into a request's tag: run it only if the request before it succeeded.
 const CONTINUES: u8 = 0x80;
 
@@ -143,6 +146,10 @@ pub enum Request {
     },
     SaveState,
     RestoreState,
+    GetRealOutputDerivatives {
+        vrs: Vec<u32>,
+        orders: Vec<i32>,
+    },
 }
 
 /// A request over borrowed arrays, as the master encodes it without copying them.
@@ -169,6 +176,7 @@ enum Req<'a> {
     SetRealInputDerivatives(&'a [u32], &'a [i32], &'a [f64]),
     SaveState,
     RestoreState,
+    GetRealOutputDerivatives(&'a [u32], &'a [i32]),
 }
 
 /// The child's answer to one [`Request`].
@@ -385,6 +393,11 @@ impl Req<'_> {
             }
             Req::SaveState => e.u8(SAVE_STATE | flag),
             Req::RestoreState => e.u8(RESTORE_STATE | flag),
+            Req::GetRealOutputDerivatives(vrs, orders) => {
+                e.u8(GET_REAL_OUTPUT_DERIVATIVES | flag);
+                e.u32s(vrs);
+                e.i32s(orders);
+            }
         }
     }
 
@@ -429,6 +442,9 @@ impl Request {
             } => Req::SetRealInputDerivatives(vrs, orders, values),
             Request::SaveState => Req::SaveState,
             Request::RestoreState => Req::RestoreState,
+            Request::GetRealOutputDerivatives { vrs, orders } => {
+                Req::GetRealOutputDerivatives(vrs, orders)
+            }
         }
     }
 
@@ -489,6 +505,10 @@ impl Request {
             },
             SAVE_STATE => Request::SaveState,
             RESTORE_STATE => Request::RestoreState,
+            GET_REAL_OUTPUT_DERIVATIVES => Request::GetRealOutputDerivatives {
+                vrs: d.u32s()?,
+                orders: d.i32s()?,
+            },
             other => return Err(invalid(format!("unknown request {other}"))),
         };
         d.end((tag & CONTINUES != 0, request))
@@ -655,6 +675,13 @@ pub fn answer(slave: &mut dyn Slave, request: Request) -> Reply {
         } => done(slave.set_real_input_derivatives(&vrs, &orders, &values)),
         Request::SaveState => done(slave.save_state()),
         Request::RestoreState => done(slave.restore_state()),
+        Request::GetRealOutputDerivatives { vrs, orders } => {
+            let mut values = vec![0.0; vrs.len()];
+            match slave.get_real_output_derivatives(&vrs, &orders, &mut values) {
+                Ok(()) => Reply::Reals(values),
+                Err(e) => Reply::failed(e),
+            }
+        }
     }
 }
 
@@ -909,6 +936,8 @@ fn run_host(
     if instance.can_save_state() {
         capabilities |= CAN_SAVE_STATE;
     }
+    capabilities |=
+        (instance.max_output_derivative_order().min(3) as u8) << OUTPUT_DERIVATIVE_ORDER_SHIFT;
     send(capabilities, Reply::Done)?;
     serve(&mut instance, input, output).map_err(|e| format!("talking to the master: {e}"))
     // The instance is freed here, before its FMU.
@@ -1750,6 +1779,12 @@ impl RemoteSlave {
             self.position += 1;
         }
         let n = self.queue_call(call, Req::get(carrier, vrs), Expect::Call(call))?;
+        self.answer(call, n, out)
+    }
+
+    /// Sends the call queued as `n` with what is held back, and reads its values into
+    /// `out` (the calls before it settled first, so their failures surface first).
+    fn answer(&mut self, call: &'static str, n: u64, out: Out<'_>) -> Result<(), SlaveError> {
         self.send();
         if n > 0 {
             self.settle(n - 1)?;
@@ -1882,6 +1917,30 @@ impl Slave for RemoteSlave {
 
     fn save_state(&mut self) -> Result<(), SlaveError> {
         self.call_done("fmi2GetFMUstate", Req::SaveState)
+    }
+
+    fn max_output_derivative_order(&self) -> u32 {
+        u32::from((self.capabilities >> OUTPUT_DERIVATIVE_ORDER_SHIFT) & 3)
+    }
+
+    /// Sent at once with the sets held back, and answered, as a get is.
+    fn get_real_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2GetRealOutputDerivatives";
+        self.usable(CALL)?;
+        check_lengths(self, CALL, vrs.len(), orders.len())?;
+        check_lengths(self, CALL, vrs.len(), values.len())?;
+        self.stop_observing();
+        let n = self.queue_call(
+            CALL,
+            Req::GetRealOutputDerivatives(vrs, orders),
+            Expect::Call(CALL),
+        )?;
+        self.answer(CALL, n, Out::Real(values))
     }
 
     fn restore_state(&mut self) -> Result<(), SlaveError> {
@@ -2021,6 +2080,10 @@ mod tests {
             },
             Request::SaveState,
             Request::RestoreState,
+            Request::GetRealOutputDerivatives {
+                vrs: vec![1, 1, 4],
+                orders: vec![1, 2, 1],
+            },
         ]
     }
 
@@ -2162,6 +2225,17 @@ mod tests {
             self.calls.push("terminate".into());
             Ok(())
         }
+        fn get_real_output_derivatives(
+            &mut self,
+            vrs: &[u32],
+            orders: &[i32],
+            values: &mut [f64],
+        ) -> Result<(), SlaveError> {
+            for ((v, &vr), &order) in values.iter_mut().zip(vrs).zip(orders) {
+                *v = f64::from(vr) + 0.5 * f64::from(order);
+            }
+            Ok(())
+        }
     }
 
     #[test]
@@ -2179,6 +2253,10 @@ mod tests {
             Request::GetReal { vrs: vec![5, 6] },
             Request::GetInteger { vrs: vec![1] },
             Request::GetBoolean { vrs: vec![1, 2] },
+            Request::GetRealOutputDerivatives {
+                vrs: vec![3, 3],
+                orders: vec![1, 2],
+            },
             Request::DoStep {
                 time: 0.5,
                 step: 0.25,
@@ -2218,11 +2296,12 @@ mod tests {
         );
         assert_eq!(replies[3], Reply::Integers(vec![-7]));
         assert_eq!(replies[4], Reply::Booleans(vec![true, true]));
-        assert_eq!(replies[5], Reply::Done);
+        assert_eq!(replies[5], Reply::Reals(vec![3.5, 4.0]));
+        assert_eq!(replies[6], Reply::Done);
         // A normal end crosses with its time; a failure with its status.
-        assert_eq!(replies[6], Reply::Terminated { time: Some(0.8) });
+        assert_eq!(replies[7], Reply::Terminated { time: Some(0.8) });
         assert_eq!(
-            replies[7],
+            replies[8],
             Reply::Failed {
                 status: "fmi2Discard".into(),
                 message: "too late: 1".into()

@@ -97,6 +97,27 @@ pub trait Slave {
         })
     }
 
+    /// The highest order of time derivative of its Real outputs the slave computes (FMI
+    /// 2.0 `maxOutputDerivativeOrder`); 0 when it computes none.
+    fn max_output_derivative_order(&self) -> u32 {
+        0
+    }
+    /// `fmi2GetRealOutputDerivatives`: `values[i]` gets the `orders[i]`-th time derivative
+    /// of the real output `vrs[i]` at the current communication point.
+    fn get_real_output_derivatives(
+        &mut self,
+        _vrs: &[u32],
+        _orders: &[i32],
+        _values: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        Err(SlaveError {
+            slave: self.name().to_string(),
+            call: "fmi2GetRealOutputDerivatives",
+            status: "not supported".into(),
+            message: "this slave computes no output derivatives".into(),
+        })
+    }
+
     /// Whether the slave can save and restore its state (FMI `canGetAndSetFMUstate`),
     /// which retrying a rejected communication step needs.
     fn can_save_state(&self) -> bool {

@@ -455,6 +455,19 @@ impl Slave for Lent {
     fn can_save_state(&self) -> bool {
         self.instance.borrow().can_save_state()
     }
+    fn max_output_derivative_order(&self) -> u32 {
+        self.instance.borrow().max_output_derivative_order()
+    }
+    fn get_real_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        self.instance
+            .borrow_mut()
+            .get_real_output_derivatives(vrs, orders, values)
+    }
     fn save_state(&mut self) -> Result<(), SlaveError> {
         self.instance.borrow_mut().save_state()
     }

@@ -122,6 +122,21 @@ impl Slave for AnyInstance {
             AnyInstance::Fmi3(i) => Slave::can_save_state(i),
         }
     }
+    fn max_output_derivative_order(&self) -> u32 {
+        match self {
+            AnyInstance::Fmi2(i) => Slave::max_output_derivative_order(i),
+            AnyInstance::Fmi3(i) => Slave::max_output_derivative_order(i),
+        }
+    }
+    fn get_real_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        self.slave()
+            .get_real_output_derivatives(vrs, orders, values)
+    }
     fn save_state(&mut self) -> Result<(), SlaveError> {
         self.slave().save_state()
     }
@@ -330,6 +345,11 @@ impl Fmu {
             self.description
                 .co_simulation()
                 .is_some_and(|cs| cs.can_interpolate_inputs),
+        );
+        instance.set_output_derivative_order(
+            self.description
+                .co_simulation()
+                .map_or(0, |cs| cs.max_output_derivative_order),
         );
         instance.set_saves_state(
             self.description

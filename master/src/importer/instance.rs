@@ -74,6 +74,10 @@ pub struct Instance {
     ///
     /// [`Fmu::instantiate`]: super::Fmu::instantiate
     saves_state: bool,
+    /// The model description's `maxOutputDerivativeOrder` (set by [`Fmu::instantiate`]).
+    ///
+    /// [`Fmu::instantiate`]: super::Fmu::instantiate
+    output_derivative_order: u32,
     /// The state [`Slave::save_state`] keeps, overwritten by each save and freed with the
     /// instance.
     saved: Option<FmuState>,
@@ -170,6 +174,7 @@ impl Instance {
             _arguments: arguments,
             interpolates_inputs: false,
             saves_state: false,
+            output_derivative_order: 0,
             saved: None,
             library,
         })
@@ -185,6 +190,35 @@ impl Instance {
     /// `canGetAndSetFMUstate`): [`Slave::can_save_state`] answers it.
     pub fn set_saves_state(&mut self, saves: bool) {
         self.saves_state = saves;
+    }
+
+    /// Declares the FMU's `maxOutputDerivativeOrder`: [`Slave::max_output_derivative_order`]
+    /// answers it.
+    pub fn set_output_derivative_order(&mut self, order: u32) {
+        self.output_derivative_order = order;
+    }
+
+    /// `fmi2GetRealOutputDerivatives`.
+    pub fn get_real_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2GetRealOutputDerivatives";
+        self.check_lengths(CALL, vrs.len(), orders.len())?;
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        let get = self.optional(CALL, self.library.functions().get_real_output_derivatives)?;
+        // SAFETY: the three buffers hold `vrs.len()` elements.
+        self.call(CALL, |_, c| unsafe {
+            get(
+                c,
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                values.as_mut_ptr(),
+            )
+        })
     }
 
     /// `fmi2SetRealInputDerivatives`.
@@ -822,6 +856,17 @@ impl Slave for Instance {
     }
     fn can_save_state(&self) -> bool {
         self.saves_state
+    }
+    fn max_output_derivative_order(&self) -> u32 {
+        self.output_derivative_order
+    }
+    fn get_real_output_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &mut [f64],
+    ) -> Result<(), SlaveError> {
+        Instance::get_real_output_derivatives(self, vrs, orders, values)
     }
     fn save_state(&mut self) -> Result<(), SlaveError> {
         match self.saved.take() {
