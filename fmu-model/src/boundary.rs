@@ -220,22 +220,7 @@ pub unsafe fn destroy<I: 'static>(c: *mut c_void) {
     });
 }
 
-/// A number no other running thread has: its thread pointer. On x86-64 the ELF TLS ABI
-/// keeps the thread pointer itself in the first word at `%fs:0` (what glibc's
-/// `pthread_self` returns), read here without a call into the C library.
-#[cfg(all(target_os = "linux", target_arch = "x86_64"))]
-#[inline]
-fn thread_id() -> usize {
-    let tp: usize;
-    // SAFETY: reads one word of this thread's own control block, which exists for every
-    // thread the ABI runs.
-    unsafe {
-        std::arch::asm!("mov {}, fs:0", out(reg) tp, options(nostack, readonly, preserves_flags));
-    }
-    tp
-}
-
-#[cfg(all(unix, not(all(target_os = "linux", target_arch = "x86_64"))))]
+#[cfg(unix)]
 #[inline]
 fn thread_id() -> usize {
     extern "C" {
