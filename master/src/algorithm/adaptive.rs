@@ -356,11 +356,10 @@ pub fn run_adaptive(
         algorithm: options.algorithm,
         stats: Stats::default(),
         rows: 0,
+        doubled: vec![0.0; compared.len()],
         compared,
-        doubled: vec![0.0; 0],
         ended: vec![false; slaves.len()],
     };
-    run.doubled = vec![0.0; run.compared.len()];
     let result = run.go(
         system,
         slaves,
