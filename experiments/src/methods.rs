@@ -13,10 +13,9 @@
 
 use std::path::Path;
 
-use master::algorithm::adaptive::{run_adaptive, ErrorControl, Stats, Tolerances};
-use master::algorithm::{run_with, Algorithm, Experiment, Observer, Plan, RunOptions, Values};
-use master::importer::InstanceOptions;
-use master::session::LoadedSystem;
+use master::algorithm::adaptive::Stats;
+use master::algorithm::{Observer, Values};
+use master::run::{AdaptiveSpec, RunSpec};
 
 use crate::continuous::{self, Options};
 use crate::monolithic::Setup;
@@ -124,82 +123,37 @@ fn run_one(
     setting: f64,
     t_end: f64,
 ) -> Result<(Vec<[f64; 3]>, Stats), String> {
-    let loaded = LoadedSystem::open(ssp, Some(set), &[]).map_err(|e| e.to_string())?;
-    let system = &loaded.system;
-    let mut plan = Plan::new(system);
     let (Method::Fixed { extrapolation } | Method::Adaptive { extrapolation }) = method;
-    plan.set_extrapolation(extrapolation);
-    let slot = |name: &str| {
-        plan.outputs()
-            .into_iter()
-            .find(|(r, _)| {
-                system.components[r.component].name == "plant" && system.variable(*r).name == name
-            })
-            .map(|(_, s)| s.index)
-            .ok_or_else(|| format!("{}: no output plant.{name}", ssp.display()))
+    // `cosim run --step h` or, for the adaptive step, `--adaptive RTOL --step 1e-3`, with
+    // rows every 1 ms.
+    let (step, adaptive) = match method {
+        Method::Fixed { .. } => (setting, None),
+        Method::Adaptive { .. } => (ROW_INTERVAL, Some(AdaptiveSpec::new(setting))),
     };
+    let spec = RunSpec {
+        parameter_set: Some(set.to_string()),
+        start: Some(0.0),
+        stop: Some(t_end),
+        step: Some(step),
+        output_interval: Some(ROW_INTERVAL),
+        extrapolation,
+        adaptive,
+        variables: vec!["plant.q1".into(), "plant.q2".into()],
+        ..RunSpec::new(ssp)
+    };
+    let mut prepared = spec.prepare().map_err(|e| e.to_string())?;
+    let [q1, q2] = [0, 1].map(|c| prepared.columns.slots[c].index);
     let mut angles = Angles {
-        slots: [slot("q1")?, slot("q2")?],
+        slots: [q1, q2],
         rows: Vec::with_capacity((t_end / ROW_INTERVAL) as usize + 2),
     };
-    let mut slaves = loaded
-        .instantiate(&InstanceOptions::default())
+    let mut slaves = prepared.instantiate().map_err(|e| e.to_string())?;
+    let report = prepared
+        .run(&mut slaves, &mut angles)
         .map_err(|e| e.to_string())?;
-    let stats = match method {
-        Method::Fixed { .. } => {
-            let experiment = Experiment {
-                start: 0.0,
-                stop: t_end,
-                step: setting,
-            };
-            let options = RunOptions {
-                algorithm: Algorithm::GaussSeidel,
-                output_every: experiment
-                    .output_every(ROW_INTERVAL)
-                    .map_err(|e| e.to_string())?,
-                ..RunOptions::default()
-            };
-            let done = run_with(
-                system,
-                &mut slaves,
-                &mut plan,
-                &experiment,
-                &options,
-                &mut angles,
-            )
-            .map_err(|e| e.to_string())?;
-            Stats::of_fixed(&experiment, &done, slaves.len())
-        }
-        Method::Adaptive { .. } => {
-            let grid = Experiment {
-                start: 0.0,
-                stop: t_end,
-                step: ROW_INTERVAL,
-            };
-            let options = RunOptions {
-                algorithm: Algorithm::GaussSeidel,
-                ..RunOptions::default()
-            };
-            // As `cosim run --adaptive RTOL --step 1e-3 --output-interval 1e-3` chooses.
-            let mut control = ErrorControl::new(ROW_INTERVAL, 1e-12 * t_end, ROW_INTERVAL / 2.0);
-            let tolerances = Tolerances {
-                rtol: setting,
-                atol: setting,
-            };
-            run_adaptive(
-                system,
-                &mut slaves,
-                &mut plan,
-                &grid,
-                &options,
-                tolerances,
-                &mut control,
-                &mut angles,
-            )
-            .map_err(|e| e.to_string())?
-            .1
-        }
-    };
+    let stats = report
+        .stats
+        .ok_or_else(|| format!("{}: the run counted no steps", ssp.display()))?;
     Ok((angles.rows, stats))
 }
 

@@ -30,6 +30,42 @@ pub enum Algorithm {
     Jacobi,
 }
 
+impl Algorithm {
+    /// Every algorithm, in the order of [`Algorithm::NAMES`].
+    pub const ALL: [Algorithm; 2] = [Algorithm::GaussSeidel, Algorithm::Jacobi];
+    /// The names `--algorithm` takes, as every front spells them.
+    pub const NAMES: [&'static str; 2] = ["gauss-seidel", "jacobi"];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            Algorithm::GaussSeidel => Algorithm::NAMES[0],
+            Algorithm::Jacobi => Algorithm::NAMES[1],
+        }
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An algorithm name that is none of [`Algorithm::NAMES`].
+#[derive(Clone, Debug, PartialEq, Eq, Error)]
+#[error("invalid value '{0}' for algorithm: expected gauss-seidel or jacobi")]
+pub struct UnknownAlgorithm(pub String);
+
+impl std::str::FromStr for Algorithm {
+    type Err = UnknownAlgorithm;
+
+    fn from_str(name: &str) -> Result<Algorithm, UnknownAlgorithm> {
+        Algorithm::ALL
+            .into_iter()
+            .find(|a| a.name() == name)
+            .ok_or_else(|| UnknownAlgorithm(name.to_string()))
+    }
+}
+
 /// The communication grid: points `t_k = start + k step` for `k = 0 .. N-1`, counted from
 /// the integer k (never by summing the step), and `t_N = stop` exactly. The step passed to
 /// `fmi2DoStep` at `t_k` is `t_{k+1} - t_k` as computed in floating point, so every FMU

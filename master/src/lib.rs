@@ -12,6 +12,7 @@ pub mod isolation;
 pub mod output;
 pub mod progress;
 pub mod results;
+pub mod run;
 pub mod session;
 pub mod slave;
 pub mod ssp;

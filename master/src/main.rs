@@ -6,22 +6,22 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
+use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
-use master::algorithm::adaptive::{Settings, Stepping};
-use master::algorithm::{self, Algorithm, Experiment, Plan};
+use master::algorithm::{self, Algorithm};
 use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
-use master::inputs::{ExternalInputs, Naming};
 use master::interrupt;
 use master::isolation;
 use master::output::{self, Output};
 use master::progress;
-use master::results::{select_variables, Columns, CsvWriter, ResultsError};
-use master::session::{is_fmu, LoadError, LoadedSystem, OpenOptions};
+use master::results::{CsvWriter, ResultsError};
+use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec, SpecError};
+use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};
-use master::system::{parse_param_argument, ComponentModel, System};
+use master::system::{ComponentModel, System};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -93,8 +93,9 @@ struct RunArgs {
     params: Vec<String>,
     /// The coupling algorithm: gauss-seidel passes direct-feedthrough outputs on within
     /// the communication point; jacobi reads every output before setting any input.
-    #[arg(long, value_enum, default_value_t = AlgorithmArg::GaussSeidel)]
-    algorithm: AlgorithmArg,
+    #[arg(long, default_value = Algorithm::GaussSeidel.name(),
+          value_parser = PossibleValuesParser::new(Algorithm::NAMES).try_map(|s| s.parse::<Algorithm>()))]
+    algorithm: Algorithm,
     /// Comma-separated variables to record, by name (`instance.variable`; for a single FMU
     /// the bare name too) or glob (`*` any characters, `?` one: `plant.*`, `*.q?`, `*`),
     /// over every variable of every component whatever its causality (outputs, inputs,
@@ -191,12 +192,6 @@ struct RunArgs {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
-enum AlgorithmArg {
-    GaussSeidel,
-    Jacobi,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
 enum CompatArg {
     Fmpy,
 }
@@ -215,6 +210,8 @@ enum CliError {
     Experiment(#[from] algorithm::ExperimentError),
     #[error(transparent)]
     Results(#[from] ResultsError),
+    #[error(transparent)]
+    Spec(#[from] SpecError),
     #[error("{message}")]
     Run { message: String },
     /// Stopped by SIGINT or SIGTERM; exits with 128 + the signal's number, as shells do.
@@ -394,87 +391,62 @@ impl From<std::io::Error> for CliError {
     }
 }
 
-/// The time arguments judged on their own: finite, a positive step, stop after start.
-fn check_times(start: Option<f64>, stop: Option<f64>, step: Option<f64>) -> Result<(), CliError> {
-    for (flag, value) in [("--start", start), ("--stop", stop), ("--step", step)] {
-        if let Some(v) = value {
-            if !v.is_finite() {
-                return Err(CliError::Usage(format!(
-                    "{flag} {v}: a time must be finite"
-                )));
-            }
+/// The run that `args` describe, as the library takes it.
+fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
+    let hosting = if args.isolate {
+        let host = std::env::current_exe().map_err(|e| {
+            CliError::Usage(format!(
+                "--isolate: cannot find the cosim binary to re-run: {e}"
+            ))
+        })?;
+        Hosting::Isolated {
+            host,
+            call_timeout: args.call_timeout,
         }
-    }
-    if let Some(h) = step {
-        if h <= 0.0 {
-            return Err(algorithm::ExperimentError::Step(h).into());
-        }
-    }
-    if let (Some(t0), Some(t1)) = (start, stop) {
-        if t1 <= t0 {
-            return Err(algorithm::ExperimentError::Stop {
-                start: t0,
-                stop: t1,
-            }
-            .into());
-        }
-    }
-    Ok(())
+    } else {
+        Hosting::InProcess
+    };
+    Ok(RunSpec {
+        source: args.system.clone(),
+        parameter_set: args.parameter_set.clone(),
+        params: args.params.clone(),
+        start: args.start,
+        stop: args.stop,
+        step: args.step,
+        output_interval: args.output_interval,
+        tolerance: args.tolerance,
+        algorithm: args.algorithm,
+        extrapolation: args.extrapolation,
+        adaptive: args.adaptive.map(|rtol| AdaptiveSpec {
+            rtol,
+            atol: args.atol,
+            min_step: args.min_step,
+            max_step: args.max_step,
+        }),
+        variables: args.variables.clone(),
+        input: args
+            .input
+            .clone()
+            .map_or(InputSource::None, InputSource::File),
+        lenient: args.lenient,
+        hosting,
+        logging: InstanceOptions {
+            logging_on: args.verbose,
+            verbose: args.verbose,
+        },
+        compat: args.compat.map(|CompatArg::Fmpy| Compat::Fmpy),
+    })
 }
 
 fn run(args: &RunArgs) -> Result<(), CliError> {
+    let spec = run_spec(args)?;
     // What can be judged from the arguments alone is judged before anything is loaded.
-    check_times(args.start, args.stop, args.step)?;
-    if args.extrapolation > 0 && args.compat.is_some() {
-        return Err(CliError::Usage(format!(
-            "--extrapolation {} is not available with --compat: fmpy's simulate_ssp passes no input derivatives",
-            args.extrapolation,
-        )));
-    }
-    if args.adaptive.is_some() && args.compat.is_some() {
-        return Err(CliError::Usage(
-            "--adaptive is not available with --compat: fmpy's simulate_ssp steps at a fixed size"
-                .into(),
-        ));
-    }
+    spec.check()?;
     if args.stats.is_some() && args.compat.is_some() {
         return Err(CliError::Usage(
             "--stats counts our algorithms' steps: it is not available with --compat".into(),
         ));
     }
-    for (flag, value) in [
-        ("--output-interval", args.output_interval),
-        ("--tolerance", args.tolerance),
-        ("--adaptive", args.adaptive),
-        ("--atol", args.atol),
-        ("--min-step", args.min_step),
-        ("--max-step", args.max_step),
-    ] {
-        if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(CliError::Usage(format!(
-                "{flag} {v}: must be a positive number"
-            )));
-        }
-    }
-    let call_timeout = match args.call_timeout {
-        None => isolation::DEFAULT_CALL_TIMEOUT,
-        Some(t) => Duration::try_from_secs_f64(t)
-            .ok()
-            .filter(|d| !d.is_zero())
-            .ok_or_else(|| {
-                CliError::Usage(format!(
-                    "--call-timeout must be a positive number of seconds, got {}",
-                    Human(t)
-                ))
-            })?,
-    };
-    let params = args
-        .params
-        .iter()
-        .map(|p| parse_param_argument(p))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(CliError::Usage)?;
-
     // From here on Ctrl-C stops the run between two rows and keeps those recorded.
     if !interrupt::install() {
         eprintln!("warning: cannot handle SIGINT: an interrupted run keeps no rows");
@@ -487,161 +459,69 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         .as_deref()
         .map(|path| StatsFile::create(path, &args.out))
         .transpose()?;
-    let open = OpenOptions {
-        lenient: args.lenient,
-    };
-    let loaded =
-        LoadedSystem::open_with(&args.system, args.parameter_set.as_deref(), &params, open)?;
-    for warning in &loaded.warnings {
+    let mut prepared = spec.prepare()?;
+    for warning in &prepared.warnings {
         eprintln!("warning: {warning}");
     }
-    let system = &loaded.system;
-    let start = args.start.or(loaded.default_start).unwrap_or(0.0);
-    let stop = args.stop.or(loaded.default_stop).ok_or_else(|| {
-        CliError::Usage(format!(
-            "{}: no --stop given and no DefaultExperiment stopTime",
-            args.system.display()
-        ))
-    })?;
-    let step = loaded.step(args.step)?;
-    if args.compat.is_some() && args.input.is_some() {
-        return Err(CliError::Usage(
-            "--compat reproduces a run without driven inputs: it takes no --input".into(),
-        ));
-    }
-    if args.compat.is_some() && (args.output_interval.is_some() || args.tolerance.is_some()) {
-        return Err(CliError::Usage(
-            "--compat fmpy records every step and passes no tolerance, as simulate_ssp does: \
-             it takes no --output-interval and no --tolerance"
-                .into(),
-        ));
-    }
-
-    if let Some(CompatArg::Fmpy) = args.compat {
-        return run_fmpy_compat(args, &loaded, (start, stop, step), call_timeout, output);
-    }
-    let experiment = Experiment { start, stop, step };
-    let adaptive = match args.adaptive {
-        Some(rtol) => Some(adaptive_settings(args, rtol, &experiment)?),
-        None => None,
-    };
-    // An adaptive run's grid is its rows': the steps it takes are its own.
-    let experiment = match &adaptive {
-        Some((grid, _)) => *grid,
-        None => experiment,
-    };
-    let steps = experiment.steps()?;
-    let output_every = match (args.output_interval, &adaptive) {
-        (Some(interval), None) => experiment.output_every(interval)?,
-        _ => 1,
-    };
-    let inputs = match &args.input {
-        Some(file) => ExternalInputs::read(file, system, Naming::for_source(&args.system))
-            .map_err(|e| CliError::Usage(e.to_string()))?,
-        None => ExternalInputs::none(),
-    };
-    let mut plan = Plan::new(system);
-    let recorded = if args.variables.is_empty() {
-        loaded.default_variables()
-    } else {
-        select_variables(system, &args.variables)?
-    };
-    let columns = Columns::for_variables(system, &mut plan, &recorded)?;
-    for warning in &system.warnings {
-        eprintln!("warning: {warning}");
-    }
-    if args.verbose {
+    let system = prepared.system();
+    if args.verbose && spec.compat.is_none() {
         for exchange in &system.schedule {
             eprintln!("exchange: {}", describe_exchange(system, exchange));
         }
     }
-
-    let options = InstanceOptions {
-        logging_on: args.verbose,
-        verbose: args.verbose,
-    };
-    let mut slaves = instantiate(args, &loaded, &options, call_timeout)?;
-    if adaptive.is_some() {
-        algorithm::adaptive::check_states(&slaves).map_err(|e| CliError::Usage(e.to_string()))?;
-    }
-    let algorithm = match args.algorithm {
-        AlgorithmArg::GaussSeidel => Algorithm::GaussSeidel,
-        AlgorithmArg::Jacobi => Algorithm::Jacobi,
-    };
-    let rows = steps / output_every + 1 + u64::from(steps % output_every != 0);
-    if let Some(note) = progress::large_result_note(rows, columns.names.len() + 1) {
-        eprintln!("{note}");
-    }
-    let started = std::time::Instant::now();
-    let mut writer = CsvWriter::new(output, columns)?;
-    let result = {
-        let mut shown = progress::RunProgress::new(&mut writer, start, stop, !args.verbose);
-        let mut observer = interrupt::Interruptible { inner: &mut shown };
-        let options = algorithm::RunOptions {
-            algorithm,
-            inputs,
-            tolerances: loaded.tolerances(args.tolerance),
-            output_every,
-        };
-        let stepping = Stepping {
-            extrapolation: args.extrapolation,
-            adaptive: adaptive.map(|(_, settings)| settings),
-        };
-        algorithm::adaptive::run_stepping(
-            system,
-            &mut slaves,
-            &mut plan,
-            &experiment,
-            &options,
-            &stepping,
-            &mut observer,
-        )
-    };
-    let wall = started.elapsed();
-    let (result, stats) = match result {
-        Ok((done, stats)) => (Ok(done), Some(stats)),
-        Err(e) => (Err(e), None),
-    };
-    interrupt::acknowledge();
-    let ended = result.as_ref().ok().and_then(|done| done.ended.clone());
-    let done = conclude(writer, result.map(|done| done.rows))?;
-    if let Some(stats) = &stats {
-        if stats.forced > 0 {
-            eprintln!(
-                "warning: {} pairs of steps at --min-step {} were kept with an error estimate \
-                 above the tolerance (at worst {} times it)",
-                stats.forced,
-                Human(adaptive.as_ref().map_or(0.0, |(_, a)| a.min_step)),
-                Human(stats.worst_forced_error)
-            );
+    let mut slaves = prepared.instantiate()?;
+    let (start, stop) = (prepared.experiment.start, prepared.experiment.stop);
+    let rows = prepared.rows();
+    if spec.compat.is_none() {
+        if let Some(note) = progress::large_result_note(rows, prepared.columns.names.len() + 1) {
+            eprintln!("{note}");
         }
     }
-    if let (Some(file), Some(stats)) = (stats_file, &stats) {
+    let started = std::time::Instant::now();
+    let mut writer = CsvWriter::new(output, prepared.columns.clone())?;
+    let result = if spec.compat.is_some() {
+        // The same ending as the default coupling: Ctrl-C keeps the rows so far.
+        let mut observer = interrupt::Interruptible { inner: &mut writer };
+        prepared.run(&mut slaves, &mut observer)
+    } else {
+        let mut shown = progress::RunProgress::new(&mut writer, start, stop, !args.verbose);
+        let mut observer = interrupt::Interruptible { inner: &mut shown };
+        prepared.run(&mut slaves, &mut observer)
+    };
+    let wall = started.elapsed();
+    interrupt::acknowledge();
+    let (report, result) = match result {
+        Ok(report) => {
+            let rows = report.completed.rows;
+            (Some(report), Ok(rows))
+        }
+        Err(e) => (None, Err(e)),
+    };
+    let done = conclude(writer, result)?;
+    if spec.compat.is_some() {
+        return Ok(());
+    }
+    let Some(report) = report else {
+        return Ok(());
+    };
+    let notes = report.notes(stop);
+    let (warnings, ended): (Vec<&String>, Vec<&String>) =
+        notes.iter().partition(|n| n.starts_with("warning: "));
+    for note in warnings {
+        eprintln!("{note}");
+    }
+    if let (Some(file), Some(stats)) = (stats_file, &report.stats) {
         file.write(stats, wall)?;
     }
-    if let Some(end) = ended {
-        let when = match end.reported {
-            Some(t) if t == end.time => String::new(),
-            Some(t) => format!(
-                "; its fmi2LastSuccessfulTime {} is outside the step, so the last row is at the step's end",
-                Human(t)
-            ),
-            None => "; it did not say when, so the last row is at the step's end".into(),
-        };
-        eprintln!(
-            "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep returned \
-             fmi2Discard with fmi2Terminated): a normal end, the results are complete{when}",
-            end.slave,
-            Human(end.time),
-            Human(stop),
-        );
+    for note in ended {
+        eprintln!("{note}");
     }
     if args.verbose {
         eprintln!(
             "{} rows ({} steps of {}) written to {}",
             done.rows,
-            steps,
-            Human(step),
+            prepared.steps,
+            Human(prepared.step),
             done.path.display()
         );
     } else if let Some(line) =
@@ -650,30 +530,6 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         eprintln!("{line}");
     }
     Ok(())
-}
-
-/// The settings of `--adaptive`, checked, and the rows' grid: the experiment with the
-/// output interval as its step (default: the step).
-fn adaptive_settings(
-    args: &RunArgs,
-    rtol: f64,
-    experiment: &Experiment,
-) -> Result<(Experiment, Settings), CliError> {
-    let grid = Experiment {
-        step: args.output_interval.unwrap_or(experiment.step),
-        ..*experiment
-    };
-    grid.steps()?;
-    let settings = Settings::new(
-        rtol,
-        args.atol,
-        experiment.step,
-        args.min_step,
-        args.max_step,
-        &grid,
-    )
-    .map_err(CliError::Usage)?;
-    Ok((grid, settings))
 }
 
 /// The `--stats` file: its temporary file made beside it before the run, renamed into
@@ -799,64 +655,6 @@ fn conclude(
         Some(signal) => CliError::Interrupted { message, signal },
         None => CliError::Run { message },
     })
-}
-
-/// One instance per component, in this process or (`--isolate`) each in a child process.
-fn instantiate(
-    args: &RunArgs,
-    loaded: &LoadedSystem,
-    options: &InstanceOptions,
-    call_timeout: Duration,
-) -> Result<Vec<Box<dyn master::slave::Slave>>, CliError> {
-    if args.isolate {
-        let host = std::env::current_exe().map_err(|e| {
-            CliError::Usage(format!(
-                "--isolate: cannot find the cosim binary to re-run: {e}"
-            ))
-        })?;
-        Ok(loaded.instantiate_isolated(&host, options, call_timeout)?)
-    } else {
-        Ok(loaded.instantiate(options)?)
-    }
-}
-
-/// `run --compat fmpy` (see `master::algorithm::compat`).
-fn run_fmpy_compat(
-    args: &RunArgs,
-    loaded: &LoadedSystem,
-    experiment: (f64, f64, f64),
-    call_timeout: Duration,
-    output: Output,
-) -> Result<(), CliError> {
-    use master::algorithm::compat::{run_fmpy, FmpyLayout};
-    if is_fmu(&args.system) || !args.variables.is_empty() {
-        return Err(CliError::Usage(
-            "--compat fmpy runs an SSP and records its connectors: it takes no single FMU and no --variables".into(),
-        ));
-    }
-    // The connectors are the SSD's, which the resolved system does not keep.
-    let ssp = Ssp::open(&args.system)?;
-    let layout = FmpyLayout::new(&ssp, &loaded.system, &Plan::new(&loaded.system))
-        .map_err(CliError::Usage)?;
-    let options = InstanceOptions {
-        logging_on: args.verbose,
-        verbose: args.verbose,
-    };
-    let mut slaves = instantiate(args, loaded, &options, call_timeout)?;
-    // The same ending as the default coupling: Ctrl-C keeps the rows so far.
-    let mut writer = CsvWriter::new(output, layout.columns.clone())?;
-    let result = {
-        let mut observer = interrupt::Interruptible { inner: &mut writer };
-        run_fmpy(
-            &loaded.system,
-            &mut slaves,
-            &layout,
-            experiment,
-            &mut observer,
-        )
-    };
-    interrupt::acknowledge();
-    conclude(writer, result.map(|done| done.rows)).map(|_| ())
 }
 
 fn describe_exchange(system: &System, exchange: &master::system::Exchange) -> String {

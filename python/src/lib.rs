@@ -8,16 +8,15 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use master::algorithm::adaptive::{self, Settings, Stats, Stepping};
-use master::algorithm::{self, Algorithm, Experiment, Plan, Values};
-use master::human::Human;
-use master::importer::{Fmu, InstanceOptions, LoadOptions};
-use master::inputs::{ExternalInputs, Naming};
-use master::results::{select_variables, Columns};
-use master::session::{is_fmu, LoadedSystem, OpenOptions};
+use master::algorithm::adaptive::Stats;
+use master::algorithm::{self, Algorithm, Values};
+use master::importer::{Fmu, LoadOptions};
+use master::results::Columns;
+use master::run::{ended_note, AdaptiveSpec, InputSource, RunSpec};
+use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
 use master::sweep::{self, Prepared, SweepArgs, SweepPlan};
-use master::system::{parse_param_argument, Carrier, ComponentModel};
+use master::system::{Carrier, ComponentModel};
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -32,61 +31,6 @@ create_exception!(
 
 fn error(message: impl std::fmt::Display) -> PyErr {
     Error::new_err(message.to_string().replace('\n', "; "))
-}
-
-/// The time arguments judged on their own, with the command line's messages.
-fn check_times(start: Option<f64>, stop: Option<f64>, step: Option<f64>) -> Result<(), String> {
-    for (flag, value) in [("--start", start), ("--stop", stop), ("--step", step)] {
-        if let Some(v) = value.filter(|v| !v.is_finite()) {
-            return Err(format!("{flag} {v}: a time must be finite"));
-        }
-    }
-    if let Some(h) = step.filter(|h| *h <= 0.0) {
-        return Err(algorithm::ExperimentError::Step(h).to_string());
-    }
-    if let (Some(t0), Some(t1)) = (start, stop) {
-        if t1 <= t0 {
-            return Err(algorithm::ExperimentError::Stop {
-                start: t0,
-                stop: t1,
-            }
-            .to_string());
-        }
-    }
-    Ok(())
-}
-
-/// Where a run's driven inputs come from.
-enum InputSource {
-    None,
-    File(PathBuf),
-    /// CSV text made from a structured array, and what to call it in messages.
-    Text {
-        label: String,
-        text: String,
-    },
-}
-
-/// What `cosim.run` asks for, owned, so the run can leave the GIL behind.
-struct RunRequest {
-    system: PathBuf,
-    stop: Option<f64>,
-    step: Option<f64>,
-    start: Option<f64>,
-    parameter_set: Option<String>,
-    params: Vec<String>,
-    algorithm: Algorithm,
-    extrapolation: u8,
-    variables: Vec<String>,
-    input: InputSource,
-    output_interval: Option<f64>,
-    tolerance: Option<f64>,
-    lenient: bool,
-    /// `--adaptive RTOL`, `--atol`, `--min-step`, `--max-step`.
-    adaptive: Option<f64>,
-    atol: Option<f64>,
-    min_step: Option<f64>,
-    max_step: Option<f64>,
 }
 
 /// Rows packed as NumPy records: `time` as f8, then each column as f8 (Real), i4
@@ -177,149 +121,27 @@ struct RunOutcome {
     stats: Option<Stats>,
 }
 
-/// `cosim run`, from the arguments to the rows, as master/src/main.rs does it (less the
-/// results file): the same checks in the same order, so the same messages.
-fn run_request(request: RunRequest) -> Result<RunOutcome, String> {
-    check_times(request.start, request.stop, request.step)?;
-    for (flag, value) in [
-        ("--output-interval", request.output_interval),
-        ("--tolerance", request.tolerance),
-    ] {
-        if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(format!("{flag} {v}: must be a positive number"));
-        }
-    }
-    let params = request
-        .params
-        .iter()
-        .map(|p| parse_param_argument(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    let open = OpenOptions {
-        lenient: request.lenient,
-    };
-    let loaded = LoadedSystem::open_with(
-        &request.system,
-        request.parameter_set.as_deref(),
-        &params,
-        open,
-    )
-    .map_err(|e| e.to_string())?;
-    let mut warnings = loaded.warnings.clone();
-    let system = &loaded.system;
-    let start = request.start.or(loaded.default_start).unwrap_or(0.0);
-    let stop = request.stop.or(loaded.default_stop).ok_or_else(|| {
-        format!(
-            "{}: no --stop given and no DefaultExperiment stopTime",
-            request.system.display()
-        )
-    })?;
-    let step = loaded.step(request.step).map_err(|e| e.to_string())?;
-    let experiment = Experiment { start, stop, step };
-    // As `cosim run` takes them: an adaptive run's grid is its rows'.
-    let (experiment, adaptive) = match request.adaptive {
-        Some(rtol) => {
-            let grid = Experiment {
-                step: request.output_interval.unwrap_or(step),
-                ..experiment
-            };
-            let settings = Settings::new(
-                rtol,
-                request.atol,
-                step,
-                request.min_step,
-                request.max_step,
-                &grid,
-            )?;
-            (grid, Some(settings))
-        }
-        None => (experiment, None),
-    };
-    let steps = experiment.steps().map_err(|e| e.to_string())?;
-    let output_every = match (request.output_interval, &adaptive) {
-        (Some(interval), None) => experiment
-            .output_every(interval)
-            .map_err(|e| e.to_string())?,
-        _ => 1,
-    };
-    let naming = Naming::for_source(&request.system);
-    let inputs = match &request.input {
-        InputSource::None => ExternalInputs::none(),
-        InputSource::File(file) => {
-            ExternalInputs::read(file, system, naming).map_err(|e| e.to_string())?
-        }
-        InputSource::Text { label, text } => {
-            ExternalInputs::parse(label, text, system, naming).map_err(|e| e.to_string())?
-        }
-    };
-    let mut plan = Plan::new(system);
-    let recorded = if request.variables.is_empty() {
-        loaded.default_variables()
-    } else {
-        select_variables(system, &request.variables).map_err(|e| e.to_string())?
-    };
-    let columns =
-        Columns::for_variables(system, &mut plan, &recorded).map_err(|e| e.to_string())?;
-    warnings.extend(system.warnings.iter().cloned());
-    let mut slaves = loaded
-        .instantiate(&InstanceOptions::default())
-        .map_err(|e| e.to_string())?;
-    if adaptive.is_some() {
-        adaptive::check_states(&slaves).map_err(|e| e.to_string())?;
-    }
-    let rows = steps / output_every + 1 + u64::from(steps % output_every != 0);
-    let mut packed = Packed::new(columns, rows);
-    let options = algorithm::RunOptions {
-        algorithm: request.algorithm,
-        inputs,
-        tolerances: loaded.tolerances(request.tolerance),
-        output_every,
-    };
-    let stepping = Stepping {
-        extrapolation: request.extrapolation,
-        adaptive,
-    };
-    let result = adaptive::run_stepping(
-        system,
-        &mut slaves,
-        &mut plan,
-        &experiment,
-        &options,
-        &stepping,
-        &mut packed,
-    );
+/// `cosim run` without the results file: the same spec, so the same checks and messages.
+fn run_spec(spec: RunSpec) -> Result<RunOutcome, String> {
+    let mut prepared = spec.prepare().map_err(|e| e.to_string())?;
+    let warnings = prepared.warnings.clone();
+    let mut slaves = prepared.instantiate().map_err(|e| e.to_string())?;
+    let mut packed = Packed::new(prepared.columns.clone(), prepared.rows());
+    let result = prepared.run(&mut slaves, &mut packed);
     // The instances go before the system they were made from.
     drop(slaves);
-    let mut stats = None;
-    let (failure, ended) = match result {
-        Ok((done, counted)) => {
-            stats = Some(counted);
-            (
-                None,
-                done.ended.map(|end| {
-                    // As master/src/main.rs words it.
-                    let when = match end.reported {
-                        Some(t) if t == end.time => String::new(),
-                        Some(t) => format!(
-                            "; its fmi2LastSuccessfulTime {} is outside the step, so the last row \
-                         is at the step's end",
-                            Human(t)
-                        ),
-                        None => {
-                            "; it did not say when, so the last row is at the step's end".into()
-                        }
-                    };
-                    format!(
-                        "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep \
-                     returned fmi2Discard with fmi2Terminated): a normal end, the results are \
-                     complete{when}",
-                        end.slave,
-                        Human(end.time),
-                        Human(stop)
-                    )
-                }),
-            )
-        }
-        Err(e) => (Some(e.to_string()), None),
+    let stop = prepared.experiment.stop;
+    let (failure, ended, stats) = match result {
+        Ok(report) => (
+            None,
+            report
+                .completed
+                .ended
+                .as_ref()
+                .map(|end| ended_note(end, stop)),
+            report.stats,
+        ),
+        Err(e) => (Some(e.to_string()), None, None),
     };
     Ok(RunOutcome {
         packed,
@@ -337,13 +159,7 @@ fn extrapolation_order(text: &str) -> PyResult<u8> {
 }
 
 fn algorithm_named(name: &str) -> PyResult<Algorithm> {
-    match name {
-        "gauss-seidel" => Ok(Algorithm::GaussSeidel),
-        "jacobi" => Ok(Algorithm::Jacobi),
-        other => Err(error(format!(
-            "invalid value '{other}' for algorithm: expected gauss-seidel or jacobi"
-        ))),
-    }
+    name.parse::<Algorithm>().map_err(error)
 }
 
 /// Runs a system and returns `(names, formats, data, warnings, failure, ended)`: the
@@ -381,26 +197,28 @@ fn run<'py>(
         (None, Some((label, text))) => InputSource::Text { label, text },
         (None, None) => InputSource::None,
     };
-    let request = RunRequest {
-        system,
-        stop,
-        step,
-        start,
+    let spec = RunSpec {
         parameter_set,
         params,
-        algorithm: algorithm_named(algorithm)?,
-        extrapolation: extrapolation_order(extrapolation)?,
-        variables,
-        input,
+        start,
+        stop,
+        step,
         output_interval,
         tolerance,
+        algorithm: algorithm_named(algorithm)?,
+        extrapolation: extrapolation_order(extrapolation)?,
+        adaptive: adaptive.map(|rtol| AdaptiveSpec {
+            rtol,
+            atol,
+            min_step,
+            max_step,
+        }),
+        variables,
+        input,
         lenient,
-        adaptive,
-        atol,
-        min_step,
-        max_step,
+        ..RunSpec::new(system)
     };
-    let mut outcome = py.detach(move || run_request(request)).map_err(error)?;
+    let mut outcome = py.detach(move || run_spec(spec)).map_err(error)?;
     if let Some(e) = outcome.packed.interrupted.take() {
         return Err(e);
     }

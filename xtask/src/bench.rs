@@ -103,10 +103,10 @@ mod measuring {
     use std::process::{Command, Stdio};
     use std::time::Instant;
 
-    use master::algorithm::{self, Algorithm, Experiment, Plan};
+    use master::algorithm::Experiment;
     use master::importer::InstanceOptions;
-    use master::results::{Columns, FlatRecorder};
-    use master::session::LoadedSystem;
+    use master::results::FlatRecorder;
+    use master::run::{Prepared, RunSpec};
 
     use super::{root, rust_fmi_host_dir, rust_fmi_host_present};
     use crate::{python, TaskResult};
@@ -253,10 +253,6 @@ mod measuring {
         }
     }
 
-    fn load() -> Result<LoadedSystem, String> {
-        LoadedSystem::open(&ssp(), None, &[]).map_err(|e| e.to_string())
-    }
-
     fn experiment(stop: f64, step: f64) -> Experiment {
         Experiment {
             start: 0.0,
@@ -273,36 +269,42 @@ mod measuring {
             .map_or(f64::NAN, |ns| ns * 1e-9)
     }
 
-    /// One `algorithm::run` over fresh instances, the recorder preallocated: the wall and
+    /// The system `source` over `experiment` as `cosim run` lays it out (every output
+    /// recorded at every step), with the FMUs' logging as `logging` says.
+    fn prepare(
+        source: &Path,
+        experiment: &Experiment,
+        logging: &InstanceOptions,
+    ) -> Result<Prepared, String> {
+        RunSpec {
+            start: Some(experiment.start),
+            stop: Some(experiment.stop),
+            step: Some(experiment.step),
+            logging: logging.clone(),
+            ..RunSpec::new(source)
+        }
+        .prepare()
+        .map_err(|e| e.to_string())
+    }
+
+    /// One run of `prepared` over fresh instances, the recorder preallocated: the wall and
     /// CPU seconds of the run alone (instantiation is outside), and the last value of
     /// `column`.
-    fn step_loop(
-        loaded: &LoadedSystem,
-        experiment: &Experiment,
-        options: &InstanceOptions,
-        column: &str,
-    ) -> Result<(f64, f64, f64), String> {
-        let system = &loaded.system;
-        let plan = Plan::new(system);
-        let columns = Columns::all_outputs(system, &plan);
+    fn step_loop(prepared: &mut Prepared, column: &str) -> Result<(f64, f64, f64), String> {
+        let columns = prepared.columns.clone();
         let index = columns
             .names
             .iter()
             .position(|n| n == column)
             .ok_or_else(|| format!("no {column} column"))?;
         let width = columns.names.len();
-        let steps = experiment.steps().map_err(|e| e.to_string())? as usize;
-        let mut recorder = FlatRecorder::with_capacity(&columns, steps + 1);
-        let mut slaves = loaded.instantiate(options).map_err(|e| e.to_string())?;
+        let rows = usize::try_from(prepared.rows()).map_err(|e| e.to_string())?;
+        let mut recorder = FlatRecorder::with_capacity(&columns, rows);
+        let mut slaves = prepared.instantiate().map_err(|e| e.to_string())?;
         let (started, cpu) = (Instant::now(), thread_cpu());
-        algorithm::run(
-            system,
-            &mut slaves,
-            experiment,
-            Algorithm::GaussSeidel,
-            &mut recorder,
-        )
-        .map_err(|e| e.to_string())?;
+        prepared
+            .run(&mut slaves, &mut recorder)
+            .map_err(|e| e.to_string())?;
         let seconds = started.elapsed().as_secs_f64();
         let cpu = thread_cpu() - cpu;
         let last = recorder.values.len() - width + index;
@@ -637,7 +639,6 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         let exp = experiment(CHAIN_STOP, CHAIN_STEP);
         for n in CHAIN_SIZES {
             let ssp = write_chain(scratch, n)?;
-            let loaded = LoadedSystem::open(&ssp, None, &[]).map_err(|e| e.to_string())?;
             let last = format!("d{n}.x");
             let mut c = Chain {
                 n,
@@ -671,15 +672,17 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             // A warm-up of each cosim case (page cache, libraries), then runs in alternation
             // until a case has had its runs; long cases get fewer.
             command()?;
-            let (first, _, x_cosim) = step_loop(&loaded, &exp, &quiet, &last)?;
+            let mut quiet = prepare(&ssp, &exp, &quiet)?;
+            let mut logging = prepare(&ssp, &exp, &logging)?;
+            let (first, _, x_cosim) = step_loop(&mut quiet, &last)?;
             let reps = if first > LONG_RUN / 4.0 { 3 } else { 5 };
             let mut x_logging = f64::NAN;
             for _ in 0..reps {
                 c.command.push(command()?);
-                let (wall, cpu, _) = step_loop(&loaded, &exp, &quiet, &last)?;
+                let (wall, cpu, _) = step_loop(&mut quiet, &last)?;
                 c.step_loop.push(wall);
                 c.step_loop_cpu.push(cpu);
-                let (wall, _, x) = step_loop(&loaded, &exp, &logging, &last)?;
+                let (wall, _, x) = step_loop(&mut logging, &last)?;
                 c.logging_loop.push(wall);
                 x_logging = x;
             }
@@ -811,12 +814,11 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         let date = utc_now();
         let load_before = load_average();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let loaded = load()?;
         let mut samples: Vec<Sample> = Vec::new();
         let mut figures: Vec<Figure> = Vec::new();
         let mut missing: Vec<String> = Vec::new();
         let exp = experiment(STOP, STEP);
-        let quiet = InstanceOptions::default();
+        let mut paper = prepare(&ssp(), &exp, &InstanceOptions::default())?;
 
         // The step loop and its floor alternate, so a change in the machine's load during the
         // measurement hits both alike.
@@ -824,7 +826,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         let (mut looped, mut mono) = (Vec::new(), Vec::new());
         let (mut q1_cosim, mut q1_mono) = (f64::NAN, f64::NAN);
         for i in 0..FAST_WARMUP + FAST_REPS {
-            let (a, _, qa) = step_loop(&loaded, &exp, &quiet, "plant.q1")?;
+            let (a, _, qa) = step_loop(&mut paper, "plant.q1")?;
             let (b, qb) = monolithic()?;
             if i >= FAST_WARMUP {
                 looped.push(a);
@@ -1361,11 +1363,8 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         use std::path::Path;
         use std::time::Instant;
 
-        use master::algorithm::{self, Algorithm, Experiment, Plan, RunOptions};
-        use master::importer::InstanceOptions;
-        use master::inputs::ExternalInputs;
-        use master::results::{Columns, FlatRecorder};
-        use master::session::LoadedSystem;
+        use master::results::FlatRecorder;
+        use master::run::RunSpec;
 
         use super::{
             cosim_binary, fmt3, load_average, median, ratio, run_python, ssp, Ratio, STEP, STOP,
@@ -1462,37 +1461,20 @@ for _ in range(calls):
         /// plan, instantiate, run into memory, drop; its seconds.
         fn library_run(ssp: &Path, stop: f64) -> Result<f64, String> {
             let started = Instant::now();
-            let loaded = LoadedSystem::open(ssp, None, &[]).map_err(|e| e.to_string())?;
-            let system = &loaded.system;
-            let step = loaded.step(None).map_err(|e| e.to_string())?;
-            let start = loaded.default_start.unwrap_or(0.0);
-            let experiment = Experiment { start, stop, step };
-            let steps = experiment.steps().map_err(|e| e.to_string())?;
-            let mut plan = Plan::new(system);
-            let columns = Columns::for_variables(system, &mut plan, &loaded.default_variables())
-                .map_err(|e| e.to_string())?;
-            let rows = usize::try_from(steps).map_err(|e| e.to_string())? + 1;
-            let mut recorder = FlatRecorder::with_capacity(&columns, rows);
-            let mut slaves = loaded
-                .instantiate(&InstanceOptions::default())
-                .map_err(|e| e.to_string())?;
-            let options = RunOptions {
-                algorithm: Algorithm::GaussSeidel,
-                tolerances: loaded.tolerances(None),
-                output_every: 1,
-                inputs: ExternalInputs::none(),
-            };
-            algorithm::run_with(
-                system,
-                &mut slaves,
-                &mut plan,
-                &experiment,
-                &options,
-                &mut recorder,
-            )
+            let mut prepared = RunSpec {
+                stop: Some(stop),
+                ..RunSpec::new(ssp)
+            }
+            .prepare()
             .map_err(|e| e.to_string())?;
+            let rows = usize::try_from(prepared.rows()).map_err(|e| e.to_string())?;
+            let mut recorder = FlatRecorder::with_capacity(&prepared.columns, rows);
+            let mut slaves = prepared.instantiate().map_err(|e| e.to_string())?;
+            prepared
+                .run(&mut slaves, &mut recorder)
+                .map_err(|e| e.to_string())?;
             drop(slaves);
-            drop(loaded);
+            drop(prepared);
             Ok(started.elapsed().as_secs_f64())
         }
 

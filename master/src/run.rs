@@ -1,0 +1,552 @@
+//! One run, one way. A [`RunSpec`] is a plain description of a run (no command line in it);
+//! [`RunSpec::prepare`] judges every value once and loads the system into a [`Prepared`]
+//! run, which instantiates the slaves and runs them for any [`Observer`], returning a
+//! [`Report`]. `cosim run`, `cosim sweep`, the Python module, the experiments and the bench
+//! all build a spec, so a run is put together here and nowhere else: a new run option is a
+//! field of [`RunSpec`], its check in [`RunSpec::check`], and a flag or keyword in each front.
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use thiserror::Error;
+
+use crate::algorithm::adaptive::{self, CannotSaveState, Settings, Stats, Stepping};
+use crate::algorithm::compat::{run_fmpy, FmpyLayout};
+use crate::algorithm::{
+    Algorithm, Completed, Ended, Experiment, ExperimentError, Observer, Plan, RunError, RunOptions,
+};
+use crate::human::Human;
+use crate::importer::InstanceOptions;
+use crate::inputs::{ExternalInputs, Naming};
+use crate::isolation;
+use crate::results::{select_variables, Columns, ResultsError};
+use crate::session::{is_fmu, LoadError, LoadedSystem, OpenOptions};
+use crate::slave::Slave;
+use crate::ssp::{Ssp, SspError};
+use crate::system::{parse_param_argument, ParameterAssignment};
+
+/// Where a run's driven inputs come from (`--input`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum InputSource {
+    #[default]
+    None,
+    /// A CSV file.
+    File(PathBuf),
+    /// CSV text (Python makes it from a structured array), and what to call it in messages.
+    Text { label: String, text: String },
+}
+
+/// `--adaptive RTOL` and its companions, as given (defaults are chosen in
+/// [`RunSpec::prepare`], where the grid is known).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptiveSpec {
+    pub rtol: f64,
+    pub atol: Option<f64>,
+    pub min_step: Option<f64>,
+    pub max_step: Option<f64>,
+}
+
+impl AdaptiveSpec {
+    pub fn new(rtol: f64) -> AdaptiveSpec {
+        AdaptiveSpec {
+            rtol,
+            atol: None,
+            min_step: None,
+            max_step: None,
+        }
+    }
+}
+
+/// Where the FMU instances live.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum Hosting {
+    #[default]
+    InProcess,
+    /// Each instance in a child process of its own (`--isolate`): `host` is the `cosim`
+    /// binary, run as its `slave-host` command; every call is given `call_timeout` seconds
+    /// (default [`isolation::DEFAULT_CALL_TIMEOUT`]).
+    Isolated {
+        host: PathBuf,
+        call_timeout: Option<f64>,
+    },
+}
+
+/// Another host's semantics, reproduced for a bit-for-bit comparison (`--compat`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Compat {
+    /// fmpy 0.3.32's `simulate_ssp` (see [`crate::algorithm::compat`]).
+    Fmpy,
+}
+
+/// Everything a run is, as plain data. [`RunSpec::new`] gives the defaults of `cosim run`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunSpec {
+    /// An `.ssp` archive, a directory holding SystemStructure.ssd, or a single `.fmu`.
+    pub source: PathBuf,
+    /// A parameter set of the SSP's resources/, applied after the SSD's own bindings.
+    pub parameter_set: Option<String>,
+    /// `instance.variable=value` assignments, after the parameter set.
+    pub params: Vec<String>,
+    pub start: Option<f64>,
+    pub stop: Option<f64>,
+    pub step: Option<f64>,
+    pub output_interval: Option<f64>,
+    /// The relative tolerance passed to every FMU; default: each FMU's DefaultExperiment's.
+    pub tolerance: Option<f64>,
+    pub algorithm: Algorithm,
+    /// Input extrapolation order: 0, 1 or 2.
+    pub extrapolation: u8,
+    pub adaptive: Option<AdaptiveSpec>,
+    /// Names or globs of the variables to record; empty: the default choice.
+    pub variables: Vec<String>,
+    pub input: InputSource,
+    pub lenient: bool,
+    pub hosting: Hosting,
+    /// The FMUs' logging (`loggingOn`) and whether their messages are shown.
+    pub logging: InstanceOptions,
+    pub compat: Option<Compat>,
+}
+
+impl RunSpec {
+    pub fn new(source: impl Into<PathBuf>) -> RunSpec {
+        RunSpec {
+            source: source.into(),
+            parameter_set: None,
+            params: Vec::new(),
+            start: None,
+            stop: None,
+            step: None,
+            output_interval: None,
+            tolerance: None,
+            algorithm: Algorithm::GaussSeidel,
+            extrapolation: 0,
+            adaptive: None,
+            variables: Vec::new(),
+            input: InputSource::None,
+            lenient: false,
+            hosting: Hosting::InProcess,
+            logging: InstanceOptions::default(),
+            compat: None,
+        }
+    }
+}
+
+/// Why a run could not be prepared or started. Each message is the one line `cosim` prints.
+#[derive(Debug, Error)]
+pub enum SpecError {
+    #[error("{flag} {value}: a time must be finite")]
+    NotFinite { flag: &'static str, value: f64 },
+    #[error("{flag} {value}: must be a positive number")]
+    NotPositive { flag: &'static str, value: f64 },
+    #[error("--extrapolation must be 0 (hold), 1 (linear) or 2 (quadratic), got {0}")]
+    Extrapolation(u8),
+    #[error("--call-timeout must be a positive number of seconds, got {}", Human(*.0))]
+    CallTimeout(f64),
+    /// Two settings that cannot go together, or a setting the source cannot take.
+    #[error("{0}")]
+    Conflict(String),
+    #[error("{0}")]
+    Param(String),
+    #[error(transparent)]
+    Experiment(#[from] ExperimentError),
+    #[error(transparent)]
+    Load(#[from] LoadError),
+    #[error(transparent)]
+    Ssp(#[from] SspError),
+    #[error("{source}: no --stop given and no DefaultExperiment stopTime", source = .0.display())]
+    NoStop(PathBuf),
+    #[error("{0}")]
+    Adaptive(String),
+    #[error("{0}")]
+    Inputs(String),
+    #[error(transparent)]
+    Results(#[from] ResultsError),
+    #[error(transparent)]
+    States(#[from] CannotSaveState),
+}
+
+impl RunSpec {
+    /// Every check that needs only the spec's values, in the order `cosim run` has always
+    /// made them (so that of two mistakes the same one is named).
+    pub fn check(&self) -> Result<(), SpecError> {
+        for (flag, value) in [
+            ("--start", self.start),
+            ("--stop", self.stop),
+            ("--step", self.step),
+        ] {
+            if let Some(value) = value.filter(|v| !v.is_finite()) {
+                return Err(SpecError::NotFinite { flag, value });
+            }
+        }
+        if let Some(h) = self.step.filter(|h| *h <= 0.0) {
+            return Err(ExperimentError::Step(h).into());
+        }
+        if let (Some(start), Some(stop)) = (self.start, self.stop) {
+            if stop <= start {
+                return Err(ExperimentError::Stop { start, stop }.into());
+            }
+        }
+        if self.extrapolation > 2 {
+            return Err(SpecError::Extrapolation(self.extrapolation));
+        }
+        if self.compat.is_some() {
+            if self.extrapolation > 0 {
+                return Err(SpecError::Conflict(format!(
+                    "--extrapolation {} is not available with --compat: fmpy's simulate_ssp passes no input derivatives",
+                    self.extrapolation,
+                )));
+            }
+            if self.adaptive.is_some() {
+                return Err(SpecError::Conflict(
+                    "--adaptive is not available with --compat: fmpy's simulate_ssp steps at a fixed size"
+                        .into(),
+                ));
+            }
+        }
+        let adaptive = self.adaptive.as_ref();
+        for (flag, value) in [
+            ("--output-interval", self.output_interval),
+            ("--tolerance", self.tolerance),
+            ("--adaptive", adaptive.map(|a| a.rtol)),
+            ("--atol", adaptive.and_then(|a| a.atol)),
+            ("--min-step", adaptive.and_then(|a| a.min_step)),
+            ("--max-step", adaptive.and_then(|a| a.max_step)),
+        ] {
+            if let Some(value) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(SpecError::NotPositive { flag, value });
+            }
+        }
+        self.call_timeout()?;
+        self.assignments()?;
+        Ok(())
+    }
+
+    /// The parsed `params`.
+    fn assignments(&self) -> Result<Vec<ParameterAssignment>, SpecError> {
+        self.params
+            .iter()
+            .map(|p| parse_param_argument(p))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(SpecError::Param)
+    }
+
+    fn call_timeout(&self) -> Result<Duration, SpecError> {
+        match &self.hosting {
+            Hosting::Isolated {
+                call_timeout: Some(t),
+                ..
+            } => Duration::try_from_secs_f64(*t)
+                .ok()
+                .filter(|d| !d.is_zero())
+                .ok_or(SpecError::CallTimeout(*t)),
+            _ => Ok(isolation::DEFAULT_CALL_TIMEOUT),
+        }
+    }
+
+    /// Checks the spec, loads the system and lays out the run: its grid, its columns, its
+    /// driven inputs. Nothing is instantiated yet.
+    pub fn prepare(&self) -> Result<Prepared, SpecError> {
+        self.check()?;
+        let open = OpenOptions {
+            lenient: self.lenient,
+        };
+        let loaded = LoadedSystem::open_with(
+            &self.source,
+            self.parameter_set.as_deref(),
+            &self.assignments()?,
+            open,
+        )?;
+        let mut warnings = loaded.warnings.clone();
+        let start = self.start.or(loaded.default_start).unwrap_or(0.0);
+        let stop = self
+            .stop
+            .or(loaded.default_stop)
+            .ok_or_else(|| SpecError::NoStop(self.source.clone()))?;
+        let step = loaded.step(self.step)?;
+        let mut experiment = Experiment { start, stop, step };
+        if self.compat.is_some() {
+            return self.prepare_compat(loaded, experiment, warnings);
+        }
+        let adaptive = match &self.adaptive {
+            Some(given) => {
+                // An adaptive run's grid is its rows': the steps it takes are its own.
+                let grid = Experiment {
+                    step: self.output_interval.unwrap_or(step),
+                    ..experiment
+                };
+                grid.steps()?;
+                let settings = Settings::new(
+                    given.rtol,
+                    given.atol,
+                    step,
+                    given.min_step,
+                    given.max_step,
+                    &grid,
+                )
+                .map_err(SpecError::Adaptive)?;
+                experiment = grid;
+                Some(settings)
+            }
+            None => None,
+        };
+        let steps = experiment.steps()?;
+        let output_every = match (self.output_interval, &adaptive) {
+            (Some(interval), None) => experiment.output_every(interval)?,
+            _ => 1,
+        };
+        let system = &loaded.system;
+        let naming = Naming::for_source(&self.source);
+        let inputs = match &self.input {
+            InputSource::None => Ok(ExternalInputs::none()),
+            InputSource::File(file) => ExternalInputs::read(file, system, naming),
+            InputSource::Text { label, text } => ExternalInputs::parse(label, text, system, naming),
+        }
+        .map_err(|e| SpecError::Inputs(e.to_string()))?;
+        let mut plan = Plan::new(system);
+        let recorded = if self.variables.is_empty() {
+            loaded.default_variables()
+        } else {
+            select_variables(system, &self.variables)?
+        };
+        let columns = Columns::for_variables(system, &mut plan, &recorded)?;
+        warnings.extend(system.warnings.iter().cloned());
+        let options = RunOptions {
+            algorithm: self.algorithm,
+            inputs,
+            tolerances: loaded.tolerances(self.tolerance),
+            output_every,
+        };
+        Ok(Prepared {
+            experiment,
+            step,
+            steps,
+            options,
+            stepping: Stepping {
+                extrapolation: self.extrapolation,
+                adaptive,
+            },
+            plan,
+            columns,
+            warnings,
+            fmpy: None,
+            hosting: self.hosting.clone(),
+            call_timeout: self.call_timeout()?,
+            logging: self.logging.clone(),
+            loaded,
+        })
+    }
+
+    /// `--compat fmpy`: fmpy's own grid and columns, the SSD's connectors.
+    fn prepare_compat(
+        &self,
+        loaded: LoadedSystem,
+        experiment: Experiment,
+        warnings: Vec<String>,
+    ) -> Result<Prepared, SpecError> {
+        if !matches!(self.input, InputSource::None) {
+            return Err(SpecError::Conflict(
+                "--compat reproduces a run without driven inputs: it takes no --input".into(),
+            ));
+        }
+        if self.output_interval.is_some() || self.tolerance.is_some() {
+            return Err(SpecError::Conflict(
+                "--compat fmpy records every step and passes no tolerance, as simulate_ssp does: \
+                 it takes no --output-interval and no --tolerance"
+                    .into(),
+            ));
+        }
+        if is_fmu(&self.source) || !self.variables.is_empty() {
+            return Err(SpecError::Conflict(
+                "--compat fmpy runs an SSP and records its connectors: it takes no single FMU and no --variables".into(),
+            ));
+        }
+        // The connectors are the SSD's, which the resolved system does not keep.
+        let ssp = Ssp::open(&self.source)?;
+        let plan = Plan::new(&loaded.system);
+        let layout = FmpyLayout::new(&ssp, &loaded.system, &plan).map_err(SpecError::Conflict)?;
+        Ok(Prepared {
+            experiment,
+            step: experiment.step,
+            steps: 0,
+            options: RunOptions::default(),
+            stepping: Stepping::default(),
+            plan,
+            columns: layout.columns.clone(),
+            warnings,
+            fmpy: Some(layout),
+            hosting: self.hosting.clone(),
+            call_timeout: self.call_timeout()?,
+            logging: self.logging.clone(),
+            loaded,
+        })
+    }
+}
+
+/// A run laid out and ready: the loaded system, its grid, what is recorded. It can be run
+/// any number of times, each time on fresh (or reset) slaves.
+#[derive(Debug)]
+pub struct Prepared {
+    /// The grid of the run: for an adaptive run, the rows' grid (its step is the output
+    /// interval).
+    pub experiment: Experiment,
+    /// The communication step (for an adaptive run, the first one).
+    pub step: f64,
+    /// The communication steps of the grid.
+    pub steps: u64,
+    pub options: RunOptions,
+    pub stepping: Stepping,
+    plan: Plan,
+    /// What each row holds, after `time`.
+    pub columns: Columns,
+    /// What loading and checking the system found that a user should hear of, a line each.
+    pub warnings: Vec<String>,
+    fmpy: Option<FmpyLayout>,
+    hosting: Hosting,
+    call_timeout: Duration,
+    logging: InstanceOptions,
+    // Last: the instances made from it are dropped first by callers that hold both.
+    pub loaded: LoadedSystem,
+}
+
+/// What a run that reached its end did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Report {
+    pub completed: Completed,
+    /// The counts `--stats` writes (none for `--compat`, which is not our algorithm).
+    pub stats: Option<Stats>,
+    /// The adaptive step's limit below which steps were kept over the tolerance.
+    min_step: Option<f64>,
+}
+
+impl Report {
+    /// What a user should hear of after the run, a line each: pairs of steps kept over the
+    /// tolerance at `--min-step`, and an FMU that ended the simulation early.
+    pub fn notes(&self, stop: f64) -> Vec<String> {
+        let mut notes = Vec::new();
+        if let Some(stats) = self.stats.as_ref().filter(|s| s.forced > 0) {
+            notes.push(format!(
+                "warning: {} pairs of steps at --min-step {} were kept with an error estimate \
+                 above the tolerance (at worst {} times it)",
+                stats.forced,
+                Human(self.min_step.unwrap_or(0.0)),
+                Human(stats.worst_forced_error)
+            ));
+        }
+        if let Some(end) = &self.completed.ended {
+            notes.push(ended_note(end, stop));
+        }
+        notes
+    }
+}
+
+/// How `cosim` tells of an FMU that ended the simulation before the stop time.
+pub fn ended_note(end: &Ended, stop: f64) -> String {
+    let when = match end.reported {
+        Some(t) if t == end.time => String::new(),
+        Some(t) => format!(
+            "; its fmi2LastSuccessfulTime {} is outside the step, so the last row is at the step's end",
+            Human(t)
+        ),
+        None => "; it did not say when, so the last row is at the step's end".into(),
+    };
+    format!(
+        "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep returned \
+         fmi2Discard with fmi2Terminated): a normal end, the results are complete{when}",
+        end.slave,
+        Human(end.time),
+        Human(stop),
+    )
+}
+
+impl Prepared {
+    /// The rows a complete run records: one per output point, and the stop time.
+    pub fn rows(&self) -> u64 {
+        if self.fmpy.is_some() {
+            return 0;
+        }
+        let every = self.options.output_every.max(1);
+        self.steps / every + 1 + u64::from(!self.steps.is_multiple_of(every))
+    }
+
+    pub fn system(&self) -> &crate::system::System {
+        &self.loaded.system
+    }
+
+    /// One instance per component, in this process or each in a child process, as the
+    /// spec's hosting says; for an adaptive run, each must be able to save its state.
+    pub fn instantiate(&self) -> Result<Vec<Box<dyn Slave>>, SpecError> {
+        let slaves = match &self.hosting {
+            Hosting::InProcess => self.loaded.instantiate(&self.logging)?,
+            Hosting::Isolated { host, .. } => {
+                self.loaded
+                    .instantiate_isolated(host, &self.logging, self.call_timeout)?
+            }
+        };
+        if self.stepping.adaptive.is_some() {
+            adaptive::check_states(&slaves)?;
+        }
+        Ok(slaves)
+    }
+
+    /// Runs on `slaves` (from [`Prepared::instantiate`], or reset since), recording into
+    /// `observer`. A failure keeps the rows recorded so far with the observer.
+    pub fn run(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        observer: &mut dyn Observer,
+    ) -> Result<Report, RunError> {
+        let system = &self.loaded.system;
+        if let Some(layout) = &self.fmpy {
+            let e = &self.experiment;
+            let completed = run_fmpy(system, slaves, layout, (e.start, e.stop, e.step), observer)?;
+            return Ok(Report {
+                completed,
+                stats: None,
+                min_step: None,
+            });
+        }
+        let (completed, stats) = adaptive::run_stepping(
+            system,
+            slaves,
+            &mut self.plan,
+            &self.experiment,
+            &self.options,
+            &self.stepping,
+            observer,
+        )?;
+        Ok(Report {
+            completed,
+            stats: Some(stats),
+            min_step: self.stepping.adaptive.map(|a| a.min_step),
+        })
+    }
+
+    /// [`Prepared::run`] on `system`, a copy of [`Prepared::system`] whose parameters differ
+    /// (a sweep's run), with a plan of its own.
+    pub fn run_variant(
+        &self,
+        system: &crate::system::System,
+        slaves: &mut [Box<dyn Slave>],
+        observer: &mut dyn Observer,
+    ) -> Result<Report, RunError> {
+        let mut plan = Plan::new(system);
+        let (completed, stats) = adaptive::run_stepping(
+            system,
+            slaves,
+            &mut plan,
+            &self.experiment,
+            &self.options,
+            &self.stepping,
+            observer,
+        )?;
+        Ok(Report {
+            completed,
+            stats: Some(stats),
+            min_step: self.stepping.adaptive.map(|a| a.min_step),
+        })
+    }
+
+    pub fn source(&self) -> &Path {
+        Path::new(&self.loaded.system.file)
+    }
+}
