@@ -10,4 +10,5 @@ pub mod monolithic;
 pub mod plots;
 pub mod reasons;
 pub mod report;
+pub mod sets;
 pub mod studies;

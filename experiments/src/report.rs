@@ -22,6 +22,7 @@ use crate::metrics::{
 };
 use crate::plots::{paper, Figure, PlotError};
 use crate::reasons;
+use crate::sets;
 use crate::studies;
 
 #[derive(Debug, Error)]
@@ -186,9 +187,9 @@ pub fn settings_table(runs: &[RunSettings]) -> String {
         let _ = writeln!(
             md,
             "| {} | {} {} | {} | {} | {}, {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            paper::figure_name(&r.set),
+            sets::figure_name(&r.set),
             v.number(),
-            paper::variant_description(v),
+            sets::variant_description(v),
             when(bs, p.k1.to_string()),
             p.k2,
             p.c1,
@@ -304,12 +305,12 @@ pub fn write(out: &Path, sets: &[&str], options: Options) -> Result<Report, Repo
                      {SETTLE_THRESHOLD} rad the settling times use), input torque{} per link, as in \
                      the paper's {}.",
                     paper::experiment_caption(set),
-                    if paper::variant_of(set).is_some_and(|v| v.is_backstepping()) {
+                    if sets::variant_of(set).is_some_and(|v| v.is_backstepping()) {
                         " and adaptive estimate against the true disturbance"
                     } else {
                         ""
                     },
-                    paper::figure_name(set)
+                    sets::figure_name(set)
                 ),
                 data: vec![csv_of(set)],
             },
@@ -695,7 +696,7 @@ pub fn per_link_table(runs: &[(&str, Summary)]) -> String {
             let _ = writeln!(
                 md,
                 "| {} | {} | {:.1} | {:.1} | {} | {:.3e} |",
-                paper::short_label(set),
+                sets::short_label(set),
                 i + 1,
                 s.peak_tau_initial[i],
                 s.peak_tau[i],

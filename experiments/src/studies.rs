@@ -540,7 +540,7 @@ impl LambdaSweep {
     pub fn label(&self) -> String {
         format!(
             "{}, h = {} ms",
-            crate::plots::paper::short_label(&self.set),
+            crate::sets::short_label(&self.set),
             self.h * 1e3
         )
     }

@@ -10,11 +10,10 @@
 //! outputs land in a flat store indexed by precomputed slots. The loop allocates nothing
 //! and looks nothing up by name.
 //!
-//! [`compat`] reproduces another master's semantics (fmpy's `simulate_ssp`) for the
+//! [`crate::compat`] reproduces another master's semantics (fmpy's `simulate_ssp`) for the
 //! cross-checks; it is not ours.
 
 pub mod adaptive;
-pub mod compat;
 
 use std::ops::Range;
 
@@ -494,7 +493,7 @@ pub struct Plan {
     reads: Vec<GetCall>,
     /// Their slots, after the exchange's.
     read_slots: Vec<(VarRef, Slot)>,
-    template: Values,
+    pub(crate) template: Values,
     set_buffers: (Vec<f64>, Vec<i32>, Vec<bool>),
     extrapolation: Extrapolation,
     /// Whether some slave holds its sets back during the run ([`Slave::hold_sets`]): only
@@ -885,7 +884,7 @@ impl Plan {
         result
     }
 
-    fn get_all(
+    pub(crate) fn get_all(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
         values: &mut Values,
@@ -904,7 +903,7 @@ impl Plan {
         result
     }
 
-    fn set_all(
+    pub(crate) fn set_all(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
         values: &Values,

@@ -44,7 +44,7 @@ impl Naming {
     /// How an input file names the inputs of what `source` holds: bare names for a single
     /// FMU, `instance.variable` for a system.
     pub fn for_source(source: &Path) -> Naming {
-        if crate::session::is_fmu(source) {
+        if crate::importer::is_fmu(source) {
             Naming::Variable
         } else {
             Naming::Qualified

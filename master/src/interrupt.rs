@@ -20,8 +20,6 @@ use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use crate::algorithm::{Observer, Values};
-
 pub const SIGINT: c_int = 2;
 pub const SIGTERM: c_int = 15;
 
@@ -168,24 +166,5 @@ fn watchdog() {
             }
         }
         std::thread::sleep(POLL);
-    }
-}
-
-/// Passes rows on until a signal arrives, then refuses the next one, which stops the run
-/// with the rows before it recorded.
-pub struct Interruptible<'a> {
-    pub inner: &'a mut dyn Observer,
-}
-
-impl Observer for Interruptible<'_> {
-    fn record(&mut self, time: f64, values: &Values) -> std::io::Result<()> {
-        if let Some(signum) = received() {
-            acknowledge();
-            return Err(std::io::Error::new(
-                std::io::ErrorKind::Interrupted,
-                format!("interrupted by {}", signal_name(signum)),
-            ));
-        }
-        self.inner.record(time, values)
     }
 }

@@ -3,6 +3,7 @@
 //! (`algorithm`, over the [`slave::Slave`] trait) and writing results (`results`).
 
 pub mod algorithm;
+pub mod compat;
 pub mod float_text;
 pub mod human;
 pub mod importer;

@@ -15,9 +15,10 @@ use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
 use master::interrupt;
 use master::isolation;
+use master::output::CsvWriter;
 use master::output::{self, Output};
 use master::progress;
-use master::results::{CsvWriter, ResultsError};
+use master::results::ResultsError;
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};
@@ -481,11 +482,11 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     let mut writer = CsvWriter::new(output, prepared.columns.clone())?;
     let result = if spec.compat.is_some() {
         // The same ending as the default coupling: Ctrl-C keeps the rows so far.
-        let mut observer = interrupt::Interruptible { inner: &mut writer };
+        let mut observer = progress::Interruptible { inner: &mut writer };
         prepared.run(&mut slaves, &mut observer)
     } else {
         let mut shown = progress::RunProgress::new(&mut writer, start, stop, !args.verbose);
-        let mut observer = interrupt::Interruptible { inner: &mut shown };
+        let mut observer = progress::Interruptible { inner: &mut shown };
         prepared.run(&mut slaves, &mut observer)
     };
     let wall = started.elapsed();

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use crate::algorithm::{Observer, Values};
 use crate::human::{self, Human};
+use crate::interrupt;
 
 /// Runs shorter than this show no bar.
 const QUIET_FOR: Duration = Duration::from_secs(1);
@@ -124,6 +125,25 @@ pub fn large_result_note(rows: u64, columns: usize) -> Option<String> {
             human::bytes(bytes)
         )
     })
+}
+
+/// Passes rows on until a signal arrives, then refuses the next one, which stops the run
+/// with the rows before it recorded.
+pub struct Interruptible<'a> {
+    pub inner: &'a mut dyn Observer,
+}
+
+impl Observer for Interruptible<'_> {
+    fn record(&mut self, time: f64, values: &Values) -> std::io::Result<()> {
+        if let Some(signum) = interrupt::received() {
+            interrupt::acknowledge();
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::Interrupted,
+                format!("interrupted by {}", interrupt::signal_name(signum)),
+            ));
+        }
+        self.inner.record(time, values)
+    }
 }
 
 #[cfg(test)]

@@ -241,8 +241,6 @@ pub fn quote(name: &str) -> String {
     }
 }
 
-pub use crate::output::{incomplete_paths, CsvWriter, Kept};
-
 /// Keeps rows in memory, for tests and for callers that post-process a run.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MemoryRecorder {

@@ -11,10 +11,10 @@ use std::time::Duration;
 use thiserror::Error;
 
 use crate::algorithm::adaptive::{self, CannotSaveState, Settings, Stats, Stepping};
-use crate::algorithm::compat::{run_fmpy, FmpyLayout};
 use crate::algorithm::{
     Algorithm, Completed, Ended, Experiment, ExperimentError, Observer, Plan, RunError, RunOptions,
 };
+use crate::compat::{run_fmpy, FmpyLayout};
 use crate::human::Human;
 use crate::importer::InstanceOptions;
 use crate::inputs::{ExternalInputs, Naming};
@@ -74,7 +74,7 @@ pub enum Hosting {
 /// Another host's semantics, reproduced for a bit-for-bit comparison (`--compat`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Compat {
-    /// fmpy 0.3.32's `simulate_ssp` (see [`crate::algorithm::compat`]).
+    /// fmpy 0.3.32's `simulate_ssp` (see [`crate::compat`]).
     Fmpy,
 }
 

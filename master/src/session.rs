@@ -7,6 +7,7 @@ use std::time::Duration;
 
 use thiserror::Error;
 
+pub use crate::importer::is_fmu;
 use crate::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
 use crate::isolation::{IsolationError, RemoteSlave};
 use crate::slave::Slave;
@@ -34,13 +35,6 @@ impl From<SystemError> for LoadError {
     fn from(e: SystemError) -> LoadError {
         LoadError::System(Box::new(e))
     }
-}
-
-/// Whether `path` names an FMU (a `.fmu` file or an unpacked FMU directory) rather than a system.
-pub fn is_fmu(path: &Path) -> bool {
-    path.extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("fmu"))
-        || (path.is_dir() && path.join("modelDescription.xml").is_file())
 }
 
 /// How to open a system.

@@ -4,7 +4,8 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use master::algorithm::{Observer, Slot, Values};
-use master::results::{incomplete_paths, quote, read_csv, Columns, CsvWriter, Kept};
+use master::output::{incomplete_paths, CsvWriter, Kept};
+use master::results::{quote, read_csv, Columns};
 use master::system::Carrier;
 
 fn columns() -> Columns {

@@ -9,11 +9,12 @@
 
 use std::fmt::Write as _;
 
-use controller::{ControllerParameters, Variant};
+use controller::Variant;
 use plant_fmu::integrator::Disturbance;
 
 use super::{Corner, Figure, Panel, Scale, Series, Stroke};
 use crate::metrics::{Pair, Summary, Trajectory, INITIAL_PHASE, SETTLE_THRESHOLD, STEADY_FROM};
+use crate::sets::{figure_name, short_label, variant_description, variant_of};
 use crate::studies::{
     AntiWindup, CouplingStudy, LambdaSweep, RobustnessStudy, ANTI_WINDUP_RUNS, DISTURBANCE_SCALES,
 };
@@ -30,35 +31,6 @@ pub const CHATTER_SWEEPS_PER_S: f64 = 20.0;
 pub const CHATTER_ZOOM: f64 = 0.05;
 
 const TIME: &str = "time t [s]";
-
-/// "fig5" -> "Fig. 5"; any other name unchanged.
-pub fn figure_name(set: &str) -> String {
-    match set.strip_prefix("fig") {
-        Some(number) if !number.is_empty() && number.chars().all(|c| c.is_ascii_digit()) => {
-            format!("Fig. {number}")
-        }
-        _ => set.to_string(),
-    }
-}
-
-/// The controller variant a paper parameter set runs, if `set` is one.
-pub fn variant_of(set: &str) -> Option<Variant> {
-    let parameters = ControllerParameters::paper_set(set)?;
-    Variant::from_number(parameters.variant).ok()
-}
-
-pub fn variant_description(variant: Variant) -> &'static str {
-    match variant {
-        Variant::ClassicSmc => "classic sliding-mode control, sign reaching law",
-        Variant::BacksteppingLinear => "backstepping SMC, linear sliding surface",
-        Variant::BacksteppingTerminal => {
-            "backstepping SMC, fast terminal surface, dual power reaching law"
-        }
-        Variant::BacksteppingTerminalLimited => {
-            "terminal backstepping SMC with the lower torque limit on link 1"
-        }
-    }
-}
 
 /// "Fig. 6 (variant 3): backstepping SMC, ..."
 pub fn experiment_caption(set: &str) -> String {
@@ -318,13 +290,6 @@ fn set_color(set: &str) -> usize {
         Variant::BacksteppingTerminal => 1,
         Variant::BacksteppingTerminalLimited => 2,
     })
-}
-
-pub fn short_label(set: &str) -> String {
-    match variant_of(set) {
-        Some(v) => format!("{} (variant {})", figure_name(set), v.number()),
-        None => set.to_string(),
-    }
 }
 
 /// The torque of the first `window` seconds of several runs overlaid, per link: at full

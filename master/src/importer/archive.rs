@@ -334,6 +334,13 @@ fn path_bytes(path: &Path) -> std::borrow::Cow<'_, [u8]> {
     std::borrow::Cow::Owned(text.into_bytes())
 }
 
+/// Whether `path` names an FMU (a `.fmu` file or an unpacked FMU directory) rather than a system.
+pub fn is_fmu(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("fmu"))
+        || (path.is_dir() && path.join("modelDescription.xml").is_file())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -28,7 +28,7 @@ pub mod library;
 pub mod logger;
 pub mod status;
 
-pub use archive::FmuArchive;
+pub use archive::{is_fmu, FmuArchive};
 pub use error::ImportError;
 pub use fmu::{AnyInstance, Fmu, LoadOptions, VariableInfo};
 pub use instance::{FmuState, Instance, InstanceOptions, MASTER_CATEGORY};

@@ -34,7 +34,7 @@ use crate::slave::{Slave, SlaveError, StepOutcome};
 use crate::ssp::{ConnectorKind, Ssp};
 use crate::system::{Carrier, System, VarRef};
 
-use super::{Completed, Observer, Plan, RunError, Slot, Values};
+use crate::algorithm::{Completed, Observer, Plan, RunError, Slot, Values};
 
 /// What `--compat fmpy` needs of the SSD beyond the resolved system: its connectors.
 #[derive(Debug)]
@@ -142,13 +142,13 @@ pub fn run_fmpy(
     observer: &mut dyn Observer,
 ) -> Result<Completed, RunError> {
     if !start.is_finite() {
-        return Err(super::ExperimentError::Start(start).into());
+        return Err(crate::algorithm::ExperimentError::Start(start).into());
     }
     if !(step.is_finite() && step > 0.0) {
-        return Err(super::ExperimentError::Step(step).into());
+        return Err(crate::algorithm::ExperimentError::Step(step).into());
     }
     if !(stop.is_finite() && stop > start) {
-        return Err(super::ExperimentError::Stop { start, stop }.into());
+        return Err(crate::algorithm::ExperimentError::Stop { start, stop }.into());
     }
     if slaves.len() != system.components.len() {
         return Err(RunError::SlaveCount {
@@ -232,7 +232,7 @@ fn initialize_one(
     start: f64,
 ) -> Result<(), SlaveError> {
     slave.setup_experiment(None, start, None)?;
-    super::set_parameters(slave, component)?;
+    crate::algorithm::set_parameters(slave, component)?;
     slave.enter_initialization_mode()?;
     slave.exit_initialization_mode()
 }
