@@ -11,7 +11,6 @@ pub mod inputs;
 pub mod interrupt;
 pub mod isolation;
 pub mod output;
-pub mod progress;
 pub mod results;
 pub mod run;
 pub mod session;

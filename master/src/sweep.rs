@@ -495,7 +495,7 @@ struct Job<'a> {
 }
 
 /// Records until a signal arrives, then stops the run. Unlike
-/// [`crate::progress::Interruptible`] it does not tell the watchdog the sweep is stopping: only
+/// the command line's `Interruptible` it does not tell the watchdog the sweep is stopping: only
 /// the last worker to stop can say that.
 struct StopOnSignal<'a>(&'a mut FlatRecorder);
 

@@ -41,7 +41,7 @@ def cosim_binary() -> Path:
     """`cosim`: COSIM_BIN, or the debug build cargo makes now."""
     if os.environ.get("COSIM_BIN"):
         return Path(os.environ["COSIM_BIN"])
-    return cargo_build(["-p", "master", "--bin", "cosim"], "cosim")
+    return cargo_build(["-p", "cosim", "--bin", "cosim"], "cosim")
 
 
 @cache

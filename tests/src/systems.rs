@@ -19,11 +19,11 @@ pub fn workspace_root() -> PathBuf {
         .unwrap_or_default()
 }
 
-/// The `cosim` binary: `COSIM_BIN` when set, otherwise the one `cargo build -p master --bin
+/// The `cosim` binary: `COSIM_BIN` when set, otherwise the one `cargo build -p cosim --bin
 /// cosim` makes now (a no-op when it is up to date), with the profile and in the target
 /// directory of the test that asks, so that it is never a stale binary from an earlier
 /// build. This crate cannot depend on another crate's binary (`CARGO_BIN_EXE_cosim` exists
-/// only in master's own tests); cargo releases its build lock before it runs the tests, so
+/// only in the cosim crate's own tests); cargo releases its build lock before it runs the tests, so
 /// the build does not wait on the `cargo test` that started this one. Built once per process.
 pub fn cosim_binary() -> PathBuf {
     static BINARY: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
@@ -48,7 +48,7 @@ fn build_cosim() -> PathBuf {
     let mut command = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
     command
         .current_dir(workspace_root())
-        .args(["build", "--quiet", "-p", "master", "--bin", "cosim"]);
+        .args(["build", "--quiet", "-p", "cosim", "--bin", "cosim"]);
     if !target_dir.join("CACHEDIR.TAG").exists() {
         if let (Some(triple), Some(parent)) = (target_dir.file_name(), target_dir.parent()) {
             command.arg("--target").arg(triple);

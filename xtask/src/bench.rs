@@ -55,7 +55,7 @@ fn ensure_bench_requirements() -> TaskResult {
 pub fn bench() -> TaskResult {
     package::fmus()?;
     let mut build = cargo();
-    build.args(["build", "--release", "-p", "master", "--bin", "cosim"]);
+    build.args(["build", "--release", "-p", "cosim", "--bin", "cosim"]);
     run(build)?;
     python::ensure_venv()?;
     // libcosim and the rust-fmi host are what the figures compare against: without them the

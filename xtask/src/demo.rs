@@ -25,7 +25,7 @@ pub fn demo() -> TaskResult {
         "build",
         "--release",
         "-p",
-        "master",
+        "cosim",
         "--bin",
         "cosim",
         "-p",

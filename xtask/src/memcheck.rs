@@ -97,7 +97,7 @@ pub fn check() -> TaskResult {
         "--bin",
         "fmu_lifecycle3",
         "-p",
-        "master",
+        "cosim",
         "--bin",
         "cosim",
     ]);

@@ -75,7 +75,7 @@ pub fn checks() -> TaskResult {
     // The binaries the checks run, as just built and where cargo put them
     // (tests/python/binaries.py builds them itself when pytest runs by hand).
     let mut build = crate::cargo();
-    build.args(["build", "-p", "master", "--bin", "cosim"]);
+    build.args(["build", "-p", "cosim", "--bin", "cosim"]);
     run(build)?;
     let cosim = crate::target_dir()?.join("debug").join("cosim");
     let host = crate::rust_fmi::host_dir()

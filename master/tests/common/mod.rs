@@ -243,7 +243,7 @@ impl Slave for Mock {
 /// loudly, never skipping, when it has not been built.
 pub fn arm_control_ssp() -> std::path::PathBuf {
     let dir = std::env::var_os("COSIM_FMU_DIR").map_or_else(
-        || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
+        || workspace_root().join("target/fmu"),
         std::path::PathBuf::from,
     );
     let path = dir.join("ArmControl.ssp");
@@ -253,4 +253,14 @@ pub fn arm_control_ssp() -> std::path::PathBuf {
         path.display()
     );
     path
+}
+
+/// The workspace's root, whichever of its crates' tests includes this file.
+fn workspace_root() -> std::path::PathBuf {
+    let manifest = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    manifest
+        .ancestors()
+        .find(|dir| dir.join("Cargo.lock").is_file())
+        .unwrap_or(manifest)
+        .to_path_buf()
 }

@@ -5,9 +5,9 @@
 use std::io::IsTerminal;
 use std::time::{Duration, Instant};
 
-use crate::algorithm::{Observer, Values};
-use crate::human::{self, Human};
-use crate::interrupt;
+use master::algorithm::{Observer, Values};
+use master::human::{self, Human};
+use master::interrupt;
 
 /// Runs shorter than this show no bar.
 const QUIET_FOR: Duration = Duration::from_secs(1);

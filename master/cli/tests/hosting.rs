@@ -15,7 +15,7 @@ use std::process::Command;
 use master::results::{read_csv, Table};
 
 fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
 fn built(relative: &str) -> PathBuf {

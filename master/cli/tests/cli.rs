@@ -253,7 +253,7 @@ fn infinite_and_nan_times_must_be_finite() {
 /// A packaged FMU or system (`cargo xtask fmus`), or `COSIM_FMU_DIR`'s.
 fn packaged(relative: &str) -> std::path::PathBuf {
     let dir = std::env::var_os("COSIM_FMU_DIR").map_or_else(
-        || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../target/fmu"),
+        || std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../target/fmu"),
         std::path::PathBuf::from,
     );
     let path = dir.join(relative);

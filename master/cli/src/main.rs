@@ -10,6 +10,8 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
+mod progress;
+
 use master::algorithm::{self, Algorithm};
 use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
@@ -17,7 +19,6 @@ use master::interrupt;
 use master::isolation;
 use master::output::CsvWriter;
 use master::output::{self, Output};
-use master::progress;
 use master::results::ResultsError;
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
