@@ -10,7 +10,6 @@ pub mod importer;
 pub mod inputs;
 pub mod interrupt;
 pub mod isolation;
-pub mod output;
 pub mod results;
 pub mod run;
 pub mod session;

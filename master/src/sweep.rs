@@ -23,7 +23,7 @@ use crate::human::{self, Human};
 use crate::importer::{Instance, InstanceOptions};
 use crate::inputs::{ExternalInputs, Naming};
 use crate::interrupt;
-use crate::output::{self, Kind, Output};
+use crate::results::{self as output, Kind, Output};
 use crate::results::{quote, Columns, FlatRecorder};
 use crate::session::LoadedSystem;
 use crate::slave::{Slave, SlaveError, StepOutcome};

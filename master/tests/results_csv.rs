@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
 use master::algorithm::{Observer, Slot, Values};
-use master::output::{incomplete_paths, CsvWriter, Kept};
+use master::results::{incomplete_paths, CsvWriter, Kept};
 use master::results::{quote, read_csv, Columns};
 use master::system::Carrier;
 

@@ -17,9 +17,9 @@ use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
 use master::interrupt;
 use master::isolation;
-use master::output::CsvWriter;
-use master::output::{self, Output};
+
 use master::results::ResultsError;
+use master::results::{self as output, CsvWriter, Output};
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};

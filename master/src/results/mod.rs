@@ -4,7 +4,13 @@
 //!
 //! How a file gets to its destination (a temporary name renamed into place when the run
 //! completes, streams written directly, incomplete runs kept as `NAME.incomplete.csv`) is
-//! [`crate::output`]'s.
+//! [`destination`]'s; the writer that formats rows on a thread of its own is [`csv`]'s.
+
+pub mod csv;
+pub mod destination;
+
+pub use csv::CsvWriter;
+pub use destination::{classify, earlier_note, incomplete_paths, Kept, Kind, Output};
 
 use std::path::Path;
 

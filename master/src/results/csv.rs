@@ -1,21 +1,9 @@
-//! Where a results file goes, and how it gets there without harming what was there.
-//!
-//! - A regular file (or a name that does not exist yet) is written under a temporary name
-//!   beside it and renamed over it only when the run is complete, so an earlier result under
-//!   that name stays untouched, byte for byte, until a complete new one replaces it.
-//! - A symlink is followed: the temporary file and the rename are beside its target, and the
-//!   symlink itself stays.
-//! - A FIFO, a character device (`/dev/null`, `/dev/stdout`, a terminal) and `-` (standard
-//!   output) are written directly: no temporary file, no rename.
-//!
-//! Nothing that is not a regular file this run created is ever unlinked or renamed. A run
-//! that stops early keeps its rows as `NAME.incomplete.csv` with the reason in
-//! `NAME.incomplete.txt`; where an earlier run left files of those names, they stay and
-//! this run's go to the first free `NAME.incomplete-2.csv`, `-3`, ... .
+//! Rows as CSV text, formatted and written on a thread of their own while the run goes
+//! on, into an [`Output`] (see [`super::destination`] for where the text ends up). Numbers
+//! are written in their shortest round-trip form ([`crate::float_text`]), so a reader gets
+//! back the exact `f64` the master exchanged.
 
-use std::fs::{self, File, OpenOptions};
-use std::io::{self, Write};
-use std::os::unix::fs::{FileTypeExt, PermissionsExt};
+use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
@@ -23,315 +11,16 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use super::destination::{io_error, refuse, Kept, Kind, Output, Sink};
+use super::{Columns, ResultsError};
 use crate::algorithm::{Observer, Values};
 use crate::float_text;
 use crate::human::Human;
 use crate::interrupt;
-use crate::results::{Columns, ResultsError};
 use crate::system::Carrier;
 
 /// The text of a chunk of rows is about this size.
 const CHUNK: usize = 64 * 1024;
-
-fn io_error(path: &Path, source: io::Error) -> ResultsError {
-    ResultsError::Io {
-        path: path.display().to_string(),
-        source,
-    }
-}
-
-fn refuse(path: &Path, why: String) -> ResultsError {
-    io_error(path, io::Error::other(why))
-}
-
-/// Follows `path` through symlinks (relative ones against their own directory) to the
-/// name that is not one; that name need not exist.
-pub fn resolve(path: &Path) -> io::Result<PathBuf> {
-    let mut p = path.to_path_buf();
-    // As the kernel's own limit on a path's symlinks.
-    for _ in 0..40 {
-        match fs::symlink_metadata(&p) {
-            Ok(m) if m.file_type().is_symlink() => {
-                let link = fs::read_link(&p)?;
-                p = if link.is_absolute() {
-                    link
-                } else {
-                    p.parent().unwrap_or(Path::new("")).join(link)
-                };
-            }
-            _ => return Ok(p),
-        }
-    }
-    Err(io::Error::other("too many levels of symbolic links"))
-}
-
-/// What `path` names as an output: a regular file that exists (an earlier result), a
-/// regular file to create, or a stream written directly.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kind {
-    /// `-`.
-    Stdout,
-    /// A FIFO or a character device.
-    Stream,
-    /// A regular file that exists: it is replaced only by a complete new result.
-    Earlier,
-    /// A regular file to create.
-    New,
-}
-
-/// Classifies `path` (symlinks followed) and checks that a result can be written there:
-/// for a regular file, that its directory exists; a directory, a socket or a block device
-/// is refused. Writability is proven by [`Output::open`], which creates the temporary file.
-pub fn classify(path: &Path) -> Result<(Kind, PathBuf), ResultsError> {
-    if path.as_os_str() == "-" {
-        return Ok((Kind::Stdout, path.to_path_buf()));
-    }
-    let target = resolve(path).map_err(|e| io_error(path, e))?;
-    match fs::metadata(&target) {
-        Ok(m) if m.is_file() => Ok((Kind::Earlier, target)),
-        Ok(m) if m.file_type().is_fifo() || m.file_type().is_char_device() => {
-            Ok((Kind::Stream, target))
-        }
-        Ok(m) if m.is_dir() => Err(refuse(path, "is a directory".into())),
-        Ok(_) => Err(refuse(
-            path,
-            "is neither a regular file, a FIFO nor a character device; cosim writes results \
-             only to those"
-                .into(),
-        )),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => {
-            let dir = directory_of(&target);
-            if dir.is_dir() {
-                Ok((Kind::New, target))
-            } else {
-                Err(refuse(
-                    path,
-                    format!("the directory {} does not exist", dir.display()),
-                ))
-            }
-        }
-        Err(e) => Err(io_error(path, e)),
-    }
-}
-
-fn directory_of(target: &Path) -> PathBuf {
-    match target.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
-
-/// The note for an error line when `path` holds an earlier result that this run leaves
-/// as it was.
-pub fn earlier_note(path: &Path) -> Option<String> {
-    match classify(path) {
-        Ok((Kind::Earlier, _)) => Some(format!("{} is from an earlier run", path.display())),
-        _ => None,
-    }
-}
-
-enum Sink {
-    Stdout(io::Stdout),
-    Stream(File),
-    File {
-        target: PathBuf,
-        /// `None` once persisted or removed.
-        temp: Option<tempfile::NamedTempFile>,
-    },
-}
-
-/// An open destination for a results file (see the module documentation).
-pub struct Output {
-    shown: PathBuf,
-    kind: Kind,
-    sink: Sink,
-}
-
-impl std::fmt::Debug for Output {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Output")
-            .field("shown", &self.shown)
-            .field("kind", &self.kind)
-            .finish_non_exhaustive()
-    }
-}
-
-impl Output {
-    /// Opens `path` for a result: creates the temporary file beside a regular file's
-    /// target (so a directory that cannot be written is found before the run), or opens a
-    /// stream for writing (a FIFO's open waits for its reader).
-    pub fn open(path: &Path) -> Result<Output, ResultsError> {
-        let (kind, target) = classify(path)?;
-        let sink = match kind {
-            Kind::Stdout => Sink::Stdout(io::stdout()),
-            Kind::Stream => Sink::Stream(
-                OpenOptions::new()
-                    .write(true)
-                    .open(&target)
-                    .map_err(|e| io_error(path, e))?,
-            ),
-            Kind::Earlier | Kind::New => {
-                // An earlier result's permissions carry over; a new one is readable by
-                // others as a plain file would be, not the 0600 of a temporary file.
-                let mode = fs::metadata(&target)
-                    .map(|m| m.permissions().mode() & 0o7777)
-                    .unwrap_or(0o644);
-                let dir = directory_of(&target);
-                let temp = tempfile::Builder::new()
-                    .prefix(".cosim-")
-                    .suffix(".partial.csv")
-                    .permissions(fs::Permissions::from_mode(mode))
-                    .tempfile_in(&dir)
-                    .map_err(|e| refuse(path, format!("cannot write in {}: {e}", dir.display())))?;
-                Sink::File {
-                    target,
-                    temp: Some(temp),
-                }
-            }
-        };
-        Ok(Output {
-            shown: path.to_path_buf(),
-            kind,
-            sink,
-        })
-    }
-
-    pub fn kind(&self) -> Kind {
-        self.kind
-    }
-
-    /// The path as given.
-    pub fn shown(&self) -> &Path {
-        &self.shown
-    }
-
-    /// Writes to the stream, or to the temporary file.
-    pub fn write_all(&mut self, bytes: &[u8]) -> io::Result<()> {
-        match &mut self.sink {
-            Sink::Stdout(out) => {
-                let mut out = out.lock();
-                out.write_all(bytes)?;
-                out.flush()
-            }
-            Sink::Stream(file) => file.write_all(bytes),
-            Sink::File { temp, .. } => match temp {
-                Some(temp) => temp.as_file_mut().write_all(bytes),
-                None => Err(io::Error::other("the results file is already closed")),
-            },
-        }
-    }
-
-    /// Makes the result complete: renames the temporary file over the target (the
-    /// symlink, if one was named, stays and now points at the new result).
-    fn commit_in_place(&mut self) -> Result<(), ResultsError> {
-        let shown = self.shown.clone();
-        if let Sink::File { target, temp } = &mut self.sink {
-            if let Some(t) = temp.take() {
-                t.as_file().sync_all().map_err(|e| io_error(&shown, e))?;
-                t.persist(&*target).map_err(|e| io_error(&shown, e.error))?;
-            }
-        }
-        Ok(())
-    }
-
-    /// Completes a whole result written with [`Output::write_all`]; returns the path as given.
-    pub fn commit(mut self) -> Result<PathBuf, ResultsError> {
-        if let Sink::Stdout(out) = &mut self.sink {
-            out.flush().map_err(|e| io_error(&self.shown, e))?;
-        }
-        self.commit_in_place()?;
-        Ok(self.shown.clone())
-    }
-
-    /// Keeps an incomplete result under fresh `.incomplete` names with `reason` beside it;
-    /// a stream has nothing to keep beyond what it was sent.
-    fn keep_incomplete(&mut self, reason: &str) -> Result<Kept, ResultsError> {
-        let shown = self.shown.clone();
-        let Sink::File { target, temp } = &mut self.sink else {
-            return Ok(Kept::Streamed(shown));
-        };
-        let Some(mut t) = temp.take() else {
-            return Err(refuse(&shown, "the results file is already closed".into()));
-        };
-        t.as_file().sync_all().map_err(|e| io_error(&shown, e))?;
-        for n in 1u32.. {
-            let (csv, note) = incomplete_paths_numbered(target, n);
-            if csv.exists() || note.exists() {
-                continue;
-            }
-            let mut file = match OpenOptions::new().write(true).create_new(true).open(&note) {
-                Ok(file) => file,
-                Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
-                Err(e) => {
-                    *temp = Some(t);
-                    return Err(io_error(&note, e));
-                }
-            };
-            if let Err(e) = writeln!(file, "incomplete run: {reason}") {
-                let _ = fs::remove_file(&note);
-                *temp = Some(t);
-                return Err(io_error(&note, e));
-            }
-            match t.persist_noclobber(&csv) {
-                Ok(_) => return Ok(Kept::File(csv)),
-                Err(e) => {
-                    // Our own note, just made: it goes with the name it was made for.
-                    let _ = fs::remove_file(&note);
-                    t = e.file;
-                    if e.error.kind() != io::ErrorKind::AlreadyExists {
-                        *temp = Some(t);
-                        return Err(io_error(&csv, e.error));
-                    }
-                }
-            }
-        }
-        Err(refuse(
-            &shown,
-            "no free name for the incomplete result".into(),
-        ))
-    }
-}
-
-/// Where an incomplete result went.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Kept {
-    /// In this file (`NAME.incomplete.csv` or a numbered one).
-    File(PathBuf),
-    /// Written to this stream as the run went.
-    Streamed(PathBuf),
-}
-
-impl Kept {
-    /// "12 rows kept in r.incomplete.csv", "12 rows written to -".
-    pub fn describe(&self, rows: u64) -> String {
-        match self {
-            Kept::File(p) => format!("{rows} rows kept in {}", p.display()),
-            Kept::Streamed(p) => format!("{rows} rows written to {}", p.display()),
-        }
-    }
-}
-
-/// `r.csv` -> (`r.incomplete.csv`, `r.incomplete.txt`).
-pub fn incomplete_paths(destination: &Path) -> (PathBuf, PathBuf) {
-    incomplete_paths_numbered(destination, 1)
-}
-
-/// The `n`-th choice: 1 is `r.incomplete.csv`, 2 is `r.incomplete-2.csv`, ...
-fn incomplete_paths_numbered(destination: &Path, n: u32) -> (PathBuf, PathBuf) {
-    let stem = destination
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "results".into());
-    let tag = if n <= 1 {
-        String::new()
-    } else {
-        format!("-{n}")
-    };
-    (
-        destination.with_file_name(format!("{stem}.incomplete{tag}.csv")),
-        destination.with_file_name(format!("{stem}.incomplete{tag}.txt")),
-    )
-}
 
 /// Values per chunk of rows handed to the writer thread (a chunk ends at a row's end): about
 /// 64 KiB of text at the usual 10 to 25 bytes a value.
@@ -816,7 +505,9 @@ impl interrupt::Rescue for RescueRows {
 mod tests {
     use super::*;
     use crate::algorithm::Slot;
+    use crate::results::incomplete_paths;
     use interrupt::Rescue;
+    use std::fs::File;
     use std::io::BufRead;
 
     /// Every carrier, a Real after the others so the order of the columns matters.
