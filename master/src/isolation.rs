@@ -91,6 +91,7 @@ const SET_REAL_INPUT_DERIVATIVES: u8 = 12;
 const SAVE_STATE: u8 = 13;
 const RESTORE_STATE: u8 = 14;
 const GET_REAL_OUTPUT_DERIVATIVES: u8 = 15;
+const RESET: u8 = 16;
 /// Or'ed into a request's tag: run it only if the request before it succeeded.
 const CONTINUES: u8 = 0x80;
 
@@ -150,6 +151,7 @@ pub enum Request {
         vrs: Vec<u32>,
         orders: Vec<i32>,
     },
+    Reset,
 }
 
 /// A request over borrowed arrays, as the master encodes it without copying them.
@@ -177,6 +179,7 @@ enum Req<'a> {
     SaveState,
     RestoreState,
     GetRealOutputDerivatives(&'a [u32], &'a [i32]),
+    Reset,
 }
 
 /// The child's answer to one [`Request`].
@@ -398,6 +401,7 @@ impl Req<'_> {
                 e.u32s(vrs);
                 e.i32s(orders);
             }
+            Req::Reset => e.u8(RESET | flag),
         }
     }
 
@@ -445,6 +449,7 @@ impl Request {
             Request::GetRealOutputDerivatives { vrs, orders } => {
                 Req::GetRealOutputDerivatives(vrs, orders)
             }
+            Request::Reset => Req::Reset,
         }
     }
 
@@ -509,6 +514,7 @@ impl Request {
                 vrs: d.u32s()?,
                 orders: d.i32s()?,
             },
+            RESET => Request::Reset,
             other => return Err(invalid(format!("unknown request {other}"))),
         };
         d.end((tag & CONTINUES != 0, request))
@@ -674,6 +680,7 @@ pub fn answer(slave: &mut dyn Slave, request: Request) -> Reply {
             values,
         } => done(slave.set_real_input_derivatives(&vrs, &orders, &values)),
         Request::SaveState => done(slave.save_state()),
+        Request::Reset => done(slave.reset()),
         Request::RestoreState => done(slave.restore_state()),
         Request::GetRealOutputDerivatives { vrs, orders } => {
             let mut values = vec![0.0; vrs.len()];
@@ -912,7 +919,7 @@ fn run_host(
         .map_err(|e| e.to_string())
         .and_then(|fmu| {
             let instance = fmu
-                .instantiate_any(name, options)
+                .instantiate_slave(name, options)
                 .map_err(|e| e.to_string())?;
             Ok((fmu, instance))
         });
@@ -939,7 +946,7 @@ fn run_host(
     capabilities |=
         (instance.max_output_derivative_order().min(3) as u8) << OUTPUT_DERIVATIVE_ORDER_SHIFT;
     send(capabilities, Reply::Done)?;
-    serve(&mut instance, input, output).map_err(|e| format!("talking to the master: {e}"))
+    serve(instance.as_mut(), input, output).map_err(|e| format!("talking to the master: {e}"))
     // The instance is freed here, before its FMU.
 }
 
@@ -2018,6 +2025,10 @@ impl Slave for RemoteSlave {
 
     fn terminate(&mut self) -> Result<(), SlaveError> {
         self.call_done("fmi2Terminate", Req::Terminate)
+    }
+
+    fn reset(&mut self) -> Result<(), SlaveError> {
+        self.call_done("fmi2Reset", Req::Reset)
     }
 }
 

@@ -286,7 +286,7 @@ impl LoadedSystem {
     pub fn instantiate(&self, options: &InstanceOptions) -> Result<Vec<Box<dyn Slave>>, LoadError> {
         let mut slaves: Vec<Box<dyn Slave>> = Vec::with_capacity(self.fmus.len());
         for (fmu, component) in self.fmus.iter().zip(&self.system.components) {
-            slaves.push(Box::new(fmu.instantiate_any(&component.name, options)?));
+            slaves.push(fmu.instantiate_slave(&component.name, options)?);
         }
         Ok(slaves)
     }

@@ -42,14 +42,16 @@ pub enum StepOutcome {
     Terminated { time: Option<f64> },
 }
 
-fn unsupported(slave: &str, call: &'static str) -> SlaveError {
+fn unsupported(slave: &str, call: &'static str, message: &str) -> SlaveError {
     SlaveError {
         slave: slave.to_string(),
         call,
         status: "not supported".into(),
-        message: "this slave cannot save and restore its state".into(),
+        message: message.into(),
     }
 }
+
+const NO_STATE: &str = "this slave cannot save and restore its state";
 
 pub trait Slave {
     /// The instance name, used in every message about this slave.
@@ -74,6 +76,16 @@ pub trait Slave {
     /// [`StepOutcome::Terminated`]).
     fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError>;
     fn terminate(&mut self) -> Result<(), SlaveError>;
+    /// `fmi2Reset`: back to the state right after instantiation, so that a run can follow
+    /// another on the same instance (a sweep does). Refused by a slave that cannot; its
+    /// caller then makes a new one.
+    fn reset(&mut self) -> Result<(), SlaveError> {
+        Err(unsupported(
+            self.name(),
+            "fmi2Reset",
+            "this slave cannot be reset",
+        ))
+    }
 
     /// Whether the slave takes input derivatives (FMI 2.0 `canInterpolateInputs`): false
     /// unless it says so, and then a master passes it the plain held values.
@@ -127,11 +139,11 @@ pub trait Slave {
     /// memory (`fmi2GetFMUstate` on the previous state), so that saving at every point
     /// allocates nothing after the first.
     fn save_state(&mut self) -> Result<(), SlaveError> {
-        Err(unsupported(self.name(), "fmi2GetFMUstate"))
+        Err(unsupported(self.name(), "fmi2GetFMUstate", NO_STATE))
     }
     /// Returns the slave to the state saved last ([`Slave::save_state`]).
     fn restore_state(&mut self) -> Result<(), SlaveError> {
-        Err(unsupported(self.name(), "fmi2SetFMUstate"))
+        Err(unsupported(self.name(), "fmi2SetFMUstate", NO_STATE))
     }
 
     // Batching, for a slave in another process, where a round trip costs far more than

@@ -8,11 +8,9 @@
 //! its parameter values and its metrics (peak |torque| per torque column, and per error
 //! column the settling time and the RMS error from a given time on), or why it failed.
 
-use std::cell::RefCell;
 use std::fmt::Write as _;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -20,13 +18,13 @@ use std::time::{Duration, Instant};
 use crate::algorithm::adaptive::{Settings, Stepping};
 use crate::algorithm::{self, Algorithm, Experiment, Plan};
 use crate::human::{self, Human};
-use crate::importer::{Instance, InstanceOptions};
+use crate::importer::InstanceOptions;
 use crate::inputs::{ExternalInputs, Naming};
 use crate::interrupt;
 use crate::output::{self, Kind, Output};
 use crate::results::{quote, Columns, FlatRecorder};
 use crate::session::LoadedSystem;
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::Slave;
 use crate::system::{parse_param_argument, Causality, System, Value, VarRef, VarType};
 
 /// One grid axis: a parameter and the values it takes.
@@ -387,95 +385,6 @@ fn typed(name: &str, target: Target, value: f64) -> Result<Value, String> {
     }
 }
 
-/// One of a worker's instances, lent to a run (the run wants owned slaves; the worker keeps
-/// the instance to reset it for the next run).
-struct Lent {
-    instance: Rc<RefCell<Instance>>,
-    // A copy: a RefCell cannot hand out a reference that outlives its borrow.
-    name: String,
-}
-
-impl Slave for Lent {
-    fn name(&self) -> &str {
-        &self.name
-    }
-    fn setup_experiment(
-        &mut self,
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    ) -> Result<(), SlaveError> {
-        self.instance
-            .borrow_mut()
-            .setup_experiment_with_tolerance(tolerance, start, stop)
-    }
-    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().enter_initialization_mode()
-    }
-    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().exit_initialization_mode()
-    }
-    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().set_real(vrs, values)
-    }
-    fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().get_real(vrs, values)
-    }
-    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().set_integer(vrs, values)
-    }
-    fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().get_integer(vrs, values)
-    }
-    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().set_boolean(vrs, values)
-    }
-    fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().get_boolean(vrs, values)
-    }
-    fn do_step(&mut self, t: f64, h: f64) -> Result<StepOutcome, SlaveError> {
-        self.instance.borrow_mut().do_step_or_end(t, h)
-    }
-    fn terminate(&mut self) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().terminate()
-    }
-    fn can_interpolate_inputs(&self) -> bool {
-        self.instance.borrow().can_interpolate_inputs()
-    }
-    fn set_real_input_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &[f64],
-    ) -> Result<(), SlaveError> {
-        self.instance
-            .borrow_mut()
-            .set_real_input_derivatives(vrs, orders, values)
-    }
-    fn can_save_state(&self) -> bool {
-        self.instance.borrow().can_save_state()
-    }
-    fn max_output_derivative_order(&self) -> u32 {
-        self.instance.borrow().max_output_derivative_order()
-    }
-    fn get_real_output_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &mut [f64],
-    ) -> Result<(), SlaveError> {
-        self.instance
-            .borrow_mut()
-            .get_real_output_derivatives(vrs, orders, values)
-    }
-    fn save_state(&mut self) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().save_state()
-    }
-    fn restore_state(&mut self) -> Result<(), SlaveError> {
-        self.instance.borrow_mut().restore_state()
-    }
-}
-
 /// Everything a worker needs, shared read-only by all of them.
 struct Job<'a> {
     loaded: &'a LoadedSystem,
@@ -513,7 +422,7 @@ impl algorithm::Observer for StopOnSignal<'_> {
 
 /// A worker's instance set: one per component, made once.
 struct Instances {
-    instances: Vec<Rc<RefCell<Instance>>>,
+    slaves: Vec<Box<dyn Slave>>,
     /// Whether each one has been used since it was made or reset.
     used: bool,
 }
@@ -521,19 +430,18 @@ struct Instances {
 impl Job<'_> {
     fn instantiate(&self) -> Result<Instances, String> {
         let options = InstanceOptions::default();
-        let instances = self
+        let slaves = self
             .loaded
             .fmus
             .iter()
             .zip(&self.loaded.system.components)
             .map(|(fmu, c)| {
-                fmu.instantiate(&c.name, &options)
-                    .map(|i| Rc::new(RefCell::new(i)))
+                fmu.instantiate_slave(&c.name, &options)
                     .map_err(|e| e.to_string())
             })
             .collect::<Result<Vec<_>, _>>()?;
         Ok(Instances {
-            instances,
+            slaves,
             used: false,
         })
     }
@@ -542,7 +450,7 @@ impl Job<'_> {
     /// fails (an FMU that went to its error state may refuse it).
     fn ready(&self, set: &mut Option<Instances>) -> Result<(), String> {
         if let Some(s) = set.as_mut().filter(|s| s.used) {
-            let reset = s.instances.iter().try_for_each(|i| i.borrow_mut().reset());
+            let reset = s.slaves.iter_mut().try_for_each(|slave| slave.reset());
             if reset.is_err() {
                 *set = None;
             } else {
@@ -574,16 +482,6 @@ impl Job<'_> {
             return Err("no instances".into());
         };
         instances.used = true;
-        let mut slaves: Vec<Box<dyn Slave>> = instances
-            .instances
-            .iter()
-            .map(|i| -> Box<dyn Slave> {
-                Box::new(Lent {
-                    instance: Rc::clone(i),
-                    name: i.borrow().name().to_string(),
-                })
-            })
-            .collect();
         recorder.clear();
         let options = algorithm::RunOptions {
             algorithm: self.algorithm,
@@ -593,7 +491,7 @@ impl Job<'_> {
         let mut plan = Plan::new(system);
         algorithm::adaptive::run_stepping(
             system,
-            &mut slaves,
+            &mut instances.slaves,
             &mut plan,
             &self.experiment,
             &options,

@@ -119,7 +119,7 @@ fn serialized_state_restores_the_same_trajectory() {
         fmu.value_reference("dq1").unwrap(),
     ];
     let mut arm = fmu.instantiate("arm", &InstanceOptions::default()).unwrap();
-    arm.setup_experiment(0.0, None).unwrap();
+    arm.setup_experiment(None, 0.0, None).unwrap();
     arm.enter_initialization_mode().unwrap();
     arm.exit_initialization_mode().unwrap();
     arm.do_step(0.0, 0.01).unwrap();
@@ -129,8 +129,9 @@ fn serialized_state_restores_the_same_trajectory() {
     assert!(!bytes.is_empty());
 
     let mut first = [0.0; 2];
-    // false: this step tells the FMU a rollback to its start may follow.
-    arm.do_step_with(0.01, 0.01, false).unwrap();
+    // Once a state is saved, the steps tell the FMU a rollback to their start may follow.
+    arm.save_state().unwrap();
+    arm.do_step(0.01, 0.01).unwrap();
     arm.get_real(&q, &mut first).unwrap();
 
     let restored = arm.deserialize_fmu_state(&bytes).unwrap();

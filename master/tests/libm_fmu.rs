@@ -27,6 +27,7 @@ mod glibc {
 
     use libloading::os::unix::{Library, RTLD_LAZY};
     use master::importer::{Fmu, InstanceOptions};
+    use master::slave::Slave;
 
     /// glibc's `<dlfcn.h>` value (libloading does not export it): look up, never load.
     const RTLD_NOLOAD: std::ffi::c_int = 0x4;
@@ -126,7 +127,7 @@ mod glibc {
         let mut instance = loaded
             .instantiate("no_libm", &InstanceOptions::default())
             .unwrap();
-        instance.setup_experiment(0.0, None).unwrap();
+        instance.setup_experiment(None, 0.0, None).unwrap();
         instance.enter_initialization_mode().unwrap();
         instance.exit_initialization_mode().unwrap();
         for k in 0..STEPS {

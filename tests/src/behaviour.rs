@@ -7,6 +7,7 @@ use std::ptr;
 
 use fmi2::abi::*;
 use master::importer::{Fmu, Instance};
+use master::slave::Slave;
 
 use crate::{advance, initialize, instantiate, load, run, vr, Scenario};
 

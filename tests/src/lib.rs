@@ -15,7 +15,7 @@ pub mod systems;
 use std::path::PathBuf;
 
 use master::importer::{Fmu, Instance, InstanceOptions};
-use master::slave::SlaveError;
+use master::slave::{Slave, SlaveError};
 
 /// Where `cargo xtask fmus` writes the packages (test-only FMUs under `test/`), or the
 /// directory `COSIM_FMU_DIR` names (another build of them, as for the master's tests).
@@ -82,7 +82,7 @@ pub fn instantiate(fmu: &Fmu, name: &str) -> Instance {
 
 /// Sets parameters, initializes at t = 0 and sets the inputs.
 pub fn initialize(fmu: &Fmu, inst: &mut Instance, s: &Scenario) -> Result<(), SlaveError> {
-    inst.setup_experiment(0.0, None)?;
+    inst.setup_experiment(None, 0.0, None)?;
     for &(name, value) in s.parameters {
         inst.set_real(&[vr(fmu, name)], &[value])?;
     }

@@ -3,6 +3,7 @@
 
 use fmu_tests::{fmu_path, instantiate, load, vr};
 use master::importer::{Fmu, Instance};
+use master::slave::Slave;
 use master::slave::SlaveError;
 use model_description::ModelDescription;
 
@@ -13,7 +14,7 @@ fn initialize_with(
     reals: &[(&str, f64)],
     ints: &[(&str, i32)],
 ) -> Result<(), SlaveError> {
-    inst.setup_experiment(0.0, None)?;
+    inst.setup_experiment(None, 0.0, None)?;
     for &(name, value) in reals {
         inst.set_real(&[vr(fmu, name)], &[value])?;
     }

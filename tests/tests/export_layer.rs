@@ -4,6 +4,7 @@
 use std::process::Command;
 
 use fmu_tests::{fmu_path, initialize, instantiate, load, vr, Scenario};
+use master::slave::Slave;
 
 #[test]
 fn binaries_export_exactly_the_fmi2_co_simulation_functions() {
@@ -44,7 +45,7 @@ fn a_panic_inside_a_model_is_fmi2_fatal_and_the_host_survives() {
         step: 0.1,
         steps: 1,
     };
-    inst.setup_experiment(0.0, None).unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
     inst.set_integer(&[vr(&fmu, "mode")], &[test_mode_panic()])
         .unwrap();
     initialize_without_setup(&fmu, &mut inst, &s);
@@ -116,7 +117,7 @@ fn a_thousand_instances_of_one_library_stay_apart() {
     );
     let start = |i: usize| {
         let mut inst = instantiate(&fmu, &format!("d{i}"));
-        inst.setup_experiment(0.0, None).unwrap();
+        inst.setup_experiment(None, 0.0, None).unwrap();
         inst.set_real(&[x0, lambda], &[i as f64, 0.0]).unwrap();
         inst.enter_initialization_mode().unwrap();
         inst.exit_initialization_mode().unwrap();

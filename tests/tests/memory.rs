@@ -7,6 +7,7 @@ use std::process::Command;
 
 use fmu_tests::{instantiate, load, vr};
 use master::importer::Fmu;
+use master::slave::Slave;
 
 #[test]
 fn ten_thousand_instantiate_free_cycles_grow_rss_by_less_than_1_mb() {
@@ -78,7 +79,7 @@ fn closed_loop(plant_fmu: &Fmu, controller_fmu: &Fmu, fig6: bool) -> Vec<u64> {
         .collect();
     let applied: Vec<u32> = ["tau1", "tau2"].iter().map(|n| vr(plant_fmu, n)).collect();
     for inst in [&mut plant, &mut controller] {
-        inst.setup_experiment(0.0, None).unwrap();
+        inst.setup_experiment(None, 0.0, None).unwrap();
     }
     controller
         .set_integer(&[vr(controller_fmu, "variant")], &[variant])

@@ -13,6 +13,7 @@ use std::path::PathBuf;
 use fmu_tests::mutate::mutate;
 use fmu_tests::rng::{count_from_env, seed_from_env, Rng};
 use fmu_tests::{initialize, instantiate, load, vr, Scenario};
+use master::slave::Slave;
 
 fn corpus(dir: &str) -> Vec<Vec<u8>> {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))

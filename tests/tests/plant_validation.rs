@@ -4,6 +4,7 @@
 use std::process::Command;
 
 use fmu_tests::{advance, fmu_path, initialize, instantiate, load, vr, Scenario};
+use master::slave::Slave;
 
 #[test]
 fn invalid_parameters_are_rejected_at_exit_initialization_naming_them() {
@@ -19,7 +20,7 @@ fn invalid_parameters_are_rejected_at_exit_initialization_naming_them() {
         ("dist_w", f64::NAN),
     ] {
         let mut inst = instantiate(&fmu, "bad");
-        inst.setup_experiment(0.0, None).unwrap();
+        inst.setup_experiment(None, 0.0, None).unwrap();
         inst.set_real(&[vr(&fmu, name)], &[value]).unwrap();
         inst.enter_initialization_mode().unwrap();
         let before = inst.log().count();
@@ -78,7 +79,7 @@ fn non_finite_input_is_rejected_at_do_step_and_outputs_stay_finite() {
 fn initial_outputs_are_readable_in_initialization_mode() {
     let fmu = load("TwoLinkArm.fmu");
     let mut inst = instantiate(&fmu, "init");
-    inst.setup_experiment(0.0, None).unwrap();
+    inst.setup_experiment(None, 0.0, None).unwrap();
     inst.set_real(&[vr(&fmu, "q1_0")], &[0.25]).unwrap();
     inst.enter_initialization_mode().unwrap();
     let mut v = [0.0; 2];

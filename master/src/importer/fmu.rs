@@ -11,7 +11,7 @@ use super::fmi3::layout::Layout;
 use super::fmi3::{Fmi3Instance, Fmi3Library};
 use super::instance::{Instance, InstanceOptions};
 use super::library::FmuLibrary;
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::Slave;
 
 /// A loaded FMU. Instances share its library; its unpacked files live as long as it does,
 /// so drop the instances first (they hold the library, not the files, and FMUs read their
@@ -38,111 +38,6 @@ enum Binary {
         library: Arc<Fmi3Library>,
         layout: Arc<Layout>,
     },
-}
-
-/// An instance of either FMI version, behind the one interface the algorithms use.
-#[derive(Debug)]
-pub enum AnyInstance {
-    Fmi2(Instance),
-    Fmi3(Fmi3Instance),
-}
-
-impl AnyInstance {
-    fn slave(&mut self) -> &mut dyn Slave {
-        match self {
-            AnyInstance::Fmi2(i) => i,
-            AnyInstance::Fmi3(i) => i,
-        }
-    }
-}
-
-impl Slave for AnyInstance {
-    fn name(&self) -> &str {
-        match self {
-            AnyInstance::Fmi2(i) => i.name(),
-            AnyInstance::Fmi3(i) => Slave::name(i),
-        }
-    }
-    fn setup_experiment(
-        &mut self,
-        tolerance: Option<f64>,
-        start_time: f64,
-        stop_time: Option<f64>,
-    ) -> Result<(), SlaveError> {
-        self.slave()
-            .setup_experiment(tolerance, start_time, stop_time)
-    }
-    fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.slave().enter_initialization_mode()
-    }
-    fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.slave().exit_initialization_mode()
-    }
-    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
-        self.slave().set_real(vrs, values)
-    }
-    fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
-        self.slave().get_real(vrs, values)
-    }
-    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
-        self.slave().set_integer(vrs, values)
-    }
-    fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
-        self.slave().get_integer(vrs, values)
-    }
-    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
-        self.slave().set_boolean(vrs, values)
-    }
-    fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        self.slave().get_boolean(vrs, values)
-    }
-    fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
-        self.slave().do_step(current_time, step_size)
-    }
-    fn terminate(&mut self) -> Result<(), SlaveError> {
-        self.slave().terminate()
-    }
-    fn can_interpolate_inputs(&self) -> bool {
-        match self {
-            AnyInstance::Fmi2(i) => Slave::can_interpolate_inputs(i),
-            AnyInstance::Fmi3(i) => Slave::can_interpolate_inputs(i),
-        }
-    }
-    fn set_real_input_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &[f64],
-    ) -> Result<(), SlaveError> {
-        self.slave().set_real_input_derivatives(vrs, orders, values)
-    }
-    fn can_save_state(&self) -> bool {
-        match self {
-            AnyInstance::Fmi2(i) => Slave::can_save_state(i),
-            AnyInstance::Fmi3(i) => Slave::can_save_state(i),
-        }
-    }
-    fn max_output_derivative_order(&self) -> u32 {
-        match self {
-            AnyInstance::Fmi2(i) => Slave::max_output_derivative_order(i),
-            AnyInstance::Fmi3(i) => Slave::max_output_derivative_order(i),
-        }
-    }
-    fn get_real_output_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &mut [f64],
-    ) -> Result<(), SlaveError> {
-        self.slave()
-            .get_real_output_derivatives(vrs, orders, values)
-    }
-    fn save_state(&mut self) -> Result<(), SlaveError> {
-        self.slave().save_state()
-    }
-    fn restore_state(&mut self) -> Result<(), SlaveError> {
-        self.slave().restore_state()
-    }
 }
 
 /// How strictly to read an FMU.
@@ -298,14 +193,15 @@ impl Fmu {
         }
     }
 
-    /// A new Co-Simulation instance of whichever FMI version the FMU is.
-    pub fn instantiate_any(
+    /// A new Co-Simulation instance named `name` of whichever FMI version the FMU is,
+    /// behind the one interface the algorithms use.
+    pub fn instantiate_slave(
         &self,
         name: &str,
         options: &InstanceOptions,
-    ) -> Result<AnyInstance, ImportError> {
+    ) -> Result<Box<dyn Slave>, ImportError> {
         match &self.binary {
-            Binary::Fmi2(_) => self.instantiate(name, options).map(AnyInstance::Fmi2),
+            Binary::Fmi2(_) => Ok(Box::new(self.instantiate(name, options)?)),
             Binary::Fmi3 { library, layout } => Fmi3Instance::instantiate(
                 Arc::clone(library),
                 Arc::clone(layout),
@@ -314,13 +210,13 @@ impl Fmu {
                 &self.archive.resources_dir(),
                 options,
             )
-            .map(AnyInstance::Fmi3)
+            .map(|instance| -> Box<dyn Slave> { Box::new(instance) })
             .map_err(|e| name_the_source(e, self.archive.root(), self.archive.source())),
         }
     }
 
     /// A new FMI 2.0 Co-Simulation instance named `name`, with this FMU's GUID and
-    /// resources ([`Fmu::instantiate_any`] for either version).
+    /// resources ([`Fmu::instantiate_slave`] for either version).
     pub fn instantiate(
         &self,
         name: &str,

@@ -198,46 +198,6 @@ impl Instance {
         self.output_derivative_order = order;
     }
 
-    /// `fmi2GetRealOutputDerivatives`.
-    pub fn get_real_output_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &mut [f64],
-    ) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2GetRealOutputDerivatives";
-        self.check_lengths(CALL, vrs.len(), orders.len())?;
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        let get = self.optional(CALL, self.library.functions().get_real_output_derivatives)?;
-        // SAFETY: the three buffers hold `vrs.len()` elements.
-        self.call(CALL, |_, c| unsafe {
-            get(
-                c,
-                vrs.as_ptr(),
-                vrs.len(),
-                orders.as_ptr(),
-                values.as_mut_ptr(),
-            )
-        })
-    }
-
-    /// `fmi2SetRealInputDerivatives`.
-    pub fn set_real_input_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &[f64],
-    ) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2SetRealInputDerivatives";
-        self.check_lengths(CALL, vrs.len(), orders.len())?;
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        let set = self.optional(CALL, self.library.functions().set_real_input_derivatives)?;
-        // SAFETY: the three buffers hold `vrs.len()` elements.
-        self.call(CALL, |_, c| unsafe {
-            set(c, vrs.as_ptr(), vrs.len(), orders.as_ptr(), values.as_ptr())
-        })
-    }
-
     /// The raw `fmi2Component`, for tests that make deliberately wrong calls through
     /// [`FmuLibrary::functions`]; everything else goes through the safe methods.
     pub fn component(&self) -> fmi2::abi::Fmi2Component {
@@ -411,65 +371,9 @@ impl Instance {
         })
     }
 
-    /// `fmi2SetupExperiment` with an optional tolerance and stop time.
-    pub fn setup_experiment_with_tolerance(
-        &mut self,
-        tolerance: Option<f64>,
-        start_time: f64,
-        stop_time: Option<f64>,
-    ) -> Result<(), SlaveError> {
-        // SAFETY: plain values only.
-        self.call("fmi2SetupExperiment", |f, c| unsafe {
-            (f.setup_experiment)(
-                c,
-                fmi2_bool(tolerance.is_some()),
-                tolerance.unwrap_or(0.0),
-                start_time,
-                fmi2_bool(stop_time.is_some()),
-                stop_time.unwrap_or(0.0),
-            )
-        })
-    }
-
-    pub fn setup_experiment(
-        &mut self,
-        start_time: f64,
-        stop_time: Option<f64>,
-    ) -> Result<(), SlaveError> {
-        self.setup_experiment_with_tolerance(None, start_time, stop_time)
-    }
-
-    pub fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        // SAFETY: the component is live.
-        self.call("fmi2EnterInitializationMode", |f, c| unsafe {
-            (f.enter_initialization_mode)(c)
-        })
-    }
-
-    pub fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        // SAFETY: the component is live.
-        self.call("fmi2ExitInitializationMode", |f, c| unsafe {
-            (f.exit_initialization_mode)(c)
-        })
-    }
-
-    pub fn terminate(&mut self) -> Result<(), SlaveError> {
-        // SAFETY: the component is live.
-        self.call("fmi2Terminate", |f, c| unsafe { (f.terminate)(c) })
-    }
-
-    pub fn reset(&mut self) -> Result<(), SlaveError> {
-        // SAFETY: the component is live.
-        self.call("fmi2Reset", |f, c| unsafe { (f.reset)(c) })
-    }
-
-    /// `fmi2DoStep` telling the FMU the master never restores a state from before
-    /// `current_time` (a fixed-step master without rollback), so it may drop its history.
-    pub fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<(), SlaveError> {
-        self.do_step_with(current_time, step_size, true)
-    }
-
-    pub fn do_step_with(
+    /// `fmi2DoStep` as it is; [`Slave::do_step`] decides the last argument and tells a
+    /// normal end from a failure.
+    fn fmi2_do_step(
         &mut self,
         current_time: f64,
         step_size: f64,
@@ -486,104 +390,11 @@ impl Instance {
         })
     }
 
-    /// `fmi2DoStep`, telling a normal end from a failure: FMI 2.0 lets a slave end the
-    /// simulation by returning `fmi2Discard` with `fmi2GetBooleanStatus(fmi2Terminated)`
-    /// true, and `fmi2GetRealStatus(fmi2LastSuccessfulTime)` then says when (the standard:
-    /// "the end time of the last successfully completed communication step"). Any other
-    /// failure, or a discard the FMU does not explain as an end, stays the step's error.
-    pub fn do_step_or_end(
-        &mut self,
-        current_time: f64,
-        step_size: f64,
-    ) -> Result<StepOutcome, SlaveError> {
-        // Once a state is saved the master may go back to it from a later point (a
-        // rejected pair of steps of --adaptive), so the FMU must keep what that needs.
-        let rollback = self.saved.is_some();
-        let error = match self.do_step_with(current_time, step_size, !rollback) {
-            Ok(()) => return Ok(StepOutcome::Complete),
-            Err(e) => e,
-        };
-        if error.status != status_label(FMI2_DISCARD) || self.library.is_fatal() {
-            return Err(error);
-        }
-        match self.get_boolean_status(FMI2_TERMINATED) {
-            Ok(true) => {
-                let time = self
-                    .get_real_status(FMI2_LAST_SUCCESSFUL_TIME)
-                    .ok()
-                    .filter(|t| t.is_finite());
-                Ok(StepOutcome::Terminated { time })
-            }
-            _ => Err(error),
-        }
-    }
-
     pub fn cancel_step(&mut self) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2CancelStep";
         let cancel = self.optional(CALL, self.library.functions().cancel_step)?;
         // SAFETY: the component is live.
         self.call(CALL, |_, c| unsafe { cancel(c) })
-    }
-
-    pub fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2GetReal";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        // SAFETY: both buffers hold `vrs.len()` elements.
-        self.call(CALL, |f, c| unsafe {
-            (f.get_real)(c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
-        })
-    }
-
-    pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2SetReal";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        // SAFETY: both buffers hold `vrs.len()` elements.
-        self.call(CALL, |f, c| unsafe {
-            (f.set_real)(c, vrs.as_ptr(), vrs.len(), values.as_ptr())
-        })
-    }
-
-    pub fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2GetInteger";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        // SAFETY: both buffers hold `vrs.len()` elements.
-        self.call(CALL, |f, c| unsafe {
-            (f.get_integer)(c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
-        })
-    }
-
-    pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2SetInteger";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        // SAFETY: both buffers hold `vrs.len()` elements.
-        self.call(CALL, |f, c| unsafe {
-            (f.set_integer)(c, vrs.as_ptr(), vrs.len(), values.as_ptr())
-        })
-    }
-
-    pub fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2GetBoolean";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        // fmi2Boolean is an int: read into ints, then convert (nonzero is true).
-        let mut raw = vec![FMI2_FALSE; vrs.len()];
-        // SAFETY: both buffers hold `vrs.len()` elements.
-        self.call(CALL, |f, c| unsafe {
-            (f.get_boolean)(c, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr())
-        })?;
-        for (value, raw) in values.iter_mut().zip(raw) {
-            *value = raw != FMI2_FALSE;
-        }
-        Ok(())
-    }
-
-    pub fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
-        const CALL: &str = "fmi2SetBoolean";
-        self.check_lengths(CALL, vrs.len(), values.len())?;
-        let raw: Vec<Fmi2Boolean> = values.iter().map(|v| fmi2_bool(*v)).collect();
-        // SAFETY: both buffers hold `vrs.len()` elements.
-        self.call(CALL, |f, c| unsafe {
-            (f.set_boolean)(c, vrs.as_ptr(), vrs.len(), raw.as_ptr())
-        })
     }
 
     /// `fmi2GetString`, copying each string at once: the FMU's pointers are only valid
@@ -811,46 +622,146 @@ mod tests;
 
 impl Slave for Instance {
     fn name(&self) -> &str {
-        Instance::name(self)
+        &self.name
     }
+
     fn setup_experiment(
         &mut self,
         tolerance: Option<f64>,
         start_time: f64,
         stop_time: Option<f64>,
     ) -> Result<(), SlaveError> {
-        Instance::setup_experiment_with_tolerance(self, tolerance, start_time, stop_time)
+        // SAFETY: plain values only.
+        self.call("fmi2SetupExperiment", |f, c| unsafe {
+            (f.setup_experiment)(
+                c,
+                fmi2_bool(tolerance.is_some()),
+                tolerance.unwrap_or(0.0),
+                start_time,
+                fmi2_bool(stop_time.is_some()),
+                stop_time.unwrap_or(0.0),
+            )
+        })
     }
+
     fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        Instance::enter_initialization_mode(self)
+        // SAFETY: the component is live.
+        self.call("fmi2EnterInitializationMode", |f, c| unsafe {
+            (f.enter_initialization_mode)(c)
+        })
     }
+
     fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        Instance::exit_initialization_mode(self)
+        // SAFETY: the component is live.
+        self.call("fmi2ExitInitializationMode", |f, c| unsafe {
+            (f.exit_initialization_mode)(c)
+        })
     }
-    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
-        Instance::set_real(self, vrs, values)
-    }
-    fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
-        Instance::get_real(self, vrs, values)
-    }
-    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
-        Instance::set_integer(self, vrs, values)
-    }
-    fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
-        Instance::get_integer(self, vrs, values)
-    }
-    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
-        Instance::set_boolean(self, vrs, values)
-    }
-    fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
-        Instance::get_boolean(self, vrs, values)
-    }
-    fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
-        Instance::do_step_or_end(self, current_time, step_size)
-    }
+
     fn terminate(&mut self) -> Result<(), SlaveError> {
-        Instance::terminate(self)
+        // SAFETY: the component is live.
+        self.call("fmi2Terminate", |f, c| unsafe { (f.terminate)(c) })
     }
+
+    /// `fmi2Reset`, after freeing the state [`Slave::save_state`] kept: a reset instance
+    /// is as if new, and its next steps need not keep what going back to that state needs.
+    fn reset(&mut self) -> Result<(), SlaveError> {
+        if let Some(state) = self.saved.take() {
+            self.free_fmu_state(state)?;
+        }
+        // SAFETY: the component is live.
+        self.call("fmi2Reset", |f, c| unsafe { (f.reset)(c) })
+    }
+
+    fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2GetReal";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |f, c| unsafe {
+            (f.get_real)(c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+        })
+    }
+
+    fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2SetReal";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |f, c| unsafe {
+            (f.set_real)(c, vrs.as_ptr(), vrs.len(), values.as_ptr())
+        })
+    }
+
+    fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2GetInteger";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |f, c| unsafe {
+            (f.get_integer)(c, vrs.as_ptr(), vrs.len(), values.as_mut_ptr())
+        })
+    }
+
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2SetInteger";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |f, c| unsafe {
+            (f.set_integer)(c, vrs.as_ptr(), vrs.len(), values.as_ptr())
+        })
+    }
+
+    fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2GetBoolean";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        // fmi2Boolean is an int: read into ints, then convert (nonzero is true).
+        let mut raw = vec![FMI2_FALSE; vrs.len()];
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |f, c| unsafe {
+            (f.get_boolean)(c, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr())
+        })?;
+        for (value, raw) in values.iter_mut().zip(raw) {
+            *value = raw != FMI2_FALSE;
+        }
+        Ok(())
+    }
+
+    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2SetBoolean";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        let raw: Vec<Fmi2Boolean> = values.iter().map(|v| fmi2_bool(*v)).collect();
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |f, c| unsafe {
+            (f.set_boolean)(c, vrs.as_ptr(), vrs.len(), raw.as_ptr())
+        })
+    }
+
+    /// `fmi2DoStep`, telling a normal end from a failure: FMI 2.0 lets a slave end the
+    /// simulation by returning `fmi2Discard` with `fmi2GetBooleanStatus(fmi2Terminated)`
+    /// true, and `fmi2GetRealStatus(fmi2LastSuccessfulTime)` then says when (the standard:
+    /// "the end time of the last successfully completed communication step"). Any other
+    /// failure, or a discard the FMU does not explain as an end, stays the step's error.
+    fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
+        // Once a state is saved the master may go back to it from a later point (a
+        // rejected pair of steps of --adaptive), so the FMU must keep what that needs.
+        let rollback = self.saved.is_some();
+        let error = match self.fmi2_do_step(current_time, step_size, !rollback) {
+            Ok(()) => return Ok(StepOutcome::Complete),
+            Err(e) => e,
+        };
+        if error.status != status_label(FMI2_DISCARD) || self.library.is_fatal() {
+            return Err(error);
+        }
+        match self.get_boolean_status(FMI2_TERMINATED) {
+            Ok(true) => {
+                let time = self
+                    .get_real_status(FMI2_LAST_SUCCESSFUL_TIME)
+                    .ok()
+                    .filter(|t| t.is_finite());
+                Ok(StepOutcome::Terminated { time })
+            }
+            _ => Err(error),
+        }
+    }
+
     fn can_interpolate_inputs(&self) -> bool {
         self.interpolates_inputs
     }
@@ -860,14 +771,47 @@ impl Slave for Instance {
     fn max_output_derivative_order(&self) -> u32 {
         self.output_derivative_order
     }
+
+    /// `fmi2GetRealOutputDerivatives`.
     fn get_real_output_derivatives(
         &mut self,
         vrs: &[u32],
         orders: &[i32],
         values: &mut [f64],
     ) -> Result<(), SlaveError> {
-        Instance::get_real_output_derivatives(self, vrs, orders, values)
+        const CALL: &str = "fmi2GetRealOutputDerivatives";
+        self.check_lengths(CALL, vrs.len(), orders.len())?;
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        let get = self.optional(CALL, self.library.functions().get_real_output_derivatives)?;
+        // SAFETY: the three buffers hold `vrs.len()` elements.
+        self.call(CALL, |_, c| unsafe {
+            get(
+                c,
+                vrs.as_ptr(),
+                vrs.len(),
+                orders.as_ptr(),
+                values.as_mut_ptr(),
+            )
+        })
     }
+
+    /// `fmi2SetRealInputDerivatives`.
+    fn set_real_input_derivatives(
+        &mut self,
+        vrs: &[u32],
+        orders: &[i32],
+        values: &[f64],
+    ) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2SetRealInputDerivatives";
+        self.check_lengths(CALL, vrs.len(), orders.len())?;
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        let set = self.optional(CALL, self.library.functions().set_real_input_derivatives)?;
+        // SAFETY: the three buffers hold `vrs.len()` elements.
+        self.call(CALL, |_, c| unsafe {
+            set(c, vrs.as_ptr(), vrs.len(), orders.as_ptr(), values.as_ptr())
+        })
+    }
+
     fn save_state(&mut self) -> Result<(), SlaveError> {
         match self.saved.take() {
             Some(mut state) => {
@@ -894,13 +838,5 @@ impl Slave for Instance {
                 "restore_state before any save_state".into(),
             )),
         }
-    }
-    fn set_real_input_derivatives(
-        &mut self,
-        vrs: &[u32],
-        orders: &[i32],
-        values: &[f64],
-    ) -> Result<(), SlaveError> {
-        Instance::set_real_input_derivatives(self, vrs, orders, values)
     }
 }

@@ -10,7 +10,7 @@
 //! let fmu = Fmu::load("target/fmu/TwoLinkArm.fmu".as_ref())?;
 //! let q1 = fmu.value_reference("q1")?;
 //! let mut arm = fmu.instantiate("plant", &InstanceOptions::default())?;
-//! arm.setup_experiment(0.0, Some(1.0))?;
+//! arm.setup_experiment(None, 0.0, Some(1.0))?;
 //! arm.enter_initialization_mode()?;
 //! arm.exit_initialization_mode()?;
 //! arm.do_step(0.0, 0.01)?;
@@ -30,7 +30,7 @@ pub mod status;
 
 pub use archive::FmuArchive;
 pub use error::ImportError;
-pub use fmu::{AnyInstance, Fmu, LoadOptions, VariableInfo};
+pub use fmu::{Fmu, LoadOptions, VariableInfo};
 pub use instance::{FmuState, Instance, InstanceOptions, MASTER_CATEGORY};
 pub use library::{Fmi2Functions, FmuLibrary};
 pub use logger::{LogMessage, LogSink};

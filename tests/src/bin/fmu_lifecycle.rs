@@ -12,6 +12,7 @@ use std::process::ExitCode;
 
 use fmu_tests::{advance, initialize, instantiate, load, Scenario};
 use master::importer::Fmu;
+use master::slave::Slave;
 
 fn scenario(fmu: &str) -> Scenario<'static> {
     if fmu.starts_with("TwoLinkArm") {

@@ -62,7 +62,9 @@ pub struct Fmi3Functions {
     pub set_int64: Fmi3SetFn<i64>,
     pub set_uint64: Fmi3SetFn<u64>,
     pub set_boolean: Fmi3SetFn<Fmi3Boolean>,
-    /// `None` where the binary does not export them.
+    /// `None` where the binary does not export them (a host that only runs an FMU once
+    /// needs no `fmi3Reset`, and some minimal ones leave it out).
+    pub reset: Option<Fmi3InstanceFn>,
     pub get_fmu_state: Option<Fmi3GetFmuStateFn>,
     pub set_fmu_state: Option<Fmi3SetFmuStateFn>,
     pub free_fmu_state: Option<Fmi3FreeFmuStateFn>,
@@ -141,6 +143,7 @@ impl Fmi3Library {
             set_uint64 = "fmi3SetUInt64",
             set_boolean = "fmi3SetBoolean";
             optional:
+            reset = "fmi3Reset",
             get_fmu_state = "fmi3GetFMUState",
             set_fmu_state = "fmi3SetFMUState",
             free_fmu_state = "fmi3FreeFMUState",
@@ -785,6 +788,26 @@ impl Slave for Fmi3Instance {
     fn terminate(&mut self) -> Result<(), SlaveError> {
         // SAFETY: the instance is live.
         self.call("fmi3Terminate", |f, i| unsafe { (f.terminate)(i) })
+    }
+
+    /// `fmi3Reset`, after freeing the state [`Slave::save_state`] kept, and forgetting the
+    /// experiment: a reset instance is as if new.
+    fn reset(&mut self) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3Reset";
+        let reset = self.library.functions().reset.ok_or_else(|| {
+            self.error(CALL, "not exported", "the binary has no fmi3Reset".into())
+        })?;
+        // Without fmi3FreeFMUState the state is leaked, as on drop.
+        if let (Some(state), Some(free)) =
+            (self.saved.take(), self.library.functions().free_fmu_state)
+        {
+            let mut pointer = state.as_ptr();
+            // SAFETY: a state this instance made, freed once (it was taken out of `saved`).
+            self.call("fmi3FreeFMUState", |_, i| unsafe { free(i, &mut pointer) })?;
+        }
+        self.experiment = (None, 0.0, None);
+        // SAFETY: the instance is live.
+        self.call(CALL, |_, i| unsafe { reset(i) })
     }
 
     fn can_save_state(&self) -> bool {
