@@ -1013,6 +1013,50 @@ fn an_interrupted_sweep_keeps_its_finished_runs_and_resumes_to_the_same_file() {
     assert_eq!(std::fs::read(&journal).unwrap(), before);
 }
 
+/// The FMI 3.0 FMUs are the FMI 2.0 ones exported through the other layer, so their sweep
+/// is the same table byte for byte; more runs than threads, so that every worker resets its
+/// instances between runs.
+#[test]
+fn an_fmi3_sweep_is_the_fmi2_sweep_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let table = |system: &str, threads: &str| {
+        let out = dir
+            .path()
+            .join(format!("{}-{threads}.csv", system.replace('/', "-")));
+        let mut args = owned(&["sweep"]);
+        args.push(packaged(system).display().to_string());
+        args.extend(owned(&[
+            "--parameter-set",
+            "fig6",
+            "--grid",
+            "controller.k2=10:40:5",
+            "--stop",
+            "0.5",
+            "--step",
+            "0.001",
+            "--threads",
+            threads,
+            "--quiet",
+            "--out",
+        ]));
+        args.push(out.display().to_string());
+        let (code, stderr) = run_cosim(&args);
+        assert_eq!(code, 0, "{system} --threads {threads}: {stderr}");
+        std::fs::read_to_string(&out).unwrap()
+    };
+    let fmi2 = table("ArmControl.ssp", "1");
+    assert_eq!(fmi2.lines().count(), 6, "{fmi2}");
+    // The last column, the error, is empty: every run finished.
+    assert!(fmi2.lines().skip(1).all(|l| l.ends_with(',')), "{fmi2}");
+    for threads in ["1", "2"] {
+        assert_eq!(
+            table("fmi3/ArmControl.ssp", threads),
+            fmi2,
+            "--threads {threads}"
+        );
+    }
+}
+
 #[test]
 fn a_sweep_of_more_than_100000_runs_is_announced_with_an_estimate() {
     let dir = tempfile::tempdir().unwrap();
