@@ -30,6 +30,7 @@
 //! [`RemoteSlave`] is the master's side and implements [`Slave`]; the coupling algorithm
 //! does not know the difference.
 
+use std::borrow::Cow;
 use std::collections::VecDeque;
 use std::ffi::{c_int, c_ulong};
 use std::fs::File;
@@ -58,7 +59,7 @@ pub const DEFAULT_CALL_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// The first bytes the child sends: it is a `cosim` slave host speaking this protocol
 /// (and not, say, an FMU that printed to stdout before the host could protect it).
-const MAGIC: &[u8; 8] = b"cosim\0\x03\0";
+const MAGIC: &[u8; 8] = b"cosim\0\x04\0";
 
 /// The environment variable that gives the child the descriptor of the shared memory
 /// ([`shm`]) the master made for it.
@@ -74,113 +75,6 @@ const OUTPUT_DERIVATIVE_ORDER_SHIFT: u8 = 2;
 
 /// Larger frames are garbage, not a request: refuse them rather than allocate.
 const MAX_FRAME: usize = 1 << 26;
-
-// Request tags.
-const SETUP_EXPERIMENT: u8 = 1;
-const ENTER_INITIALIZATION_MODE: u8 = 2;
-const EXIT_INITIALIZATION_MODE: u8 = 3;
-const SET_REAL: u8 = 4;
-const GET_REAL: u8 = 5;
-const SET_INTEGER: u8 = 6;
-const GET_INTEGER: u8 = 7;
-const SET_BOOLEAN: u8 = 8;
-const GET_BOOLEAN: u8 = 9;
-const DO_STEP: u8 = 10;
-const TERMINATE: u8 = 11;
-const SET_REAL_INPUT_DERIVATIVES: u8 = 12;
-const SAVE_STATE: u8 = 13;
-const RESTORE_STATE: u8 = 14;
-const GET_REAL_OUTPUT_DERIVATIVES: u8 = 15;
-const RESET: u8 = 16;
-/// Or'ed into a request's tag: run it only if the request before it succeeded.
-const CONTINUES: u8 = 0x80;
-
-// Reply tags.
-const DONE: u8 = 0;
-const FAILED: u8 = 1;
-const REALS: u8 = 2;
-const INTEGERS: u8 = 3;
-const BOOLEANS: u8 = 4;
-const TERMINATED: u8 = 5;
-const SKIPPED: u8 = 6;
-
-/// One [`Slave`] call, as the child receives it.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Request {
-    SetupExperiment {
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    },
-    EnterInitializationMode,
-    ExitInitializationMode,
-    SetReal {
-        vrs: Vec<u32>,
-        values: Vec<f64>,
-    },
-    GetReal {
-        vrs: Vec<u32>,
-    },
-    SetInteger {
-        vrs: Vec<u32>,
-        values: Vec<i32>,
-    },
-    GetInteger {
-        vrs: Vec<u32>,
-    },
-    SetBoolean {
-        vrs: Vec<u32>,
-        values: Vec<bool>,
-    },
-    GetBoolean {
-        vrs: Vec<u32>,
-    },
-    DoStep {
-        time: f64,
-        step: f64,
-    },
-    Terminate,
-    SetRealInputDerivatives {
-        vrs: Vec<u32>,
-        orders: Vec<i32>,
-        values: Vec<f64>,
-    },
-    SaveState,
-    RestoreState,
-    GetRealOutputDerivatives {
-        vrs: Vec<u32>,
-        orders: Vec<i32>,
-    },
-    Reset,
-}
-
-/// A request over borrowed arrays, as the master encodes it without copying them.
-#[derive(Clone, Copy, Debug)]
-enum Req<'a> {
-    SetupExperiment {
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    },
-    EnterInitializationMode,
-    ExitInitializationMode,
-    SetReal(&'a [u32], &'a [f64]),
-    GetReal(&'a [u32]),
-    SetInteger(&'a [u32], &'a [i32]),
-    GetInteger(&'a [u32]),
-    SetBoolean(&'a [u32], &'a [bool]),
-    GetBoolean(&'a [u32]),
-    DoStep {
-        time: f64,
-        step: f64,
-    },
-    Terminate,
-    SetRealInputDerivatives(&'a [u32], &'a [i32], &'a [f64]),
-    SaveState,
-    RestoreState,
-    GetRealOutputDerivatives(&'a [u32], &'a [i32]),
-    Reset,
-}
 
 /// The child's answer to one [`Request`].
 #[derive(Clone, Debug, PartialEq)]
@@ -337,142 +231,216 @@ fn boolean(b: u8) -> io::Result<bool> {
     }
 }
 
-impl Req<'_> {
-    /// Appends the payload, its tag flagged as a continuation when `continues`.
-    fn encode(&self, out: &mut Vec<u8>, continues: bool) {
-        let flag = if continues { CONTINUES } else { 0 };
-        let mut e = Encoder(out);
-        match *self {
-            Req::SetupExperiment {
-                tolerance,
-                start,
-                stop,
-            } => {
-                e.u8(SETUP_EXPERIMENT | flag);
-                e.optional(tolerance);
-                e.f64(start);
-                e.optional(stop);
-            }
-            Req::EnterInitializationMode => e.u8(ENTER_INITIALIZATION_MODE | flag),
-            Req::ExitInitializationMode => e.u8(EXIT_INITIALIZATION_MODE | flag),
-            Req::SetReal(vrs, values) => {
-                e.u8(SET_REAL | flag);
-                e.u32s(vrs);
-                e.f64s(values);
-            }
-            Req::GetReal(vrs) => {
-                e.u8(GET_REAL | flag);
-                e.u32s(vrs);
-            }
-            Req::SetInteger(vrs, values) => {
-                e.u8(SET_INTEGER | flag);
-                e.u32s(vrs);
-                e.i32s(values);
-            }
-            Req::GetInteger(vrs) => {
-                e.u8(GET_INTEGER | flag);
-                e.u32s(vrs);
-            }
-            Req::SetBoolean(vrs, values) => {
-                e.u8(SET_BOOLEAN | flag);
-                e.u32s(vrs);
-                e.bools(values);
-            }
-            Req::GetBoolean(vrs) => {
-                e.u8(GET_BOOLEAN | flag);
-                e.u32s(vrs);
-            }
-            Req::DoStep { time, step } => {
-                e.u8(DO_STEP | flag);
-                e.f64(time);
-                e.f64(step);
-            }
-            Req::Terminate => e.u8(TERMINATE | flag),
-            Req::SetRealInputDerivatives(vrs, orders, values) => {
-                e.u8(SET_REAL_INPUT_DERIVATIVES | flag);
-                e.u32s(vrs);
-                e.i32s(orders);
-                e.f64s(values);
-            }
-            Req::SaveState => e.u8(SAVE_STATE | flag),
-            Req::RestoreState => e.u8(RESTORE_STATE | flag),
-            Req::GetRealOutputDerivatives(vrs, orders) => {
-                e.u8(GET_REAL_OUTPUT_DERIVATIVES | flag);
-                e.u32s(vrs);
-                e.i32s(orders);
-            }
-            Req::Reset => e.u8(RESET | flag),
-        }
-    }
+// Request tags, one per variant of [`Request`].
+const SETUP_EXPERIMENT: u8 = 1;
+const ENTER_INITIALIZATION_MODE: u8 = 2;
+const EXIT_INITIALIZATION_MODE: u8 = 3;
+const SET_REAL: u8 = 4;
+const GET_REAL: u8 = 5;
+const SET_INTEGER: u8 = 6;
+const GET_INTEGER: u8 = 7;
+const SET_BOOLEAN: u8 = 8;
+const GET_BOOLEAN: u8 = 9;
+const DO_STEP: u8 = 10;
+const TERMINATE: u8 = 11;
+const SET_REAL_INPUT_DERIVATIVES: u8 = 12;
+const SAVE_STATE: u8 = 13;
+const RESTORE_STATE: u8 = 14;
+const GET_REAL_OUTPUT_DERIVATIVES: u8 = 15;
+const RESET: u8 = 16;
+/// Or'ed into a request's tag: run it only if the request before it succeeded.
+const CONTINUES: u8 = 0x80;
 
-    fn get(carrier: Carrier, vrs: &[u32]) -> Req<'_> {
-        match carrier {
-            Carrier::Real => Req::GetReal(vrs),
-            Carrier::Integer => Req::GetInteger(vrs),
-            Carrier::Boolean => Req::GetBoolean(vrs),
-        }
-    }
+// Reply tags.
+const DONE: u8 = 0;
+const FAILED: u8 = 1;
+const REALS: u8 = 2;
+const INTEGERS: u8 = 3;
+const BOOLEANS: u8 = 4;
+const TERMINATED: u8 = 5;
+const SKIPPED: u8 = 6;
+
+/// One [`Slave`] call. The master encodes it over the caller's arrays, borrowed, so that a
+/// step's calls allocate nothing; the child decodes it into arrays of its own.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Request<'a> {
+    SetupExperiment {
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    },
+    EnterInitializationMode,
+    ExitInitializationMode,
+    SetReal {
+        vrs: Cow<'a, [u32]>,
+        values: Cow<'a, [f64]>,
+    },
+    GetReal {
+        vrs: Cow<'a, [u32]>,
+    },
+    SetInteger {
+        vrs: Cow<'a, [u32]>,
+        values: Cow<'a, [i32]>,
+    },
+    GetInteger {
+        vrs: Cow<'a, [u32]>,
+    },
+    SetBoolean {
+        vrs: Cow<'a, [u32]>,
+        values: Cow<'a, [bool]>,
+    },
+    GetBoolean {
+        vrs: Cow<'a, [u32]>,
+    },
+    DoStep {
+        time: f64,
+        step: f64,
+    },
+    Terminate,
+    Reset,
+    SetRealInputDerivatives {
+        vrs: Cow<'a, [u32]>,
+        orders: Cow<'a, [i32]>,
+        values: Cow<'a, [f64]>,
+    },
+    SaveState,
+    RestoreState,
+    GetRealOutputDerivatives {
+        vrs: Cow<'a, [u32]>,
+        orders: Cow<'a, [i32]>,
+    },
 }
 
-impl Request {
-    fn as_req(&self) -> Req<'_> {
+impl<'a> Request<'a> {
+    /// The read of `vrs` of one carrier.
+    pub fn get(carrier: Carrier, vrs: &'a [u32]) -> Request<'a> {
+        let vrs = Cow::Borrowed(vrs);
+        match carrier {
+            Carrier::Real => Request::GetReal { vrs },
+            Carrier::Integer => Request::GetInteger { vrs },
+            Carrier::Boolean => Request::GetBoolean { vrs },
+        }
+    }
+
+    /// The FMI call it stands for, which the master names when it fails.
+    pub fn call(&self) -> &'static str {
+        match self {
+            Request::SetupExperiment { .. } => "fmi2SetupExperiment",
+            Request::EnterInitializationMode => "fmi2EnterInitializationMode",
+            Request::ExitInitializationMode => "fmi2ExitInitializationMode",
+            Request::SetReal { .. } => "fmi2SetReal",
+            Request::GetReal { .. } => "fmi2GetReal",
+            Request::SetInteger { .. } => "fmi2SetInteger",
+            Request::GetInteger { .. } => "fmi2GetInteger",
+            Request::SetBoolean { .. } => "fmi2SetBoolean",
+            Request::GetBoolean { .. } => "fmi2GetBoolean",
+            Request::DoStep { .. } => "fmi2DoStep",
+            Request::Terminate => "fmi2Terminate",
+            Request::Reset => "fmi2Reset",
+            Request::SetRealInputDerivatives { .. } => "fmi2SetRealInputDerivatives",
+            Request::SaveState => "fmi2GetFMUstate",
+            Request::RestoreState => "fmi2SetFMUstate",
+            Request::GetRealOutputDerivatives { .. } => "fmi2GetRealOutputDerivatives",
+        }
+    }
+
+    fn tag(&self) -> u8 {
+        match self {
+            Request::SetupExperiment { .. } => SETUP_EXPERIMENT,
+            Request::EnterInitializationMode => ENTER_INITIALIZATION_MODE,
+            Request::ExitInitializationMode => EXIT_INITIALIZATION_MODE,
+            Request::SetReal { .. } => SET_REAL,
+            Request::GetReal { .. } => GET_REAL,
+            Request::SetInteger { .. } => SET_INTEGER,
+            Request::GetInteger { .. } => GET_INTEGER,
+            Request::SetBoolean { .. } => SET_BOOLEAN,
+            Request::GetBoolean { .. } => GET_BOOLEAN,
+            Request::DoStep { .. } => DO_STEP,
+            Request::Terminate => TERMINATE,
+            Request::Reset => RESET,
+            Request::SetRealInputDerivatives { .. } => SET_REAL_INPUT_DERIVATIVES,
+            Request::SaveState => SAVE_STATE,
+            Request::RestoreState => RESTORE_STATE,
+            Request::GetRealOutputDerivatives { .. } => GET_REAL_OUTPUT_DERIVATIVES,
+        }
+    }
+
+    /// Appends the payload, its tag flagged as a continuation when `continues`.
+    fn encode_into(&self, out: &mut Vec<u8>, continues: bool) {
+        let flag = if continues { CONTINUES } else { 0 };
+        let mut e = Encoder(out);
+        e.u8(self.tag() | flag);
         match self {
             Request::SetupExperiment {
                 tolerance,
                 start,
                 stop,
-            } => Req::SetupExperiment {
-                tolerance: *tolerance,
-                start: *start,
-                stop: *stop,
-            },
-            Request::EnterInitializationMode => Req::EnterInitializationMode,
-            Request::ExitInitializationMode => Req::ExitInitializationMode,
-            Request::SetReal { vrs, values } => Req::SetReal(vrs, values),
-            Request::GetReal { vrs } => Req::GetReal(vrs),
-            Request::SetInteger { vrs, values } => Req::SetInteger(vrs, values),
-            Request::GetInteger { vrs } => Req::GetInteger(vrs),
-            Request::SetBoolean { vrs, values } => Req::SetBoolean(vrs, values),
-            Request::GetBoolean { vrs } => Req::GetBoolean(vrs),
-            Request::DoStep { time, step } => Req::DoStep {
-                time: *time,
-                step: *step,
-            },
-            Request::Terminate => Req::Terminate,
+            } => {
+                e.optional(*tolerance);
+                e.f64(*start);
+                e.optional(*stop);
+            }
+            Request::EnterInitializationMode
+            | Request::ExitInitializationMode
+            | Request::Terminate
+            | Request::Reset
+            | Request::SaveState
+            | Request::RestoreState => {}
+            Request::SetReal { vrs, values } => {
+                e.u32s(vrs);
+                e.f64s(values);
+            }
+            Request::GetReal { vrs }
+            | Request::GetInteger { vrs }
+            | Request::GetBoolean { vrs } => e.u32s(vrs),
+            Request::SetInteger { vrs, values } => {
+                e.u32s(vrs);
+                e.i32s(values);
+            }
+            Request::SetBoolean { vrs, values } => {
+                e.u32s(vrs);
+                e.bools(values);
+            }
+            Request::DoStep { time, step } => {
+                e.f64(*time);
+                e.f64(*step);
+            }
             Request::SetRealInputDerivatives {
                 vrs,
                 orders,
                 values,
-            } => Req::SetRealInputDerivatives(vrs, orders, values),
-            Request::SaveState => Req::SaveState,
-            Request::RestoreState => Req::RestoreState,
-            Request::GetRealOutputDerivatives { vrs, orders } => {
-                Req::GetRealOutputDerivatives(vrs, orders)
+            } => {
+                e.u32s(vrs);
+                e.i32s(orders);
+                e.f64s(values);
             }
-            Request::Reset => Req::Reset,
+            Request::GetRealOutputDerivatives { vrs, orders } => {
+                e.u32s(vrs);
+                e.i32s(orders);
+            }
         }
     }
 
     /// The payload of a request that starts a batch.
     pub fn encode(&self) -> Vec<u8> {
         let mut out = Vec::new();
-        self.as_req().encode(&mut out, false);
+        self.encode_into(&mut out, false);
         out
     }
 
     /// The payload of a request that runs only if the one before it succeeded.
     pub fn encode_continuing(&self) -> Vec<u8> {
         let mut out = Vec::new();
-        self.as_req().encode(&mut out, true);
+        self.encode_into(&mut out, true);
         out
     }
 
-    pub fn decode(payload: &[u8]) -> io::Result<Request> {
-        Self::decode_flagged(payload).map(|(_, request)| request)
+    pub fn decode(payload: &[u8]) -> io::Result<Request<'static>> {
+        Request::decode_flagged(payload).map(|(_, request)| request)
     }
 
     /// The request and whether it continues the one before it.
-    pub fn decode_flagged(payload: &[u8]) -> io::Result<(bool, Request)> {
+    pub fn decode_flagged(payload: &[u8]) -> io::Result<(bool, Request<'static>)> {
         let mut d = Decoder(payload);
         let tag = d.u8()?;
         let request = match tag & !CONTINUES {
@@ -484,37 +452,43 @@ impl Request {
             ENTER_INITIALIZATION_MODE => Request::EnterInitializationMode,
             EXIT_INITIALIZATION_MODE => Request::ExitInitializationMode,
             SET_REAL => Request::SetReal {
-                vrs: d.u32s()?,
-                values: d.f64s()?,
+                vrs: d.u32s()?.into(),
+                values: d.f64s()?.into(),
             },
-            GET_REAL => Request::GetReal { vrs: d.u32s()? },
+            GET_REAL => Request::GetReal {
+                vrs: d.u32s()?.into(),
+            },
             SET_INTEGER => Request::SetInteger {
-                vrs: d.u32s()?,
-                values: d.i32s()?,
+                vrs: d.u32s()?.into(),
+                values: d.i32s()?.into(),
             },
-            GET_INTEGER => Request::GetInteger { vrs: d.u32s()? },
+            GET_INTEGER => Request::GetInteger {
+                vrs: d.u32s()?.into(),
+            },
             SET_BOOLEAN => Request::SetBoolean {
-                vrs: d.u32s()?,
-                values: d.bools()?,
+                vrs: d.u32s()?.into(),
+                values: d.bools()?.into(),
             },
-            GET_BOOLEAN => Request::GetBoolean { vrs: d.u32s()? },
+            GET_BOOLEAN => Request::GetBoolean {
+                vrs: d.u32s()?.into(),
+            },
             DO_STEP => Request::DoStep {
                 time: d.f64()?,
                 step: d.f64()?,
             },
             TERMINATE => Request::Terminate,
+            RESET => Request::Reset,
             SET_REAL_INPUT_DERIVATIVES => Request::SetRealInputDerivatives {
-                vrs: d.u32s()?,
-                orders: d.i32s()?,
-                values: d.f64s()?,
+                vrs: d.u32s()?.into(),
+                orders: d.i32s()?.into(),
+                values: d.f64s()?.into(),
             },
             SAVE_STATE => Request::SaveState,
             RESTORE_STATE => Request::RestoreState,
             GET_REAL_OUTPUT_DERIVATIVES => Request::GetRealOutputDerivatives {
-                vrs: d.u32s()?,
-                orders: d.i32s()?,
+                vrs: d.u32s()?.into(),
+                orders: d.i32s()?.into(),
             },
-            RESET => Request::Reset,
             other => return Err(invalid(format!("unknown request {other}"))),
         };
         d.end((tag & CONTINUES != 0, request))
@@ -633,8 +607,8 @@ pub fn read_frame(input: &mut impl Read) -> io::Result<Option<Vec<u8>>> {
     Ok(Some(payload))
 }
 
-/// Runs one request on `slave`.
-pub fn answer(slave: &mut dyn Slave, request: Request) -> Reply {
+/// Runs one request on `slave`: the one place a request becomes a [`Slave`] call.
+pub fn answer(slave: &mut dyn Slave, request: Request<'_>) -> Reply {
     let done = |r: Result<(), SlaveError>| r.map_or_else(Reply::failed, |()| Reply::Done);
     match request {
         Request::SetupExperiment {
@@ -674,13 +648,13 @@ pub fn answer(slave: &mut dyn Slave, request: Request) -> Reply {
             Err(e) => Reply::failed(e),
         },
         Request::Terminate => done(slave.terminate()),
+        Request::Reset => done(slave.reset()),
         Request::SetRealInputDerivatives {
             vrs,
             orders,
             values,
         } => done(slave.set_real_input_derivatives(&vrs, &orders, &values)),
         Request::SaveState => done(slave.save_state()),
-        Request::Reset => done(slave.reset()),
         Request::RestoreState => done(slave.restore_state()),
         Request::GetRealOutputDerivatives { vrs, orders } => {
             let mut values = vec![0.0; vrs.len()];
@@ -1014,14 +988,6 @@ impl Out<'_> {
             Out::Integer(v) => v.len(),
             Out::Boolean(v) => v.len(),
         }
-    }
-}
-
-fn get_call(carrier: Carrier) -> &'static str {
-    match carrier {
-        Carrier::Real => "fmi2GetReal",
-        Carrier::Integer => "fmi2GetInteger",
-        Carrier::Boolean => "fmi2GetBoolean",
     }
 }
 
@@ -1519,9 +1485,9 @@ impl RemoteSlave {
     }
 
     /// Adds a request to the next batch; returns its number.
-    fn queue(&mut self, request: Req<'_>, expect: Expect) -> io::Result<u64> {
+    fn queue(&mut self, request: Request<'_>, expect: Expect) -> io::Result<u64> {
         let continues = self.unsent > 0;
-        push_frame(&mut self.out, |out| request.encode(out, continues))?;
+        push_frame(&mut self.out, |out| request.encode_into(out, continues))?;
         self.unsent += 1;
         self.expect.push_back(expect);
         self.queued += 1;
@@ -1532,7 +1498,7 @@ impl RemoteSlave {
     fn queue_call(
         &mut self,
         call: &'static str,
-        request: Req<'_>,
+        request: Request<'_>,
         expect: Expect,
     ) -> Result<u64, SlaveError> {
         self.queue(request, expect)
@@ -1605,7 +1571,7 @@ impl RemoteSlave {
                 Expect::Fetch { index, .. } => self
                     .fetched
                     .get(index)
-                    .map_or("fmi2GetReal", |f| get_call(f.carrier)),
+                    .map_or("fmi2GetReal", |f| Request::get(f.carrier, &[]).call()),
             };
             self.usable(call)?;
             let range = self.receive(call)?;
@@ -1677,7 +1643,8 @@ impl RemoteSlave {
     }
 
     /// Sends `request` with whatever is held back and returns once it is answered.
-    fn call_done(&mut self, call: &'static str, request: Req<'_>) -> Result<(), SlaveError> {
+    fn call_done(&mut self, request: Request<'_>) -> Result<(), SlaveError> {
+        let call = request.call();
         self.usable(call)?;
         self.stop_observing();
         let n = self.queue_call(call, request, Expect::Ack(call))?;
@@ -1686,7 +1653,8 @@ impl RemoteSlave {
     }
 
     /// A set: held back, or sent and answered.
-    fn set(&mut self, call: &'static str, request: Req<'_>) -> Result<(), SlaveError> {
+    fn set(&mut self, request: Request<'_>) -> Result<(), SlaveError> {
+        let call = request.call();
         self.usable(call)?;
         self.stop_observing();
         let n = self.queue_call(call, request, Expect::Ack(call))?;
@@ -1785,7 +1753,7 @@ impl RemoteSlave {
             });
             self.position += 1;
         }
-        let n = self.queue_call(call, Req::get(carrier, vrs), Expect::Call(call))?;
+        let n = self.queue_call(call, Request::get(carrier, vrs), Expect::Call(call))?;
         self.answer(call, n, out)
     }
 
@@ -1843,28 +1811,28 @@ impl Slave for RemoteSlave {
         start: f64,
         stop: Option<f64>,
     ) -> Result<(), SlaveError> {
-        self.call_done(
-            "fmi2SetupExperiment",
-            Req::SetupExperiment {
-                tolerance,
-                start,
-                stop,
-            },
-        )
+        self.call_done(Request::SetupExperiment {
+            tolerance,
+            start,
+            stop,
+        })
     }
 
     fn enter_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.call_done("fmi2EnterInitializationMode", Req::EnterInitializationMode)
+        self.call_done(Request::EnterInitializationMode)
     }
 
     fn exit_initialization_mode(&mut self) -> Result<(), SlaveError> {
-        self.call_done("fmi2ExitInitializationMode", Req::ExitInitializationMode)
+        self.call_done(Request::ExitInitializationMode)
     }
 
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetReal";
         check_lengths(self, CALL, vrs.len(), values.len())?;
-        self.set(CALL, Req::SetReal(vrs, values))
+        self.set(Request::SetReal {
+            vrs: vrs.into(),
+            values: values.into(),
+        })
     }
 
     fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError> {
@@ -1874,7 +1842,10 @@ impl Slave for RemoteSlave {
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetInteger";
         check_lengths(self, CALL, vrs.len(), values.len())?;
-        self.set(CALL, Req::SetInteger(vrs, values))
+        self.set(Request::SetInteger {
+            vrs: vrs.into(),
+            values: values.into(),
+        })
     }
 
     fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
@@ -1889,7 +1860,10 @@ impl Slave for RemoteSlave {
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetBoolean";
         check_lengths(self, CALL, vrs.len(), values.len())?;
-        self.set(CALL, Req::SetBoolean(vrs, values))
+        self.set(Request::SetBoolean {
+            vrs: vrs.into(),
+            values: values.into(),
+        })
     }
 
     fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
@@ -1915,7 +1889,11 @@ impl Slave for RemoteSlave {
         const CALL: &str = "fmi2SetRealInputDerivatives";
         check_lengths(self, CALL, vrs.len(), orders.len())?;
         check_lengths(self, CALL, vrs.len(), values.len())?;
-        self.set(CALL, Req::SetRealInputDerivatives(vrs, orders, values))
+        self.set(Request::SetRealInputDerivatives {
+            vrs: vrs.into(),
+            orders: orders.into(),
+            values: values.into(),
+        })
     }
 
     fn can_save_state(&self) -> bool {
@@ -1923,7 +1901,7 @@ impl Slave for RemoteSlave {
     }
 
     fn save_state(&mut self) -> Result<(), SlaveError> {
-        self.call_done("fmi2GetFMUstate", Req::SaveState)
+        self.call_done(Request::SaveState)
     }
 
     fn max_output_derivative_order(&self) -> u32 {
@@ -1944,14 +1922,17 @@ impl Slave for RemoteSlave {
         self.stop_observing();
         let n = self.queue_call(
             CALL,
-            Req::GetRealOutputDerivatives(vrs, orders),
+            Request::GetRealOutputDerivatives {
+                vrs: vrs.into(),
+                orders: orders.into(),
+            },
             Expect::Call(CALL),
         )?;
         self.answer(CALL, n, Out::Real(values))
     }
 
     fn restore_state(&mut self) -> Result<(), SlaveError> {
-        self.call_done("fmi2SetFMUstate", Req::RestoreState)
+        self.call_done(Request::RestoreState)
     }
 
     fn hold_sets(&mut self, hold: bool) -> bool {
@@ -1974,7 +1955,7 @@ impl Slave for RemoteSlave {
             return;
         }
         self.stop_observing();
-        let Ok(n) = self.queue(Req::DoStep { time, step }, Expect::Step) else {
+        let Ok(n) = self.queue(Request::DoStep { time, step }, Expect::Step) else {
             return;
         };
         self.started = Some(Started {
@@ -1991,7 +1972,7 @@ impl Slave for RemoteSlave {
             // A read the size of one already made always fits a frame.
             f.seq = self
                 .queue(
-                    Req::get(f.carrier, &f.vrs),
+                    Request::get(f.carrier, &f.vrs),
                     Expect::Fetch { generation, index },
                 )
                 .unwrap_or(u64::MAX);
@@ -2024,11 +2005,11 @@ impl Slave for RemoteSlave {
     }
 
     fn terminate(&mut self) -> Result<(), SlaveError> {
-        self.call_done("fmi2Terminate", Req::Terminate)
+        self.call_done(Request::Terminate)
     }
 
     fn reset(&mut self) -> Result<(), SlaveError> {
-        self.call_done("fmi2Reset", Req::Reset)
+        self.call_done(Request::Reset)
     }
 }
 
@@ -2049,7 +2030,7 @@ mod tests {
     use super::*;
     use std::io::Cursor;
 
-    fn every_request() -> Vec<Request> {
+    fn every_request() -> Vec<Request<'static>> {
         vec![
             Request::SetupExperiment {
                 tolerance: Some(1e-6),
@@ -2064,36 +2045,41 @@ mod tests {
             Request::EnterInitializationMode,
             Request::ExitInitializationMode,
             Request::SetReal {
-                vrs: vec![0, u32::MAX, 7],
+                vrs: vec![0, u32::MAX, 7].into(),
                 // NaN with a payload, a subnormal and negative zero must cross unchanged.
-                values: vec![f64::from_bits(0x7ff8_dead_beef_0001), 5e-324, -0.0],
+                values: vec![f64::from_bits(0x7ff8_dead_beef_0001), 5e-324, -0.0].into(),
             },
-            Request::GetReal { vrs: vec![] },
+            Request::GetReal { vrs: vec![].into() },
             Request::SetInteger {
-                vrs: vec![3, 4],
-                values: vec![i32::MIN, -1],
+                vrs: vec![3, 4].into(),
+                values: vec![i32::MIN, -1].into(),
             },
-            Request::GetInteger { vrs: vec![9] },
+            Request::GetInteger {
+                vrs: vec![9].into(),
+            },
             Request::SetBoolean {
-                vrs: vec![1, 2],
-                values: vec![true, false],
+                vrs: vec![1, 2].into(),
+                values: vec![true, false].into(),
             },
-            Request::GetBoolean { vrs: vec![1, 2] },
+            Request::GetBoolean {
+                vrs: vec![1, 2].into(),
+            },
             Request::DoStep {
                 time: 0.1 + 0.2,
                 step: 1e-3,
             },
             Request::Terminate,
+            Request::Reset,
             Request::SetRealInputDerivatives {
-                vrs: vec![2, 2, 3],
-                orders: vec![1, 2, 1],
-                values: vec![-1.5e300, f64::from_bits(0xfff8_0000_0000_0042), 0.0],
+                vrs: vec![2, 2, 3].into(),
+                orders: vec![1, 2, 1].into(),
+                values: vec![-1.5e300, f64::from_bits(0xfff8_0000_0000_0042), 0.0].into(),
             },
             Request::SaveState,
             Request::RestoreState,
             Request::GetRealOutputDerivatives {
-                vrs: vec![1, 1, 4],
-                orders: vec![1, 2, 1],
+                vrs: vec![1, 1, 4].into(),
+                orders: vec![1, 2, 1].into(),
             },
         ]
     }
@@ -2134,8 +2120,8 @@ mod tests {
     #[test]
     fn malformed_payloads_are_refused() {
         let good = Request::SetReal {
-            vrs: vec![1, 2],
-            values: vec![1.0, 2.0],
+            vrs: vec![1, 2].into(),
+            values: vec![1.0, 2.0].into(),
         }
         .encode();
         for cut in 0..good.len() {
@@ -2236,6 +2222,10 @@ mod tests {
             self.calls.push("terminate".into());
             Ok(())
         }
+        fn reset(&mut self) -> Result<(), SlaveError> {
+            self.calls.push("reset".into());
+            Ok(())
+        }
         fn get_real_output_derivatives(
             &mut self,
             vrs: &[u32],
@@ -2258,15 +2248,21 @@ mod tests {
                 stop: Some(2.0),
             },
             Request::SetReal {
-                vrs: vec![5],
-                values: vec![f64::from_bits(0x7ff0_0000_0000_0001)],
+                vrs: vec![5].into(),
+                values: vec![f64::from_bits(0x7ff0_0000_0000_0001)].into(),
             },
-            Request::GetReal { vrs: vec![5, 6] },
-            Request::GetInteger { vrs: vec![1] },
-            Request::GetBoolean { vrs: vec![1, 2] },
+            Request::GetReal {
+                vrs: vec![5, 6].into(),
+            },
+            Request::GetInteger {
+                vrs: vec![1].into(),
+            },
+            Request::GetBoolean {
+                vrs: vec![1, 2].into(),
+            },
             Request::GetRealOutputDerivatives {
-                vrs: vec![3, 3],
-                orders: vec![1, 2],
+                vrs: vec![3, 3].into(),
+                orders: vec![1, 2].into(),
             },
             Request::DoStep {
                 time: 0.5,
@@ -2281,6 +2277,7 @@ mod tests {
                 step: 0.5,
             },
             Request::Terminate,
+            Request::Reset,
         ];
         let mut input = Vec::new();
         for r in &requests {
@@ -2320,7 +2317,12 @@ mod tests {
         );
         assert_eq!(
             slave.calls,
-            ["setup Some(1e-8) 0 Some(2.0)", "set_real [5]", "terminate"]
+            [
+                "setup Some(1e-8) 0 Some(2.0)",
+                "set_real [5]",
+                "terminate",
+                "reset"
+            ]
         );
     }
 

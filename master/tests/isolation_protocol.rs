@@ -4,7 +4,8 @@
 //! - input derivatives: a run with extrapolation of order 1 is, isolated, the in-process
 //!   run bit for bit (and differs from the run without, so the derivatives did cross);
 //! - saving and restoring the FMU state: save, step, restore, step gives the outputs of
-//!   one step bit for bit, a restore returns to the state saved last, not an earlier one.
+//!   one step bit for bit, a restore returns to the state saved last, not an earlier one;
+//! - resetting: a reset system runs again as it ran first, bit for bit.
 //!
 //! `ArmControl.ssp` is built by `cargo xtask fmus`; without it these tests fail and say so.
 
@@ -95,6 +96,24 @@ fn isolated_extrapolation_1_is_the_in_process_run_bit_for_bit() {
     assert!(
         remote.0 == in_process.0,
         "the isolated run with --extrapolation 1 differs from the in-process one"
+    );
+}
+
+#[test]
+fn a_reset_isolated_system_runs_again_as_it_ran_first() {
+    let loaded = LoadedSystem::open(&common::arm_control_ssp(), Some("fig5"), &[]).unwrap();
+    let mut isolated = loaded
+        .instantiate_isolated(host(), &InstanceOptions::default(), TIMEOUT)
+        .unwrap();
+    let first = run(&loaded, &mut isolated, 1);
+    for slave in &mut isolated {
+        slave.reset().unwrap();
+    }
+    let again = run(&loaded, &mut isolated, 1);
+    assert_eq!(again.0.len(), 1001);
+    assert!(
+        again.0 == first.0,
+        "the run after the reset differs from the first"
     );
 }
 
