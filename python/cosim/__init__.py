@@ -143,6 +143,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _time(atol, "atol"),
         _time(min_step, "min_step"),
         _time(max_step, "max_step"),
+        _time(tolerance, "tolerance"),
     )
     wall = time.perf_counter() - began
     for note in notes:
@@ -185,7 +186,9 @@ def info(system):
     return _cosim.info(_path(system, "system"))
 
 
-_METRIC_KEYS = {"torque", "error", "tolerance", "rms_from"}
+# `tolerance` is the settling band's old name, still taken inside `metrics`, where it cannot
+# be mistaken for the FMUs' tolerance (the `tolerance` keyword of `sweep`).
+_METRIC_KEYS = {"torque", "error", "settling_band", "tolerance", "rms_from"}
 
 
 def _grid(grid):
@@ -216,13 +219,14 @@ def _random(random):
 
 def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, parameter_set,
                      start, params, algorithm, threads, input, extrapolation=0, adaptive=None,
-                     atol=None, min_step=None, max_step=None):
+                     atol=None, min_step=None, max_step=None, tolerance=None):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
     unknown = set(metrics) - _METRIC_KEYS
     if unknown:
         raise Error(f"metrics: unknown key {sorted(unknown)[0]!r} (expected torque, error, "
-                    "tolerance or rms_from)")
+                    "settling_band or rms_from)")
+    band = metrics.get("settling_band", metrics.get("tolerance", 0.01))
     return (
         _path(system, "system"),
         tuple(_grid(grid)),
@@ -238,7 +242,7 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         None if threads is None else int(threads),
         tuple(_names(metrics.get("torque", ["controller.tau1", "controller.tau2"]), "torque")),
         tuple(_names(metrics.get("error", ["controller.err1", "controller.err2"]), "error")),
-        float(metrics.get("tolerance", 0.01)),
+        float(band),
         float(metrics.get("rms_from", 2.0)),
         None if input is None else _path(input, "input"),
         str(extrapolation),
@@ -246,6 +250,7 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         _time(atol, "atol"),
         _time(min_step, "min_step"),
         _time(max_step, "max_step"),
+        _time(tolerance, "tolerance"),
     )
 
 
@@ -281,14 +286,16 @@ def _frame(sweep, outcomes):
 def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, seed=None,
           metrics=None, parameter_set=None, client=None, *, start=None, params=None,
           algorithm="gauss-seidel", threads=None, input=None, batch_size=None,
-          extrapolation=0, adaptive=None, atol=None, min_step=None, max_step=None):
+          extrapolation=0, adaptive=None, atol=None, min_step=None, max_step=None,
+          tolerance=None):
     """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
     one to a `(LOW, HIGH)` pair, drawn `samples` times (default 16) from `seed` (default 1);
     with both, every grid point runs with every sample. `metrics` may set `torque` and
-    `error` (lists of columns), `tolerance` (the settling band) and `rms_from`, as the
-    command line's flags of those names; `extrapolation` is `--extrapolation`, and
+    `error` (lists of columns), `settling_band` and `rms_from`, as the command line's flags
+    of those names; `tolerance` is the relative tolerance passed to every FMU, as
+    `cosim run --tolerance` (default: each FMU's DefaultExperiment tolerance); `extrapolation` is `--extrapolation`, and
     `adaptive`, `atol`, `min_step` and `max_step` are `--adaptive` and its companions. The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
@@ -301,7 +308,7 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     """
     arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
                                  parameter_set, start, params, algorithm, threads, input,
-                                 extrapolation, adaptive, atol, min_step, max_step)
+                                 extrapolation, adaptive, atol, min_step, max_step, tolerance)
     # Loaded here too, so a bad sweep is refused here with the command line's message.
     local = _open_sweep(arguments)
     count = len(local.runs)

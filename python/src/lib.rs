@@ -15,7 +15,7 @@ use master::results::Columns;
 use master::run::{ended_note, AdaptiveSpec, InputSource, RunSpec};
 use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
-use master::sweep::{self, Prepared, SweepArgs, SweepPlan};
+use master::sweep::{parse_grid, parse_random, Design, MetricSpec, PreparedSweep, SweepSpec};
 use master::system::{Carrier, ComponentModel};
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
@@ -389,8 +389,7 @@ type Outcome = (Option<Vec<f64>>, Option<String>);
 /// keeps one per sweep and runs batch after batch of its runs on it.
 #[pyclass(frozen, module = "cosim._cosim")]
 struct Sweep {
-    plan: SweepPlan,
-    prepared: Prepared,
+    prepared: PreparedSweep,
 }
 
 #[pymethods]
@@ -401,8 +400,8 @@ impl Sweep {
     #[new]
     #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
                         parameter_set, params, algorithm, threads, torque, error_columns,
-                        tolerance, rms_from, input, extrapolation, adaptive, atol, min_step,
-                        max_step))]
+                        settling_band, rms_from, input, extrapolation, adaptive, atol, min_step,
+                        max_step, tolerance))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -420,7 +419,7 @@ impl Sweep {
         threads: Option<usize>,
         torque: Vec<String>,
         error_columns: Vec<String>,
-        tolerance: f64,
+        settling_band: f64,
         rms_from: f64,
         input: Option<PathBuf>,
         extrapolation: &str,
@@ -428,48 +427,54 @@ impl Sweep {
         atol: Option<f64>,
         min_step: Option<f64>,
         max_step: Option<f64>,
+        tolerance: Option<f64>,
     ) -> PyResult<Sweep> {
-        algorithm_named(&algorithm)?;
+        let algorithm = algorithm_named(&algorithm)?;
         let extrapolation = extrapolation_order(extrapolation)?;
-        let args = SweepArgs {
-            system,
-            grid,
-            random,
-            samples,
-            seed,
-            file: None,
-            // No results file: the rows go back to Python.
-            out: PathBuf::new(),
-            stop,
-            step,
-            start,
-            parameter_set,
-            params,
-            algorithm,
-            extrapolation,
-            adaptive,
-            atol,
-            min_step,
-            max_step,
-            threads,
-            torque,
-            error: error_columns,
-            tolerance,
-            rms_from,
-            quiet: true,
-            input,
-            resume: false,
-        };
         py.detach(move || -> Result<Sweep, String> {
-            let plan = sweep::plan(&args)?;
-            let prepared = sweep::prepare(&args)?;
-            sweep::check(
-                &prepared.loaded,
-                prepared.experiment,
-                &plan.names,
-                &plan.metrics,
-            )?;
-            Ok(Sweep { plan, prepared })
+            let design = Design {
+                grid: grid
+                    .iter()
+                    .map(|g| parse_grid(g))
+                    .collect::<Result<_, _>>()?,
+                random: random
+                    .iter()
+                    .map(|r| parse_random(r))
+                    .collect::<Result<_, _>>()?,
+                samples,
+                seed,
+            };
+            let spec = SweepSpec {
+                base: RunSpec {
+                    parameter_set,
+                    params,
+                    start,
+                    stop,
+                    step,
+                    tolerance,
+                    algorithm,
+                    extrapolation,
+                    adaptive: adaptive.map(|rtol| AdaptiveSpec {
+                        rtol,
+                        atol,
+                        min_step,
+                        max_step,
+                    }),
+                    input: input.map_or(InputSource::None, InputSource::File),
+                    ..RunSpec::new(system)
+                },
+                design,
+                metrics: MetricSpec {
+                    torque,
+                    error: error_columns,
+                    settling_band,
+                    rms_from,
+                },
+                threads,
+            };
+            let plan = spec.plan().map_err(|e| e.to_string())?;
+            let prepared = spec.prepare(plan).map_err(|e| e.to_string())?;
+            Ok(Sweep { prepared })
         })
         .map_err(error)
     }
@@ -477,25 +482,25 @@ impl Sweep {
     /// The swept parameters, grid axes first.
     #[getter]
     fn names(&self) -> Vec<String> {
-        self.plan.names.clone()
+        self.prepared.plan.names.clone()
     }
 
     /// The metric columns, in the results' order.
     #[getter]
     fn metric_names(&self) -> Vec<String> {
-        self.plan.metrics.names()
+        self.prepared.plan.metrics.names()
     }
 
     /// Every run's parameter values, in run order.
     #[getter]
     fn runs(&self) -> Vec<Vec<f64>> {
-        self.plan.runs.clone()
+        self.prepared.plan.runs.clone()
     }
 
     /// The worker threads the command line would use (`threads`, else every core).
     #[getter]
     fn threads(&self) -> usize {
-        self.plan.threads
+        self.prepared.plan.threads
     }
 
     /// Runs the runs `indices` on `threads` threads (default: the sweep's) and returns,
@@ -507,29 +512,18 @@ impl Sweep {
         indices: Vec<usize>,
         threads: Option<usize>,
     ) -> PyResult<Vec<Outcome>> {
-        let threads = threads.unwrap_or(self.plan.threads).max(1);
+        let threads = threads.unwrap_or(self.prepared.plan.threads).max(1);
         py.detach(|| -> Result<_, String> {
             let mut results: Vec<Option<Result<Vec<f64>, String>>> = vec![None; indices.len()];
             let positions: std::collections::HashMap<usize, usize> =
                 indices.iter().enumerate().map(|(p, &i)| (i, p)).collect();
-            let p = &self.prepared;
-            sweep::sweep_runs(
-                &p.loaded,
-                p.experiment,
-                p.algorithm,
-                p.stepping,
-                &p.inputs,
-                &self.plan.names,
-                &self.plan.runs,
-                &indices,
-                &self.plan.metrics,
-                threads,
-                &mut |index, result| {
+            self.prepared
+                .run(&indices, threads, &mut |index, result| {
                     if let Some(&at) = positions.get(&index) {
                         results[at] = Some(result.metrics);
                     }
-                },
-            )?;
+                })
+                .map_err(|e| e.to_string())?;
             Ok(results
                 .into_iter()
                 .map(|r| match r {

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
 mod progress;
+mod sweep;
 
 use master::algorithm::{self, Algorithm};
 use master::human::Human;
@@ -43,7 +44,7 @@ enum Command {
     Run(RunArgs),
     /// Run many independent simulations of a system over a parameter grid or a seeded random
     /// sample, on all cores, and write one CSV row of parameters and metrics per run.
-    Sweep(master::sweep::SweepArgs),
+    Sweep(sweep::SweepArgs),
     /// Describe an FMU or an SSP: variables, capabilities, connections, parameter sets.
     Info {
         /// An `.fmu`, an `.ssp` archive, or a directory holding SystemStructure.ssd.
@@ -276,7 +277,7 @@ fn main() -> ExitCode {
         }
         Command::Sweep(args) => {
             let earlier = output::earlier_note(&args.out);
-            master::sweep::command(&args).map_err(|e| {
+            sweep::command(&args).map_err(|e| {
                 if e.closed_pipe {
                     return CliError::ClosedPipe;
                 }

@@ -302,7 +302,8 @@ fn variables_by_glob_over_every_causality() {
             "Rogue.u",
             "Rogue.fault_time",
             "Rogue.mode",
-            "Rogue.clock"
+            "Rogue.clock",
+            "Rogue.tolerance"
         ]
     );
     assert!(column(&table, "Rogue.fault_time")
@@ -401,10 +402,10 @@ fn lenient_accepts_a_description_that_breaks_a_rule_with_one_warning_per_rule() 
     assert!(
         warnings[0].starts_with("warning: ")
             && warnings[0].contains("output \"y\" (index 1) is missing")
-            && warnings[0].contains("(and 1 more like it)"),
+            && warnings[0].contains("(and 2 more like it)"),
         "{stderr}"
     );
-    assert_eq!(table.names, ["Rogue.y", "Rogue.clock"]);
+    assert_eq!(table.names, ["Rogue.y", "Rogue.clock", "Rogue.tolerance"]);
 }
 
 #[test]
@@ -428,8 +429,12 @@ fn without_outputs_the_states_are_recorded_else_the_locals() {
     };
     let locals = unpacked(&rogue(), &dir.path().join("a"), as_locals);
     let (table, _) = ok(&locals, &["--stop", "0.1"]);
-    assert_eq!(table.names, ["Rogue.y", "Rogue.clock"], "its locals");
-    // A derivative of y declared (index 6, a new local whose vr is never read): y is the
+    assert_eq!(
+        table.names,
+        ["Rogue.y", "Rogue.clock", "Rogue.tolerance"],
+        "its locals"
+    );
+    // A derivative of y declared (index 7, a new local whose vr is never read): y is the
     // state, and only it is recorded.
     let with_state = |text: String| {
         let text = as_locals(text).replace(
@@ -439,7 +444,7 @@ fn without_outputs_the_states_are_recorded_else_the_locals() {
         );
         text.replace(
             "<ModelStructure>",
-            "<ModelStructure><Derivatives><Unknown index=\"6\"/></Derivatives>",
+            "<ModelStructure><Derivatives><Unknown index=\"7\"/></Derivatives>",
         )
     };
     let states = unpacked(&rogue(), &dir.path().join("b"), with_state);
@@ -585,4 +590,72 @@ fn the_default_tolerance_is_the_default_experiments() {
         [Some(1e-3)],
         "--tolerance wins"
     );
+}
+
+/// The tolerance `fmi2SetupExperiment` got, as Rogue reports it, in each run of a sweep over
+/// `fmu`: the sweep's table, whose `Rogue.tolerance.peak_abs` column is that tolerance.
+fn swept_tolerance(fmu: &Path, extra: &[&str]) -> Vec<f64> {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep.csv");
+    let done = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .arg("sweep")
+        .arg(fmu)
+        .args([
+            "--stop",
+            "0.2",
+            "--step",
+            "0.1",
+            "--grid",
+            "Rogue.fault_time=0.5,0.6",
+            "--torque",
+            "Rogue.tolerance",
+            "--error",
+            "Rogue.y",
+            "--threads",
+            "1",
+            "--quiet",
+        ])
+        .args(extra)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = header
+        .iter()
+        .position(|&h| h == "Rogue.tolerance.peak_abs")
+        .unwrap_or_else(|| panic!("no tolerance column in {header:?}"));
+    lines
+        .map(|line| line.split(',').nth(at).unwrap().parse().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_sweep_passes_the_fmus_tolerance_as_a_run_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let with = unpacked(&rogue(), dir.path(), |t| {
+        t.replace(
+            "<DefaultExperiment ",
+            "<DefaultExperiment tolerance=\"1e-7\" ",
+        )
+    });
+    // Every run, the first and the reset ones after it, gets the DefaultExperiment's.
+    assert_eq!(swept_tolerance(&with, &[]), [1e-7, 1e-7]);
+    // --tolerance is the FMUs' tolerance, as for `cosim run`, and wins.
+    assert_eq!(
+        swept_tolerance(&with, &["--tolerance", "1e-4"]),
+        [1e-4, 1e-4]
+    );
+    // Without either, none is defined (Rogue reports 0).
+    assert_eq!(swept_tolerance(&rogue(), &[]), [0.0, 0.0]);
+    // The run reports the same for the same FMU.
+    let (table, _) = ok(&with, &["--stop", "0.2", "--variables", "Rogue.tolerance"]);
+    assert!(column(&table, "Rogue.tolerance").iter().all(|&t| t == 1e-7));
 }

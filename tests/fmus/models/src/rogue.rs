@@ -4,7 +4,8 @@
 //! or end the simulation early as FMI 2.0 allows. Its model is `y' = u` (explicit Euler,
 //! exact for a held `u`), and `clock` is the time it reached, kept as a C FMU keeps it
 //! (`currentCommunicationPoint + communicationStepSize`), so a test can see where a host's
-//! steps land.
+//! steps land, and `tolerance` the relative tolerance `fmi2SetupExperiment` was given, so a
+//! test can see which tolerance a host passes.
 
 use fmi2::export::CAPABILITIES;
 use model_description::table::{
@@ -24,6 +25,9 @@ pub mod rogue_vr {
     pub const MODE: u32 = 0;
     /// Real `clock`, an output: the time the FMU reached.
     pub const CLOCK: u32 = 3;
+    /// Real `tolerance`, an output: the relative tolerance of `fmi2SetupExperiment`, 0 when
+    /// none was defined.
+    pub const TOLERANCE: u32 = 4;
 }
 
 /// The ways `fmi2DoStep` misbehaves from `fault_time` on (the `mode` parameter).
@@ -65,7 +69,7 @@ static ROGUE_LOG_CATEGORIES: [LogCategoryDef; 1] = [LogCategoryDef {
     description: "The deliberate failure, with the time",
 }];
 
-static ROGUE_VARIABLES: [VariableDef; 5] = [
+static ROGUE_VARIABLES: [VariableDef; 6] = [
     var(
         "y",
         rogue_vr::Y,
@@ -109,6 +113,14 @@ static ROGUE_VARIABLES: [VariableDef; 5] = [
         real(None),
         &[],
         "The time reached: currentCommunicationPoint + communicationStepSize of the last step",
+    ),
+    var(
+        "tolerance",
+        rogue_vr::TOLERANCE,
+        Causality::Output,
+        real(None),
+        &[],
+        "The relative tolerance fmi2SetupExperiment was given (0: toleranceDefined false)",
     ),
 ];
 

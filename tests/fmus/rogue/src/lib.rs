@@ -25,6 +25,7 @@ struct Rogue {
     u: f64,
     y: f64,
     clock: f64,
+    tolerance: f64,
     terminated: bool,
 }
 
@@ -223,6 +224,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         u: 0.0,
         y: 0.0,
         clock: 0.0,
+        tolerance: 0.0,
         terminated: false,
     });
     Box::into_raw(rogue).cast::<c_void>()
@@ -242,8 +244,8 @@ pub unsafe extern "C" fn fmi2FreeInstance(c: Fmi2Component) {
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: Fmi2Component,
-    _tolerance_defined: Fmi2Boolean,
-    _tolerance: Fmi2Real,
+    tolerance_defined: Fmi2Boolean,
+    tolerance: Fmi2Real,
     start: Fmi2Real,
     _stop_defined: Fmi2Boolean,
     _stop: Fmi2Real,
@@ -251,6 +253,11 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     match instance(c) {
         Some(r) => {
             r.clock = start;
+            r.tolerance = if tolerance_defined != FMI2_FALSE {
+                tolerance
+            } else {
+                0.0
+            };
             FMI2_OK
         }
         None => FMI2_ERROR,
@@ -311,6 +318,7 @@ pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
     r.u = 0.0;
     r.y = 0.0;
     r.clock = 0.0;
+    r.tolerance = 0.0;
     r.terminated = false;
     FMI2_OK
 }
@@ -334,6 +342,7 @@ pub unsafe extern "C" fn fmi2GetReal(
             rogue_vr::U => r.u,
             rogue_vr::FAULT_TIME => r.fault_time,
             rogue_vr::CLOCK => r.clock,
+            rogue_vr::TOLERANCE => r.tolerance,
             _ => return FMI2_ERROR,
         };
     }
