@@ -337,7 +337,14 @@ pub fn each_misuse_is_an_error_with_a_message(s: &Subject) {
     let r = misuse(&fmu, s, false, |_, c| unsafe {
         (f.get_float64)(c, &output, 1, value.as_mut_ptr(), 1)
     });
-    expect_error("reading when instantiated", r, "state Instantiated");
+    expect_error(
+        "reading a calculated output when instantiated",
+        r,
+        &format!(
+            "\"{}\" (value reference {output}) has no start value",
+            s.output
+        ),
+    );
     let r = misuse(&fmu, s, true, |_, c| unsafe {
         (f.enter_initialization_mode)(c, FMI3_FALSE, 0.0, 0.0, FMI3_FALSE, 0.0)
     });
@@ -437,15 +444,6 @@ pub fn each_misuse_is_an_error_with_a_message(s: &Subject) {
         (f.set_debug_logging)(c, FMI3_TRUE, 1, &percent.as_ptr())
     });
     expect_error("format characters in a message", r, "%s%n%x");
-    // Errors are logged even with every category switched off.
-    let r = misuse(&fmu, s, true, |_, c| unsafe {
-        assert_eq!(
-            (f.set_debug_logging)(c, FMI3_FALSE, 0, ptr::null()),
-            FMI3_OK
-        );
-        (f.get_float64)(c, &unknown, 1, value.as_mut_ptr(), 1)
-    });
-    expect_error("error with logging off", r, "999999");
 
     // After an error the instance is Terminated: stepping is refused, reading is not, and
     // fmi3Reset (or restoring an FMU state) brings it back.
@@ -465,6 +463,108 @@ pub fn each_misuse_is_an_error_with_a_message(s: &Subject) {
     // fmi3Terminate: legal once, in Step Mode.
     inst.terminate().unwrap();
     assert_error(&inst.terminate().unwrap_err(), "state Terminated");
+}
+
+/// In Instantiated, FMI 3.0 lets an importer read start values: every variable with a
+/// `start` in the model description reads as that start, one set since reads as set, and a
+/// variable without one (calculated outputs, `time`) is an `fmi3Error` naming it. Reading
+/// changes nothing: the instance then runs as one that was never read.
+pub fn start_values_are_readable_when_instantiated(s: &Subject) {
+    let fmu = Fmu::load(s.fmu);
+    let inst = fmu.instantiate("instantiated");
+    let mut read = 0;
+    for v in &fmu.md.model_variables {
+        let vr = v.value_reference().unwrap();
+        let Some(start) = v.attributes().start.clone() else {
+            let fresh = fmu.instantiate("misused");
+            let err = fresh.get_f64(&[vr]).err();
+            let err = err.unwrap_or_else(|| panic!("{} has no start, but was read", v.name()));
+            assert_error(
+                &err,
+                &format!("\"{}\" (value reference {vr}) has no start value", v.name()),
+            );
+            continue;
+        };
+        match v.type_name() {
+            "Float64" => assert_eq!(
+                inst.get_f64(&[vr]).unwrap(),
+                [start.parse::<f64>().unwrap()],
+                "{}",
+                v.name()
+            ),
+            "Int32" => assert_eq!(
+                inst.get_i32(&[vr]).unwrap(),
+                [start.parse::<i32>().unwrap()],
+                "{}",
+                v.name()
+            ),
+            "Boolean" => assert_eq!(
+                inst.get_bool(&[vr]).unwrap(),
+                [start.parse::<bool>().unwrap()],
+                "{}",
+                v.name()
+            ),
+            other => panic!(
+                "{}: a {other} variable, which our FMUs do not have",
+                v.name()
+            ),
+        }
+        read += 1;
+    }
+    assert!(read > 0, "{} has no variable with a start value", s.fmu);
+    let input = fmu.vr(s.input);
+    inst.set_f64(&[input], &[0.125]).unwrap();
+    assert_eq!(inst.get_f64(&[input]).unwrap(), [0.125]);
+    let unread = fmu.instantiate("unread");
+    unread.set_f64(&[input], &[0.125]).unwrap();
+    assert_eq!(
+        run(&fmu, &inst, &s.other).unwrap(),
+        run(&fmu, &unread, &s.other).unwrap()
+    );
+}
+
+/// With logging switched off (`fmi3SetDebugLogging(fmi3False, 0, NULL)`, or `loggingOn =
+/// fmi3False` at instantiation) the FMU calls logMessage for nothing, errors included, as FMI
+/// 3.0.2 requires; switching `logStatusError` on brings the error messages back. A refused
+/// instantiation is the exception, whatever `loggingOn` says
+/// ([`instantiation_checks_its_arguments`]).
+pub fn logging_off_means_no_log_message(s: &Subject) {
+    let fmu = Fmu::load(s.fmu);
+    let token = fmu.md.instantiation_token.clone();
+    let unknown = 999_999u32;
+    let input = fmu.vr(s.input);
+    let errors = |inst: &Instance| {
+        assert!(inst.get_f64(&[unknown]).is_err());
+        assert!(inst.set_f64(&[unknown], &[1.0]).is_err());
+        assert!(inst.do_step(0.0, -1.0).is_err());
+        assert!(inst.exit_initialization_mode().is_err());
+        assert!(inst.set_debug_logging(true, &["noSuchCategory"]).is_err());
+    };
+
+    let switched_off = fmu.instantiate_logging("off", &token, false, true).unwrap();
+    switched_off.set_debug_logging(false, &[]).unwrap();
+    let before = switched_off.log.count();
+    errors(&switched_off);
+    assert_eq!(
+        switched_off.log.since(before),
+        [],
+        "logged with logging off"
+    );
+    switched_off
+        .set_debug_logging(true, &["logStatusError"])
+        .unwrap();
+    let err = switched_off.get_f64(&[unknown]).unwrap_err();
+    assert_error(&err, "unknown value reference 999999");
+
+    let never_on = fmu
+        .instantiate_logging("never", &token, false, false)
+        .unwrap();
+    errors(&never_on);
+    never_on.reset().unwrap();
+    never_on.set_f64(&[input], &[0.5]).unwrap();
+    run(&fmu, &never_on, &s.scenario).unwrap();
+    assert!(never_on.do_step(0.0, 1e-3).is_err());
+    assert_eq!(never_on.log.messages(), [], "logged with loggingOn = false");
 }
 
 pub fn instantiation_checks_its_arguments(s: &Subject) {
@@ -697,6 +797,14 @@ macro_rules! behaviour3_suite {
         #[test]
         fn each_misuse_is_an_error_with_a_message() {
             $crate::behaviour3::each_misuse_is_an_error_with_a_message(&$subject);
+        }
+        #[test]
+        fn start_values_are_readable_when_instantiated() {
+            $crate::behaviour3::start_values_are_readable_when_instantiated(&$subject);
+        }
+        #[test]
+        fn logging_off_means_no_log_message() {
+            $crate::behaviour3::logging_off_means_no_log_message(&$subject);
         }
         #[test]
         fn instantiation_checks_its_arguments() {

@@ -5,8 +5,9 @@
 //! What is checked on every call: the status is the one the model predicts (`fmi3OK` for a
 //! legal call with valid arguments, `fmi3Error` for an illegal call or an invalid argument),
 //! never `fmi3Fatal` (only a panic gives it) nor any other status; every `fmi3Error` comes
-//! with a logged error message (FMI 3.0 FMUs log errors whatever the logging settings) and
-//! an `fmi3OK` with none; outputs and `time` read with `fmi3OK` are finite, and `time` is the
+//! with a logged error message while `logStatusError` is on and with none while it is off
+//! (FMI 3.0.2: logMessage only for the categories `loggingOn` and `fmi3SetDebugLogging`
+//! enabled), and an `fmi3OK` with none; outputs and `time` read with `fmi3OK` are finite, and `time` is the
 //! model's clock; a successful `fmi3DoStep` reports no event, no termination, no early
 //! return and `lastSuccessfulTime = t + h`. A crash or hang is caught by the parent process
 //! (`tests/tests/fuzz_calls3.rs`), which runs batches in children.
@@ -23,7 +24,7 @@ use std::ptr;
 use fmi3::abi::*;
 
 use crate::fmi3_host::{Fmu, Functions, Instance};
-use crate::fmi3_model::{legality, may_set, next_state, Function, Settability, State};
+use crate::fmi3_model::{legality, may_get, may_set, next_state, Function, Settability, State};
 use crate::fmi_model::Verdict;
 use crate::rng::Rng;
 
@@ -175,6 +176,9 @@ struct Session {
     states: Vec<(Fmi3FmuState, Model)>,
     /// The log's message count at the last checked call.
     logged: usize,
+    /// Whether `logStatusError` is on (logging settings are the instance's, not part of an
+    /// FMU state, and survive fmi3Reset).
+    errors_on: bool,
 }
 
 impl<'a> Fuzzer<'a> {
@@ -295,6 +299,7 @@ impl<'a> Fuzzer<'a> {
             m: Model::fresh(),
             states: Vec::new(),
             logged,
+            errors_on: logging_on,
         };
         for _ in 0..calls {
             if s.m.state == State::Terminated && self.rng.chance(0.3) {
@@ -351,9 +356,15 @@ impl<'a> Fuzzer<'a> {
                 if verdict == Verdict::Legal {
                     return Err(self.failure(format!("{what} was refused, but is legal"), Some(s)));
                 }
-                if !errors_logged {
+                if s.errors_on && !errors_logged {
                     return Err(self.failure(
                         format!("{what} returned fmi3Error without an error message"),
+                        Some(s),
+                    ));
+                }
+                if !s.errors_on && errors_logged {
+                    return Err(self.failure(
+                        format!("{what} logged an error with logStatusError off"),
                         Some(s),
                     ));
                 }
@@ -378,8 +389,9 @@ impl<'a> Fuzzer<'a> {
         if !self.rng.chance(self.badness) {
             let roll = self.rng.below(100);
             return match (s.m.state, roll) {
-                (State::Instantiated, 0..=29) => self.set(s),
-                (State::Instantiated, 30..=89) => self.enter_initialization(s),
+                (State::Instantiated, 0..=24) => self.set(s),
+                (State::Instantiated, 25..=34) => self.get(s),
+                (State::Instantiated, 35..=89) => self.enter_initialization(s),
                 (State::InitializationMode, 0..=29) => self.set(s),
                 (State::InitializationMode, 30..=49) => self.get(s),
                 (State::InitializationMode, 50..=89) => self.exit_initialization(s),
@@ -610,12 +622,19 @@ impl<'a> Fuzzer<'a> {
         let (vrs, vrs_valid) = self.value_references(kind, n);
         let (n_values, null_values, lengths_valid) = self.lengths(n);
         let null_vrs = n > 0 && self.bad(0.03);
-        let mut verdict =
-            legality(Function::Get, s.m.state).and(if vrs_valid && lengths_valid && !null_vrs {
+        let readable = vrs
+            .iter()
+            .filter_map(|&vr| self.target.by_vr(vr))
+            .fold(Verdict::Legal, |v, var| {
+                v.and(may_get(var.start.is_some(), s.m.state))
+            });
+        let mut verdict = legality(Function::Get, s.m.state).and(readable).and(
+            if vrs_valid && lengths_valid && !null_vrs {
                 Verdict::Legal
             } else {
                 Verdict::Illegal
-            });
+            },
+        );
         if s.m.tainted && verdict == Verdict::Legal {
             verdict = Verdict::Unspecified;
         }
@@ -1017,6 +1036,11 @@ impl<'a> Fuzzer<'a> {
         } else {
             names.as_ptr()
         };
+        let names_errors = names.is_empty()
+            || names
+                .iter()
+                // SAFETY: every pointer in `names` is one of the NUL-terminated strings above.
+                .any(|&n| unsafe { std::ffi::CStr::from_ptr(n) } == c"logStatusError");
         // SAFETY: a live instance; `names` holds NUL-terminated strings.
         let status = unsafe { (self.f.set_debug_logging)(s.inst.c, u8::from(on), names.len(), p) };
         self.check(
@@ -1028,7 +1052,11 @@ impl<'a> Fuzzer<'a> {
                 "fmi3SetDebugLogging({on}, {} categories, valid {valid})",
                 names.len()
             ),
-        )
+        )?;
+        if status == FMI3_OK && names_errors {
+            s.errors_on = on;
+        }
+        Ok(())
     }
 
     fn illegal(&mut self, s: &mut Session) -> Result<(), String> {

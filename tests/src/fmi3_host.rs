@@ -180,9 +180,16 @@ impl Fmu {
         self.library.f
     }
 
+    /// An instance that logs its statuses but not its calls: `loggingOn = fmi3True` (with
+    /// `fmi3False` an FMI 3.0 FMU must not log at all, errors included), then `logCalls`
+    /// switched off.
     pub fn instantiate(&self, name: &str) -> Instance {
-        self.instantiate_with(name, &self.md.instantiation_token, false)
-            .unwrap_or_else(|log| panic!("cannot instantiate {name}: {log:?}"))
+        let inst = self
+            .instantiate_logging(name, &self.md.instantiation_token, false, true)
+            .unwrap_or_else(|log| panic!("cannot instantiate {name}: {log:?}"));
+        inst.set_debug_logging(false, &["logCalls"])
+            .unwrap_or_else(|e| panic!("{e}"));
+        inst
     }
 
     /// `fmi3InstantiateCoSimulation`, or the messages logged when it returned NULL.
@@ -364,6 +371,22 @@ impl Instance {
         self.check(function, before, status)
     }
 
+    pub fn set_debug_logging(&self, on: bool, categories: &[&str]) -> Result3 {
+        let names: Vec<CString> = categories
+            .iter()
+            .map(|c| CString::new(*c).unwrap())
+            .collect();
+        let pointers: Vec<Fmi3String> = names.iter().map(|c| c.as_ptr()).collect();
+        let list = if pointers.is_empty() {
+            ptr::null()
+        } else {
+            pointers.as_ptr()
+        };
+        self.raw("fmi3SetDebugLogging", |c| unsafe {
+            (self.f().set_debug_logging)(c, u8::from(on), pointers.len(), list)
+        })
+    }
+
     pub fn enter_initialization_mode(&self, start: f64, stop: Option<f64>) -> Result3 {
         self.raw("fmi3EnterInitializationMode", |c| unsafe {
             (self.f().enter_initialization_mode)(
@@ -417,6 +440,14 @@ impl Instance {
             (self.f().get_int32)(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr(), out.len())
         })?;
         Ok(out)
+    }
+
+    pub fn get_bool(&self, vrs: &[u32]) -> Result3<Vec<bool>> {
+        let mut out = vec![FMI3_FALSE; vrs.len()];
+        self.raw("fmi3GetBoolean", |c| unsafe {
+            (self.f().get_boolean)(c, vrs.as_ptr(), vrs.len(), out.as_mut_ptr(), out.len())
+        })?;
+        Ok(out.into_iter().map(|b| b != FMI3_FALSE).collect())
     }
 
     pub fn do_step(&self, t: f64, h: f64) -> Result3<StepOutcome> {

@@ -66,19 +66,24 @@ pub fn legality(function: Function, state: State) -> Verdict {
         // Super state Initialized, which without Event Mode is Step Mode alone.
         F::Terminate => state == S::StepMode,
         F::DoStep => state == S::StepMode,
-        F::Get => {
-            if state == S::Instantiated {
-                // The standard's table for Instantiated mentions getting start values, its
-                // list of allowed calls does not.
-                return Verdict::Unspecified;
-            }
-            true
-        }
+        // Per variable in Instantiated ([`may_get`]), any variable elsewhere.
+        F::Get => true,
         // Per variable; at least the state must allow some variable.
         F::Set => matches!(state, S::Instantiated | S::InitializationMode | S::StepMode),
         F::EventModeOnly | F::OtherInterface | F::AbsentCapability => false,
     };
     if legal {
+        Verdict::Legal
+    } else {
+        Verdict::Illegal
+    }
+}
+
+/// Whether `fmi3Get{VariableType}` on a variable is allowed in `state`: in Instantiated only
+/// for a variable with a `start` in the model description (the state's table: "Get variable
+/// start values as defined in modelDescription.xml"), everywhere else for every variable.
+pub fn may_get(has_start: bool, state: State) -> Verdict {
+    if state != State::Instantiated || has_start {
         Verdict::Legal
     } else {
         Verdict::Illegal

@@ -77,7 +77,7 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
             logging_on != FMI3_FALSE,
         );
         let refuse = |message: String| {
-            logger.log(table, FMI3_ERROR, LOG_ERROR, &message);
+            logger.emit(FMI3_ERROR, LOG_ERROR, &message);
             std::ptr::null_mut()
         };
         if display_name.trim().is_empty() {
@@ -138,8 +138,7 @@ pub unsafe fn instantiate_other<M: Model>(
         let table = M::table();
         let name = c_text(instance_name).unwrap_or_default();
         let logger = Logger::new(table, log_message, instance_environment, name, false);
-        logger.log(
-            table,
+        logger.emit(
             FMI3_ERROR,
             LOG_ERROR,
             &format!(

@@ -85,6 +85,20 @@ impl Slot {
     }
 }
 
+/// Whether the model description gives the variable a `start` attribute: exactly the
+/// variables with `initial` exact or approx (inputs, parameters, outputs with a start); never
+/// the independent variable, whose start is `startTime`.
+fn has_start(slot: Slot) -> bool {
+    match slot {
+        Slot::Variable(v) => match v.variable_type {
+            VariableType::Real { start, .. } => start.is_some(),
+            VariableType::Integer { start, .. } => start.is_some(),
+            VariableType::Boolean { start } => start.is_some(),
+        },
+        Slot::Time => false,
+    }
+}
+
 /// Value reference -> variable, built once so that lookups in the step loop are an index,
 /// not a search. FMI 3.0 value references are unique across types, so one index serves all.
 struct VrIndex {
@@ -139,17 +153,25 @@ impl Logger {
         }
     }
 
-    /// Errors and fatal errors are logged whatever the logging settings (FMI 3.0.3, section
-    /// 2.2.4: an FMU "should call logMessage" for them even with logging off), everything
-    /// else only in the categories the host switched on. Every message starts with the
-    /// instance name, since FMI 3.0's callback, unlike FMI 2.0's, does not pass it.
+    /// Logs only in the categories the host switched on, errors included: FMI 3.0.2 says
+    /// that with `loggingOn = fmi3False` "any logging is disabled and the logMessage callback
+    /// function must not be called by the FMU", and that logMessage "must only be called for
+    /// log categories that were enabled" by `loggingOn` or `fmi3SetDebugLogging`.
     pub fn log(&self, table: &ModelTable, status: Fmi3Status, category: &str, message: &str) {
+        if self.categories.is_on(table, category) {
+            self.emit(status, category, message);
+        }
+    }
+
+    /// Calls the host's logger whatever the categories say. Only a failed instantiation
+    /// logs this way: the standard requires the reason for a NULL instance to be logged,
+    /// and there is no instance whose logging `loggingOn` could switch off. Every message
+    /// starts with the instance name, since FMI 3.0's callback, unlike FMI 2.0's, does not
+    /// pass it.
+    pub fn emit(&self, status: Fmi3Status, category: &str, message: &str) {
         let Some(callback) = self.callback else {
             return;
         };
-        if status < FMI3_ERROR && !self.categories.is_on(table, category) {
-            return;
-        }
         let category = to_c_string(category);
         let message = to_c_string(&format!("{}: {message}", self.display_name));
         // SAFETY: the host gave us this callback for exactly this purpose; both strings are
@@ -278,6 +300,34 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    /// Checks a read's value references and brings the outputs up to date for it. In
+    /// Instantiated the standard lets an importer read start values only, so a variable
+    /// without one (a calculated output, the independent variable) is refused there, and
+    /// nothing is calculated: the values read are the ones the instance was created with or
+    /// the importer set since.
+    fn readable(&mut self, function: &str, kind: VariableKind, vrs: &[u32]) -> CallResult {
+        if self.state != MachineState::Instantiated {
+            self.variables(function, kind, vrs)?;
+            return self.refresh_outputs(function);
+        }
+        for &vr in vrs {
+            let slot = self.variable(function, kind, vr)?;
+            if !has_start(slot) {
+                return Err(Self::no_start_value(function, vr, slot));
+            }
+        }
+        Ok(())
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn no_start_value(function: &str, vr: u32, slot: Slot) -> Failure {
+        Failure::error(format!(
+            "{function}: \"{}\" (value reference {vr}) has no start value, and in state Instantiated only start values can be read; it has a value from fmi3EnterInitializationMode on",
+            slot.name()
+        ))
+    }
+
     /// Whether the variable may be set in the current state (standard, section 2.3 and the
     /// Step Mode table): before initialization ends, parameters and inputs; in Step Mode
     /// only inputs and tunable parameters; the independent variable never.
@@ -322,8 +372,7 @@ impl<M: Model> Instance<M> {
     /// makes the arrays, so that an illegal call is refused as such whatever it passes.
     pub fn get_float64(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
         let f = "fmi3GetFloat64";
-        self.variables(f, VariableKind::Float64, vrs)?;
-        self.refresh_outputs(f)?;
+        self.readable(f, VariableKind::Float64, vrs)?;
         let time_vr = M::table().time_value_reference();
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = if vr == time_vr {
@@ -337,8 +386,7 @@ impl<M: Model> Instance<M> {
 
     pub fn get_int32(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
         let f = "fmi3GetInt32";
-        self.variables(f, VariableKind::Int32, vrs)?;
-        self.refresh_outputs(f)?;
+        self.readable(f, VariableKind::Int32, vrs)?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = self.model.get_integer(vr);
         }
@@ -347,8 +395,7 @@ impl<M: Model> Instance<M> {
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [Fmi3Boolean]) -> CallResult {
         let f = "fmi3GetBoolean";
-        self.variables(f, VariableKind::Boolean, vrs)?;
-        self.refresh_outputs(f)?;
+        self.readable(f, VariableKind::Boolean, vrs)?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = if self.model.get_boolean(vr) {
                 FMI3_TRUE

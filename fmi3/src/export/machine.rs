@@ -106,9 +106,15 @@ pub const ENTER_INITIALIZATION_MODE: u8 = mask(&[S::Instantiated]);
 pub const EXIT_INITIALIZATION_MODE: u8 = mask(&[S::InitializationMode]);
 /// Super state Initialized (Step Mode; Event Mode is never entered).
 pub const TERMINATE: u8 = mask(&[S::StepMode]);
-/// Reading in Instantiated is refused: the standard lists no `fmi3Get{VariableType}` among
-/// the calls allowed there, and calculated outputs have no value before initialization.
-pub const GET_VALUES: u8 = mask(&[S::InitializationMode, S::StepMode, S::Terminated]);
+/// In Instantiated only start values may be read (the standard's table for the state: "Get
+/// variable start values as defined in modelDescription.xml"), which is checked per
+/// variable.
+pub const GET_VALUES: u8 = mask(&[
+    S::Instantiated,
+    S::InitializationMode,
+    S::StepMode,
+    S::Terminated,
+]);
 /// Which variable may be set in which of these states is checked per variable.
 pub const SET_VALUES: u8 = mask(&[S::Instantiated, S::InitializationMode, S::StepMode]);
 pub const DO_STEP: u8 = mask(&[S::StepMode]);
