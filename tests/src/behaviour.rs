@@ -1,17 +1,27 @@
 //! The FMI behaviour every FMU of this project must show a host, written once and run for
-//! each FMU: repeatable lifecycles, independent instances, exact state restore, and a clean
-//! `fmi2Error` with a logged message for each kind of misuse.
+//! each FMU and each FMI version: repeatable lifecycles, independent instances, exact state
+//! restore, start values before initialization as the version allows, no log message while
+//! logging is off, and a clean error with a logged message for each kind of misuse.
+//!
+//! A test generic over [`Version`] runs once per version; the misuse tables, which call each
+//! version's own C functions, are the version's [`Suite`] (`fmi2`, `fmi3`), and what only FMI
+//! 3.0 has is tested in `fmi3` alone.
 
-use std::ffi::c_void;
-use std::ptr;
+mod fmi2;
+mod fmi3;
 
-use fmi2::abi::*;
-use master::importer::{Fmu, Instance};
+pub use self::fmi3::{
+    capturing_into_an_existing_state_reuses_it, failed_step_reports_the_time_reached,
+    instantiation_checks_its_arguments, run_equals_the_fmi2_twin, the_fmi2_twins_state_is_refused,
+    time_variable_follows_the_steps,
+};
 
-use crate::{advance, initialize, instantiate, load, run, vr, Scenario};
+use crate::version::{Fmi2, Fmi3, Refused, Version};
+use crate::Scenario;
 
 /// What a suite needs to know about one FMU.
 pub struct Subject<'a> {
+    /// The FMI 2.0 package (the FMI 3.0 one is [`Version::package`] of it).
     pub fmu: &'a str,
     /// A run, and a second one whose parameters differ (for the two-instance test).
     pub scenario: Scenario<'a>,
@@ -20,86 +30,137 @@ pub struct Subject<'a> {
     pub fixed_parameter: (&'a str, f64),
     /// An input, for calls that need a settable variable.
     pub input: &'a str,
+    /// A calculated output, for reads.
+    pub output: &'a str,
 }
 
-pub fn lifecycle_twice_with_reset_is_identical(s: &Subject) {
-    let fmu = load(s.fmu);
-    let mut inst = instantiate(&fmu, "twice");
-    let first = run(&fmu, &mut inst, &s.scenario).unwrap();
-    inst.terminate().unwrap();
-    inst.reset().unwrap();
-    let second = run(&fmu, &mut inst, &s.scenario).unwrap();
-    assert_eq!(
-        first, second,
-        "a run after fmi2Reset differs from the first"
+/// The half of the suite that calls each version's own C functions.
+pub trait Suite: Version {
+    fn each_misuse_is_an_error_with_a_message(s: &Subject);
+    fn foreign_pointers_are_refused(s: &Subject);
+    /// The message of a read of `name` refused in Instantiated.
+    fn unreadable_when_instantiated(name: &str, vr: u32) -> String;
+    /// The function named in the message about corrupt serialized state.
+    const DESERIALIZE: &'static str;
+}
+
+impl Suite for Fmi2 {
+    fn each_misuse_is_an_error_with_a_message(s: &Subject) {
+        fmi2::each_misuse_is_an_error_with_a_message(s)
+    }
+    fn foreign_pointers_are_refused(s: &Subject) {
+        fmi2::foreign_pointers_are_refused(s)
+    }
+    fn unreadable_when_instantiated(_name: &str, _vr: u32) -> String {
+        "illegal call sequence: instance \"misused\" is in state instantiated".into()
+    }
+    const DESERIALIZE: &'static str = "fmi2DeSerializeFMUstate";
+}
+
+impl Suite for Fmi3 {
+    fn each_misuse_is_an_error_with_a_message(s: &Subject) {
+        fmi3::each_misuse_is_an_error_with_a_message(s)
+    }
+    fn foreign_pointers_are_refused(s: &Subject) {
+        fmi3::foreign_pointers_are_refused(s)
+    }
+    fn unreadable_when_instantiated(name: &str, vr: u32) -> String {
+        format!("\"{name}\" (value reference {vr}) has no start value")
+    }
+    const DESERIALIZE: &'static str = "fmi3DeserializeFMUState";
+}
+
+fn assert_refused<V: Version>(err: &Refused, needle: &str) {
+    assert_eq!(err.status, V::ERROR, "{err}");
+    assert!(
+        err.logged.iter().any(|m| m.contains(needle)),
+        "{}: no logged message contains {needle:?}: {:?}",
+        err.function,
+        err.logged
     );
-    let mut fresh = instantiate(&fmu, "fresh");
-    assert_eq!(first, run(&fmu, &mut fresh, &s.scenario).unwrap());
 }
 
-pub fn interleaved_instances_are_independent(s: &Subject) {
-    let fmu = load(s.fmu);
-    let alone_a = run(&fmu, &mut instantiate(&fmu, "a"), &s.scenario).unwrap();
-    let alone_b = run(&fmu, &mut instantiate(&fmu, "b"), &s.other).unwrap();
+pub fn lifecycle_twice_with_reset_is_identical<V: Version>(s: &Subject) {
+    let fmu = V::load(&V::package(s.fmu));
+    let mut inst = V::instantiate(&fmu, "twice");
+    let first = V::run(&fmu, &mut inst, &s.scenario).unwrap();
+    V::terminate(&mut inst).unwrap();
+    V::reset(&mut inst).unwrap();
+    let second = V::run(&fmu, &mut inst, &s.scenario).unwrap();
+    assert_eq!(
+        first,
+        second,
+        "a run after fmi{}Reset differs from the first",
+        V::NUMBER
+    );
+    let mut fresh = V::instantiate(&fmu, "fresh");
+    assert_eq!(first, V::run(&fmu, &mut fresh, &s.scenario).unwrap());
+}
+
+pub fn interleaved_instances_are_independent<V: Version>(s: &Subject) {
+    let fmu = V::load(&V::package(s.fmu));
+    let alone_a = V::run(&fmu, &mut V::instantiate(&fmu, "a"), &s.scenario).unwrap();
+    let alone_b = V::run(&fmu, &mut V::instantiate(&fmu, "b"), &s.other).unwrap();
     assert_ne!(
         alone_a, alone_b,
         "the two scenarios must differ for the test to mean anything"
     );
-    let mut a = instantiate(&fmu, "a2");
-    let mut b = instantiate(&fmu, "b2");
-    initialize(&fmu, &mut a, &s.scenario).unwrap();
-    initialize(&fmu, &mut b, &s.other).unwrap();
+    let mut a = V::instantiate(&fmu, "a2");
+    let mut b = V::instantiate(&fmu, "b2");
+    V::initialize(&fmu, &mut a, &s.scenario).unwrap();
+    V::initialize(&fmu, &mut b, &s.other).unwrap();
     let mut rows_a = Vec::new();
     let mut rows_b = Vec::new();
     for k in 0..s.scenario.steps {
-        rows_a.extend(advance(&fmu, &mut a, &s.scenario, k, 1).unwrap());
-        rows_b.extend(advance(&fmu, &mut b, &s.other, k, 1).unwrap());
+        rows_a.extend(V::advance(&fmu, &mut a, &s.scenario, k, 1).unwrap());
+        rows_b.extend(V::advance(&fmu, &mut b, &s.other, k, 1).unwrap());
     }
     assert_eq!(rows_a, alone_a);
     assert_eq!(rows_b, alone_b);
 }
 
-pub fn fmu_state_get_set_reproduces_bit_for_bit(s: &Subject) {
-    let fmu = load(s.fmu);
-    let mut inst = instantiate(&fmu, "state");
-    initialize(&fmu, &mut inst, &s.scenario).unwrap();
+pub fn fmu_state_get_set_reproduces_bit_for_bit<V: Version>(s: &Subject) {
+    let fmu = V::load(&V::package(s.fmu));
+    let mut inst = V::instantiate(&fmu, "state");
+    V::initialize(&fmu, &mut inst, &s.scenario).unwrap();
     let half = s.scenario.steps / 2;
-    advance(&fmu, &mut inst, &s.scenario, 0, half).unwrap();
-    let saved = inst.get_fmu_state().unwrap();
-    let first = advance(&fmu, &mut inst, &s.scenario, half, half).unwrap();
-    inst.set_fmu_state(&saved).unwrap();
-    let again = advance(&fmu, &mut inst, &s.scenario, half, half).unwrap();
+    V::advance(&fmu, &mut inst, &s.scenario, 0, half).unwrap();
+    let saved = V::get_state(&mut inst).unwrap();
+    let first = V::advance(&fmu, &mut inst, &s.scenario, half, half).unwrap();
+    V::set_state(&mut inst, &saved).unwrap();
+    let again = V::advance(&fmu, &mut inst, &s.scenario, half, half).unwrap();
     assert_eq!(first, again);
-    inst.free_fmu_state(saved).unwrap();
+    V::free_state(&mut inst, saved).unwrap();
 }
 
-pub fn serialized_state_continues_in_a_fresh_instance(s: &Subject) {
-    let fmu = load(s.fmu);
-    let mut inst = instantiate(&fmu, "source");
-    initialize(&fmu, &mut inst, &s.scenario).unwrap();
+pub fn serialized_state_continues_in_a_fresh_instance<V: Version>(s: &Subject) {
+    let fmu = V::load(&V::package(s.fmu));
+    let mut inst = V::instantiate(&fmu, "source");
+    V::initialize(&fmu, &mut inst, &s.scenario).unwrap();
     let half = s.scenario.steps / 2;
-    advance(&fmu, &mut inst, &s.scenario, 0, half).unwrap();
-    let saved = inst.get_fmu_state().unwrap();
-    let bytes = inst.serialize_fmu_state(&saved).unwrap();
-    inst.free_fmu_state(saved).unwrap();
-    let expected = advance(&fmu, &mut inst, &s.scenario, half, half).unwrap();
+    V::advance(&fmu, &mut inst, &s.scenario, 0, half).unwrap();
+    let saved = V::get_state(&mut inst).unwrap();
+    let bytes = V::serialize(&mut inst, &saved).unwrap();
+    V::free_state(&mut inst, saved).unwrap();
+    let expected = V::advance(&fmu, &mut inst, &s.scenario, half, half).unwrap();
 
-    let mut fresh = instantiate(&fmu, "target");
-    let state = fresh.deserialize_fmu_state(&bytes).unwrap();
-    fresh.set_fmu_state(&state).unwrap();
-    fresh.free_fmu_state(state).unwrap();
-    let continued = advance(&fmu, &mut fresh, &s.scenario, half, half).unwrap();
+    let mut fresh = V::instantiate(&fmu, "target");
+    let state = V::deserialize(&mut fresh, &bytes).unwrap();
+    V::set_state(&mut fresh, &state).unwrap();
+    V::free_state(&mut fresh, state).unwrap();
+    let continued = V::advance(&fmu, &mut fresh, &s.scenario, half, half).unwrap();
     assert_eq!(expected, continued);
 }
 
-/// Garbage, every truncation, and a flipped byte: each must be refused with fmi2Error.
-pub fn corrupt_serialized_state_is_rejected(s: &Subject) {
-    let fmu = load(s.fmu);
-    let mut inst = instantiate(&fmu, "source");
-    initialize(&fmu, &mut inst, &s.scenario).unwrap();
-    let saved = inst.get_fmu_state().unwrap();
-    let bytes = inst.serialize_fmu_state(&saved).unwrap();
-    inst.free_fmu_state(saved).unwrap();
+/// Garbage, every truncation, and a flipped byte: each must be refused with an error and a
+/// message.
+pub fn corrupt_serialized_state_is_rejected<V: Suite>(s: &Subject) {
+    let fmu = V::load(&V::package(s.fmu));
+    let mut inst = V::instantiate(&fmu, "source");
+    V::initialize(&fmu, &mut inst, &s.scenario).unwrap();
+    let saved = V::get_state(&mut inst).unwrap();
+    let bytes = V::serialize(&mut inst, &saved).unwrap();
+    V::free_state(&mut inst, saved).unwrap();
 
     let mut candidates: Vec<Vec<u8>> = vec![Vec::new(), b"not an FMU state at all".to_vec()];
     candidates.extend((1..bytes.len()).step_by(7).map(|n| bytes[..n].to_vec()));
@@ -109,231 +170,176 @@ pub fn corrupt_serialized_state_is_rejected(s: &Subject) {
         candidates.push(b);
     }
     for bad in candidates {
-        let mut target = instantiate(&fmu, "target");
-        let before = target.log().count();
-        let err = target.deserialize_fmu_state(&bad).err();
-        let err = err.unwrap_or_else(|| panic!("{} corrupt bytes were accepted", bad.len()));
-        assert_eq!(err.status, "fmi2Error", "{err}");
-        let logged = target.log().messages_since(before);
-        assert!(
-            logged
-                .iter()
-                .any(|m| m.message.contains("fmi2DeSerializeFMUstate")),
-            "no message logged for corrupt state: {logged:?}"
-        );
+        let mut target = V::instantiate(&fmu, "target");
+        let err = V::deserialize(&mut target, &bad)
+            .err()
+            .unwrap_or_else(|| panic!("{} corrupt bytes were accepted", bad.len()));
+        assert_refused::<V>(&err, V::DESERIALIZE);
     }
 }
 
-/// One raw call on a fresh, initialized instance; returns the status and what was logged.
-fn misuse(
-    fmu: &Fmu,
-    s: &Subject,
-    initialized: bool,
-    call: impl FnOnce(&Instance, &master::importer::Fmi2Functions, Fmi2Component) -> Fmi2Status,
-) -> (Fmi2Status, Vec<String>) {
-    let mut inst = instantiate(fmu, "misused");
-    if initialized {
-        initialize(fmu, &mut inst, &s.scenario).unwrap();
-    }
-    let before = inst.log().count();
-    let functions = *inst.library().functions();
-    let status = call(&inst, &functions, inst.component());
-    let logged = inst
-        .log()
-        .messages_since(before)
-        .into_iter()
-        .map(|m| m.message)
-        .collect();
-    (status, logged)
+pub fn each_misuse_is_an_error_with_a_message<V: Suite>(s: &Subject) {
+    V::each_misuse_is_an_error_with_a_message(s)
 }
 
-fn assert_error_logged(what: &str, (status, logged): (Fmi2Status, Vec<String>), needle: &str) {
+pub fn foreign_pointers_are_refused<V: Suite>(s: &Subject) {
+    V::foreign_pointers_are_refused(s)
+}
+
+/// Before initialization the versions differ: FMI 3.0 lets an importer read start values in
+/// Instantiated (every variable with a `start` reads as it, one set since reads as set, and
+/// reading changes nothing), FMI 2.0 allows no read in instantiated. A variable without a
+/// start value is refused in both, naming it where the version's FMUs can.
+pub fn reads_when_instantiated_are_the_versions<V: Suite>(s: &Subject) {
+    let fmu = V::load(&V::package(s.fmu));
+    let mut inst = V::instantiate(&fmu, "instantiated");
+    let mut read = 0;
+    for v in V::variables(&fmu) {
+        let vr = v.value_reference;
+        let refused = V::unreadable_when_instantiated(&v.name, vr);
+        let Some(start) = v.start.filter(|_| V::READS_START_VALUES_WHEN_INSTANTIATED) else {
+            let mut fresh = V::instantiate(&fmu, "misused");
+            let err = match v.type_name.as_str() {
+                "Integer" | "Int32" => V::get_integer(&mut fresh, &[vr]).err(),
+                "Boolean" => V::get_boolean(&mut fresh, &[vr]).err(),
+                _ => V::get_real(&mut fresh, &[vr]).err(),
+            };
+            let err = err.unwrap_or_else(|| panic!("{} was read when instantiated", v.name));
+            assert_refused::<V>(&err, &refused);
+            continue;
+        };
+        match v.type_name.as_str() {
+            "Real" | "Float64" => assert_eq!(
+                V::get_real(&mut inst, &[vr]).unwrap(),
+                [start.parse::<f64>().unwrap()],
+                "{}",
+                v.name
+            ),
+            "Integer" | "Int32" => assert_eq!(
+                V::get_integer(&mut inst, &[vr]).unwrap(),
+                [start.parse::<i32>().unwrap()],
+                "{}",
+                v.name
+            ),
+            "Boolean" => assert_eq!(
+                V::get_boolean(&mut inst, &[vr]).unwrap(),
+                [start.parse::<bool>().unwrap()],
+                "{}",
+                v.name
+            ),
+            other => panic!("{}: a {other} variable, which our FMUs do not have", v.name),
+        }
+        read += 1;
+    }
+    if !V::READS_START_VALUES_WHEN_INSTANTIATED {
+        return;
+    }
+    assert!(read > 0, "{} has no variable with a start value", s.fmu);
+    let input = V::vr(&fmu, s.input);
+    V::set_real(&mut inst, &[input], &[0.125]).unwrap();
+    assert_eq!(V::get_real(&mut inst, &[input]).unwrap(), [0.125]);
+    let mut unread = V::instantiate(&fmu, "unread");
+    V::set_real(&mut unread, &[input], &[0.125]).unwrap();
     assert_eq!(
-        status, FMI2_ERROR,
-        "{what}: status {status}, log {logged:?}"
-    );
-    assert!(
-        logged.iter().any(|m| m.contains(needle)),
-        "{what}: no logged message contains {needle:?}: {logged:?}"
+        V::run(&fmu, &mut inst, &s.other).unwrap(),
+        V::run(&fmu, &mut unread, &s.other).unwrap()
     );
 }
 
-pub fn each_misuse_is_an_error_with_a_message(s: &Subject) {
-    let fmu = load(s.fmu);
-    let input = vr(&fmu, s.input);
-    let fixed = vr(&fmu, s.fixed_parameter.0);
-    let unknown: u32 = 999_999;
-    let mut value = [0.0f64; 1];
+/// With every category switched off by `fmiXSetDebugLogging(false, 0, NULL)` the FMU logs
+/// nothing, errors included, and switching `logStatusError` on brings the error messages
+/// back. `loggingOn = false` at instantiation is where the versions differ: FMI 3.0.2
+/// disables "any logging", FMI 2.0 debug logging (for our FMUs the call trace), so there an
+/// FMI 3.0 FMU logs nothing and an FMI 2.0 FMU its errors only. A refused FMI 3.0
+/// instantiation logs its reason whatever `loggingOn` says
+/// (`instantiation_checks_its_arguments`).
+pub fn logging_off_means_no_log_message<V: Version>(s: &Subject) {
+    let fmu = V::load(&V::package(s.fmu));
+    let unknown = 999_999u32;
+    let input = V::vr(&fmu, s.input);
+    let errors = |inst: &mut V::Instance| {
+        assert!(V::get_real(inst, &[unknown]).is_err());
+        assert!(V::set_real(inst, &[unknown], &[1.0]).is_err());
+        assert!(V::do_step(inst, 0.0, -1.0).is_err());
+        assert!(V::exit_initialization_mode(inst).is_err());
+        assert!(V::set_debug_logging(inst, true, &["noSuchCategory"]).is_err());
+    };
 
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.get_real)(c, &unknown, 1, value.as_mut_ptr())
-    });
-    assert_error_logged("unknown value reference", r, "999999");
-
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.get_real)(c, ptr::null(), 1, value.as_mut_ptr())
-    });
-    assert_error_logged("NULL vr[] with nvr = 1", r, "vr[] is NULL");
-
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.set_real)(c, &input, 1, ptr::null())
-    });
-    assert_error_logged("NULL value[] with nvr = 1", r, "value[] is NULL");
-
-    let v = s.fixed_parameter.1;
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.set_real)(c, &fixed, 1, &v)
-    });
-    assert_error_logged(
-        "fixed parameter after initialization",
-        r,
-        s.fixed_parameter.0,
-    );
-
-    for h in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
-        let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-            (f.do_step)(c, 0.0, h, FMI2_TRUE)
-        });
-        assert_error_logged(
-            "non-positive step",
-            r,
-            &format!("communicationStepSize = {h}"),
-        );
-    }
-
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.do_step)(c, 0.5, 1e-3, FMI2_TRUE)
-    });
-    assert_error_logged(
-        "wrong communication point",
-        r,
-        "currentCommunicationPoint = 0.5",
-    );
-    // Within the documented tolerance of the current time, a host's drifting clock is fine.
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.do_step)(c, 1e-12, 1e-3, FMI2_TRUE)
-    });
-    assert_eq!(r.0, FMI2_OK, "{:?}", r.1);
-
-    let r = misuse(&fmu, s, false, |_, f, c| unsafe {
-        (f.do_step)(c, 0.0, 1e-3, FMI2_TRUE)
-    });
-    assert_error_logged(
-        "doStep before initialization",
-        r,
-        "fmi2DoStep: illegal call sequence",
-    );
-    let r = misuse(&fmu, s, false, |_, f, c| unsafe {
-        (f.get_real)(c, &input, 1, value.as_mut_ptr())
-    });
-    assert_error_logged("getReal when instantiated", r, "state instantiated");
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.enter_initialization_mode)(c)
-    });
-    assert_error_logged("enterInitializationMode twice", r, "illegal call sequence");
-
-    let category = c"noSuchCategory";
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.set_debug_logging)(c, FMI2_TRUE, 1, &category.as_ptr())
-    });
-    assert_error_logged("unknown log category", r, "noSuchCategory");
-
-    // A '%' in a message (here: in the category name echoed back) must come through as text.
-    let percent = c"%s%n%x";
-    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
-        (f.set_debug_logging)(c, FMI2_TRUE, 1, &percent.as_ptr())
-    });
-    assert_error_logged("format characters in a message", r, "%s%n%x");
-
-    // After an error the instance is in the error state: stepping is refused, reading is not.
-    let mut inst = instantiate(&fmu, "after-error");
-    initialize(&fmu, &mut inst, &s.scenario).unwrap();
-    let c = inst.component();
-    let f = *inst.library().functions();
-    assert_eq!(unsafe { (f.do_step)(c, 0.0, -1.0, FMI2_TRUE) }, FMI2_ERROR);
-    assert_eq!(unsafe { (f.do_step)(c, 0.0, 1e-3, FMI2_TRUE) }, FMI2_ERROR);
+    let mut switched_off = V::instantiate_logging(&fmu, "off", true);
+    V::set_debug_logging(&mut switched_off, false, &[]).unwrap();
+    let before = V::messages(&switched_off).len();
+    errors(&mut switched_off);
     assert_eq!(
-        unsafe { (f.get_real)(c, &input, 1, value.as_mut_ptr()) },
-        FMI2_OK
+        V::messages(&switched_off)[before..],
+        [],
+        "logged with logging off"
     );
-    inst.reset().unwrap();
-    initialize(&fmu, &mut inst, &s.scenario).unwrap();
-    inst.do_step(0.0, 1e-3).unwrap();
+    V::set_debug_logging(&mut switched_off, true, &["logStatusError"]).unwrap();
+    let err = V::get_real(&mut switched_off, &[unknown]).unwrap_err();
+    assert_refused::<V>(&err, "999999");
+
+    let mut never_on = V::instantiate_logging(&fmu, "never", false);
+    errors(&mut never_on);
+    V::reset(&mut never_on).unwrap();
+    V::set_real(&mut never_on, &[input], &[0.5]).unwrap();
+    V::run(&fmu, &mut never_on, &s.scenario).unwrap();
+    assert!(V::do_step(&mut never_on, 0.0, 1e-3).is_err());
+    let logged = V::messages(&never_on);
+    if V::LOGS_ERRORS_WITH_LOGGING_OFF_AT_INSTANTIATION {
+        assert_eq!(logged.len(), 6, "one message per error: {logged:?}");
+        assert!(logged.iter().all(|m| m.status == 3), "{logged:?}");
+    } else {
+        assert_eq!(logged, [], "logged with loggingOn = false");
+    }
 }
 
-pub fn foreign_pointers_and_guids_are_refused(s: &Subject) {
-    let fmu = load(s.fmu);
-    let f = *fmu.library().expect("an FMI 2.0 FMU").functions();
-    let mut not_an_instance = [0u64; 64];
-    let bogus = not_an_instance.as_mut_ptr().cast::<c_void>();
-    unsafe {
-        assert_eq!(
-            (f.do_step)(ptr::null_mut(), 0.0, 1e-3, FMI2_TRUE),
-            FMI2_ERROR
-        );
-        assert_eq!((f.do_step)(bogus, 0.0, 1e-3, FMI2_TRUE), FMI2_ERROR);
-        (f.free_instance)(bogus);
-        (f.free_instance)(ptr::null_mut());
-    }
-    assert!(
-        not_an_instance.iter().all(|&w| w == 0),
-        "a foreign pointer was written through"
-    );
-
-    let mut inst = instantiate(&fmu, "states");
-    initialize(&fmu, &mut inst, &s.scenario).unwrap();
-    let c = inst.component();
-    unsafe {
-        assert_eq!((f.set_fmu_state.unwrap())(c, bogus), FMI2_ERROR);
-        let mut slot: Fmi2FmuState = bogus;
-        assert_eq!((f.get_fmu_state.unwrap())(c, &mut slot), FMI2_ERROR);
-    }
-
-    let other_guid = master::importer::Instance::instantiate(
-        std::sync::Arc::clone(fmu.library().expect("an FMI 2.0 FMU")),
-        "wrong-guid",
-        "{00000000-0000-0000-0000-000000000000}",
-        &fmu.resource_uri(),
-        &Default::default(),
-    );
-    let err = other_guid
-        .expect_err("a wrong GUID must be refused")
-        .to_string();
-    assert!(err.contains("does not match this FMU's GUID"), "{err}");
-}
-
-/// Declares the whole behaviour suite as `#[test]` functions for one [`Subject`], so that
-/// every FMU gets every check and a new check reaches all of them.
+/// Declares the whole behaviour suite as `#[test]` functions for one [`Subject`]: each test
+/// of both versions as `name::fmi2` and `name::fmi3`, each test of FMI 3.0 alone as `name`.
 #[macro_export]
 macro_rules! behaviour_suite {
     ($subject:expr) => {
-        #[test]
-        fn lifecycle_twice_with_reset_is_identical() {
-            $crate::behaviour::lifecycle_twice_with_reset_is_identical(&$subject);
-        }
-        #[test]
-        fn interleaved_instances_are_independent() {
-            $crate::behaviour::interleaved_instances_are_independent(&$subject);
-        }
-        #[test]
-        fn fmu_state_get_set_reproduces_bit_for_bit() {
-            $crate::behaviour::fmu_state_get_set_reproduces_bit_for_bit(&$subject);
-        }
-        #[test]
-        fn serialized_state_continues_in_a_fresh_instance() {
-            $crate::behaviour::serialized_state_continues_in_a_fresh_instance(&$subject);
-        }
-        #[test]
-        fn corrupt_serialized_state_is_rejected() {
-            $crate::behaviour::corrupt_serialized_state_is_rejected(&$subject);
-        }
-        #[test]
-        fn each_misuse_is_an_error_with_a_message() {
-            $crate::behaviour::each_misuse_is_an_error_with_a_message(&$subject);
-        }
-        #[test]
-        fn foreign_pointers_and_guids_are_refused() {
-            $crate::behaviour::foreign_pointers_and_guids_are_refused(&$subject);
-        }
+        $crate::behaviour_suite!(@both $subject;
+            lifecycle_twice_with_reset_is_identical,
+            interleaved_instances_are_independent,
+            fmu_state_get_set_reproduces_bit_for_bit,
+            serialized_state_continues_in_a_fresh_instance,
+            corrupt_serialized_state_is_rejected,
+            each_misuse_is_an_error_with_a_message,
+            foreign_pointers_are_refused,
+            reads_when_instantiated_are_the_versions,
+            logging_off_means_no_log_message,
+        );
+        $crate::behaviour_suite!(@fmi3 $subject;
+            run_equals_the_fmi2_twin,
+            time_variable_follows_the_steps,
+            capturing_into_an_existing_state_reuses_it,
+            the_fmi2_twins_state_is_refused,
+            instantiation_checks_its_arguments,
+            failed_step_reports_the_time_reached,
+        );
+    };
+    (@both $subject:expr; $($name:ident),* $(,)?) => {
+        $(
+            mod $name {
+                #[allow(unused_imports)]
+                use super::*;
+                #[test]
+                fn fmi2() {
+                    $crate::behaviour::$name::<$crate::version::Fmi2>(&$subject);
+                }
+                #[test]
+                fn fmi3() {
+                    $crate::behaviour::$name::<$crate::version::Fmi3>(&$subject);
+                }
+            }
+        )*
+    };
+    (@fmi3 $subject:expr; $($name:ident),* $(,)?) => {
+        $(
+            #[test]
+            fn $name() {
+                $crate::behaviour::$name(&$subject);
+            }
+        )*
     };
 }

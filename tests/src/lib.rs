@@ -2,7 +2,6 @@
 //! through a run, and comparing runs bit for bit.
 
 pub mod behaviour;
-pub mod behaviour3;
 pub mod call_fuzz;
 pub mod call_fuzz3;
 pub mod fmi3_host;
@@ -11,6 +10,7 @@ pub mod fmi_model;
 pub mod mutate;
 pub mod rng;
 pub mod systems;
+pub mod version;
 
 use std::path::PathBuf;
 

@@ -1,4 +1,5 @@
-//! BacksteppingSMC.fmu through the C API: the same host-facing behaviour as the plant.
+//! BacksteppingSMC.fmu, FMI 2.0 and FMI 3.0, through the C API: the same host-facing
+//! behaviour as the plant.
 
 use fmu_tests::behaviour::Subject;
 use fmu_tests::Scenario;
@@ -35,6 +36,7 @@ fn subject() -> Subject<'static> {
         },
         fixed_parameter: ("k1", 20.0),
         input: "q1",
+        output: "tau1",
     }
 }
 

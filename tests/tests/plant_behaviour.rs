@@ -1,4 +1,4 @@
-//! TwoLinkArm.fmu through the C API, as any host would drive it.
+//! TwoLinkArm.fmu, FMI 2.0 and FMI 3.0, through the C API, as any host would drive it.
 
 use fmu_tests::behaviour::Subject;
 use fmu_tests::Scenario;
@@ -24,6 +24,7 @@ fn subject() -> Subject<'static> {
         },
         fixed_parameter: ("m1", 4.0),
         input: "tau1",
+        output: "q2",
     }
 }
 

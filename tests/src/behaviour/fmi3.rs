@@ -1,81 +1,28 @@
-//! The FMI behaviour every FMI 3.0 FMU of this project must show a host, written once and run
-//! for each FMU (as `behaviour` does for FMI 2.0), through the host of `fmi3_host`:
-//! repeatable lifecycles, independent instances, exact state restore, `fmi3DoStep`'s
-//! out-arguments, and a clean `fmi3Error` with a logged message naming the offending value
-//! for each kind of misuse.
+//! The FMI 3.0 half of the behaviour suite: misuse through the raw `fmi3*` calls (the
+//! functions only FMI 3.0 has, `fmi3DoStep`'s out-arguments, the other interface types), and
+//! the tests of what only FMI 3.0 has: the independent variable `time`, the instantiation
+//! functions' arguments, the FMI 2.0 twin of the same model.
 
 use std::ffi::c_void;
 use std::ptr;
 
 use fmi3::abi::*;
 
+use super::Subject;
 use crate::fmi3_host::{advance, initialize, run, Failed, Fmu, Instance, StepOutcome};
-use crate::Scenario;
-
-/// What a suite needs to know about one FMU.
-pub struct Subject<'a> {
-    /// The FMI 3.0 package, and its FMI 2.0 twin (same model, same table).
-    pub fmu: &'a str,
-    pub fmi2_twin: &'a str,
-    /// A run, and a second one whose parameters differ (for the two-instance test).
-    pub scenario: Scenario<'a>,
-    pub other: Scenario<'a>,
-    /// A parameter with variability fixed, and its valid value.
-    pub fixed_parameter: (&'a str, f64),
-    /// An input, for calls that need a settable variable.
-    pub input: &'a str,
-    /// An output, for reads.
-    pub output: &'a str,
-}
-
-pub fn lifecycle_twice_with_reset_is_identical(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
-    let inst = fmu.instantiate("twice");
-    let first = run(&fmu, &inst, &s.scenario).unwrap();
-    inst.terminate().unwrap();
-    inst.reset().unwrap();
-    let second = run(&fmu, &inst, &s.scenario).unwrap();
-    assert_eq!(
-        first, second,
-        "a run after fmi3Reset differs from the first"
-    );
-    let fresh = fmu.instantiate("fresh");
-    assert_eq!(first, run(&fmu, &fresh, &s.scenario).unwrap());
-}
+use crate::version::{Fmi3, Version};
 
 /// The same model behind both layers: the FMI 3.0 run equals the FMI 2.0 twin's, bit for bit.
 pub fn run_equals_the_fmi2_twin(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
     let fmi3_rows = run(&fmu, &fmu.instantiate("three"), &s.scenario).unwrap();
-    let twin = crate::load(s.fmi2_twin);
+    let twin = crate::load(s.fmu);
     let fmi2_rows = crate::run(&twin, &mut crate::instantiate(&twin, "two"), &s.scenario).unwrap();
     assert_eq!(fmi3_rows, fmi2_rows);
 }
 
-pub fn interleaved_instances_are_independent(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
-    let alone_a = run(&fmu, &fmu.instantiate("a"), &s.scenario).unwrap();
-    let alone_b = run(&fmu, &fmu.instantiate("b"), &s.other).unwrap();
-    assert_ne!(
-        alone_a, alone_b,
-        "the two scenarios must differ for the test to mean anything"
-    );
-    let a = fmu.instantiate("a2");
-    let b = fmu.instantiate("b2");
-    initialize(&fmu, &a, &s.scenario).unwrap();
-    initialize(&fmu, &b, &s.other).unwrap();
-    let mut rows_a = Vec::new();
-    let mut rows_b = Vec::new();
-    for k in 0..s.scenario.steps {
-        rows_a.extend(advance(&fmu, &a, &s.scenario, k, 1).unwrap());
-        rows_b.extend(advance(&fmu, &b, &s.other, k, 1).unwrap());
-    }
-    assert_eq!(rows_a, alone_a);
-    assert_eq!(rows_b, alone_b);
-}
-
 pub fn time_variable_follows_the_steps(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
     let time = fmu.vr("time");
     let inst = fmu.instantiate("clock");
     inst.enter_initialization_mode(2.5, Some(10.0)).unwrap();
@@ -89,45 +36,6 @@ pub fn time_variable_follows_the_steps(s: &Subject) {
     assert_error(&err, "stopTime = 10");
 }
 
-pub fn fmu_state_get_set_reproduces_bit_for_bit(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
-    let inst = fmu.instantiate("state");
-    initialize(&fmu, &inst, &s.scenario).unwrap();
-    let half = s.scenario.steps / 2;
-    advance(&fmu, &inst, &s.scenario, 0, half).unwrap();
-    let saved = inst.get_state().unwrap();
-    let first = advance(&fmu, &inst, &s.scenario, half, half).unwrap();
-    inst.set_state(&saved).unwrap();
-    let again = advance(&fmu, &inst, &s.scenario, half, half).unwrap();
-    assert_eq!(first, again);
-    // Capturing into an existing state overwrites it in place.
-    let mut reused = inst.get_state().unwrap();
-    let address = reused.0;
-    let status = unsafe { (inst.f().get_fmu_state)(inst.c, &mut reused.0) };
-    assert_eq!((status, reused.0), (FMI3_OK, address));
-    inst.free_state(reused).unwrap();
-    inst.free_state(saved).unwrap();
-}
-
-pub fn serialized_state_continues_in_a_fresh_instance(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
-    let inst = fmu.instantiate("source");
-    initialize(&fmu, &inst, &s.scenario).unwrap();
-    let half = s.scenario.steps / 2;
-    advance(&fmu, &inst, &s.scenario, 0, half).unwrap();
-    let saved = inst.get_state().unwrap();
-    let bytes = inst.serialize(&saved).unwrap();
-    inst.free_state(saved).unwrap();
-    let expected = advance(&fmu, &inst, &s.scenario, half, half).unwrap();
-
-    let fresh = fmu.instantiate("target");
-    let state = fresh.deserialize(&bytes).unwrap();
-    fresh.set_state(&state).unwrap();
-    fresh.free_state(state).unwrap();
-    let continued = advance(&fmu, &fresh, &s.scenario, half, half).unwrap();
-    assert_eq!(expected, continued);
-}
-
 fn assert_error(err: &Failed, needle: &str) {
     assert_eq!(err.status, FMI3_ERROR, "{err}");
     assert!(
@@ -135,50 +43,6 @@ fn assert_error(err: &Failed, needle: &str) {
         "{}: no logged message contains {needle:?}: {:?}",
         err.function,
         err.logged
-    );
-}
-
-/// Garbage, every truncation, a flipped byte, and the FMI 2.0 twin's state of the same model:
-/// each must be refused with fmi3Error and a message.
-pub fn corrupt_serialized_state_is_rejected(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
-    let inst = fmu.instantiate("source");
-    initialize(&fmu, &inst, &s.scenario).unwrap();
-    let saved = inst.get_state().unwrap();
-    let bytes = inst.serialize(&saved).unwrap();
-    inst.free_state(saved).unwrap();
-
-    let mut candidates: Vec<Vec<u8>> = vec![Vec::new(), b"not an FMU state at all".to_vec()];
-    candidates.extend((1..bytes.len()).step_by(7).map(|n| bytes[..n].to_vec()));
-    for i in (0..bytes.len()).step_by(11) {
-        let mut b = bytes.clone();
-        b[i] ^= 0x5a;
-        candidates.push(b);
-    }
-    for bad in candidates {
-        let target = fmu.instantiate("target");
-        let err = target
-            .deserialize(&bad)
-            .err()
-            .unwrap_or_else(|| panic!("{} corrupt bytes were accepted", bad.len()));
-        assert_error(&err, "fmi3DeserializeFMUState");
-    }
-
-    // Same model, same format, same GUID, other layer: refused by the name of its fields.
-    let twin = crate::load(s.fmi2_twin);
-    let mut two = crate::instantiate(&twin, "fmi2");
-    crate::initialize(&twin, &mut two, &s.scenario).unwrap();
-    let state2 = two.get_fmu_state().unwrap();
-    let bytes2 = two.serialize_fmu_state(&state2).unwrap();
-    two.free_fmu_state(state2).unwrap();
-    let err = fmu
-        .instantiate("target")
-        .deserialize(&bytes2)
-        .err()
-        .unwrap();
-    assert_error(
-        &err,
-        "'fmi.machineState' where 'fmi3.machineState' was expected",
     );
 }
 
@@ -211,8 +75,8 @@ fn expect_error(what: &str, r: Result<(), Failed>, needle: &str) {
     );
 }
 
-pub fn each_misuse_is_an_error_with_a_message(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
+pub(super) fn each_misuse_is_an_error_with_a_message(s: &Subject) {
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
     let input = fmu.vr(s.input);
     let output = fmu.vr(s.output);
     let fixed = fmu.vr(s.fixed_parameter.0);
@@ -465,110 +329,8 @@ pub fn each_misuse_is_an_error_with_a_message(s: &Subject) {
     assert_error(&inst.terminate().unwrap_err(), "state Terminated");
 }
 
-/// In Instantiated, FMI 3.0 lets an importer read start values: every variable with a
-/// `start` in the model description reads as that start, one set since reads as set, and a
-/// variable without one (calculated outputs, `time`) is an `fmi3Error` naming it. Reading
-/// changes nothing: the instance then runs as one that was never read.
-pub fn start_values_are_readable_when_instantiated(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
-    let inst = fmu.instantiate("instantiated");
-    let mut read = 0;
-    for v in &fmu.md.model_variables {
-        let vr = v.value_reference().unwrap();
-        let Some(start) = v.attributes().start.clone() else {
-            let fresh = fmu.instantiate("misused");
-            let err = fresh.get_f64(&[vr]).err();
-            let err = err.unwrap_or_else(|| panic!("{} has no start, but was read", v.name()));
-            assert_error(
-                &err,
-                &format!("\"{}\" (value reference {vr}) has no start value", v.name()),
-            );
-            continue;
-        };
-        match v.type_name() {
-            "Float64" => assert_eq!(
-                inst.get_f64(&[vr]).unwrap(),
-                [start.parse::<f64>().unwrap()],
-                "{}",
-                v.name()
-            ),
-            "Int32" => assert_eq!(
-                inst.get_i32(&[vr]).unwrap(),
-                [start.parse::<i32>().unwrap()],
-                "{}",
-                v.name()
-            ),
-            "Boolean" => assert_eq!(
-                inst.get_bool(&[vr]).unwrap(),
-                [start.parse::<bool>().unwrap()],
-                "{}",
-                v.name()
-            ),
-            other => panic!(
-                "{}: a {other} variable, which our FMUs do not have",
-                v.name()
-            ),
-        }
-        read += 1;
-    }
-    assert!(read > 0, "{} has no variable with a start value", s.fmu);
-    let input = fmu.vr(s.input);
-    inst.set_f64(&[input], &[0.125]).unwrap();
-    assert_eq!(inst.get_f64(&[input]).unwrap(), [0.125]);
-    let unread = fmu.instantiate("unread");
-    unread.set_f64(&[input], &[0.125]).unwrap();
-    assert_eq!(
-        run(&fmu, &inst, &s.other).unwrap(),
-        run(&fmu, &unread, &s.other).unwrap()
-    );
-}
-
-/// With logging switched off (`fmi3SetDebugLogging(fmi3False, 0, NULL)`, or `loggingOn =
-/// fmi3False` at instantiation) the FMU calls logMessage for nothing, errors included, as FMI
-/// 3.0.2 requires; switching `logStatusError` on brings the error messages back. A refused
-/// instantiation is the exception, whatever `loggingOn` says
-/// ([`instantiation_checks_its_arguments`]).
-pub fn logging_off_means_no_log_message(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
-    let token = fmu.md.instantiation_token.clone();
-    let unknown = 999_999u32;
-    let input = fmu.vr(s.input);
-    let errors = |inst: &Instance| {
-        assert!(inst.get_f64(&[unknown]).is_err());
-        assert!(inst.set_f64(&[unknown], &[1.0]).is_err());
-        assert!(inst.do_step(0.0, -1.0).is_err());
-        assert!(inst.exit_initialization_mode().is_err());
-        assert!(inst.set_debug_logging(true, &["noSuchCategory"]).is_err());
-    };
-
-    let switched_off = fmu.instantiate_logging("off", &token, false, true).unwrap();
-    switched_off.set_debug_logging(false, &[]).unwrap();
-    let before = switched_off.log.count();
-    errors(&switched_off);
-    assert_eq!(
-        switched_off.log.since(before),
-        [],
-        "logged with logging off"
-    );
-    switched_off
-        .set_debug_logging(true, &["logStatusError"])
-        .unwrap();
-    let err = switched_off.get_f64(&[unknown]).unwrap_err();
-    assert_error(&err, "unknown value reference 999999");
-
-    let never_on = fmu
-        .instantiate_logging("never", &token, false, false)
-        .unwrap();
-    errors(&never_on);
-    never_on.reset().unwrap();
-    never_on.set_f64(&[input], &[0.5]).unwrap();
-    run(&fmu, &never_on, &s.scenario).unwrap();
-    assert!(never_on.do_step(0.0, 1e-3).is_err());
-    assert_eq!(never_on.log.messages(), [], "logged with loggingOn = false");
-}
-
 pub fn instantiation_checks_its_arguments(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
     let log = |r: Result<Instance, Vec<crate::fmi3_host::Message>>| match r {
         Ok(_) => panic!("instantiated"),
         Err(messages) => {
@@ -682,8 +444,8 @@ pub fn instantiation_checks_its_arguments(s: &Subject) {
     );
 }
 
-pub fn foreign_pointers_are_refused(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
+pub(super) fn foreign_pointers_are_refused(s: &Subject) {
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
     let f = fmu.f();
     let mut not_an_instance = [0u64; 64];
     let bogus = not_an_instance.as_mut_ptr().cast::<c_void>();
@@ -728,7 +490,7 @@ pub fn foreign_pointers_are_refused(s: &Subject) {
 
 /// The out-arguments of a failed step still say where the instance is.
 pub fn failed_step_reports_the_time_reached(s: &Subject) {
-    let fmu = Fmu::load(s.fmu);
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
     let inst = fmu.instantiate("failing");
     initialize(&fmu, &inst, &s.scenario).unwrap();
     inst.do_step(0.0, 0.25).unwrap();
@@ -762,61 +524,36 @@ pub fn failed_step_reports_the_time_reached(s: &Subject) {
     );
 }
 
-/// Declares the whole FMI 3.0 behaviour suite as `#[test]` functions for one [`Subject`].
-#[macro_export]
-macro_rules! behaviour3_suite {
-    ($subject:expr) => {
-        #[test]
-        fn lifecycle_twice_with_reset_is_identical() {
-            $crate::behaviour3::lifecycle_twice_with_reset_is_identical(&$subject);
-        }
-        #[test]
-        fn run_equals_the_fmi2_twin() {
-            $crate::behaviour3::run_equals_the_fmi2_twin(&$subject);
-        }
-        #[test]
-        fn interleaved_instances_are_independent() {
-            $crate::behaviour3::interleaved_instances_are_independent(&$subject);
-        }
-        #[test]
-        fn time_variable_follows_the_steps() {
-            $crate::behaviour3::time_variable_follows_the_steps(&$subject);
-        }
-        #[test]
-        fn fmu_state_get_set_reproduces_bit_for_bit() {
-            $crate::behaviour3::fmu_state_get_set_reproduces_bit_for_bit(&$subject);
-        }
-        #[test]
-        fn serialized_state_continues_in_a_fresh_instance() {
-            $crate::behaviour3::serialized_state_continues_in_a_fresh_instance(&$subject);
-        }
-        #[test]
-        fn corrupt_serialized_state_is_rejected() {
-            $crate::behaviour3::corrupt_serialized_state_is_rejected(&$subject);
-        }
-        #[test]
-        fn each_misuse_is_an_error_with_a_message() {
-            $crate::behaviour3::each_misuse_is_an_error_with_a_message(&$subject);
-        }
-        #[test]
-        fn start_values_are_readable_when_instantiated() {
-            $crate::behaviour3::start_values_are_readable_when_instantiated(&$subject);
-        }
-        #[test]
-        fn logging_off_means_no_log_message() {
-            $crate::behaviour3::logging_off_means_no_log_message(&$subject);
-        }
-        #[test]
-        fn instantiation_checks_its_arguments() {
-            $crate::behaviour3::instantiation_checks_its_arguments(&$subject);
-        }
-        #[test]
-        fn foreign_pointers_are_refused() {
-            $crate::behaviour3::foreign_pointers_are_refused(&$subject);
-        }
-        #[test]
-        fn failed_step_reports_the_time_reached() {
-            $crate::behaviour3::failed_step_reports_the_time_reached(&$subject);
-        }
-    };
+/// Capturing into an existing FMU state overwrites it in place, at the same address.
+pub fn capturing_into_an_existing_state_reuses_it(s: &Subject) {
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
+    let inst = fmu.instantiate("state");
+    initialize(&fmu, &inst, &s.scenario).unwrap();
+    advance(&fmu, &inst, &s.scenario, 0, 2).unwrap();
+    let mut reused = inst.get_state().unwrap();
+    let address = reused.0;
+    let status = unsafe { (inst.f().get_fmu_state)(inst.c, &mut reused.0) };
+    assert_eq!((status, reused.0), (FMI3_OK, address));
+    inst.free_state(reused).unwrap();
+}
+
+/// Same model, same format, same GUID, other layer: the FMI 2.0 twin's serialized state is
+/// refused by the name of its fields.
+pub fn the_fmi2_twins_state_is_refused(s: &Subject) {
+    let fmu = Fmu::load(&Fmi3::package(s.fmu));
+    let twin = crate::load(s.fmu);
+    let mut two = crate::instantiate(&twin, "fmi2");
+    crate::initialize(&twin, &mut two, &s.scenario).unwrap();
+    let state2 = two.get_fmu_state().unwrap();
+    let bytes2 = two.serialize_fmu_state(&state2).unwrap();
+    two.free_fmu_state(state2).unwrap();
+    let err = fmu
+        .instantiate("target")
+        .deserialize(&bytes2)
+        .err()
+        .unwrap();
+    assert_error(
+        &err,
+        "'fmi.machineState' where 'fmi3.machineState' was expected",
+    );
 }
