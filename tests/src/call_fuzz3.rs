@@ -10,7 +10,7 @@
 //! enabled), and an `fmi3OK` with none; outputs and `time` read with `fmi3OK` are finite, and `time` is the
 //! model's clock; a successful `fmi3DoStep` reports no event, no termination, no early
 //! return and `lastSuccessfulTime = t + h`. A crash or hang is caught by the parent process
-//! (`tests/tests/fuzz_calls3.rs`), which runs batches in children.
+//! (`tests/tests/fuzz_calls.rs`), which runs batches in children.
 //!
 //! Values the FMU may legitimately refuse later (a parameter other than its start value, a
 //! non-finite or large input) make the instance *tainted*: initialization, steps and reads

@@ -1,6 +1,8 @@
-//! Call-sequence fuzzing of both FMUs through their C API (`fmu_tests::call_fuzz`), in
-//! batches, each in a child process (`fmu_fuzz`), so that a crash or a hang is reported
-//! with the seed that reproduces it.
+//! Call-sequence fuzzing of both FMUs, FMI 2.0 and FMI 3.0, through their C API, in batches,
+//! each in a child process (`fmu_fuzz`), so that a crash or a hang is reported with the
+//! seed that reproduces it. Each version has its own fuzzer against its own model of the
+//! standard's state table (`fmu_tests::call_fuzz` with `fmu_tests::fmi_model`,
+//! `fmu_tests::call_fuzz3` with `fmu_tests::fmi3_model`): the calls and the tables differ.
 //!
 //! `FMU_FUZZ_CALLS` (per FMU, default 400 000) and `FMU_FUZZ_SEED` (base seed, default
 //! fixed so that CI is reproducible) change the run.
@@ -11,28 +13,39 @@ use std::time::{Duration, Instant};
 
 use fmu_tests::fmu_path;
 use fmu_tests::rng::{count_from_env, seed_from_env};
+use fmu_tests::version::Version;
 
 const BATCH: usize = 25_000;
 /// Far above the ~0.2 s a batch takes: only a hang gets here.
 const HANG: Duration = Duration::from_secs(120);
 
-fn fuzz(fmu: &str, salt: u64) {
+/// Each version's base seed, apart so that the two never replay the same sequence.
+fn base_seed<V: Version>() -> u64 {
+    match V::NUMBER {
+        2 => 0x5eed_0000_0000_0000,
+        _ => 0x5eed_3000_0000_0000,
+    }
+}
+
+fn fuzz<V: Version>(name: &str, salt: u64) {
+    let fmu = &V::package(name);
+    let version = V::NUMBER.to_string();
     assert!(
         fmu_path(fmu).exists(),
         "{fmu} is missing: run `cargo xtask fmus` first"
     );
     let total = count_from_env("FMU_FUZZ_CALLS", 400_000);
-    let base = seed_from_env("FMU_FUZZ_SEED", 0x5eed_0000_0000_0000 ^ salt);
+    let base = seed_from_env("FMU_FUZZ_SEED", base_seed::<V>() ^ salt);
     let batches = total.div_ceil(BATCH).max(1);
     let mut calls = 0usize;
     let mut steps = 0usize;
     for i in 0..batches {
         let seed = base.wrapping_add(i as u64);
         let reproduce = format!(
-            "cargo run -p fmu-tests --bin fmu_fuzz -- {fmu} {seed:#x} {BATCH}  (FMU_FUZZ_TRACE=1 prints each step)"
+            "cargo run -p fmu-tests --bin fmu_fuzz -- {version} {fmu} {seed:#x} {BATCH}  (FMU_FUZZ_TRACE=1 prints each step)"
         );
         let mut child = Command::new(env!("CARGO_BIN_EXE_fmu_fuzz"))
-            .args([fmu, &format!("{seed:#x}"), &BATCH.to_string()])
+            .args([&version, fmu, &format!("{seed:#x}"), &BATCH.to_string()])
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
@@ -103,12 +116,15 @@ fn fuzz(fmu: &str, salt: u64) {
     );
 }
 
-#[test]
-fn two_link_arm_survives_random_call_sequences() {
-    fuzz("TwoLinkArm.fmu", 1);
+fn two_link_arm_survives_random_call_sequences<V: Version>() {
+    fuzz::<V>("TwoLinkArm.fmu", 1);
 }
 
-#[test]
-fn backstepping_smc_survives_random_call_sequences() {
-    fuzz("BacksteppingSMC.fmu", 2);
+fn backstepping_smc_survives_random_call_sequences<V: Version>() {
+    fuzz::<V>("BacksteppingSMC.fmu", 2);
 }
+
+fmu_tests::cases!(
+    two_link_arm_survives_random_call_sequences(),
+    backstepping_smc_survives_random_call_sequences(),
+);
