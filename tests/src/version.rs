@@ -84,6 +84,7 @@ pub trait Version {
     fn get_integer(inst: &mut Self::Instance, vrs: &[u32]) -> Outcome<Vec<i32>>;
     fn get_boolean(inst: &mut Self::Instance, vrs: &[u32]) -> Outcome<Vec<bool>>;
     fn set_real(inst: &mut Self::Instance, vrs: &[u32], values: &[f64]) -> Outcome;
+    fn set_integer(inst: &mut Self::Instance, vrs: &[u32], values: &[i32]) -> Outcome;
     fn exit_initialization_mode(inst: &mut Self::Instance) -> Outcome;
     fn do_step(inst: &mut Self::Instance, t: f64, h: f64) -> Outcome;
     fn terminate(inst: &mut Self::Instance) -> Outcome;
@@ -225,6 +226,9 @@ impl Version for Fmi2 {
     fn set_real(inst: &mut Self::Instance, vrs: &[u32], values: &[f64]) -> Outcome {
         Fmi2::call(inst, |i| Slave::set_real(i, vrs, values))
     }
+    fn set_integer(inst: &mut Self::Instance, vrs: &[u32], values: &[i32]) -> Outcome {
+        Fmi2::call(inst, |i| Slave::set_integer(i, vrs, values))
+    }
     fn exit_initialization_mode(inst: &mut Self::Instance) -> Outcome {
         Fmi2::call(inst, Slave::exit_initialization_mode)
     }
@@ -346,6 +350,9 @@ impl Version for Fmi3 {
     }
     fn set_real(inst: &mut Self::Instance, vrs: &[u32], values: &[f64]) -> Outcome {
         Ok(inst.set_f64(vrs, values)?)
+    }
+    fn set_integer(inst: &mut Self::Instance, vrs: &[u32], values: &[i32]) -> Outcome {
+        Ok(inst.set_i32(vrs, values)?)
     }
     fn exit_initialization_mode(inst: &mut Self::Instance) -> Outcome {
         Ok(inst.exit_initialization_mode()?)
