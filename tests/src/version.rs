@@ -75,6 +75,8 @@ pub trait Version {
     fn variables(fmu: &Self::Fmu) -> Vec<Variable>;
     /// An instance that logs its statuses and no call trace.
     fn instantiate(fmu: &Self::Fmu, name: &str) -> Self::Instance;
+    /// Whether `fmiXInstantiate` with this token gives an instance.
+    fn instantiates_with_token(fmu: &Self::Fmu, name: &str, token: &str) -> bool;
     /// An instance with `loggingOn` as given and nothing switched after.
     fn instantiate_logging(fmu: &Self::Fmu, name: &str, logging_on: bool) -> Self::Instance;
 
@@ -185,6 +187,19 @@ impl Version for Fmi2 {
     }
     fn instantiate(fmu: &Self::Fmu, name: &str) -> Self::Instance {
         crate::instantiate(fmu, name)
+    }
+    fn instantiates_with_token(fmu: &Self::Fmu, name: &str, token: &str) -> bool {
+        let Some(library) = fmu.library() else {
+            panic!("{} is not an FMI 2.0 FMU", fmu.model_identifier())
+        };
+        master::importer::Instance::instantiate(
+            std::sync::Arc::clone(library),
+            name,
+            token,
+            &fmu.resource_uri(),
+            &InstanceOptions::default(),
+        )
+        .is_ok()
     }
     fn instantiate_logging(fmu: &Self::Fmu, name: &str, logging_on: bool) -> Self::Instance {
         let options = InstanceOptions {
@@ -320,6 +335,9 @@ impl Version for Fmi3 {
     }
     fn instantiate(fmu: &Self::Fmu, name: &str) -> Self::Instance {
         fmu.instantiate(name)
+    }
+    fn instantiates_with_token(fmu: &Self::Fmu, name: &str, token: &str) -> bool {
+        fmu.instantiate_with(name, token, false).is_ok()
     }
     fn instantiate_logging(fmu: &Self::Fmu, name: &str, logging_on: bool) -> Self::Instance {
         fmu.instantiate_logging(name, &fmu.md.instantiation_token, false, logging_on)

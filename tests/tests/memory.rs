@@ -11,7 +11,7 @@ use master::importer::Fmu;
 #[test]
 fn ten_thousand_instantiate_free_cycles_grow_rss_by_less_than_1_mb() {
     let out = Command::new(env!("CARGO_BIN_EXE_fmu_lifecycle"))
-        .arg("10000")
+        .args(["2", "10000"])
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);

@@ -1,7 +1,7 @@
 //! The memcheck step of `cargo xtask test`: valgrind over a full lifecycle of each FMU, FMI 2.0
-//! and FMI 3.0 (`fmu_lifecycle`, `fmu_lifecycle3`, tests crate) and over a short `cosim run`,
-//! all release builds. Fails on any invalid access or anything "definitely lost" beyond the
-//! documented suppressions of `xtask/memcheck.supp`.
+//! and FMI 3.0 (`fmu_lifecycle 2` and `fmu_lifecycle 3`, tests crate) and over a short
+//! `cosim run`, all release builds. Fails on any invalid access or anything "definitely lost"
+//! beyond the documented suppressions of `xtask/memcheck.supp`.
 
 use std::process::Command;
 
@@ -94,16 +94,14 @@ pub fn check() -> TaskResult {
         "fmu-tests",
         "--bin",
         "fmu_lifecycle",
-        "--bin",
-        "fmu_lifecycle3",
         "-p",
         "master",
         "--bin",
         "cosim",
     ]);
     run(build)?;
-    memcheck("the lifecycle of each FMU", "fmu_lifecycle", &[])?;
-    memcheck("the FMI 3.0 lifecycle of each FMU", "fmu_lifecycle3", &[])?;
+    memcheck("the FMI 2.0 lifecycle of each FMU", "fmu_lifecycle", &["2"])?;
+    memcheck("the FMI 3.0 lifecycle of each FMU", "fmu_lifecycle", &["3"])?;
     let out = scratch_dir()?;
     let csv = out.join("memcheck.csv");
     let csv = csv.to_string_lossy();

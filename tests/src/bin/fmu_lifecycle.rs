@@ -1,8 +1,10 @@
-//! `fmu_lifecycle [CYCLES]`: the memory checks' workload.
+//! `fmu_lifecycle VERSION [CYCLES]`: the memory checks' workload, for the FMI VERSION (2 or 3)
+//! packages of our FMUs.
 //!
-//! Without an argument (run under valgrind by `cargo xtask test`): loads each of our FMUs
-//! through the importer, runs a full lifecycle with 100 steps, FMU-state capture,
-//! serialization and restore, frees everything and exits.
+//! Without CYCLES (run under valgrind by `cargo xtask memcheck`, once per version): loads each
+//! FMU, runs a full lifecycle with 100 steps, FMU-state capture, serialization and restore, a
+//! few refused calls and a refused instantiation (which allocate their messages), frees
+//! everything and exits.
 //!
 //! With CYCLES: warms up, then makes CYCLES instantiate/initialize/step/free cycles of each
 //! FMU and prints `rss_growth_bytes N` (resident set size after minus before, from
@@ -10,15 +12,17 @@
 
 use std::process::ExitCode;
 
-use fmu_tests::{advance, initialize, instantiate, load, Scenario};
-use master::importer::Fmu;
+use fmu_tests::version::{Fmi2, Fmi3, Version};
+use fmu_tests::Scenario;
 
-fn scenario(fmu: &str) -> Scenario<'static> {
-    if fmu.starts_with("TwoLinkArm") {
+const FMUS: [&str; 2] = ["TwoLinkArm.fmu", "BacksteppingSMC.fmu"];
+
+fn scenario<'a>(fmu: &str, outputs: &'a [&'a str]) -> Scenario<'a> {
+    if fmu.contains("TwoLinkArm") {
         Scenario {
             parameters: &[("m2", 2.5)],
             inputs: &[("tau1", 3.0), ("tau2", -1.0)],
-            outputs: &["q1", "q2", "dq1", "dq2", "x", "y"],
+            outputs,
             step: 1e-3,
             steps: 100,
         }
@@ -26,37 +30,64 @@ fn scenario(fmu: &str) -> Scenario<'static> {
         Scenario {
             parameters: &[("k2", 20.0)],
             inputs: &[("q1", 0.5), ("q2", -0.5), ("dq1", 0.3), ("dq2", 0.5)],
-            outputs: &["tau1", "tau2", "s1", "s2", "tau_d_hat1", "tau_d_hat2"],
+            outputs,
             step: 1e-3,
             steps: 100,
         }
     }
 }
 
-fn lifecycle(fmu: &Fmu, name: &str) -> Result<(), String> {
-    let s = scenario(name);
-    let mut inst = instantiate(fmu, "lifecycle");
-    initialize(fmu, &mut inst, &s).map_err(|e| e.to_string())?;
-    advance(fmu, &mut inst, &s, 0, 50).map_err(|e| e.to_string())?;
-    let state = inst.get_fmu_state().map_err(|e| e.to_string())?;
-    let bytes = inst
-        .serialize_fmu_state(&state)
-        .map_err(|e| e.to_string())?;
-    let first = advance(fmu, &mut inst, &s, 50, 50).map_err(|e| e.to_string())?;
-    inst.set_fmu_state(&state).map_err(|e| e.to_string())?;
-    inst.free_fmu_state(state).map_err(|e| e.to_string())?;
-    let again = advance(fmu, &mut inst, &s, 50, 50).map_err(|e| e.to_string())?;
+/// The outputs a run records, with the independent variable where the version has one.
+fn outputs<V: Version>(fmu: &V::Fmu, name: &str) -> Vec<&'static str> {
+    let mut outputs = if name.contains("TwoLinkArm") {
+        vec!["q1", "q2", "dq1", "dq2", "x", "y"]
+    } else {
+        vec!["tau1", "tau2", "s1", "s2", "tau_d_hat1", "tau_d_hat2"]
+    };
+    if V::variables(fmu).iter().any(|v| v.name == "time") {
+        outputs.push("time");
+    }
+    outputs
+}
+
+fn lifecycle<V: Version>(name: &str) -> Result<(), String> {
+    let fmu = V::load(&V::package(name));
+    let outputs = outputs::<V>(&fmu, name);
+    let s = scenario(name, &outputs);
+    let text = |e: fmu_tests::version::Refused| e.to_string();
+    let mut inst = V::instantiate(&fmu, "lifecycle");
+    V::initialize(&fmu, &mut inst, &s).map_err(text)?;
+    V::advance(&fmu, &mut inst, &s, 0, 50).map_err(text)?;
+    let state = V::get_state(&mut inst).map_err(text)?;
+    let bytes = V::serialize(&mut inst, &state).map_err(text)?;
+    let first = V::advance(&fmu, &mut inst, &s, 50, 50).map_err(text)?;
+    V::set_state(&mut inst, &state).map_err(text)?;
+    V::free_state(&mut inst, state).map_err(text)?;
+    let again = V::advance(&fmu, &mut inst, &s, 50, 50).map_err(text)?;
     if first != again {
         return Err(format!(
             "{name}: restoring an FMU state did not reproduce the run"
         ));
     }
-    let restored = inst
-        .deserialize_fmu_state(&bytes)
-        .map_err(|e| e.to_string())?;
-    inst.free_fmu_state(restored).map_err(|e| e.to_string())?;
-    inst.terminate().map_err(|e| e.to_string())?;
-    inst.reset().map_err(|e| e.to_string())?;
+    let restored = V::deserialize(&mut inst, &bytes).map_err(text)?;
+    V::free_state(&mut inst, restored).map_err(text)?;
+    // Refused calls: an unknown value reference, corrupt state bytes.
+    let refused = [
+        V::get_real(&mut inst, &[999_999]).is_err(),
+        V::deserialize(&mut inst, &bytes[..bytes.len() / 2]).is_err(),
+    ];
+    if refused.contains(&false) {
+        return Err(format!("{name}: a misuse was accepted"));
+    }
+    V::reset(&mut inst).map_err(text)?;
+    V::initialize(&fmu, &mut inst, &s).map_err(text)?;
+    V::advance(&fmu, &mut inst, &s, 0, 10).map_err(text)?;
+    V::terminate(&mut inst).map_err(text)?;
+    V::reset(&mut inst).map_err(text)?;
+    // Refused instantiations allocate and free their logger too.
+    if V::instantiates_with_token(&fmu, "wrong", "{0}") {
+        return Err(format!("{name}: a wrong instantiation token was accepted"));
+    }
     Ok(())
 }
 
@@ -77,46 +108,57 @@ fn rss() -> usize {
     pages * page_kib * 1024
 }
 
-fn cycles(fmus: &[(Fmu, &str)], n: usize) -> Result<usize, String> {
-    let cycle = |fmu: &Fmu, name: &str| -> Result<(), String> {
+fn cycles<V: Version>(n: usize) -> Result<usize, String> {
+    let fmus: Vec<(V::Fmu, &str)> = FMUS.iter().map(|n| (V::load(&V::package(n)), *n)).collect();
+    let cycle = |fmu: &V::Fmu, name: &str| -> Result<(), String> {
+        let outputs = outputs::<V>(fmu, name);
         let s = Scenario {
             steps: 1,
-            ..scenario(name)
+            ..scenario(name, &outputs)
         };
-        let mut inst = instantiate(fmu, "cycle");
-        initialize(fmu, &mut inst, &s).map_err(|e| e.to_string())?;
-        advance(fmu, &mut inst, &s, 0, 1).map_err(|e| e.to_string())?;
-        let state = inst.get_fmu_state().map_err(|e| e.to_string())?;
-        inst.free_fmu_state(state).map_err(|e| e.to_string())?;
+        let text = |e: fmu_tests::version::Refused| e.to_string();
+        let mut inst = V::instantiate(fmu, "cycle");
+        V::initialize(fmu, &mut inst, &s).map_err(text)?;
+        V::advance(fmu, &mut inst, &s, 0, 1).map_err(text)?;
+        let state = V::get_state(&mut inst).map_err(text)?;
+        V::free_state(&mut inst, state).map_err(text)?;
         Ok(())
     };
     // Warm-up: the allocator's arenas and the loader's caches reach their steady size.
     for _ in 0..1000 {
-        for (fmu, name) in fmus {
+        for (fmu, name) in &fmus {
             cycle(fmu, name)?;
         }
     }
     let before = rss();
     for _ in 0..n {
-        for (fmu, name) in fmus {
+        for (fmu, name) in &fmus {
             cycle(fmu, name)?;
         }
     }
     Ok(rss().saturating_sub(before))
 }
 
-fn main() -> ExitCode {
-    let names = ["TwoLinkArm.fmu", "BacksteppingSMC.fmu"];
-    let fmus: Vec<(Fmu, &str)> = names.iter().map(|n| (load(n), *n)).collect();
-    let result = match std::env::args().nth(1) {
-        None => fmus
+fn workload<V: Version>(cycle_count: Option<&str>) -> Result<(), String> {
+    match cycle_count {
+        None => FMUS
             .iter()
-            .try_for_each(|(fmu, name)| lifecycle(fmu, name))
-            .map(|()| println!("lifecycle ok: {}", names.join(", "))),
+            .try_for_each(|n| lifecycle::<V>(n))
+            .map(|()| println!("lifecycle ok: FMI {}: {}", V::NUMBER, FMUS.join(", "))),
         Some(n) => match n.parse::<usize>() {
-            Ok(n) => cycles(&fmus, n).map(|growth| println!("rss_growth_bytes {growth}")),
+            Ok(n) => cycles::<V>(n).map(|growth| println!("rss_growth_bytes {growth}")),
             Err(_) => Err(format!("CYCLES {n} is not a count")),
         },
+    }
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let cycle_count = args.get(1).map(String::as_str);
+    let result = match args.first().map(String::as_str) {
+        Some("2") => workload::<Fmi2>(cycle_count),
+        Some("3") => workload::<Fmi3>(cycle_count),
+        _ => Err("usage: fmu_lifecycle VERSION [CYCLES], VERSION 2 or 3".into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
