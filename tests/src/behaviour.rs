@@ -276,7 +276,7 @@ pub fn logging_off_means_no_log_message<V: Version>(s: &Subject) {
     );
     V::set_debug_logging(&mut switched_off, true, &["logStatusError"]).unwrap();
     let err = V::get_real(&mut switched_off, &[unknown]).unwrap_err();
-    assert_refused::<V>(&err, "999999");
+    assert_refused::<V>(&err, "unknown value reference 999999");
 
     let mut never_on = V::instantiate_logging(&fmu, "never", false);
     errors(&mut never_on);
