@@ -10,11 +10,10 @@
 //! outputs land in a flat store indexed by precomputed slots. The loop allocates nothing
 //! and looks nothing up by name.
 //!
-//! [`compat`] reproduces another master's semantics (fmpy's `simulate_ssp`) for the
+//! [`crate::compat`] reproduces another master's semantics (fmpy's `simulate_ssp`) for the
 //! cross-checks; it is not ours.
 
 pub mod adaptive;
-pub mod compat;
 
 use std::ops::Range;
 
@@ -28,6 +27,42 @@ pub enum Algorithm {
     #[default]
     GaussSeidel,
     Jacobi,
+}
+
+impl Algorithm {
+    /// Every algorithm, in the order of [`Algorithm::NAMES`].
+    pub const ALL: [Algorithm; 2] = [Algorithm::GaussSeidel, Algorithm::Jacobi];
+    /// The names `--algorithm` takes, as every front spells them.
+    pub const NAMES: [&'static str; 2] = ["gauss-seidel", "jacobi"];
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            Algorithm::GaussSeidel => Algorithm::NAMES[0],
+            Algorithm::Jacobi => Algorithm::NAMES[1],
+        }
+    }
+}
+
+impl std::fmt::Display for Algorithm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An algorithm name that is none of [`Algorithm::NAMES`].
+#[derive(Clone, Debug, PartialEq, Eq, Error)]
+#[error("invalid value '{0}' for algorithm: expected gauss-seidel or jacobi")]
+pub struct UnknownAlgorithm(pub String);
+
+impl std::str::FromStr for Algorithm {
+    type Err = UnknownAlgorithm;
+
+    fn from_str(name: &str) -> Result<Algorithm, UnknownAlgorithm> {
+        Algorithm::ALL
+            .into_iter()
+            .find(|a| a.name() == name)
+            .ok_or_else(|| UnknownAlgorithm(name.to_string()))
+    }
 }
 
 /// The communication grid: points `t_k = start + k step` for `k = 0 .. N-1`, counted from
@@ -458,7 +493,7 @@ pub struct Plan {
     reads: Vec<GetCall>,
     /// Their slots, after the exchange's.
     read_slots: Vec<(VarRef, Slot)>,
-    template: Values,
+    pub(crate) template: Values,
     set_buffers: (Vec<f64>, Vec<i32>, Vec<bool>),
     extrapolation: Extrapolation,
     /// Whether some slave holds its sets back during the run ([`Slave::hold_sets`]): only
@@ -849,7 +884,7 @@ impl Plan {
         result
     }
 
-    fn get_all(
+    pub(crate) fn get_all(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
         values: &mut Values,
@@ -868,7 +903,7 @@ impl Plan {
         result
     }
 
-    fn set_all(
+    pub(crate) fn set_all(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
         values: &Values,

@@ -3,15 +3,15 @@
 //! (`algorithm`, over the [`slave::Slave`] trait) and writing results (`results`).
 
 pub mod algorithm;
+pub mod compat;
 pub mod float_text;
 pub mod human;
 pub mod importer;
 pub mod inputs;
 pub mod interrupt;
 pub mod isolation;
-pub mod output;
-pub mod progress;
 pub mod results;
+pub mod run;
 pub mod session;
 pub mod slave;
 pub mod ssp;

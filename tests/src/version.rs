@@ -254,7 +254,7 @@ impl Version for Fmi2 {
         Fmi2::call(inst, Slave::terminate)
     }
     fn reset(inst: &mut Self::Instance) -> Outcome {
-        Fmi2::call(inst, |i| i.reset())
+        Fmi2::call(inst, Slave::reset)
     }
 
     fn initialize(fmu: &Self::Fmu, inst: &mut Self::Instance, s: &Scenario) -> Outcome {

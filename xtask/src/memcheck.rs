@@ -95,7 +95,7 @@ pub fn check() -> TaskResult {
         "--bin",
         "fmu_lifecycle",
         "-p",
-        "master",
+        "cosim",
         "--bin",
         "cosim",
     ]);
