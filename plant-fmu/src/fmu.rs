@@ -1,6 +1,8 @@
 //! `TwoLinkArm` as an FMI model: the variable table (docs/semantics.md, "The variables") and the
 //! mapping of value references to the physics. No physics here beyond calling it; no C here at all.
 
+use std::cell::Cell;
+
 use fmu_model::{Model, ModelError, Phase, StateError, StateReader, StateWriter};
 use model_description::table::{
     CoSimulationCapabilities, DefaultExperimentDef, ModelTable, UnitDef, VariableDef,
@@ -241,9 +243,11 @@ pub struct TwoLinkArm {
     tau_external_derivatives: [Vector2<f64>; 2],
     state: ArmState,
     initialized: bool,
-    /// The end-effector position of the state shown, computed once when the outputs are
-    /// brought up to date rather than at every read of x or y.
-    end_effector: Vector2<f64>,
+    /// The end-effector position of the state shown, once x or y has been read: computed on
+    /// the first read rather than with the outputs, because forward kinematics costs two
+    /// sin/cos pairs and most hosts exchange only q and dq at a step. Cleared by every call
+    /// that can change what is shown.
+    end_effector: Cell<Option<Vector2<f64>>>,
 }
 
 /// The longest communication step one `fmi2DoStep` takes, s. The integrator sub-steps at
@@ -334,6 +338,23 @@ impl TwoLinkArm {
         }
     }
 
+    /// x and y of the state shown, computed at most once per state.
+    #[inline]
+    fn end_effector(&self) -> Vector2<f64> {
+        match self.end_effector.get() {
+            Some(p) => p,
+            None => self.compute_end_effector(),
+        }
+    }
+
+    /// Out of line, so that reading q or dq does not pay for the kinematics' registers.
+    #[inline(never)]
+    fn compute_end_effector(&self) -> Vector2<f64> {
+        let p = forward_kinematics(&self.arm, &self.shown().q);
+        self.end_effector.set(Some(p));
+        p
+    }
+
     fn check_initial_state(&self) -> Result<(), ModelError> {
         finite("q1_0", self.initial.q.x)?;
         finite("q2_0", self.initial.q.y)?;
@@ -358,7 +379,7 @@ impl Model for TwoLinkArm {
             tau_external_derivatives: [Vector2::zeros(); 2],
             state: ArmState::PAPER_INITIAL,
             initialized: false,
-            end_effector: forward_kinematics(&ArmParameters::PAPER, &ArmState::PAPER_INITIAL.q),
+            end_effector: Cell::new(None),
         }
     }
 
@@ -373,8 +394,8 @@ impl Model for TwoLinkArm {
             vr::Q2 => s.q.y,
             vr::DQ1 => s.dq.x,
             vr::DQ2 => s.dq.y,
-            vr::X => self.end_effector.x,
-            vr::Y => self.end_effector.y,
+            vr::X => self.end_effector().x,
+            vr::Y => self.end_effector().y,
             vr::M1 => self.arm.m1,
             vr::M2 => self.arm.m2,
             vr::L1 => self.arm.l1,
@@ -392,6 +413,7 @@ impl Model for TwoLinkArm {
     }
 
     fn set_real(&mut self, r: u32, value: f64) {
+        self.end_effector.set(None);
         // A torque set anew is held over the step unless its derivatives are set after it:
         // derivatives left over from an earlier step would not belong to the new value.
         for order in 1..=MAX_INPUT_DERIVATIVE_ORDER {
@@ -444,7 +466,7 @@ impl Model for TwoLinkArm {
             finite("l1", self.arm.l1)?;
             finite("l2", self.arm.l2)?;
         }
-        self.end_effector = forward_kinematics(&self.arm, &self.shown().q);
+        self.end_effector.set(None);
         Ok(())
     }
 
@@ -456,6 +478,7 @@ impl Model for TwoLinkArm {
         finite("dist_w", self.disturbance.frequency)?;
         self.state = self.initial;
         self.initialized = true;
+        self.end_effector.set(None);
         Ok(())
     }
 
@@ -519,6 +542,7 @@ impl Model for TwoLinkArm {
             )));
         }
         self.state = next;
+        self.end_effector.set(None);
         Ok(())
     }
 
@@ -531,6 +555,8 @@ impl Model for TwoLinkArm {
     }
 
     fn restore(&mut self, r: &mut StateReader) -> Result<(), StateError> {
+        // First: a restore that fails half-way has already overwritten some of the state.
+        self.end_effector.set(None);
         for (name, slot) in self.persistent_reals() {
             *slot = r.real(name)?;
         }
@@ -643,5 +669,32 @@ mod tests {
         arm.set_real_input_derivative(vr::TAU_D1, 2, f64::NAN);
         let err = arm.do_step(0.0, 0.01).unwrap_err();
         assert!(err.0.contains("der(tau_d1,2)"), "{}", err.0);
+    }
+
+    #[test]
+    fn x_and_y_follow_the_state_shown() {
+        let tip = |arm: &TwoLinkArm| [vr::X, vr::Y].map(|r| arm.get_real(r).to_bits());
+        let of = |arm: &TwoLinkArm, q: Vector2<f64>| {
+            let p = forward_kinematics(&arm.arm, &q);
+            [p.x.to_bits(), p.y.to_bits()]
+        };
+        let mut arm = TwoLinkArm::new();
+        arm.calculate_outputs(0.0, Phase::Initialization).unwrap();
+        assert_eq!(tip(&arm), of(&arm, X0.q));
+        // A parameter set after a read moves the tip shown.
+        arm.set_real(vr::Q1_0, 0.1);
+        assert_eq!(tip(&arm), of(&arm, Vector2::new(0.1, X0.q.y)));
+        arm.exit_initialization_mode(0.0).unwrap();
+        arm.set_real(vr::TAU1, 3.0);
+        arm.do_step(0.0, 0.01).unwrap();
+        let q = Vector2::new(arm.get_real(vr::Q1), arm.get_real(vr::Q2));
+        assert_eq!(tip(&arm), of(&arm, q));
+        // A restored state shows its own tip, not the one last read.
+        let mut out = StateWriter::new();
+        TwoLinkArm::new().save(&mut out);
+        let saved = out.finish("TwoLinkArm", "guid");
+        let mut reader = StateReader::open(&saved, "TwoLinkArm", "guid").unwrap();
+        arm.restore(&mut reader).unwrap();
+        assert_eq!(tip(&arm), of(&arm, X0.q));
     }
 }
