@@ -264,6 +264,32 @@ fn finite(name: &str, value: f64) -> Result<(), ModelError> {
     }
 }
 
+/// The names of [`TwoLinkArm::step_inputs`], as a failed step reports them.
+const STEP_INPUTS: [&str; 12] = [
+    "input tau1",
+    "input tau2",
+    "input tau_d1",
+    "input tau_d2",
+    "input der(tau1)",
+    "input der(tau2)",
+    "input der(tau_d1)",
+    "input der(tau_d2)",
+    "input der(tau1,2)",
+    "input der(tau2,2)",
+    "input der(tau_d1,2)",
+    "input der(tau_d2,2)",
+];
+
+/// The first input of a step that is not finite, named.
+#[cold]
+fn non_finite_input(inputs: &[f64; 12]) -> ModelError {
+    STEP_INPUTS
+        .iter()
+        .zip(inputs)
+        .find_map(|(name, &value)| finite(name, value).err())
+        .unwrap_or_else(|| ModelError("an input of the step is not finite".to_string()))
+}
+
 impl TwoLinkArm {
     /// The state the outputs show: the initial-state parameters until initialization ends.
     fn shown(&self) -> &ArmState {
@@ -336,6 +362,17 @@ impl TwoLinkArm {
             vr::TAU_D2 => Some(&mut tau_external.y),
             _ => None,
         }
+    }
+
+    /// What a step applies, in the order of [`STEP_INPUTS`]: one array, so that the step
+    /// checks them all in one pass and names the culprit only when one is not finite.
+    fn step_inputs(&self) -> [f64; 12] {
+        let [d1, d2] = self.tau_derivatives;
+        let [e1, e2] = self.tau_external_derivatives;
+        let (tau, ext) = (self.tau, self.tau_external);
+        [
+            tau.x, tau.y, ext.x, ext.y, d1.x, d1.y, e1.x, e1.y, d2.x, d2.y, e2.x, e2.y,
+        ]
     }
 
     /// x and y of the state shown, computed at most once per state.
@@ -489,42 +526,18 @@ impl Model for TwoLinkArm {
                 (MAX_COMMUNICATION_STEP / MAX_INTERNAL_STEP).round()
             )));
         }
-        finite("input tau1", self.tau.x)?;
-        finite("input tau2", self.tau.y)?;
-        finite("input tau_d1", self.tau_external.x)?;
-        finite("input tau_d2", self.tau_external.y)?;
-        let [rate, curvature] =
-            [0, 1].map(|i| self.tau_derivatives[i] + self.tau_external_derivatives[i]);
-        const NAMES: [[&str; 4]; 2] = [
-            [
-                "input der(tau1)",
-                "input der(tau2)",
-                "input der(tau_d1)",
-                "input der(tau_d2)",
-            ],
-            [
-                "input der(tau1,2)",
-                "input der(tau2,2)",
-                "input der(tau_d1,2)",
-                "input der(tau_d2,2)",
-            ],
-        ];
-        for (i, names) in NAMES.iter().enumerate() {
-            let (d, e) = (self.tau_derivatives[i], self.tau_external_derivatives[i]);
-            for (name, value) in names.iter().zip([d.x, d.y, e.x, e.y]) {
-                finite(name, value)?;
-            }
+        let inputs = self.step_inputs();
+        if !inputs.iter().all(|v| v.is_finite()) {
+            return Err(non_finite_input(&inputs));
         }
         let applied = self.tau + self.tau_external;
-        let held = self
-            .tau_derivatives
-            .iter()
-            .chain(&self.tau_external_derivatives)
-            .all(|d| *d == Vector2::zeros());
+        let held = inputs[4..].iter().all(|&d| d == 0.0);
         let next = if held {
             // Bit for bit the step without interpolation.
             advance(&self.arm, &self.disturbance, &self.state, t, h, &applied)
         } else {
+            let [rate, curvature] =
+                [0, 1].map(|i| self.tau_derivatives[i] + self.tau_external_derivatives[i]);
             let poly = TorquePolynomial {
                 value: applied,
                 rate,
@@ -669,6 +682,10 @@ mod tests {
         arm.set_real_input_derivative(vr::TAU_D1, 2, f64::NAN);
         let err = arm.do_step(0.0, 0.01).unwrap_err();
         assert!(err.0.contains("der(tau_d1,2)"), "{}", err.0);
+        // The first of several is the one named.
+        arm.set_real(vr::TAU2, f64::INFINITY);
+        let err = arm.do_step(0.0, 0.01).unwrap_err();
+        assert_eq!(err.0, "input tau2 = inf is not finite");
     }
 
     #[test]
