@@ -360,11 +360,17 @@ fn parameter_name(r: u32) -> Option<&'static str> {
 }
 
 impl BacksteppingSmc {
-    fn compute(&mut self, controller: &Controller) -> Result<(), ModelError> {
-        self.out = controller.output(self.time, &self.inputs)?;
-        self.qd = controller.reference(self.time).qd;
-        self.outputs_for = Some((self.time, self.inputs));
-        Ok(())
+    /// The first input that is not finite, named.
+    #[cold]
+    fn non_finite_input(&self) -> ModelError {
+        INPUT_NAMES
+            .iter()
+            .map(|&(name, r)| (name, self.get_real(r)))
+            .find(|(_, value)| !value.is_finite())
+            .map_or_else(
+                || ModelError("an input is not finite".to_string()),
+                |(name, value)| ModelError(format!("input {name} = {value} is not finite")),
+            )
     }
 
     fn input_slot(&mut self, r: u32) -> Option<&mut f64> {
@@ -477,23 +483,20 @@ impl Model for BacksteppingSmc {
     /// communication point the host stepped to.
     fn calculate_outputs(&mut self, time: f64, phase: Phase) -> Result<(), ModelError> {
         self.time = time;
-        for (name, r) in INPUT_NAMES {
-            let value = self.get_real(r);
-            if !value.is_finite() {
-                return Err(ModelError(format!("input {name} = {value} is not finite")));
-            }
+        let x = self.inputs;
+        if ![x.q.x, x.q.y, x.dq.x, x.dq.y].iter().all(|v| v.is_finite()) {
+            return Err(self.non_finite_input());
         }
-        match (phase, self.controller.take()) {
-            (Phase::Simulation, Some(controller)) => {
-                let result = self.compute(&controller);
-                self.controller = Some(controller);
-                result
-            }
-            _ => {
-                let fresh = checked(self.params)?;
-                self.compute(&fresh)
-            }
-        }
+        // The law is borrowed where it lives, not moved out and back: it carries every
+        // parameter and the trajectory, a copy of over 500 bytes each way.
+        let (out, reference) = match (phase, &self.controller) {
+            (Phase::Simulation, Some(controller)) => controller.output_with_reference(time, &x)?,
+            _ => checked(self.params)?.output_with_reference(time, &x)?,
+        };
+        self.out = out;
+        self.qd = reference.qd;
+        self.outputs_for = Some((time, x));
+        Ok(())
     }
 
     fn exit_initialization_mode(&mut self, start_time: f64) -> Result<(), ModelError> {

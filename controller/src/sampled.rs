@@ -75,7 +75,18 @@ impl Controller {
     /// The law's output at `t` for the measurement `x` and the current estimate. A
     /// non-finite torque or sliding variable is an error naming it and the inputs.
     pub fn output(&self, t: f64, x: &Measurement) -> Result<ControlOutput, ControllerError> {
-        let out = law(self.variant)(t, x, &self.reference(t), &self.tau_d_hat, &self.params);
+        self.output_with_reference(t, x).map(|(out, _)| out)
+    }
+
+    /// [`Controller::output`] and the reference at `t` it followed, for a caller that shows
+    /// both: sampling the trajectory once instead of again through [`Controller::reference`].
+    pub fn output_with_reference(
+        &self,
+        t: f64,
+        x: &Measurement,
+    ) -> Result<(ControlOutput, Reference), ControllerError> {
+        let reference = self.reference(t);
+        let out = law(self.variant)(t, x, &reference, &self.tau_d_hat, &self.params);
         let checks = [
             ("tau1", out.tau[0]),
             ("tau2", out.tau[1]),
@@ -87,7 +98,7 @@ impl Controller {
                 return Err(self.not_finite(name, value, t, x));
             }
         }
-        Ok(out)
+        Ok((out, reference))
     }
 
     /// Advances the estimate over `[t, t + h]` from the measurement at `t` (docs/paper-errata.md,
