@@ -122,28 +122,47 @@ impl Clock {
     /// Checks a step from `t` by `h` and returns where it ends: `h` positive and finite, `t`
     /// the instance's time (within the tolerance), the end not after the stop time that
     /// `stop_source` set.
+    ///
+    /// Inline, with the messages out of line: every `fmi2DoStep` passes here, and the
+    /// checks are a handful of comparisons next to the call and the error's construction.
+    #[inline]
     pub fn check_step(&self, function: &str, t: f64, h: f64, stop_source: &str) -> CallResult<f64> {
+        let end = t + h;
+        let on_time = h.is_finite()
+            && h > 0.0
+            && t.is_finite()
+            && (t - self.time).abs() <= time_tolerance(self.time);
+        let before_stop = self
+            .stop_time
+            .is_none_or(|stop| end <= stop + time_tolerance(stop));
+        if on_time && before_stop {
+            Ok(end)
+        } else {
+            Err(self.step_refused(function, t, h, stop_source))
+        }
+    }
+
+    /// Why [`Clock::check_step`] refused: the first of its checks that failed.
+    #[cold]
+    #[inline(never)]
+    fn step_refused(&self, function: &str, t: f64, h: f64, stop_source: &str) -> Failure {
         if !(h.is_finite() && h > 0.0) {
-            return Err(Failure::error(format!(
+            return Failure::error(format!(
                 "{function}: communicationStepSize = {h} must be positive and finite"
-            )));
+            ));
         }
         if !t.is_finite() || (t - self.time).abs() > time_tolerance(self.time) {
-            return Err(Failure::error(format!(
+            return Failure::error(format!(
                 "{function}: currentCommunicationPoint = {t} is not the instance's current time {} (tolerance {:e})",
                 self.time,
                 time_tolerance(self.time)
-            )));
+            ));
         }
-        let end = t + h;
-        if let Some(stop) = self.stop_time {
-            if end > stop + time_tolerance(stop) {
-                return Err(Failure::error(format!(
-                    "{function}: step from {t} by {h} ends at {end}, after stopTime = {stop} given to {stop_source}"
-                )));
-            }
-        }
-        Ok(end)
+        let stop = self.stop_time.unwrap_or(f64::NAN);
+        Failure::error(format!(
+            "{function}: step from {t} by {h} ends at {}, after stopTime = {stop} given to {stop_source}",
+            t + h
+        ))
     }
 }
 
