@@ -110,10 +110,18 @@ pub fn state_derivative(
     state: &ArmState,
     tau: &Vector2<f64>,
 ) -> StateDerivative {
-    let applied = tau + disturbance.at(t);
+    derivative_with(params, state, &(tau + disturbance.at(t)))
+}
+
+/// The right-hand side with `applied`, the total torque, given.
+fn derivative_with(
+    params: &ArmParameters,
+    state: &ArmState,
+    applied: &Vector2<f64>,
+) -> StateDerivative {
     StateDerivative {
         dq: state.dq,
-        ddq: joint_acceleration(params, &state.q, &state.dq, &applied),
+        ddq: joint_acceleration(params, &state.q, &state.dq, applied),
     }
 }
 
@@ -255,6 +263,24 @@ const B: [f64; STAGES] = [
     11.0 / 120.0,
 ];
 
+/// For each stage, the first stage with the same node: the method evaluates twice at a third
+/// and twice at half of the step, where the disturbance (a sine) is the same.
+const FIRST_AT_NODE: [usize; STAGES] = first_at_same_node();
+
+const fn first_at_same_node() -> [usize; STAGES] {
+    let mut first = [0; STAGES];
+    let mut s = 0;
+    while s < STAGES {
+        let mut j = 0;
+        while C[j] != C[s] {
+            j += 1;
+        }
+        first[s] = j;
+        s += 1;
+    }
+    first
+}
+
 /// `state + h * rate`, the combination every stage is built from.
 fn displaced(state: &ArmState, h: f64, rate: &StateDerivative) -> ArmState {
     ArmState {
@@ -278,13 +304,22 @@ fn rk6_step(
         ddq: Vector2::zeros(),
     };
     let mut k = [zero; STAGES];
+    // The disturbance at each stage's time, taken from an earlier stage at the same time:
+    // the same sine of the same argument, computed once.
+    let mut tau_d = [Vector2::zeros(); STAGES];
     for s in 0..STAGES {
         let mut stage = *x;
         for (a, kj) in A[s].iter().zip(&k).take(s) {
             stage = displaced(&stage, a * dt, kj);
         }
+        let first = FIRST_AT_NODE[s];
+        tau_d[s] = if first < s {
+            tau_d[first]
+        } else {
+            disturbance.at(t + C[s] * dt)
+        };
         let tau = torque(C[s] * dt);
-        k[s] = state_derivative(params, disturbance, t + C[s] * dt, &stage, &tau);
+        k[s] = derivative_with(params, &stage, &(tau + tau_d[s]));
     }
     let mut next = *x;
     for (b, ks) in B.iter().zip(&k) {
@@ -833,5 +868,61 @@ mod tests {
         // Bitwise: same inputs, same operations.
         assert_eq!(a.q.map(f64::to_bits), b.q.map(f64::to_bits));
         assert_eq!(a.dq.map(f64::to_bits), b.dq.map(f64::to_bits));
+    }
+
+    /// The stages written out with `state_derivative` at every stage, the disturbance
+    /// evaluated seven times: what `rk6_step` must equal bit for bit.
+    fn rk6_every_stage(
+        p: &ArmParameters,
+        d: &Disturbance,
+        x: &ArmState,
+        t: f64,
+        dt: f64,
+        tau: impl Fn(f64) -> Vector2<f64>,
+    ) -> ArmState {
+        let zero = StateDerivative {
+            dq: Vector2::zeros(),
+            ddq: Vector2::zeros(),
+        };
+        let mut k = [zero; STAGES];
+        for s in 0..STAGES {
+            let mut stage = *x;
+            for (a, kj) in A[s].iter().zip(&k).take(s) {
+                stage = displaced(&stage, a * dt, kj);
+            }
+            k[s] = state_derivative(p, d, t + C[s] * dt, &stage, &tau(C[s] * dt));
+        }
+        let mut next = *x;
+        for (b, ks) in B.iter().zip(&k) {
+            next = displaced(&next, b * dt, ks);
+        }
+        next
+    }
+
+    #[test]
+    fn the_disturbance_shared_by_stages_at_one_time_changes_no_bit() {
+        assert_eq!(FIRST_AT_NODE, [0, 1, 2, 1, 4, 4, 6]);
+        let p = ArmParameters::PAPER;
+        let d = Disturbance {
+            amplitude: Vector2::new(10.0, -7.0),
+            frequency: 3.7,
+        };
+        let poly = TorquePolynomial {
+            value: TAU,
+            rate: Vector2::new(40.0, -7.0),
+            curvature: Vector2::new(50.0, 3.0),
+        };
+        let (mut x, mut want) = (ArmState::PAPER_INITIAL, ArmState::PAPER_INITIAL);
+        for k in 0..2000 {
+            let (t, dt) = (k as f64 * 1.7e-3, 1.7e-3);
+            x = rk6_step(&p, &d, &x, t, dt, |c| poly.at(c));
+            want = rk6_every_stage(&p, &d, &want, t, dt, |c| poly.at(c));
+            assert_eq!(x.q.map(f64::to_bits), want.q.map(f64::to_bits), "step {k}");
+            assert_eq!(
+                x.dq.map(f64::to_bits),
+                want.dq.map(f64::to_bits),
+                "step {k}"
+            );
+        }
     }
 }
