@@ -75,7 +75,7 @@ impl Controller {
     /// The law's output at `t` for the measurement `x` and the current estimate. A
     /// non-finite torque or sliding variable is an error naming it and the inputs.
     pub fn output(&self, t: f64, x: &Measurement) -> Result<ControlOutput, ControllerError> {
-        self.output_with_reference(t, x).map(|(out, _)| out)
+        self.output_following(t, x, &self.reference(t))
     }
 
     /// [`Controller::output`] and the reference at `t` it followed, for a caller that shows
@@ -86,7 +86,19 @@ impl Controller {
         x: &Measurement,
     ) -> Result<(ControlOutput, Reference), ControllerError> {
         let reference = self.reference(t);
-        let out = law(self.variant)(t, x, &reference, &self.tau_d_hat, &self.params);
+        Ok((self.output_following(t, x, &reference)?, reference))
+    }
+
+    /// The law on `reference`, which is the trajectory at `t`. Inline in both callers, so that
+    /// neither passes its result through the other's.
+    #[inline]
+    fn output_following(
+        &self,
+        t: f64,
+        x: &Measurement,
+        reference: &Reference,
+    ) -> Result<ControlOutput, ControllerError> {
+        let out = law(self.variant)(t, x, reference, &self.tau_d_hat, &self.params);
         let checks = [
             ("tau1", out.tau[0]),
             ("tau2", out.tau[1]),
@@ -98,7 +110,7 @@ impl Controller {
                 return Err(self.not_finite(name, value, t, x));
             }
         }
-        Ok((out, reference))
+        Ok(out)
     }
 
     /// Advances the estimate over `[t, t + h]` from the measurement at `t` (docs/paper-errata.md,
