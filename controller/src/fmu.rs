@@ -8,7 +8,7 @@
 
 use fmu_model::{Model, ModelError, Phase, StateError, StateReader, StateWriter};
 use model_description::table::{ModelTable, UnitDef, VariableDef};
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 
 use crate::laws::{ControlOutput, Measurement};
 use crate::params::{ControllerParameters, ParameterValue};
@@ -419,6 +419,7 @@ impl Model for BacksteppingSmc {
                 s: zero,
                 tau_d_hat: zero,
                 limited: false,
+                mass: Matrix2::zeros(),
             },
             qd: zero,
             outputs_for: None,

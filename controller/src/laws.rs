@@ -8,7 +8,7 @@
 //! Every nonlinearity acts per joint; `c = diag(c1, c2)`, `d = diag(d1, d2)`, so products
 //! with them are elementwise.
 
-use nalgebra::Vector2;
+use nalgebra::{Matrix2, Vector2};
 use plant_fmu::dynamics::{coriolis_matrix, gravity, mass_matrix, solve_spd2, ArmParameters};
 
 use crate::nonlinear::{dual_power_sg, power_sg, sig_pow, sign, terminal_factor};
@@ -37,6 +37,9 @@ pub struct ControlOutput {
     pub tau_d_hat: Vector2<f64>,
     /// Whether the lower limit of variant 4 raised tau1.
     pub limited: bool,
+    /// The nominal model's inertia matrix `M(q)` the torque was computed with, which the
+    /// estimate's step at the same `q` uses again ([`advance_estimate`]).
+    pub mass: Matrix2<f64>,
 }
 
 /// The signature all four laws share: `(t, measured state, reference, estimate, parameters)`.
@@ -53,15 +56,16 @@ pub fn law(variant: Variant) -> ControlLaw {
     }
 }
 
-/// `M(q) v + C(q, dq) dq + G(q) - tau_d_hat` with the nominal model.
+/// `M(q) v + C(q, dq) dq + G(q) - tau_d_hat` with the nominal model, whose `m = M(q)` is
+/// given.
 fn computed_torque(
     model: &ArmParameters,
+    m: &Matrix2<f64>,
     x: &Measurement,
     v: &Vector2<f64>,
     tau_d_hat: &Vector2<f64>,
 ) -> Vector2<f64> {
-    mass_matrix(model, &x.q) * v + coriolis_matrix(model, &x.q, &x.dq) * x.dq + gravity(model, &x.q)
-        - tau_d_hat
+    m * v + coriolis_matrix(model, &x.q, &x.dq) * x.dq + gravity(model, &x.q) - tau_d_hat
 }
 
 /// Variant 1, classic SMC (Fig. 4; docs/paper-errata.md, E14): linear surface `s = c e1 + de1` and
@@ -81,13 +85,16 @@ pub fn classic_smc(
     let s = c.component_mul(&e1) + de1;
     let v = r.ddqd - c.component_mul(&de1) - s.map(sign) * p.eps - s * p.k2;
     let none = Vector2::zeros();
+    let model = p.nominal_model();
+    let mass = mass_matrix(&model, &x.q);
     ControlOutput {
-        tau: computed_torque(&p.nominal_model(), x, &v, &none),
+        tau: computed_torque(&model, &mass, x, &v, &none),
         err: e1,
         derr: de1,
         s,
         tau_d_hat: none,
         limited: false,
+        mass,
     }
 }
 
@@ -111,13 +118,16 @@ pub fn backstepping_linear(
     let s = c.component_mul(&e1) + e2;
     let reaching = s.map(|si| p.eps * power_sg(si, p.a)) + s * p.k2;
     let v = -c.component_mul(&de1) + r.ddqd - de1 * p.k1 - reaching;
+    let model = p.nominal_model();
+    let mass = mass_matrix(&model, &x.q);
     ControlOutput {
-        tau: computed_torque(&p.nominal_model(), x, &v, tau_d_hat),
+        tau: computed_torque(&model, &mass, x, &v, tau_d_hat),
         err: e1,
         derr: de1,
         s,
         tau_d_hat: *tau_d_hat,
         limited: false,
+        mass,
     }
 }
 
@@ -151,13 +161,16 @@ pub fn backstepping_terminal(
         p.eps1 * power_a + p.eps2 * power_b
     }) + s * p.k2;
     let v = -c.component_mul(&de1) - terminal_rate + r.ddqd - de1 * p.k1 - reaching;
+    let model = p.nominal_model();
+    let mass = mass_matrix(&model, &x.q);
     ControlOutput {
-        tau: computed_torque(&p.nominal_model(), x, &v, tau_d_hat),
+        tau: computed_torque(&model, &mass, x, &v, tau_d_hat),
         err: e1,
         derr: de1,
         s,
         tau_d_hat: *tau_d_hat,
         limited: false,
+        mass,
     }
 }
 
@@ -193,20 +206,32 @@ pub fn estimate_derivative(
     if !variant.is_backstepping() {
         return Vector2::zeros();
     }
-    solve_spd2(&mass_matrix(&p.nominal_model(), q), s) * p.lambda
+    estimate_rate(p, &mass_matrix(&p.nominal_model(), q), s)
+}
+
+/// `lambda M^-1 s` for a backstepping variant, with `m = M(q)` given.
+fn estimate_rate(p: &ControllerParameters, m: &Matrix2<f64>, s: &Vector2<f64>) -> Vector2<f64> {
+    solve_spd2(m, s) * p.lambda
 }
 
 /// One communication step of the estimate by forward Euler, docs/paper-errata.md, E19:
-/// `tau_d_hat(t_k + h) = tau_d_hat(t_k) + h lambda M(q(t_k))^-1 s(t_k)`.
+/// `tau_d_hat(t_k + h) = tau_d_hat(t_k) + h lambda M(q(t_k))^-1 s(t_k)`, with `m` the nominal
+/// `M(q(t_k))` (the law's, [`ControlOutput::mass`]: its step follows the output at the same
+/// `q`, so the matrix is not computed again).
 pub fn advance_estimate(
     variant: Variant,
     p: &ControllerParameters,
     tau_d_hat: &Vector2<f64>,
-    q: &Vector2<f64>,
+    m: &Matrix2<f64>,
     s: &Vector2<f64>,
     h: f64,
 ) -> Vector2<f64> {
-    tau_d_hat + estimate_derivative(variant, p, q, s) * h
+    let rate = if variant.is_backstepping() {
+        estimate_rate(p, m, s)
+    } else {
+        Vector2::zeros()
+    };
+    tau_d_hat + rate * h
 }
 
 #[cfg(test)]
@@ -391,15 +416,15 @@ mod tests {
         // 1e-12 is a few ulps.
         let m = mass_matrix(&p.nominal_model(), &q);
         assert!((m * rate - s * p.lambda).amax() < 1e-12);
-        let next = advance_estimate(Variant::BacksteppingLinear, &p, &hat, &q, &s, 1e-3);
+        let next = advance_estimate(Variant::BacksteppingLinear, &p, &hat, &m, &s, 1e-3);
         assert_eq!(next, hat + rate * 1e-3);
         assert_eq!(
-            advance_estimate(Variant::ClassicSmc, &p, &hat, &q, &s, 1e-3),
+            advance_estimate(Variant::ClassicSmc, &p, &hat, &m, &s, 1e-3),
             hat
         );
         let off = ControllerParameters { lambda: 0.0, ..p };
         assert_eq!(
-            advance_estimate(Variant::BacksteppingTerminal, &off, &hat, &q, &s, 1e-3),
+            advance_estimate(Variant::BacksteppingTerminal, &off, &hat, &m, &s, 1e-3),
             hat
         );
     }

@@ -142,22 +142,29 @@ impl Controller {
             }
             return Ok(());
         }
-        self.step_with_surface(t, h, x, &out.s)
+        self.step_with_surface(t, h, x, out)
     }
 
-    /// The forward-Euler update of docs/paper-errata.md, E19, with the sliding variable `s` at
-    /// (t, x).
+    /// The forward-Euler update of docs/paper-errata.md, E19, with the sliding variable and
+    /// the inertia matrix of `out`, the output at (t, x).
     fn step_with_surface(
         &mut self,
         t: f64,
         h: f64,
         x: &Measurement,
-        s: &Vector2<f64>,
+        out: &ControlOutput,
     ) -> Result<(), ControllerError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(ControllerError::StepSize(h));
         }
-        let next = advance_estimate(self.variant, &self.params, &self.tau_d_hat, &x.q, s, h);
+        let next = advance_estimate(
+            self.variant,
+            &self.params,
+            &self.tau_d_hat,
+            &out.mass,
+            &out.s,
+            h,
+        );
         for (name, value) in [("tau_d_hat1", next[0]), ("tau_d_hat2", next[1])] {
             if !value.is_finite() {
                 return Err(self.not_finite(name, value, t, x));
