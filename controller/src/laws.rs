@@ -11,7 +11,7 @@
 use nalgebra::{Matrix2, Vector2};
 use plant_fmu::dynamics::{coriolis_matrix, gravity, mass_matrix, solve_spd2, ArmParameters};
 
-use crate::nonlinear::{dual_power_sg, power_sg, sig_pow, sign, terminal_factor};
+use crate::nonlinear::{power_sg, sig_pow, sign, terminal_factor};
 use crate::params::{ControllerParameters, Variant};
 use crate::trajectory::Reference;
 
@@ -156,10 +156,7 @@ pub fn backstepping_terminal(
     let terminal_rate = d.component_mul(&e1.zip_map(&de1, |e, de| {
         exponent * terminal_factor(e, exponent, p.delta) * de
     }));
-    let reaching = s.map(|si| {
-        let (power_a, power_b) = dual_power_sg(si, p.a, p.b);
-        p.eps1 * power_a + p.eps2 * power_b
-    }) + s * p.k2;
+    let reaching = s.map(|si| p.eps1 * power_sg(si, p.a) + p.eps2 * power_sg(si, p.b)) + s * p.k2;
     let v = -c.component_mul(&de1) - terminal_rate + r.ddqd - de1 * p.k1 - reaching;
     let model = p.nominal_model();
     let mass = mass_matrix(&model, &x.q);

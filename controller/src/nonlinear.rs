@@ -34,20 +34,7 @@ pub fn sg(s: f64) -> f64 {
 /// saturates at `f64::MAX` there so the term stays finite. The torque built from it may still
 /// overflow; the sampled controller reports a non-finite torque as an error.
 pub fn power_sg(s: f64, a: f64) -> f64 {
-    power_sg_with(s, a, s.abs().atan())
-}
-
-/// `(power_sg(s, a), power_sg(s, b))`, the two power terms of the dual power reaching law
-/// (40), with the arc tangent they share computed once: bit for bit the two calls.
-pub fn dual_power_sg(s: f64, a: f64, b: f64) -> (f64, f64) {
-    let atan = s.abs().atan();
-    (power_sg_with(s, a, atan), power_sg_with(s, b, atan))
-}
-
-/// [`power_sg`] with `atan = atan(|s|)` given.
-#[inline]
-fn power_sg_with(s: f64, a: f64, atan: f64) -> f64 {
-    odd(s, |x| (x.powf(a) * FRAC_2_PI * atan).min(f64::MAX))
+    odd(s, |x| (x.powf(a) * FRAC_2_PI * x.atan()).min(f64::MAX))
 }
 
 /// The real odd power `sig(e)^p = |e|^p sign(e)` of the terminal surface (41), which is
@@ -112,22 +99,6 @@ mod tests {
                 assert!(plus >= 0.0, "{name}({x}) = {plus}");
             }
             assert_eq!(f(0.0), 0.0, "{name}(0)");
-        }
-    }
-
-    #[test]
-    fn the_dual_power_terms_are_the_two_single_ones_bit_for_bit() {
-        let (a, b) = (1.2, 0.8);
-        let mut xs = PROBES.to_vec();
-        xs.extend([f64::NAN, f64::INFINITY, f64::MIN_POSITIVE, 5e-324]);
-        // And a million values over the range the surfaces take, s = 1e-8 .. 1e4.
-        xs.extend((0..1_000_000).map(|i| 10f64.powf(-8.0 + 12.0 * f64::from(i) / 1e6)));
-        for x in xs {
-            for s in [x, -x] {
-                let (pa, pb) = dual_power_sg(s, a, b);
-                assert_eq!(pa.to_bits(), power_sg(s, a).to_bits(), "a at {s:e}");
-                assert_eq!(pb.to_bits(), power_sg(s, b).to_bits(), "b at {s:e}");
-            }
         }
     }
 
