@@ -18,8 +18,8 @@
 //! tau, qd, err, s and tau_d_hat read (`controller_exchange`), the torque set and the plant's
 //! step (`plant_step`), the controller's step (`controller_step`). Each of these functions'
 //! inclusive count over the steps is what that FMU costs per step, the host's importer
-//! included (its own functions, `master::importer::instance::Instance::*`, show how much
-//! of it is the host's). `fmus-xy` also reads the plant's x and y, as a host that records
+//! included (its own functions, `<master::importer::instance::Instance as
+//! master::slave::Slave>::*`, show how much of it is the host's). `fmus-xy` also reads the plant's x and y, as a host that records
 //! every output does. `monolithic` runs `experiments::monolithic::simulate` for as many
 //! steps: `step_cost::monolithic`'s inclusive count over the steps is the twin's per-step
 //! cost. Either prints the final q1, which must agree bit for bit, and no timing.
@@ -29,20 +29,23 @@ use std::process::ExitCode;
 
 use controller::{ControllerParameters, ParameterValue};
 use experiments::monolithic::{simulate, Algorithm};
-use master::importer::{Fmu, Instance, InstanceOptions};
-use master::slave::SlaveError;
+use master::importer::{Fmu, InstanceOptions};
+use master::slave::{Slave, SlaveError};
 
 const SET: &str = "fig6";
 const STEP: f64 = 1e-3;
 
-fn instance(dir: &Path, file: &str, name: &str) -> Result<(Fmu, Instance), String> {
+/// The FMU (which must outlive its instance) and an instance driven as cosim drives its
+/// slaves, through the `Slave` trait.
+fn instance(dir: &Path, file: &str, name: &str) -> Result<(Fmu, Box<dyn Slave>), String> {
     let path = dir.join(file);
     let fmu = Fmu::load(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut instance = fmu
-        .instantiate(name, &InstanceOptions::default())
-        .map_err(|e| e.to_string())?;
+    let mut instance: Box<dyn Slave> = Box::new(
+        fmu.instantiate(name, &InstanceOptions::default())
+            .map_err(|e| e.to_string())?,
+    );
     instance
-        .setup_experiment(0.0, None)
+        .setup_experiment(None, 0.0, None)
         .map_err(|e| e.to_string())?;
     Ok((fmu, instance))
 }
@@ -56,7 +59,7 @@ fn vrs<const N: usize>(fmu: &Fmu, names: [&str; N]) -> Result<[u32; N], String> 
 }
 
 /// The paper set's controller parameters, set as a host sets them from the SSP's values.
-fn set_parameters(fmu: &Fmu, ctrl: &mut Instance) -> Result<(), String> {
+fn set_parameters(fmu: &Fmu, ctrl: &mut dyn Slave) -> Result<(), String> {
     let params = ControllerParameters::paper_set(SET).ok_or("no fig6 parameter set")?;
     for name in ControllerParameters::NAMES {
         let [r] = vrs(fmu, [name])?;
@@ -74,7 +77,7 @@ fn set_parameters(fmu: &Fmu, ctrl: &mut Instance) -> Result<(), String> {
 fn fmus(dir: &Path, steps: u64, with_xy: bool) -> Result<f64, String> {
     let (plant_fmu, mut plant) = instance(dir, "TwoLinkArm.fmu", "plant")?;
     let (ctrl_fmu, mut ctrl) = instance(dir, "BacksteppingSMC.fmu", "controller")?;
-    set_parameters(&ctrl_fmu, &mut ctrl)?;
+    set_parameters(&ctrl_fmu, ctrl.as_mut())?;
     let joints = ["q1", "q2", "dq1", "dq2"];
     let plant_out = vrs(&plant_fmu, ["q1", "q2", "dq1", "dq2", "x", "y"])?;
     let plant_out = if with_xy {
@@ -114,8 +117,8 @@ fn fmus(dir: &Path, steps: u64, with_xy: bool) -> Result<f64, String> {
         i.exit_initialization_mode().map_err(|e| e.to_string())?;
     }
     fmu_loop(
-        &mut plant,
-        &mut ctrl,
+        plant.as_mut(),
+        ctrl.as_mut(),
         [plant_out, &plant_in, &ctrl_in, &ctrl_out],
         steps,
         (&mut y, &mut u),
@@ -131,8 +134,8 @@ fn fmus(dir: &Path, steps: u64, with_xy: bool) -> Result<f64, String> {
 /// line, so that callgrind counts them apart by name (`plant_*`, `controller_*`): both
 /// libraries export the same `fmi2*` names, which its annotation does not keep apart.
 fn fmu_loop(
-    plant: &mut Instance,
-    ctrl: &mut Instance,
+    plant: &mut dyn Slave,
+    ctrl: &mut dyn Slave,
     [plant_out, plant_in, ctrl_in, ctrl_out]: [&[u32]; 4],
     steps: u64,
     (y, u): (&mut [f64; 6], &mut [f64; 10]),
@@ -150,13 +153,13 @@ fn fmu_loop(
 }
 
 #[inline(never)]
-fn plant_outputs(plant: &mut Instance, vrs: &[u32], y: &mut [f64]) -> Result<(), SlaveError> {
+fn plant_outputs(plant: &mut dyn Slave, vrs: &[u32], y: &mut [f64]) -> Result<(), SlaveError> {
     plant.get_real(vrs, y)
 }
 
 #[inline(never)]
 fn controller_exchange(
-    ctrl: &mut Instance,
+    ctrl: &mut dyn Slave,
     inputs: &[u32],
     y: &[f64],
     outputs: &[u32],
@@ -168,19 +171,19 @@ fn controller_exchange(
 
 #[inline(never)]
 fn plant_step(
-    plant: &mut Instance,
+    plant: &mut dyn Slave,
     inputs: &[u32],
     u: &[f64],
     t: f64,
     h: f64,
 ) -> Result<(), SlaveError> {
     plant.set_real(inputs, u)?;
-    plant.do_step(t, h)
+    plant.do_step(t, h).map(|_outcome| ())
 }
 
 #[inline(never)]
-fn controller_step(ctrl: &mut Instance, t: f64, h: f64) -> Result<(), SlaveError> {
-    ctrl.do_step(t, h)
+fn controller_step(ctrl: &mut dyn Slave, t: f64, h: f64) -> Result<(), SlaveError> {
+    ctrl.do_step(t, h).map(|_outcome| ())
 }
 
 /// The twin over the same steps: the final q1.
