@@ -75,7 +75,30 @@ impl Controller {
     /// The law's output at `t` for the measurement `x` and the current estimate. A
     /// non-finite torque or sliding variable is an error naming it and the inputs.
     pub fn output(&self, t: f64, x: &Measurement) -> Result<ControlOutput, ControllerError> {
-        let out = law(self.variant)(t, x, &self.reference(t), &self.tau_d_hat, &self.params);
+        self.output_following(t, x, &self.reference(t))
+    }
+
+    /// [`Controller::output`] and the reference at `t` it followed, for a caller that shows
+    /// both: sampling the trajectory once instead of again through [`Controller::reference`].
+    pub fn output_with_reference(
+        &self,
+        t: f64,
+        x: &Measurement,
+    ) -> Result<(ControlOutput, Reference), ControllerError> {
+        let reference = self.reference(t);
+        Ok((self.output_following(t, x, &reference)?, reference))
+    }
+
+    /// The law on `reference`, which is the trajectory at `t`. Inline in both callers, so that
+    /// neither passes its result through the other's.
+    #[inline]
+    fn output_following(
+        &self,
+        t: f64,
+        x: &Measurement,
+        reference: &Reference,
+    ) -> Result<ControlOutput, ControllerError> {
+        let out = law(self.variant)(t, x, reference, &self.tau_d_hat, &self.params);
         let checks = [
             ("tau1", out.tau[0]),
             ("tau2", out.tau[1]),
@@ -119,22 +142,29 @@ impl Controller {
             }
             return Ok(());
         }
-        self.step_with_surface(t, h, x, &out.s)
+        self.step_with_surface(t, h, x, out)
     }
 
-    /// The forward-Euler update of docs/paper-errata.md, E19, with the sliding variable `s` at
-    /// (t, x).
+    /// The forward-Euler update of docs/paper-errata.md, E19, with the sliding variable and
+    /// the inertia matrix of `out`, the output at (t, x).
     fn step_with_surface(
         &mut self,
         t: f64,
         h: f64,
         x: &Measurement,
-        s: &Vector2<f64>,
+        out: &ControlOutput,
     ) -> Result<(), ControllerError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(ControllerError::StepSize(h));
         }
-        let next = advance_estimate(self.variant, &self.params, &self.tau_d_hat, &x.q, s, h);
+        let next = advance_estimate(
+            self.variant,
+            &self.params,
+            &self.tau_d_hat,
+            &out.mass,
+            &out.s,
+            h,
+        );
         for (name, value) in [("tau_d_hat1", next[0]), ("tau_d_hat2", next[1])] {
             if !value.is_finite() {
                 return Err(self.not_finite(name, value, t, x));
