@@ -143,7 +143,6 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _time(atol, "atol"),
         _time(min_step, "min_step"),
         _time(max_step, "max_step"),
-        _time(tolerance, "tolerance"),
     )
     wall = time.perf_counter() - began
     for note in notes:

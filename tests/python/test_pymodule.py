@@ -396,6 +396,25 @@ def rogue():
     return fmu_path("test/Rogue.fmu")
 
 
+def test_a_sweeps_tolerance_reaches_the_fmus_as_the_flag_does(rogue, tmp_path):
+    """`tolerance` is the FMUs' relative tolerance in `cosim.sweep` as in `cosim.run` (Rogue
+    reports the tolerance fmi2SetupExperiment got, 0 for none); the settling band is
+    `metrics["settling_band"]`."""
+    metrics = {"torque": ["Rogue.tolerance"], "error": ["Rogue.y"], "settling_band": 0.5}
+    grid = {"Rogue.fault_time": [0.5, 0.6]}
+    kept = cosim.sweep(rogue, stop=0.2, step=0.1, grid=grid, metrics=metrics, threads=1)
+    assert kept["Rogue.tolerance.peak_abs"].tolist() == [0.0, 0.0]
+    given = cosim.sweep(rogue, stop=0.2, step=0.1, grid=grid, metrics=metrics, threads=1,
+                        tolerance=1e-4)
+    assert given["Rogue.tolerance.peak_abs"].tolist() == [1e-4, 1e-4]
+    assert_frame_is_csv(given, cli_sweep(tmp_path, rogue, [
+        "--stop", "0.2", "--step", "0.1", "--grid", "Rogue.fault_time=0.5,0.6",
+        "--torque", "Rogue.tolerance", "--error", "Rogue.y", "--settling-band", "0.5",
+        "--tolerance", "1e-4"]))
+    run = cosim.run(rogue, stop=0.2, step=0.1, variables=["Rogue.tolerance"], tolerance=1e-4)
+    assert run["Rogue.tolerance"].tolist() == [1e-4] * 3
+
+
 def test_sweep_in_process_equals_cosim_sweep(ssp, faulty, tmp_path):
     frame = cosim.sweep(ssp, threads=2, **SWEEP)
     assert len(frame) == 3 * 2 * 3 and frame["error"].eq("").all()

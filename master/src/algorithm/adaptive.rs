@@ -54,8 +54,9 @@ impl Settings {
     /// From `--adaptive RTOL [--atol ATOL] [--min-step H] [--max-step H]`, the first step
     /// `initial_step` (`--step`), for rows on `grid` (its step is the output interval).
     /// Defaults: ATOL = RTOL, the smallest step 1e-12 of the interval, the largest half the
-    /// output interval (a pair of steps spans at most one row). Each bad value is refused
-    /// with the flag's name.
+    /// output interval (a pair of steps spans at most one row). The given values are taken to
+    /// be positive and finite, as [`crate::run::RunSpec::check`] makes sure; what is refused
+    /// here is what needs the grid, with the flag's name.
     pub fn new(
         rtol: f64,
         atol: Option<f64>,
@@ -64,16 +65,7 @@ impl Settings {
         max_step: Option<f64>,
         grid: &Experiment,
     ) -> Result<Settings, String> {
-        for (flag, value) in [
-            ("--adaptive", Some(rtol)),
-            ("--atol", atol),
-            ("--min-step", min_step),
-            ("--max-step", max_step),
-        ] {
-            if let Some(v) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
-                return Err(format!("{flag} {v}: must be a positive number"));
-            }
-        }
+        // Each value is positive and finite: `RunSpec::check` judged them, with their flags.
         grid.steps().map_err(|e| e.to_string())?;
         // Consecutive points must stay distinct doubles at the largest time.
         let largest = grid.start.abs().max(grid.stop.abs());
