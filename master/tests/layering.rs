@@ -235,3 +235,45 @@ fn every_way_of_naming_a_module_counts_and_comments_do_not() {
         ["algorithm", "human", "inputs", "results", "system"].map(String::from)
     );
 }
+
+/// Every `.rs` file under `src`, with its text.
+fn sources(src: &Path) -> Vec<(PathBuf, String)> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    files
+        .into_iter()
+        .map(|f| {
+            let text = std::fs::read_to_string(&f).unwrap();
+            (f, text)
+        })
+        .collect()
+}
+
+#[test]
+fn the_library_prints_nothing_and_knows_no_command_line() {
+    // The command line's crate (master/cli) owns flags, progress bars and stderr; the
+    // library reports through return values and observers, so Python and the
+    // experiments get the same run without a terminal's output.
+    let manifest = std::fs::read_to_string(crate_src("Cargo.toml")).unwrap();
+    let dependencies = manifest
+        .split("[dependencies]")
+        .nth(1)
+        .and_then(|rest| rest.split("\n[").next())
+        .unwrap();
+    for crate_name in ["clap", "indicatif"] {
+        assert!(
+            !dependencies.contains(crate_name),
+            "master depends on {crate_name}: {dependencies}"
+        );
+    }
+    for (file, text) in sources(&crate_src("src")) {
+        let code = without_comments(&text);
+        for printing in ["println!", "eprintln!", "print!(", "eprint!("] {
+            assert!(
+                !code.contains(printing),
+                "{} prints ({printing}): the library reports through its callers",
+                file.display()
+            );
+        }
+    }
+}
