@@ -475,6 +475,10 @@ def test_sweep_on_dask_equals_cosim_sweep(ssp, faulty, tmp_path, monkeypatch):
         # Where the workers keep it unpacked meanwhile.
         held = [n for n in os.listdir(private) if n.startswith("cosim-ssp-")]
         assert len(held) == 2, held
+        # The FMI 3.0 system sweeps to the same rows, bit for bit, on the workers and here.
+        fmi3 = ssp.parent / "fmi3" / ssp.name
+        assert cosim.sweep(fmi3, client=client, batch_size=2, **SWEEP).equals(frame)
+        assert cosim.sweep(fmi3, threads=2, **SWEEP).equals(frame)
         # A sweep with failing runs: their rows hold the command line's messages.
         frame = cosim.sweep(faulty, client=client, batch_size=1, **FAULTY_SWEEP)
         assert (frame["error"] != "").tolist() == [True, False, True, False]
