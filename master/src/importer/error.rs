@@ -92,6 +92,14 @@ pub enum ImportError {
         path: PathBuf,
         log: Vec<String>,
     },
+    /// An FMI 3.0 instance whose logging could not be set up: it refused both to switch
+    /// its trace categories off and to switch all of them off.
+    #[error("FMU {}: {source}", .path.display())]
+    Fmi3Logging {
+        path: PathBuf,
+        #[source]
+        source: crate::slave::SlaveError,
+    },
     #[error("FMU {} is an FMI {version} FMU; {what}", .path.display())]
     WrongVersion {
         path: PathBuf,

@@ -370,7 +370,8 @@ fn name_the_source(mut e: ImportError, root: &Path, source: &Path) -> ImportErro
         | ImportError::InstantiateFailed { path, .. }
         | ImportError::Fmi3Layout { path, .. }
         | ImportError::Fmi3NotCoSimulation { path, .. }
-        | ImportError::Fmi3InstantiateFailed { path, .. } => shown(path),
+        | ImportError::Fmi3InstantiateFailed { path, .. }
+        | ImportError::Fmi3Logging { path, .. } => shown(path),
         ImportError::MissingBinary { expected, .. } => shown(expected),
         _ => {}
     }

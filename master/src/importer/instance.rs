@@ -29,7 +29,8 @@ const QUOTED_MESSAGES: usize = 5;
 /// How to instantiate.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct InstanceOptions {
-    /// The `loggingOn` argument of `fmi2Instantiate`.
+    /// The `loggingOn` argument of `fmi2Instantiate`. For FMI 3.0, false asks for the
+    /// status categories only (see [`crate::importer::fmi3::Fmi3Instance::instantiate`]).
     pub logging_on: bool,
     /// Print every message to stderr, not only warnings and worse.
     pub verbose: bool,

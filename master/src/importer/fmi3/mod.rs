@@ -30,6 +30,62 @@ pub const PLATFORM: &str = "x86_64-linux";
 /// At most this many of the FMU's messages are quoted in a [`SlaveError`].
 const QUOTED_MESSAGES: usize = 5;
 
+/// The categories a plain run keeps on: FMI 3.0.2's standard categories for the messages
+/// that give the reason of a returned status ("Log messages when returning fmi3Warning
+/// status from any function", and Discard, Error, Fatal), and FMI 2.0's `logStatusPending`,
+/// which an FMU may carry over. These are what cosim prints as a warning or quotes in an
+/// error. `logEvents` is not among them: it records a run going as it should (a message per
+/// event, with `fmi3OK`), which a plain run does not print, and in an error it would stand
+/// between the failing call and its reason.
+const STATUS_CATEGORIES: [&str; 5] = [
+    "logStatusWarning",
+    "logStatusDiscard",
+    "logStatusError",
+    "logStatusFatal",
+    "logStatusPending",
+];
+
+/// What an instance asks of the FMU's logging (docs/semantics.md, "Logging").
+enum Logging {
+    /// `loggingOn` as the options say, and nothing switched afterwards.
+    AsGiven(bool),
+    /// `loggingOn = fmi3True`, then `fmi3SetDebugLogging(fmi3False, ...)` on `off`, the
+    /// declared categories that are not status categories.
+    StatusOnly {
+        set_debug_logging: Fmi3SetDebugLoggingFn,
+        off: Vec<CString>,
+    },
+}
+
+impl Logging {
+    fn choose(layout: &Layout, functions: &Fmi3Functions, logging_on: bool) -> Logging {
+        let declared = &layout.view.log_categories;
+        let is_status = |name: &str| STATUS_CATEGORIES.contains(&name);
+        // With no status category declared there is nothing to keep on: switching the
+        // rest off would be loggingOn = fmi3False with extra calls.
+        let selectable = declared.iter().any(|c| is_status(&c.name));
+        let (false, true, Some(set_debug_logging)) =
+            (logging_on, selectable, functions.set_debug_logging)
+        else {
+            return Logging::AsGiven(logging_on);
+        };
+        // XML text cannot hold a NUL; should a name still have one, it cannot be switched
+        // off, and a trace must not be left on.
+        let off: Option<Vec<CString>> = declared
+            .iter()
+            .filter(|c| !is_status(&c.name))
+            .map(|c| CString::new(c.name.as_str()).ok())
+            .collect();
+        match off {
+            Some(off) => Logging::StatusOnly {
+                set_debug_logging,
+                off,
+            },
+            None => Logging::AsGiven(false),
+        }
+    }
+}
+
 /// The FMI 3.0 functions the master calls.
 #[derive(Clone, Copy, Debug)]
 pub struct Fmi3Functions {
@@ -68,6 +124,9 @@ pub struct Fmi3Functions {
     pub get_fmu_state: Option<Fmi3GetFmuStateFn>,
     pub set_fmu_state: Option<Fmi3SetFmuStateFn>,
     pub free_fmu_state: Option<Fmi3FreeFmuStateFn>,
+    /// Required by the standard, but looked up leniently: without it an instance is
+    /// instantiated with `loggingOn` as given, as before cosim selected categories.
+    pub set_debug_logging: Option<Fmi3SetDebugLoggingFn>,
 }
 
 /// A loaded FMI 3.0 binary, shared by its instances.
@@ -147,6 +206,7 @@ impl Fmi3Library {
             get_fmu_state = "fmi3GetFMUState",
             set_fmu_state = "fmi3SetFMUState",
             free_fmu_state = "fmi3FreeFMUState",
+            set_debug_logging = "fmi3SetDebugLogging",
         };
         // A binary of another major version would be called with the wrong layouts.
         // SAFETY: takes no arguments, returns a static string or NULL.
@@ -213,6 +273,69 @@ unsafe extern "C" fn cosim_fmi3_logger(
     });
 }
 
+/// `fmi3SetDebugLogging(instance, fmi3False, off)`, after `loggingOn = fmi3True`. FMI
+/// 3.0.2 gives fmi3False with a list one meaning ("debug logging is disabled for the log
+/// categories specified in categories"), where fmi3True with the status categories would
+/// only enable what `loggingOn` already enabled. The error, should the FMU refuse, quotes
+/// the messages of that status only: its trace of the call is still on.
+fn switch_off(
+    library: &Fmi3Library,
+    instance: NonNull<c_void>,
+    set_debug_logging: Fmi3SetDebugLoggingFn,
+    off: &[CString],
+    sink: &LogSink,
+) -> Result<(), SlaveError> {
+    const CALL: &str = "fmi3SetDebugLogging";
+    // nCategories = 0 would switch the status categories off too.
+    if off.is_empty() {
+        return Ok(());
+    }
+    let names: Vec<Fmi3String> = off.iter().map(|c| c.as_ptr()).collect();
+    let before = sink.count();
+    // SAFETY: a live instance; `names` holds `names.len()` NUL-terminated strings, live for
+    // the call.
+    let status =
+        unsafe { set_debug_logging(instance.as_ptr(), FMI3_FALSE, names.len(), names.as_ptr()) };
+    match status {
+        FMI3_OK => Ok(()),
+        FMI3_WARNING => {
+            sink.push(LogMessage {
+                instance: sink.instance().to_owned(),
+                status,
+                category: MASTER_CATEGORY.to_owned(),
+                message: format!("{CALL} returned fmi3Warning"),
+            });
+            Ok(())
+        }
+        _ => {
+            if status == FMI3_FATAL {
+                library.fatal.store(true, Ordering::SeqCst);
+            }
+            let reasons: Vec<LogMessage> = sink
+                .messages_since(before)
+                .into_iter()
+                .filter(|m| m.status == status)
+                .collect();
+            Err(SlaveError {
+                slave: sink.instance().to_owned(),
+                call: CALL,
+                status: status_label(status),
+                message: quoted(&reasons),
+            })
+        }
+    }
+}
+
+/// The last [`QUOTED_MESSAGES`] of `logged`, for an error.
+fn quoted(logged: &[LogMessage]) -> String {
+    let skip = logged.len().saturating_sub(QUOTED_MESSAGES);
+    logged[skip..]
+        .iter()
+        .map(|m| m.message.as_str())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
 fn status_label(status: Fmi3Status) -> String {
     status_name(status)
         .map(str::to_owned)
@@ -261,6 +384,11 @@ fn c_argument(what: &'static str, value: &str) -> Result<CString, ImportError> {
 impl Fmi3Instance {
     /// `fmi3InstantiateCoSimulation`, invisible, without event mode or early return, with
     /// `resource_dir` as `resourcePath`.
+    ///
+    /// Without `options.logging_on`, an FMU that declares status categories is still
+    /// instantiated with `loggingOn = fmi3True`, and its other categories are then switched
+    /// off: FMI 3.0 forbids an FMU to log at all with `fmi3False`, errors included, and a
+    /// failing call's error quotes what the FMU logged.
     pub fn instantiate(
         library: Arc<Fmi3Library>,
         layout: Arc<Layout>,
@@ -292,26 +420,74 @@ impl Fmi3Instance {
         if library.is_fatal() {
             return Err(failed(&sink));
         }
-        // SAFETY: every pointer is valid for the call and, for the FMU's later use, for the
-        // life of the instance (the strings and the sink are kept in it).
-        let instance = unsafe {
-            (library.functions().instantiate_co_simulation)(
-                arguments[0].as_ptr(),
-                arguments[1].as_ptr(),
-                arguments[2].as_ptr(),
-                FMI3_FALSE,
-                u8::from(options.logging_on),
-                FMI3_FALSE,
-                FMI3_FALSE,
-                std::ptr::null(),
-                0,
-                Arc::as_ptr(&sink) as *mut c_void,
-                Some(cosim_fmi3_logger),
-                None,
-            )
+        let logging = Logging::choose(&layout, library.functions(), options.logging_on);
+        let functions = *library.functions();
+        let create = |logging_on: bool| {
+            // SAFETY: every pointer is valid for the call and, for the FMU's later use, for
+            // the life of the instance (the strings and the sink are kept in it).
+            let instance = unsafe {
+                (functions.instantiate_co_simulation)(
+                    arguments[0].as_ptr(),
+                    arguments[1].as_ptr(),
+                    arguments[2].as_ptr(),
+                    FMI3_FALSE,
+                    u8::from(logging_on),
+                    FMI3_FALSE,
+                    FMI3_FALSE,
+                    std::ptr::null(),
+                    0,
+                    Arc::as_ptr(&sink) as *mut c_void,
+                    Some(cosim_fmi3_logger),
+                    None,
+                )
+            };
+            NonNull::new(instance).ok_or_else(|| failed(&sink))
         };
-        let Some(instance) = NonNull::new(instance) else {
-            return Err(failed(&sink));
+        let instance = match logging {
+            Logging::AsGiven(logging_on) => create(logging_on)?,
+            Logging::StatusOnly {
+                set_debug_logging,
+                off,
+            } => {
+                let instance = create(true)?;
+                match switch_off(&library, instance, set_debug_logging, &off, &sink) {
+                    Ok(()) => instance,
+                    Err(refused) => {
+                        let once = layout
+                            .view
+                            .co_simulation()
+                            .is_some_and(|cs| cs.can_be_instantiated_only_once_per_process);
+                        if once || library.is_fatal() {
+                            if !library.is_fatal() {
+                                // SAFETY: live, and freed here once.
+                                unsafe { (functions.free_instance)(instance.as_ptr()) };
+                            }
+                            return Err(ImportError::Fmi3Logging {
+                                path: library.path().to_owned(),
+                                source: refused,
+                            });
+                        }
+                        // After fmi3Error FMI 3.0 allows only fmi3Reset or fmi3FreeInstance,
+                        // and a reset instance keeps its logging settings: a new instance
+                        // with loggingOn = fmi3False is the one way back to a run without a
+                        // trace (the run of before cosim selected categories).
+                        // SAFETY: live, and freed here once.
+                        unsafe { (functions.free_instance)(instance.as_ptr()) };
+                        let said = refused.to_string();
+                        sink.push(LogMessage {
+                            instance: name.to_owned(),
+                            status: FMI3_WARNING,
+                            category: MASTER_CATEGORY.to_owned(),
+                            message: format!(
+                                "{}; instantiated again with loggingOn = fmi3False, so its \
+                                 errors come without their reasons",
+                                said.strip_prefix(&format!("{name}: ")).unwrap_or(&said)
+                            ),
+                        });
+                        create(false)?
+                    }
+                }
+            }
         };
         Ok(Fmi3Instance {
             instance,
@@ -376,13 +552,7 @@ impl Fmi3Instance {
                 if status == FMI3_FATAL {
                     self.library.fatal.store(true, Ordering::SeqCst);
                 }
-                let logged = self.sink.messages_since(before);
-                let skip = logged.len().saturating_sub(QUOTED_MESSAGES);
-                let message = logged[skip..]
-                    .iter()
-                    .map(|m| m.message.as_str())
-                    .collect::<Vec<_>>()
-                    .join("; ");
+                let message = quoted(&self.sink.messages_since(before));
                 Err(self.error(call, &status_label(status), message))
             }
         }
