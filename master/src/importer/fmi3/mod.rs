@@ -320,18 +320,25 @@ fn switch_off(
                 slave: sink.instance().to_owned(),
                 call: CALL,
                 status: status_label(status),
-                message: quoted(&reasons),
+                message: quoted(sink.instance(), &reasons),
             })
         }
     }
 }
 
-/// The last [`QUOTED_MESSAGES`] of `logged`, for an error.
-fn quoted(logged: &[LogMessage]) -> String {
+/// The last [`QUOTED_MESSAGES`] of `logged`, for an error of the instance `name`.
+fn quoted(name: &str, logged: &[LogMessage]) -> String {
     let skip = logged.len().saturating_sub(QUOTED_MESSAGES);
+    // FMI 3.0's logMessage, unlike FMI 2.0's logger, passes no instance name, so FMUs (ours
+    // among them) start their messages with it; the error names the instance already.
     logged[skip..]
         .iter()
-        .map(|m| m.message.as_str())
+        .map(|m| {
+            m.message
+                .strip_prefix(name)
+                .and_then(|rest| rest.strip_prefix(": "))
+                .unwrap_or(&m.message)
+        })
         .collect::<Vec<_>>()
         .join("; ")
 }
@@ -552,7 +559,7 @@ impl Fmi3Instance {
                 if status == FMI3_FATAL {
                     self.library.fatal.store(true, Ordering::SeqCst);
                 }
-                let message = quoted(&self.sink.messages_since(before));
+                let message = quoted(&self.name, &self.sink.messages_since(before));
                 Err(self.error(call, &status_label(status), message))
             }
         }
