@@ -45,7 +45,8 @@ const STATUS_CATEGORIES: [&str; 5] = [
     "logStatusPending",
 ];
 
-/// What an instance asks of the FMU's logging (docs/semantics.md, "Logging").
+/// What an instance asks of the FMU's logging (docs/semantics.md, "How cosim asks for an
+/// FMI 3.0 FMU's messages").
 enum Logging {
     /// `loggingOn` as the options say, and nothing switched afterwards.
     AsGiven(bool),
