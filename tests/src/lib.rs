@@ -3,7 +3,6 @@
 
 pub mod behaviour;
 pub mod call_fuzz;
-pub mod call_fuzz3;
 pub mod fmi3_host;
 pub mod fmi3_model;
 pub mod fmi_model;

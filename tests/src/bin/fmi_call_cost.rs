@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use fmi2::abi::*;
 use fmi2::export::{Model, Phase};
-use fmu_tests::call_fuzz::{calloc, cosim_fmi2_logger, free};
+use fmu_tests::call_fuzz::fmi2::{calloc, cosim_fmi2_logger, free};
 use libloading::Library;
 use master::importer::LogSink;
 use plant_fmu::fmu::TwoLinkArm;

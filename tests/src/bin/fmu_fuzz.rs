@@ -6,8 +6,9 @@
 
 use std::process::ExitCode;
 
+use fmu_tests::call_fuzz::{fmi2 as call_fuzz, fmi3 as call_fuzz3};
 use fmu_tests::rng::parse_u64;
-use fmu_tests::{call_fuzz, call_fuzz3, fmi3_host, load};
+use fmu_tests::{fmi3_host, load};
 
 /// "calls N ok N error N discard N instances N steps N", or the violation.
 fn batch(version: &str, fmu: &str, seed: u64, calls: usize) -> Result<String, String> {
