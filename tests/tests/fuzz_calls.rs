@@ -1,8 +1,9 @@
 //! Call-sequence fuzzing of both FMUs, FMI 2.0 and FMI 3.0, through their C API, in batches,
 //! each in a child process (`fmu_fuzz`), so that a crash or a hang is reported with the
-//! seed that reproduces it. Each version has its own fuzzer against its own model of the
-//! standard's state table (`fmu_tests::call_fuzz` with `fmu_tests::fmi_model`,
-//! `fmu_tests::call_fuzz3` with `fmu_tests::fmi3_model`): the calls and the tables differ.
+//! seed that reproduces it. One driver (`fmu_tests::call_fuzz`) runs each version's calls
+//! against that version's model of the standard's state table (`call_fuzz::fmi2` with
+//! `fmu_tests::fmi_model`, `call_fuzz::fmi3` with `fmu_tests::fmi3_model`): the calls and the
+//! tables differ.
 //!
 //! `FMU_FUZZ_CALLS` (per FMU, default 400 000) and `FMU_FUZZ_SEED` (base seed, default
 //! fixed so that CI is reproducible) change the run.

@@ -1,37 +1,22 @@
 //! `fmu_fuzz VERSION FMU SEED CALLS`: one batch of call-sequence fuzzing of the packaged FMU
-//! `target/fmu/FMU` through the FMI VERSION (2 or 3) API (`fmu_tests::call_fuzz` or
-//! `fmu_tests::call_fuzz3`), in its own process so that a crash or a hang is reported by the
-//! parent with the seed that reproduces it. Prints one line of counts on success; on a
-//! violation prints it, with the last calls, to stderr and exits with status 1.
+//! `target/fmu/FMU` through the FMI VERSION (2 or 3) API (`fmu_tests::call_fuzz`), in its own
+//! process so that a crash or a hang is reported by the parent with the seed that reproduces
+//! it. Prints one line of counts on success; on a violation prints it, with the last calls, to
+//! stderr and exits with status 1.
 
 use std::process::ExitCode;
 
-use fmu_tests::call_fuzz::{fmi2 as call_fuzz, fmi3 as call_fuzz3};
+use fmu_tests::call_fuzz::{fuzz, Calls};
 use fmu_tests::rng::parse_u64;
-use fmu_tests::{fmi3_host, load};
+use fmu_tests::version::{Fmi2, Fmi3};
 
 /// "calls N ok N error N discard N instances N steps N", or the violation.
-fn batch(version: &str, fmu: &str, seed: u64, calls: usize) -> Result<String, String> {
-    match version {
-        "2" => {
-            let target = call_fuzz::Target::new(load(fmu));
-            let s = call_fuzz::Fuzzer::new(&target, seed).run(calls)?;
-            Ok(format!(
-                "calls {} ok {} error {} discard {} instances {} steps {}",
-                s.calls, s.ok, s.error, s.discard, s.instances, s.steps_ok
-            ))
-        }
-        // FMI 3.0 FMUs without Event Mode have no asynchronous step, so no fmi3Discard.
-        "3" => {
-            let target = call_fuzz3::Target::new(fmi3_host::Fmu::load(fmu));
-            let s = call_fuzz3::Fuzzer::new(&target, seed).run(calls)?;
-            Ok(format!(
-                "calls {} ok {} error {} discard 0 instances {} steps {}",
-                s.calls, s.ok, s.error, s.instances, s.steps_ok
-            ))
-        }
-        other => Err(format!("VERSION {other} is not 2 or 3")),
-    }
+fn batch<V: Calls>(fmu: &str, seed: u64, calls: usize) -> Result<String, String> {
+    let s = fuzz::<V>(fmu, seed, calls)?;
+    Ok(format!(
+        "calls {} ok {} error {} discard {} instances {} steps {}",
+        s.calls, s.ok, s.error, s.discard, s.instances, s.steps_ok
+    ))
 }
 
 fn main() -> ExitCode {
@@ -44,7 +29,12 @@ fn main() -> ExitCode {
         eprintln!("fmu_fuzz: SEED {seed} and CALLS {calls} must be integers");
         return ExitCode::from(2);
     };
-    match batch(version, fmu, seed, calls) {
+    let result = match version.as_str() {
+        "2" => batch::<Fmi2>(fmu, seed, calls),
+        "3" => batch::<Fmi3>(fmu, seed, calls),
+        other => Err(format!("VERSION {other} is not 2 or 3")),
+    };
+    match result {
         Ok(counts) => {
             println!("{counts}");
             ExitCode::SUCCESS

@@ -1,30 +1,113 @@
-//! Call-sequence fuzzing of one FMU through its C API: random sequences of FMI calls, legal
-//! and illegal, with random arguments, each checked against [`crate::fmi_model`].
+//! The FMI 2.0 part of the call fuzzer ([`super`]): the FMI 2.0 calls, checked against
+//! [`crate::fmi_model`].
 //!
-//! What is checked on every call: the status is the one the model predicts (`fmi2OK` for a
-//! legal call with valid arguments, `fmi2Error` for an illegal call or invalid argument,
-//! `fmi2Discard` only for status queries), never `fmi2Fatal` (only a panic gives it); every
-//! `fmi2Error` comes with a logged message; outputs read with `fmi2OK` are finite; the last
-//! successful time equals the model's clock. A crash or hang is caught by the parent process
-//! (see `tests/tests/fuzz_calls.rs`), which re-runs batches in a child.
-//!
-//! Values the FMU may legitimately refuse (a parameter other than its start value, a
-//! non-finite input) make the call's outcome unspecified; once such a value is accepted the
-//! instance is *tainted*: computations (initialization, steps, reads) may then fail, but must
-//! still fail cleanly and never hand out a non-finite output. Reset, or restoring an
-//! untainted FMU state, clears the taint.
+//! Beyond the driver's checks: `fmi2Discard` is allowed only from status queries and from
+//! steps whose outcome the model cannot tell; every `fmi2Error` comes with a logged message
+//! while the error category is known to be on; outputs read with `fmi2OK` are finite; the
+//! last successful time equals the model's clock.
 
-use std::collections::VecDeque;
 use std::ffi::{c_char, c_int, c_void, CString};
 use std::ptr;
-use std::sync::Arc;
 
 use fmi2::abi::*;
 use master::importer::{Fmi2Functions, Fmu, Instance, InstanceOptions, LogSink};
 use model_description::{BaseType, Causality, ScalarType};
 
+use super::{Blob, Calls, SPECIAL_REALS, VALID_INPUT};
 use crate::fmi_model::{legality, may_set, next_state, Function, Settability, State, Verdict};
-use crate::rng::Rng;
+use crate::version::Fmi2;
+
+type Model = super::Model<State>;
+type Session = super::Session<Fmi2>;
+type Fuzzer<'a> = super::Fuzzer<'a, Fmi2>;
+
+/// What only FMI 2.0 calls keep of a session.
+pub struct Extra {
+    c: Fmi2Component,
+    /// FMU-state addresses freed, and not handed out again since.
+    freed: Vec<usize>,
+}
+
+impl Calls for Fmi2 {
+    type Target = Target;
+    type Functions = Fmi2Functions;
+    type ModelState = State;
+    type Function = Function;
+    type FmuState = usize;
+    type SessionExtra = Extra;
+
+    const INSTANTIATED: State = State::Instantiated;
+    const STATUS_NAME: fn(i32) -> Option<&'static str> = status_name;
+    const NEXT_STATE: fn(Function, State, i32) -> Option<State> = next_state;
+    const ORDERLY_BADNESS: f64 = 0.1;
+
+    fn target(fmu: &str) -> Target {
+        Target::new(crate::load(fmu))
+    }
+
+    fn functions(target: &Target) -> Fmi2Functions {
+        *target.fmu.library().expect("an FMI 2.0 FMU").functions()
+    }
+
+    fn log_lines(inst: &Instance) -> Vec<String> {
+        inst.log().messages().iter().map(|m| m.line()).collect()
+    }
+
+    fn refused_instantiation(fz: &mut Fuzzer) -> Result<(), String> {
+        fz.refused_instantiation()
+    }
+
+    fn start_session(fz: &mut Fuzzer, name: &str, logging_on: bool) -> Result<Session, String> {
+        let options = InstanceOptions {
+            logging_on,
+            verbose: false,
+        };
+        let inst = fz
+            .target
+            .fmu
+            .instantiate(name, &options)
+            .map_err(|e| fz.failure(format!("fmi2Instantiate failed: {e}"), None))?;
+        let c = inst.component();
+        let logged = inst.log().count();
+        let freed = Vec::new();
+        Ok(Session::new(inst, logged, true, Extra { c, freed }))
+    }
+
+    fn one_call(fz: &mut Fuzzer, s: &mut Session) -> Result<(), String> {
+        fz.one_call(s)
+    }
+
+    /// Half the sessions free their live states, the others leave them to
+    /// fmi2FreeInstance.
+    fn end_session(fz: &mut Fuzzer, s: &mut Session) -> Result<(), String> {
+        if fz.rng.chance(0.5) {
+            for (p, _) in std::mem::take(&mut s.states) {
+                let mut slot = p as Fmi2FmuState;
+                let status = unsafe { (fz.f.free_fmu_state.unwrap())(s.v.c, &mut slot) };
+                let v = legality(Function::FmuState, s.m.state);
+                fz.check(
+                    s,
+                    "fmi2FreeFMUstate(live)".into(),
+                    Function::FmuState,
+                    v,
+                    status,
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    /// FMI 2.0 names no category errors are logged in: after fmi2SetDebugLogging may have
+    /// switched them off, an error without a message is allowed.
+    fn check_log(fz: &Fuzzer, s: &mut Session, call: &str, status: i32) -> Result<(), String> {
+        let logged = s.inst.log().count();
+        if status == FMI2_ERROR && s.errors_logged && logged == s.logged {
+            return Err(fz.failure(format!("{call}: fmi2Error without any message"), Some(s)));
+        }
+        s.logged = logged;
+        Ok(())
+    }
+}
 
 extern "C" {
     // The importer's C logger (master/src/logger.c), for the raw fmi2Instantiate calls that
@@ -99,164 +182,12 @@ impl Target {
     }
 }
 
-/// What the model knows about the instance.
-#[derive(Clone, Debug)]
-struct Model {
-    state: State,
-    /// The instance's current time, when the model can tell.
-    time: Option<f64>,
-    /// `Some(start)` once `fmi2SetupExperiment` succeeded.
-    start: Option<f64>,
-    stop: Option<f64>,
-    tainted: bool,
-}
-
-impl Model {
-    fn fresh() -> Model {
-        Model {
-            state: State::Instantiated,
-            time: None,
-            start: None,
-            stop: None,
-            tainted: false,
-        }
-    }
-}
-
-/// A serialized state this process produced, and what restoring it means.
-struct Blob {
-    bytes: Vec<u8>,
-    model: Model,
-}
-
-/// Counts of what a batch did, for the report.
-#[derive(Clone, Debug, Default)]
-pub struct Stats {
-    pub calls: usize,
-    pub ok: usize,
-    pub error: usize,
-    pub discard: usize,
-    pub instances: usize,
-    pub steps_ok: usize,
-}
-
-const TRACE: usize = 40;
-
-pub struct Fuzzer<'a> {
-    target: &'a Target,
-    f: Fmi2Functions,
-    rng: Rng,
-    pub stats: Stats,
-    trace: VecDeque<String>,
-    blobs: Vec<Blob>,
-    /// Sinks of the raw (refused) instantiations, kept for the process's life in case the
-    /// FMU kept the pointer.
-    sinks: Vec<Arc<LogSink>>,
-    /// A buffer no FMU handed out, passed where an instance's FMU state is expected.
-    foreign: Box<[u64; 16]>,
-    /// `FMU_FUZZ_TRACE` set: print every call as it is made (to find a hang).
-    live_trace: bool,
-    /// Scales the probability of every invalid argument and illegal call: 1 in chaotic
-    /// sessions, small in orderly ones (which reach long runs in step-complete).
-    badness: f64,
-}
-
-struct Session {
-    inst: Instance,
-    c: Fmi2Component,
-    m: Model,
-    /// Live FMU states of this instance (address, the model at capture).
-    states: Vec<(usize, Model)>,
-    /// Addresses freed, and not handed out again since.
-    freed: Vec<usize>,
-    /// The log's message count at the last checked call.
-    logged: usize,
-    /// Whether errors are known to be logged: true at instantiation; after a call of
-    /// fmi2SetDebugLogging that may have switched the error category off, unknown.
-    errors_logged: bool,
-}
-
-/// Bounds of an input value the model calls valid: small, finite, never refused.
-const VALID_INPUT: f64 = 2.0;
-
-const SPECIAL_REALS: [f64; 9] = [
-    f64::NAN,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
-    1e300,
-    -1e300,
-    f64::MAX,
-    1e30,
-    -0.0,
-    5e-324,
-];
-
-impl<'a> Fuzzer<'a> {
-    pub fn new(target: &'a Target, seed: u64) -> Fuzzer<'a> {
-        Fuzzer {
-            target,
-            f: *target.fmu.library().expect("an FMI 2.0 FMU").functions(),
-            rng: Rng::new(seed),
-            stats: Stats::default(),
-            trace: VecDeque::with_capacity(TRACE),
-            blobs: Vec::new(),
-            sinks: Vec::new(),
-            foreign: Box::new([0u64; 16]),
-            live_trace: std::env::var_os("FMU_FUZZ_TRACE").is_some(),
-            badness: 1.0,
-        }
-    }
-
-    /// Makes at least `calls` FMI calls; `Err` describes the first violation.
-    pub fn run(&mut self, calls: usize) -> Result<Stats, String> {
-        while self.stats.calls < calls {
-            if self.rng.chance(0.1) {
-                self.refused_instantiation()?;
-            }
-            let session_calls = 1 + self.rng.below(300);
-            self.session(session_calls)?;
-        }
-        if self.foreign.iter().any(|&w| w != 0) {
-            return Err("the FMU wrote through a foreign FMU-state pointer".into());
-        }
-        Ok(self.stats.clone())
-    }
-
-    /// An invalid choice with probability `p` (scaled by the session's badness).
-    fn bad(&mut self, p: f64) -> bool {
-        self.rng.chance(p * self.badness)
-    }
-
-    fn note(&mut self, line: String) {
-        if self.trace.len() == TRACE {
-            self.trace.pop_front();
-        }
-        self.trace.push_back(line);
-    }
-
-    fn failure(&self, what: String, s: Option<&Session>) -> String {
-        let mut out = format!("{what}\nlast calls (oldest first):\n");
-        for line in &self.trace {
-            out.push_str("  ");
-            out.push_str(line);
-            out.push('\n');
-        }
-        if let Some(s) = s {
-            out.push_str(&format!("model: {:?}\nFMU log (last messages):\n", s.m));
-            let messages = s.inst.log().messages();
-            for m in messages.iter().rev().take(8).rev() {
-                out.push_str(&format!("  {}\n", m.line()));
-            }
-        }
-        out
-    }
-
+impl Fuzzer<'_> {
     fn refused_instantiation(&mut self) -> Result<(), String> {
         let fmu = &self.target.fmu;
-        self.stats.calls += 1;
         if self.rng.chance(0.5) {
             let r = Instance::instantiate(
-                Arc::clone(fmu.library().expect("an FMI 2.0 FMU")),
+                std::sync::Arc::clone(fmu.library().expect("an FMI 2.0 FMU")),
                 "wrong-guid",
                 "{00000000-0000-0000-0000-000000000000}",
                 &fmu.resource_uri(),
@@ -268,15 +199,15 @@ impl<'a> Fuzzer<'a> {
                 Ok(_) => Err(self.failure("a wrong GUID was accepted".into(), None)),
             };
         }
-        let sink = Arc::new(LogSink::new("raw", false));
+        // Kept for the process's life, in case the FMU kept the pointer.
+        let sink: &'static LogSink = Box::leak(Box::new(LogSink::new("raw", false)));
         let callbacks = Fmi2CallbackFunctions {
             logger: Some(cosim_fmi2_logger),
             allocate_memory: Some(calloc),
             free_memory: Some(free),
             step_finished: None,
-            component_environment: Arc::as_ptr(&sink) as *mut c_void,
+            component_environment: sink as *const LogSink as *mut c_void,
         };
-        self.sinks.push(sink);
         let name = c"raw";
         let guid = CString::new(fmu.guid()).unwrap();
         let uri = CString::new(fmu.resource_uri()).unwrap();
@@ -324,115 +255,6 @@ impl<'a> Fuzzer<'a> {
                 None,
             ))
         }
-    }
-
-    fn session(&mut self, calls: usize) -> Result<(), String> {
-        let name = format!("fuzz{}", self.stats.instances);
-        self.badness = if self.rng.chance(0.5) { 1.0 } else { 0.1 };
-        let options = InstanceOptions {
-            logging_on: self.rng.chance(0.3),
-            verbose: false,
-        };
-        self.stats.calls += 1;
-        self.stats.instances += 1;
-        let inst = self
-            .target
-            .fmu
-            .instantiate(&name, &options)
-            .map_err(|e| self.failure(format!("fmi2Instantiate failed: {e}"), None))?;
-        self.note(format!("fmi2Instantiate({name}) -> OK"));
-        let c = inst.component();
-        let mut s = Session {
-            inst,
-            c,
-            m: Model::fresh(),
-            states: Vec::new(),
-            freed: Vec::new(),
-            logged: 0,
-            errors_logged: true,
-        };
-        for _ in 0..calls {
-            self.one_call(&mut s)?;
-        }
-        if self.rng.chance(0.5) {
-            for (p, _) in std::mem::take(&mut s.states) {
-                let mut slot = p as Fmi2FmuState;
-                let status = unsafe { (self.f.free_fmu_state.unwrap())(s.c, &mut slot) };
-                let v = legality(Function::FmuState, s.m.state);
-                self.check(
-                    &mut s,
-                    "fmi2FreeFMUstate(live)".into(),
-                    Function::FmuState,
-                    v,
-                    status,
-                )?;
-            }
-        }
-        self.note(format!("fmi2FreeInstance in {:?}", s.m.state));
-        self.stats.calls += 1;
-        drop(s);
-        Ok(())
-    }
-
-    /// Checks `status` against `verdict`, then moves the model on.
-    fn check(
-        &mut self,
-        s: &mut Session,
-        call: String,
-        function: Function,
-        verdict: Verdict,
-        status: Fmi2Status,
-    ) -> Result<(), String> {
-        self.check_in(s, call, function, verdict, status, &[])
-    }
-
-    fn check_in(
-        &mut self,
-        s: &mut Session,
-        call: String,
-        function: Function,
-        verdict: Verdict,
-        status: Fmi2Status,
-        also_allowed: &[Fmi2Status],
-    ) -> Result<(), String> {
-        let name = status_name(status).unwrap_or("an undefined status");
-        self.note(format!(
-            "{call} -> {name} [model: {verdict:?} in {:?}]",
-            s.m.state
-        ));
-        self.stats.calls += 1;
-        match status {
-            FMI2_OK => self.stats.ok += 1,
-            FMI2_ERROR => self.stats.error += 1,
-            FMI2_DISCARD => self.stats.discard += 1,
-            _ => {}
-        }
-        let allowed = match verdict {
-            Verdict::Legal => status == FMI2_OK,
-            Verdict::Illegal => status == FMI2_ERROR,
-            Verdict::Unspecified => status == FMI2_OK || status == FMI2_ERROR,
-        } || also_allowed.contains(&status);
-        if !allowed {
-            let expected = match verdict {
-                Verdict::Legal => "fmi2OK",
-                Verdict::Illegal => "fmi2Error",
-                Verdict::Unspecified => "fmi2OK or fmi2Error",
-            };
-            return Err(self.failure(
-                format!("{call} returned {name} ({status}), expected {expected}"),
-                Some(s),
-            ));
-        }
-        let logged = s.inst.log().count();
-        if status == FMI2_ERROR && s.errors_logged && logged == s.logged {
-            return Err(self.failure(format!("{call}: fmi2Error without any message"), Some(s)));
-        }
-        s.logged = logged;
-        match next_state(function, s.m.state, status) {
-            Some(next) => s.m.state = next,
-            None => return Err(self.failure(format!("{call}: fatal status"), Some(s))),
-        }
-        Ok(())
     }
 
     fn one_call(&mut self, s: &mut Session) -> Result<(), String> {
@@ -493,16 +315,16 @@ impl<'a> Fuzzer<'a> {
             2 => self.exit_initialization(s),
             3 => self.do_step(s),
             4 => {
-                let status = unsafe { (self.f.terminate)(s.c) };
+                let status = unsafe { (self.f.terminate)(s.v.c) };
                 let v = legality(Function::Terminate, s.m.state);
                 self.check(s, "fmi2Terminate".into(), Function::Terminate, v, status)
             }
             5 => {
-                let status = unsafe { (self.f.reset)(s.c) };
+                let status = unsafe { (self.f.reset)(s.v.c) };
                 let v = legality(Function::Reset, s.m.state);
                 self.check(s, "fmi2Reset".into(), Function::Reset, v, status)?;
                 if status == FMI2_OK {
-                    s.m = Model::fresh();
+                    s.m = Model::fresh(State::Instantiated);
                 }
                 Ok(())
             }
@@ -548,7 +370,7 @@ impl<'a> Fuzzer<'a> {
         }
         let status = unsafe {
             (self.f.setup_experiment)(
-                s.c,
+                s.v.c,
                 tol_defined as Fmi2Boolean,
                 tol,
                 start,
@@ -571,7 +393,7 @@ impl<'a> Fuzzer<'a> {
     }
 
     fn enter_initialization(&mut self, s: &mut Session) -> Result<(), String> {
-        let status = unsafe { (self.f.enter_initialization_mode)(s.c) };
+        let status = unsafe { (self.f.enter_initialization_mode)(s.v.c) };
         let mut v = legality(Function::EnterInitializationMode, s.m.state);
         if s.m.start.is_none() {
             // The standard expects fmi2SetupExperiment first, but does not say what else.
@@ -592,7 +414,7 @@ impl<'a> Fuzzer<'a> {
     }
 
     fn exit_initialization(&mut self, s: &mut Session) -> Result<(), String> {
-        let status = unsafe { (self.f.exit_initialization_mode)(s.c) };
+        let status = unsafe { (self.f.exit_initialization_mode)(s.v.c) };
         let mut v = legality(Function::ExitInitializationMode, s.m.state);
         if s.m.tainted {
             v = v.and(Verdict::Unspecified);
@@ -658,7 +480,7 @@ impl<'a> Fuzzer<'a> {
         if self.live_trace {
             eprintln!("calling fmi2DoStep({t:e}, {h:e}) in {:?}", s.m.state);
         }
-        let status = unsafe { (self.f.do_step)(s.c, t, h, no_set_prior) };
+        let status = unsafe { (self.f.do_step)(s.v.c, t, h, no_set_prior) };
         let mut v = legality(Function::DoStep, s.m.state).and(args);
         if s.m.tainted {
             v = v.and(Verdict::Unspecified);
@@ -745,7 +567,7 @@ impl<'a> Fuzzer<'a> {
         let status = unsafe {
             match base {
                 BaseType::Real => (self.f.get_real)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -755,7 +577,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 BaseType::Integer => (self.f.get_integer)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -765,7 +587,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 BaseType::Boolean => (self.f.get_boolean)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -775,7 +597,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 _ => (self.f.get_string)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -900,7 +722,7 @@ impl<'a> Fuzzer<'a> {
         let status = unsafe {
             match base {
                 BaseType::Real => (self.f.set_real)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -910,7 +732,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 BaseType::Integer => (self.f.set_integer)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -920,7 +742,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 BaseType::Boolean => (self.f.set_boolean)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -930,7 +752,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 _ => (self.f.set_string)(
-                    s.c,
+                    s.v.c,
                     vp,
                     nvr,
                     if null_values {
@@ -986,7 +808,7 @@ impl<'a> Fuzzer<'a> {
         let on = self.rng.below(2) as Fmi2Boolean;
         let status = unsafe {
             (self.f.set_debug_logging)(
-                s.c,
+                s.v.c,
                 on,
                 n,
                 if null_array {
@@ -1028,7 +850,7 @@ impl<'a> Fuzzer<'a> {
     /// A pointer that is not a live FMU state of this instance: freed, foreign or NULL.
     fn not_a_state(&mut self, s: &Session) -> (Fmi2FmuState, &'static str) {
         let live = |p: usize| s.states.iter().any(|(q, _)| *q == p);
-        let freed: Vec<usize> = s.freed.iter().copied().filter(|p| !live(*p)).collect();
+        let freed: Vec<usize> = s.v.freed.iter().copied().filter(|p| !live(*p)).collect();
         match self.rng.below(3) {
             0 if !freed.is_empty() => (*self.rng.pick(&freed) as Fmi2FmuState, "freed"),
             1 => (self.foreign.as_mut_ptr().cast(), "foreign"),
@@ -1070,7 +892,7 @@ impl<'a> Fuzzer<'a> {
                 let null_slot = self.rng.chance(0.03);
                 let status = unsafe {
                     get(
-                        s.c,
+                        s.v.c,
                         if null_slot {
                             ptr::null_mut()
                         } else {
@@ -1116,7 +938,7 @@ impl<'a> Fuzzer<'a> {
                     let (p, what) = self.not_a_state(s);
                     (p, what, Verdict::Illegal, None)
                 };
-                let status = unsafe { set(s.c, state) };
+                let status = unsafe { set(s.v.c, state) };
                 self.check(
                     s,
                     format!("fmi2SetFMUstate({what})"),
@@ -1151,7 +973,7 @@ impl<'a> Fuzzer<'a> {
                 };
                 let status = unsafe {
                     free(
-                        s.c,
+                        s.v.c,
                         if null_slot {
                             ptr::null_mut()
                         } else {
@@ -1169,7 +991,7 @@ impl<'a> Fuzzer<'a> {
                 )?;
                 if let (FMI2_OK, Some(i), false) = (status, index, null_slot) {
                     let (p, _) = s.states.swap_remove(i);
-                    s.freed.push(p);
+                    s.v.freed.push(p);
                     if !slot.is_null() {
                         return Err(self.failure(
                             "fmi2FreeFMUstate: OK but the slot was not set to NULL".into(),
@@ -1192,7 +1014,7 @@ impl<'a> Fuzzer<'a> {
                 let null_size = self.rng.chance(0.03);
                 let status = unsafe {
                     size_of(
-                        s.c,
+                        s.v.c,
                         state,
                         if null_size {
                             ptr::null_mut()
@@ -1224,7 +1046,7 @@ impl<'a> Fuzzer<'a> {
                 let legal = legality(Function::FmuState, s.m.state);
                 let status = unsafe {
                     serialize(
-                        s.c,
+                        s.v.c,
                         state,
                         if null_buffer {
                             ptr::null_mut()
@@ -1262,7 +1084,7 @@ impl<'a> Fuzzer<'a> {
                 let mut slot: Fmi2FmuState = ptr::null_mut();
                 let status = unsafe {
                     deserialize(
-                        s.c,
+                        s.v.c,
                         if null_bytes {
                             ptr::null()
                         } else {
@@ -1359,7 +1181,7 @@ impl<'a> Fuzzer<'a> {
         let status = unsafe {
             match which {
                 0 => (self.f.get_status)(
-                    s.c,
+                    s.v.c,
                     kind,
                     if null_value {
                         ptr::null_mut()
@@ -1368,7 +1190,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 1 => (self.f.get_real_status)(
-                    s.c,
+                    s.v.c,
                     kind,
                     if null_value {
                         ptr::null_mut()
@@ -1377,7 +1199,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 2 => (self.f.get_integer_status)(
-                    s.c,
+                    s.v.c,
                     kind,
                     if null_value {
                         ptr::null_mut()
@@ -1386,7 +1208,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 3 => (self.f.get_boolean_status)(
-                    s.c,
+                    s.v.c,
                     kind,
                     if null_value {
                         ptr::null_mut()
@@ -1395,7 +1217,7 @@ impl<'a> Fuzzer<'a> {
                     },
                 ),
                 _ => (self.f.get_string_status)(
-                    s.c,
+                    s.v.c,
                     kind,
                     if null_value {
                         ptr::null_mut()
@@ -1475,13 +1297,13 @@ impl<'a> Fuzzer<'a> {
         let (call, status) = unsafe {
             match self.rng.below(4) {
                 0 => match self.f.cancel_step {
-                    Some(f) => ("fmi2CancelStep", f(s.c)),
+                    Some(f) => ("fmi2CancelStep", f(s.v.c)),
                     None => return Ok(()),
                 },
                 1 => match self.f.get_directional_derivative {
                     Some(f) => (
                         "fmi2GetDirectionalDerivative",
-                        f(s.c, &vr, 1, &vr, 1, &dv, &mut value),
+                        f(s.v.c, &vr, 1, &vr, 1, &dv, &mut value),
                     ),
                     None => return Ok(()),
                 },
@@ -1489,13 +1311,13 @@ impl<'a> Fuzzer<'a> {
                     // An FMU that declares canInterpolateInputs takes them (its own tests
                     // check how); refused only where the flag is off.
                     Some(_) if self.interpolates_inputs() => return Ok(()),
-                    Some(f) => ("fmi2SetRealInputDerivatives", f(s.c, &vr, 1, &order, &dv)),
+                    Some(f) => ("fmi2SetRealInputDerivatives", f(s.v.c, &vr, 1, &order, &dv)),
                     None => return Ok(()),
                 },
                 _ => match self.f.get_real_output_derivatives {
                     Some(f) => (
                         "fmi2GetRealOutputDerivatives",
-                        f(s.c, &vr, 1, &order, &mut value),
+                        f(s.v.c, &vr, 1, &order, &mut value),
                     ),
                     None => return Ok(()),
                 },

@@ -1,32 +1,114 @@
-//! Call-sequence fuzzing of one FMI 3.0 FMU through its C API: random sequences of FMI 3.0
-//! calls, legal and illegal, with random arguments, each checked against
-//! [`crate::fmi3_model`] (as `call_fuzz` does for FMI 2.0 against `fmi_model`).
+//! The FMI 3.0 part of the call fuzzer ([`super`]): the FMI 3.0 calls, checked against
+//! [`crate::fmi3_model`].
 //!
-//! What is checked on every call: the status is the one the model predicts (`fmi3OK` for a
-//! legal call with valid arguments, `fmi3Error` for an illegal call or an invalid argument),
-//! never `fmi3Fatal` (only a panic gives it) nor any other status; every `fmi3Error` comes
-//! with a logged error message while `logStatusError` is on and with none while it is off
-//! (FMI 3.0.2: logMessage only for the categories `loggingOn` and `fmi3SetDebugLogging`
-//! enabled), and an `fmi3OK` with none; outputs and `time` read with `fmi3OK` are finite, and `time` is the
-//! model's clock; a successful `fmi3DoStep` reports no event, no termination, no early
-//! return and `lastSuccessfulTime = t + h`. A crash or hang is caught by the parent process
-//! (`tests/tests/fuzz_calls.rs`), which runs batches in children.
-//!
-//! Values the FMU may legitimately refuse later (a parameter other than its start value, a
-//! non-finite or large input) make the instance *tainted*: initialization, steps and reads
-//! may then fail, but must fail cleanly. Reset, or restoring an untainted FMU state, clears
-//! the taint.
+//! Beyond the driver's checks: every `fmi3Error` comes with a logged error message while
+//! `logStatusError` is on and with none while it is off (FMI 3.0.2: logMessage only for the
+//! categories `loggingOn` and `fmi3SetDebugLogging` enabled), and an `fmi3OK` with none;
+//! outputs and `time` read with `fmi3OK` are finite, and `time` is the model's clock; a
+//! successful `fmi3DoStep` reports no event, no termination, no early return and
+//! `lastSuccessfulTime = t + h`; instantiations with what the FMU must refuse are refused
+//! with an error message.
 
-use std::collections::VecDeque;
 use std::ffi::CString;
 use std::ptr;
 
 use fmi3::abi::*;
 
+use super::{Blob, Calls, SPECIAL_REALS, VALID_INPUT};
 use crate::fmi3_host::{Fmu, Functions, Instance};
 use crate::fmi3_model::{legality, may_get, may_set, next_state, Function, Settability, State};
 use crate::fmi_model::Verdict;
-use crate::rng::Rng;
+use crate::version::Fmi3;
+
+type Model = super::Model<State>;
+type Session = super::Session<Fmi3>;
+type Fuzzer<'a> = super::Fuzzer<'a, Fmi3>;
+
+impl Calls for Fmi3 {
+    type Target = Target;
+    type Functions = Functions;
+    type ModelState = State;
+    type Function = Function;
+    type FmuState = Fmi3FmuState;
+    type SessionExtra = ();
+
+    const INSTANTIATED: State = State::Instantiated;
+    const STATUS_NAME: fn(i32) -> Option<&'static str> = status_name;
+    const NEXT_STATE: fn(Function, State, i32) -> Option<State> = next_state;
+    const ORDERLY_BADNESS: f64 = 0.05;
+
+    fn target(fmu: &str) -> Target {
+        Target::new(Fmu::load(fmu))
+    }
+
+    fn functions(target: &Target) -> Functions {
+        target.fmu.f()
+    }
+
+    fn log_lines(inst: &Instance) -> Vec<String> {
+        inst.log
+            .messages()
+            .iter()
+            .map(|m| format!("[{}] {}", m.status, m.message))
+            .collect()
+    }
+
+    fn refused_instantiation(fz: &mut Fuzzer) -> Result<(), String> {
+        fz.refused_instantiation()
+    }
+
+    /// `logStatusError` is on as `loggingOn` says.
+    fn start_session(fz: &mut Fuzzer, name: &str, logging_on: bool) -> Result<Session, String> {
+        let token = fz.target.fmu.md.instantiation_token.clone();
+        let inst = fz
+            .target
+            .fmu
+            .instantiate_logging(name, &token, false, logging_on)
+            .map_err(|log| fz.failure(format!("instantiation of {name} failed: {log:?}"), None))?;
+        let logged = inst.log.count();
+        Ok(Session::new(inst, logged, logging_on, ()))
+    }
+
+    fn one_call(fz: &mut Fuzzer, s: &mut Session) -> Result<(), String> {
+        if s.m.state == State::Terminated && fz.rng.chance(0.3) {
+            return fz.call_reset(s);
+        }
+        fz.one_call(s)
+    }
+
+    /// Every live state is freed before the instance.
+    fn end_session(fz: &mut Fuzzer, s: &mut Session) -> Result<(), String> {
+        for (state, _) in std::mem::take(&mut s.states) {
+            let mut state = state;
+            // SAFETY: a live state of this instance.
+            let status = unsafe { (fz.f.free_fmu_state)(s.inst.c, &mut state) };
+            fz.stats.calls += 1;
+            if status != FMI3_OK || !state.is_null() {
+                return Err(fz.failure("freeing a live FMU state failed".into(), Some(s)));
+            }
+        }
+        Ok(())
+    }
+
+    /// Logging settings are the instance's, not part of an FMU state, and survive
+    /// fmi3Reset: `s.errors_logged` is whether `logStatusError` is on.
+    fn check_log(fz: &Fuzzer, s: &mut Session, call: &str, status: i32) -> Result<(), String> {
+        let new = s.inst.log.since(s.logged);
+        s.logged += new.len();
+        let errors_logged = new.iter().any(|m| m.status == FMI3_ERROR);
+        let wrong = match status {
+            FMI3_OK if errors_logged => "returned fmi3OK but logged an error",
+            FMI3_ERROR if s.errors_logged && !errors_logged => {
+                "returned fmi3Error without an error message"
+            }
+            FMI3_ERROR if !s.errors_logged && errors_logged => {
+                "logged an error with logStatusError off"
+            }
+            _ => return Ok(()),
+        };
+        Err(fz.failure(format!("{call} {wrong}"), Some(s)))
+    }
+}
 
 /// One variable, as the fuzzer needs it.
 #[derive(Clone, Debug)]
@@ -106,145 +188,10 @@ impl Target {
     }
 }
 
-/// What the model knows about the instance.
-#[derive(Clone, Debug)]
-struct Model {
-    state: State,
-    /// The instance's current time, once initialization mode set it.
-    time: Option<f64>,
-    stop: Option<f64>,
-    tainted: bool,
-}
-
-impl Model {
-    fn fresh() -> Model {
-        Model {
-            state: State::Instantiated,
-            time: None,
-            stop: None,
-            tainted: false,
-        }
-    }
-}
-
-/// Counts of what a batch did, for the report.
-#[derive(Clone, Debug, Default)]
-pub struct Stats {
-    pub calls: usize,
-    pub ok: usize,
-    pub error: usize,
-    pub instances: usize,
-    pub steps_ok: usize,
-}
-
-const TRACE: usize = 40;
-
-/// Bounds of an input value the model calls valid: small, finite, never refused.
-const VALID_INPUT: f64 = 2.0;
-
-const SPECIAL_REALS: [f64; 8] = [
-    f64::NAN,
-    f64::INFINITY,
-    f64::NEG_INFINITY,
-    1e300,
-    -1e300,
-    f64::MAX,
-    1e30,
-    5e-324,
-];
-
-pub struct Fuzzer<'a> {
-    target: &'a Target,
-    f: Functions,
-    rng: Rng,
-    pub stats: Stats,
-    trace: VecDeque<String>,
-    /// Serialized states this process produced, and what restoring one means.
-    blobs: Vec<(Vec<u8>, Model)>,
-    /// A buffer no FMU handed out, passed where an instance or FMU state is expected.
-    foreign: Box<[u64; 16]>,
-    live_trace: bool,
-    /// Scales the probability of every invalid argument and illegal call: 1 in chaotic
-    /// sessions, small in orderly ones (which reach long runs in Step Mode).
-    badness: f64,
-}
-
-struct Session {
-    inst: Instance,
-    m: Model,
-    /// Live FMU states of this instance (address, the model at capture).
-    states: Vec<(Fmi3FmuState, Model)>,
-    /// The log's message count at the last checked call.
-    logged: usize,
-    /// Whether `logStatusError` is on (logging settings are the instance's, not part of an
-    /// FMU state, and survive fmi3Reset).
-    errors_on: bool,
-}
-
-impl<'a> Fuzzer<'a> {
-    pub fn new(target: &'a Target, seed: u64) -> Fuzzer<'a> {
-        Fuzzer {
-            target,
-            f: target.fmu.f(),
-            rng: Rng::new(seed),
-            stats: Stats::default(),
-            trace: VecDeque::with_capacity(TRACE),
-            blobs: Vec::new(),
-            foreign: Box::new([0u64; 16]),
-            live_trace: std::env::var_os("FMU_FUZZ_TRACE").is_some(),
-            badness: 1.0,
-        }
-    }
-
-    /// Makes at least `calls` FMI calls; `Err` describes the first violation.
-    pub fn run(&mut self, calls: usize) -> Result<Stats, String> {
-        while self.stats.calls < calls {
-            if self.rng.chance(0.1) {
-                self.refused_instantiation()?;
-            }
-            let session_calls = 1 + self.rng.below(300);
-            self.session(session_calls)?;
-        }
-        if self.foreign.iter().any(|&w| w != 0) {
-            return Err("the FMU wrote through a foreign pointer".into());
-        }
-        Ok(self.stats.clone())
-    }
-
-    fn bad(&mut self, p: f64) -> bool {
-        self.rng.chance(p * self.badness)
-    }
-
-    fn note(&mut self, line: String) {
-        if self.live_trace {
-            eprintln!("{line}");
-        }
-        if self.trace.len() == TRACE {
-            self.trace.pop_front();
-        }
-        self.trace.push_back(line);
-    }
-
-    fn failure(&self, what: String, s: Option<&Session>) -> String {
-        let mut out = format!("{what}\nlast calls (oldest first):\n");
-        for line in &self.trace {
-            out.push_str("  ");
-            out.push_str(line);
-            out.push('\n');
-        }
-        if let Some(s) = s {
-            out.push_str(&format!("model: {:?}\nFMU log (last messages):\n", s.m));
-            for m in s.inst.log.messages().iter().rev().take(8).rev() {
-                out.push_str(&format!("  [{}] {}\n", m.status, m.message));
-            }
-        }
-        out
-    }
-
+impl Fuzzer<'_> {
     fn refused_instantiation(&mut self) -> Result<(), String> {
         let fmu = &self.target.fmu;
         let token = fmu.md.instantiation_token.clone();
-        self.stats.calls += 1;
         let (what, r) = match self.rng.below(4) {
             0 => (
                 "a wrong instantiationToken",
@@ -274,113 +221,6 @@ impl<'a> Fuzzer<'a> {
                 None,
             )),
         }
-    }
-
-    fn session(&mut self, calls: usize) -> Result<(), String> {
-        let name = format!("fuzz{}", self.stats.instances);
-        self.badness = if self.rng.chance(0.5) { 1.0 } else { 0.05 };
-        let logging_on = self.rng.chance(0.3);
-        self.stats.calls += 1;
-        self.stats.instances += 1;
-        let token = self.target.fmu.md.instantiation_token.clone();
-        let inst = self
-            .target
-            .fmu
-            .instantiate_logging(&name, &token, false, logging_on)
-            .map_err(|log| {
-                self.failure(format!("instantiation of {name} failed: {log:?}"), None)
-            })?;
-        self.note(format!(
-            "fmi3InstantiateCoSimulation({name}, loggingOn = {logging_on})"
-        ));
-        let logged = inst.log.count();
-        let mut s = Session {
-            inst,
-            m: Model::fresh(),
-            states: Vec::new(),
-            logged,
-            errors_on: logging_on,
-        };
-        for _ in 0..calls {
-            if s.m.state == State::Terminated && self.rng.chance(0.3) {
-                self.call_reset(&mut s)?;
-                continue;
-            }
-            self.one_call(&mut s)?;
-        }
-        // Free every live state before the instance.
-        for (state, _) in std::mem::take(&mut s.states) {
-            let mut state = state;
-            // SAFETY: a live state of this instance.
-            let status = unsafe { (self.f.free_fmu_state)(s.inst.c, &mut state) };
-            self.stats.calls += 1;
-            if status != FMI3_OK || !state.is_null() {
-                return Err(self.failure("freeing a live FMU state failed".into(), Some(&s)));
-            }
-        }
-        self.note(format!("fmi3FreeInstance({name})"));
-        Ok(())
-    }
-
-    /// Checks one call's status against the verdict and follows the FMU's answer.
-    fn check(
-        &mut self,
-        s: &mut Session,
-        function: Function,
-        verdict: Verdict,
-        status: Fmi3Status,
-        what: String,
-    ) -> Result<(), String> {
-        self.stats.calls += 1;
-        self.note(format!("{what} -> {}", status_name(status).unwrap_or("?")));
-        let new: Vec<_> = s.inst.log.since(s.logged);
-        s.logged += new.len();
-        let errors_logged = new.iter().any(|m| m.status == FMI3_ERROR);
-        match status {
-            FMI3_OK => {
-                self.stats.ok += 1;
-                if verdict == Verdict::Illegal {
-                    return Err(
-                        self.failure(format!("{what} was accepted, but is illegal"), Some(s))
-                    );
-                }
-                if errors_logged {
-                    return Err(self.failure(
-                        format!("{what} returned fmi3OK but logged an error"),
-                        Some(s),
-                    ));
-                }
-            }
-            FMI3_ERROR => {
-                self.stats.error += 1;
-                if verdict == Verdict::Legal {
-                    return Err(self.failure(format!("{what} was refused, but is legal"), Some(s)));
-                }
-                if s.errors_on && !errors_logged {
-                    return Err(self.failure(
-                        format!("{what} returned fmi3Error without an error message"),
-                        Some(s),
-                    ));
-                }
-                if !s.errors_on && errors_logged {
-                    return Err(self.failure(
-                        format!("{what} logged an error with logStatusError off"),
-                        Some(s),
-                    ));
-                }
-            }
-            other => {
-                return Err(self.failure(
-                    format!("{what} returned status {other} ({:?})", status_name(other)),
-                    Some(s),
-                ))
-            }
-        }
-        match next_state(function, s.m.state, status) {
-            Some(next) => s.m.state = next,
-            None => return Err(self.failure(format!("{what}: fatal"), Some(s))),
-        }
-        Ok(())
     }
 
     fn one_call(&mut self, s: &mut Session) -> Result<(), String> {
@@ -448,16 +288,16 @@ impl<'a> Fuzzer<'a> {
                 stop.unwrap_or(0.0),
             )
         };
-        let before = s.m.state;
         self.check(
             s,
+            format!("fmi3EnterInitializationMode(start {start}, stop {stop:?})"),
             Function::EnterInitializationMode,
             verdict,
             status,
-            format!("fmi3EnterInitializationMode(start {start}, stop {stop:?}) in {before:?}"),
         )?;
         if status == FMI3_OK {
             s.m.time = Some(start);
+            s.m.start = Some(start);
             s.m.stop = stop;
         }
         Ok(())
@@ -470,13 +310,12 @@ impl<'a> Fuzzer<'a> {
         }
         // SAFETY: a live instance.
         let status = unsafe { (self.f.exit_initialization_mode)(s.inst.c) };
-        let before = s.m.state;
         self.check(
             s,
+            "fmi3ExitInitializationMode".into(),
             Function::ExitInitializationMode,
             verdict,
             status,
-            format!("fmi3ExitInitializationMode in {before:?}"),
         )
     }
 
@@ -542,13 +381,12 @@ impl<'a> Fuzzer<'a> {
                 last_ptr,
             )
         };
-        let before = s.m.state;
         self.check(
             s,
+            format!("fmi3DoStep({t}, {h}, NULL out-argument {null_out:?})"),
             Function::DoStep,
             verdict,
             status,
-            format!("fmi3DoStep({t}, {h}, NULL out-argument {null_out:?}) in {before:?}"),
         )?;
         if status == FMI3_OK {
             self.stats.steps_ok += 1;
@@ -670,13 +508,12 @@ impl<'a> Fuzzer<'a> {
                 _ => (self.f.get_string)(c, vr_ptr, n, out(&mut texts, null_values), n_values),
             }
         };
-        let before = s.m.state;
         self.check(
             s,
+            format!("fmi3Get{kind}({vrs:?}, nValues {n_values}, NULL {null_vrs}/{null_values})"),
             Function::Get,
             verdict,
             status,
-            format!("fmi3Get{kind}({vrs:?}, nValues {n_values}, NULL {null_vrs}/{null_values}) in {before:?}"),
         )?;
         if status == FMI3_OK && kind == "Float64" {
             for (&vr, &value) in vrs.iter().zip(&reals) {
@@ -785,7 +622,6 @@ impl<'a> Fuzzer<'a> {
                 _ => (self.f.set_boolean)(c, vr_ptr, n, input(&flags, null_values), n_values),
             }
         };
-        let before = s.m.state;
         let shown = match kind {
             "Float64" => format!("{:?}", &reals[..n_values.min(n)]),
             "Int32" => format!("{:?}", &ints[..n_values.min(n)]),
@@ -793,10 +629,10 @@ impl<'a> Fuzzer<'a> {
         };
         self.check(
             s,
+            format!("fmi3Set{kind}({vrs:?}, {shown}, nValues {n_values}, NULL {null_values})"),
             Function::Set,
             verdict,
             status,
-            format!("fmi3Set{kind}({vrs:?}, {shown}, nValues {n_values}, NULL {null_values}) in {before:?}"),
         )?;
         if status == FMI3_OK && taints {
             s.m.tainted = true;
@@ -808,13 +644,12 @@ impl<'a> Fuzzer<'a> {
         let verdict = legality(Function::Terminate, s.m.state);
         // SAFETY: a live instance.
         let status = unsafe { (self.f.terminate)(s.inst.c) };
-        let before = s.m.state;
         self.check(
             s,
+            "fmi3Terminate".into(),
             Function::Terminate,
             verdict,
             status,
-            format!("fmi3Terminate in {before:?}"),
         )
     }
 
@@ -822,16 +657,9 @@ impl<'a> Fuzzer<'a> {
         let verdict = legality(Function::Reset, s.m.state);
         // SAFETY: a live instance.
         let status = unsafe { (self.f.reset)(s.inst.c) };
-        let before = s.m.state;
-        self.check(
-            s,
-            Function::Reset,
-            verdict,
-            status,
-            format!("fmi3Reset in {before:?}"),
-        )?;
+        self.check(s, "fmi3Reset".into(), Function::Reset, verdict, status)?;
         if status == FMI3_OK {
-            s.m = Model::fresh();
+            s.m = Model::fresh(State::Instantiated);
         }
         Ok(())
     }
@@ -854,10 +682,10 @@ impl<'a> Fuzzer<'a> {
                 let status = unsafe { (self.f.get_fmu_state)(c, &mut slot) };
                 self.check(
                     s,
+                    format!("fmi3GetFMUState({given:?})"),
                     Function::FmuState,
                     legal,
                     status,
-                    format!("fmi3GetFMUState({given:?})"),
                 )?;
                 if status == FMI3_OK {
                     let snapshot = s.m.clone();
@@ -878,10 +706,10 @@ impl<'a> Fuzzer<'a> {
                 let status = unsafe { (self.f.set_fmu_state)(c, state) };
                 self.check(
                     s,
+                    format!("fmi3SetFMUState({state:?})"),
                     Function::FmuState,
                     verdict,
                     status,
-                    format!("fmi3SetFMUState({state:?})"),
                 )?;
                 if status == FMI3_OK {
                     if let Some(m) = captured {
@@ -897,10 +725,10 @@ impl<'a> Fuzzer<'a> {
                     let status = unsafe { (self.f.free_fmu_state)(c, &mut null) };
                     return self.check(
                         s,
+                        "fmi3FreeFMUState(NULL)".into(),
                         Function::FmuState,
                         legal,
                         status,
-                        "fmi3FreeFMUState(NULL)".into(),
                     );
                 }
                 let i = self.rng.below(s.states.len());
@@ -909,10 +737,10 @@ impl<'a> Fuzzer<'a> {
                 let status = unsafe { (self.f.free_fmu_state)(c, &mut state) };
                 self.check(
                     s,
+                    format!("fmi3FreeFMUState({:?})", s.states[i].0),
                     Function::FmuState,
                     legal,
                     status,
-                    format!("fmi3FreeFMUState({:?})", s.states[i].0),
                 )?;
                 if status == FMI3_OK {
                     s.states.swap_remove(i);
@@ -928,10 +756,10 @@ impl<'a> Fuzzer<'a> {
                 let status = unsafe { (self.f.serialized_fmu_state_size)(c, state, &mut size) };
                 self.check(
                     s,
+                    "fmi3SerializedFMUStateSize".into(),
                     Function::FmuState,
                     legal,
                     status,
-                    "fmi3SerializedFMUStateSize".into(),
                 )?;
                 if status != FMI3_OK {
                     return Ok(());
@@ -949,20 +777,26 @@ impl<'a> Fuzzer<'a> {
                     unsafe { (self.f.serialize_fmu_state)(c, state, bytes.as_mut_ptr(), asked) };
                 self.check(
                     s,
+                    format!("fmi3SerializeFMUState(size {asked} of {size})"),
                     Function::FmuState,
                     verdict,
                     status,
-                    format!("fmi3SerializeFMUState(size {asked} of {size})"),
                 )?;
                 if status == FMI3_OK && self.blobs.len() < 64 {
-                    self.blobs.push((bytes, captured));
+                    self.blobs.push(Blob {
+                        bytes,
+                        model: captured,
+                    });
                 }
             }
             4 => {
                 if self.blobs.is_empty() {
                     return Ok(());
                 }
-                let (mut bytes, captured) = self.blobs[self.rng.below(self.blobs.len())].clone();
+                let Blob {
+                    mut bytes,
+                    model: captured,
+                } = self.blobs[self.rng.below(self.blobs.len())].clone();
                 let corrupt = self.bad(0.3);
                 if corrupt {
                     let i = self.rng.below(bytes.len());
@@ -984,13 +818,13 @@ impl<'a> Fuzzer<'a> {
                 };
                 self.check(
                     s,
-                    Function::FmuState,
-                    verdict,
-                    status,
                     format!(
                         "fmi3DeserializeFMUState({} bytes, corrupt {corrupt})",
                         bytes.len()
                     ),
+                    Function::FmuState,
+                    verdict,
+                    status,
                 )?;
                 if status == FMI3_OK {
                     s.states.push((state, captured));
@@ -1003,10 +837,10 @@ impl<'a> Fuzzer<'a> {
                 let status = unsafe { (self.f.get_fmu_state)(c, &mut slot) };
                 self.check(
                     s,
+                    "fmi3GetFMUState(foreign)".into(),
                     Function::FmuState,
                     Verdict::Illegal,
                     status,
-                    "fmi3GetFMUState(foreign)".into(),
                 )?;
             }
         }
@@ -1045,16 +879,16 @@ impl<'a> Fuzzer<'a> {
         let status = unsafe { (self.f.set_debug_logging)(s.inst.c, u8::from(on), names.len(), p) };
         self.check(
             s,
-            Function::SetDebugLogging,
-            verdict,
-            status,
             format!(
                 "fmi3SetDebugLogging({on}, {} categories, valid {valid})",
                 names.len()
             ),
+            Function::SetDebugLogging,
+            verdict,
+            status,
         )?;
         if status == FMI3_OK && names_errors {
-            s.errors_on = on;
+            s.errors_logged = on;
         }
         Ok(())
     }
@@ -1118,13 +952,6 @@ impl<'a> Fuzzer<'a> {
             }
         };
         let verdict = legality(function, s.m.state);
-        let before = s.m.state;
-        self.check(
-            s,
-            function,
-            verdict,
-            status,
-            format!("{name} in {before:?}"),
-        )
+        self.check(s, name.into(), function, verdict, status)
     }
 }
