@@ -851,8 +851,12 @@ impl Fuzzer<'_> {
     fn not_a_state(&mut self, s: &Session) -> (Fmi2FmuState, &'static str) {
         let live = |p: usize| s.states.iter().any(|(q, _)| *q == p);
         let freed: Vec<usize> = s.v.freed.iter().copied().filter(|p| !live(*p)).collect();
+        // Drawn whether or not a freed address is left: which are left depends on the
+        // addresses the allocator hands out again, and must not change the rest of the run,
+        // or a seed would replay another run under another allocator or heap layout.
+        let which = self.rng.next_u64() as usize;
         match self.rng.below(3) {
-            0 if !freed.is_empty() => (*self.rng.pick(&freed) as Fmi2FmuState, "freed"),
+            0 if !freed.is_empty() => (freed[which % freed.len()] as Fmi2FmuState, "freed"),
             1 => (self.foreign.as_mut_ptr().cast(), "foreign"),
             _ => (
                 (self.foreign.as_ptr() as usize + 3) as Fmi2FmuState,
