@@ -25,6 +25,7 @@ pub mod fmi2;
 pub mod fmi3;
 
 use std::collections::VecDeque;
+use std::ffi::CString;
 use std::fmt::Debug;
 
 use crate::fmi_model::Verdict;
@@ -37,8 +38,8 @@ pub type Transition<F, S> = fn(F, S, i32) -> Option<S>;
 /// One FMI version's part of the fuzzer: its calls, how a call's log is checked, and its
 /// model of the standard's state machine.
 pub trait Calls: Version + Sized {
-    /// The FMU under test, as this version's calls need it.
-    type Target;
+    /// A variable, as this version's calls need it.
+    type Var;
     /// The FMU's C functions.
     type Functions: Copy;
     /// The model's states of an instance.
@@ -60,8 +61,9 @@ pub trait Calls: Version + Sized {
     /// The model's state after `function` returned `status` in `state`; `None` for Fatal.
     const NEXT_STATE: Transition<Self::Function, Self::ModelState>;
 
-    fn target(fmu: &str) -> Self::Target;
-    fn functions(target: &Self::Target) -> Self::Functions;
+    fn vars(fmu: &Self::Fmu) -> Vec<Self::Var>;
+    fn log_categories(fmu: &Self::Fmu) -> Vec<String>;
+    fn functions(fmu: &Self::Fmu) -> Self::Functions;
     /// The last messages of the instance's log, for the failure report.
     fn log_lines(inst: &Self::Instance) -> Vec<String>;
 
@@ -116,6 +118,29 @@ impl<S> Model<S> {
     }
 }
 
+/// The FMU under test: its package, its variables and its log categories.
+pub struct Target<V: Calls> {
+    fmu: V::Fmu,
+    vars: Vec<V::Var>,
+    categories: Vec<CString>,
+}
+
+impl<V: Calls> Target<V> {
+    /// The packaged FMU `fmu` (a path below the packages' directory).
+    pub fn load(fmu: &str) -> Self {
+        let fmu = V::load(fmu);
+        let categories = V::log_categories(&fmu)
+            .into_iter()
+            .map(|name| CString::new(name).unwrap())
+            .collect();
+        Target {
+            vars: V::vars(&fmu),
+            fmu,
+            categories,
+        }
+    }
+}
+
 /// A serialized state this process produced, and what restoring it means.
 #[derive(Clone)]
 struct Blob<S> {
@@ -155,7 +180,7 @@ const SPECIAL_REALS: [f64; 9] = [
 ];
 
 pub struct Fuzzer<'a, V: Calls> {
-    target: &'a V::Target,
+    target: &'a Target<V>,
     f: V::Functions,
     rng: Rng,
     stats: Stats,
@@ -200,15 +225,15 @@ impl<V: Calls> Session<V> {
 /// One batch: at least `calls` FMI calls on the packaged FMU `fmu` from `seed`; `Err`
 /// describes the first violation, with the calls before it.
 pub fn fuzz<V: Calls>(fmu: &str, seed: u64, calls: usize) -> Result<Stats, String> {
-    let target = V::target(fmu);
+    let target = Target::<V>::load(fmu);
     Fuzzer::<V>::new(&target, seed).run(calls)
 }
 
 impl<'a, V: Calls> Fuzzer<'a, V> {
-    pub fn new(target: &'a V::Target, seed: u64) -> Self {
+    pub fn new(target: &'a Target<V>, seed: u64) -> Self {
         Fuzzer {
             target,
-            f: V::functions(target),
+            f: V::functions(&target.fmu),
             rng: Rng::new(seed),
             stats: Stats::default(),
             trace: VecDeque::with_capacity(TRACE),

@@ -29,7 +29,7 @@ pub struct Extra {
 }
 
 impl Calls for Fmi2 {
-    type Target = Target;
+    type Var = Var;
     type Functions = Fmi2Functions;
     type ModelState = State;
     type Function = Function;
@@ -41,12 +41,35 @@ impl Calls for Fmi2 {
     const NEXT_STATE: fn(Function, State, i32) -> Option<State> = next_state;
     const ORDERLY_BADNESS: f64 = 0.1;
 
-    fn target(fmu: &str) -> Target {
-        Target::new(crate::load(fmu))
+    fn vars(fmu: &Fmu) -> Vec<Var> {
+        fmu.description()
+            .model_variables
+            .iter()
+            .map(|v| Var {
+                name: v.name.clone(),
+                vr: v.value_reference,
+                base: v.base_type().accessor(),
+                settability: Settability {
+                    causality: v.causality(),
+                    variability: v.variability(),
+                    initial: v.initial(),
+                },
+                start_real: v.scalar_type.real_start(),
+                start_integer: match &v.scalar_type {
+                    ScalarType::Integer(a) => a.start,
+                    _ => None,
+                },
+            })
+            .collect()
     }
 
-    fn functions(target: &Target) -> Fmi2Functions {
-        *target.fmu.library().expect("an FMI 2.0 FMU").functions()
+    fn log_categories(fmu: &Fmu) -> Vec<String> {
+        let md = fmu.description();
+        md.log_categories.iter().map(|c| c.name.clone()).collect()
+    }
+
+    fn functions(fmu: &Fmu) -> Fmi2Functions {
+        *fmu.library().expect("an FMI 2.0 FMU").functions()
     }
 
     fn log_lines(inst: &Instance) -> Vec<String> {
@@ -136,47 +159,9 @@ pub struct Var {
     pub start_integer: Option<i32>,
 }
 
-/// The FMU under test: its package and its variables.
-pub struct Target {
-    pub fmu: Fmu,
-    pub vars: Vec<Var>,
-    pub categories: Vec<CString>,
-}
+type Target = super::Target<Fmi2>;
 
 impl Target {
-    pub fn new(fmu: Fmu) -> Target {
-        let md = fmu.description();
-        let vars = md
-            .model_variables
-            .iter()
-            .map(|v| Var {
-                name: v.name.clone(),
-                vr: v.value_reference,
-                base: v.base_type().accessor(),
-                settability: Settability {
-                    causality: v.causality(),
-                    variability: v.variability(),
-                    initial: v.initial(),
-                },
-                start_real: v.scalar_type.real_start(),
-                start_integer: match &v.scalar_type {
-                    ScalarType::Integer(a) => a.start,
-                    _ => None,
-                },
-            })
-            .collect();
-        let categories = md
-            .log_categories
-            .iter()
-            .map(|c| CString::new(c.name.clone()).unwrap())
-            .collect();
-        Target {
-            fmu,
-            vars,
-            categories,
-        }
-    }
-
     fn var(&self, vr: u32, base: BaseType) -> Option<&Var> {
         self.vars.iter().find(|v| v.vr == vr && v.base == base)
     }

@@ -9,7 +9,6 @@
 //! `lastSuccessfulTime = t + h`; instantiations with what the FMU must refuse are refused
 //! with an error message.
 
-use std::ffi::CString;
 use std::ptr;
 
 use fmi3::abi::*;
@@ -25,7 +24,7 @@ type Session = super::Session<Fmi3>;
 type Fuzzer<'a> = super::Fuzzer<'a, Fmi3>;
 
 impl Calls for Fmi3 {
-    type Target = Target;
+    type Var = Var;
     type Functions = Functions;
     type ModelState = State;
     type Function = Function;
@@ -37,12 +36,43 @@ impl Calls for Fmi3 {
     const NEXT_STATE: fn(Function, State, i32) -> Option<State> = next_state;
     const ORDERLY_BADNESS: f64 = 0.05;
 
-    fn target(fmu: &str) -> Target {
-        Target::new(Fmu::load(fmu))
+    fn vars(fmu: &Fmu) -> Vec<Var> {
+        fmu.md
+            .model_variables
+            .iter()
+            .map(|v| {
+                let a = v.attributes();
+                let causality = v.causality().to_owned();
+                let variability = a.variability.clone().unwrap_or_else(|| "continuous".into());
+                // The standard's defaults for what our descriptions leave out.
+                let initial = a.initial.clone().or_else(|| match causality.as_str() {
+                    "parameter" => Some("exact".into()),
+                    "output" | "local" => Some("calculated".into()),
+                    _ => None,
+                });
+                Var {
+                    name: v.name().to_owned(),
+                    vr: v.value_reference().unwrap(),
+                    kind: v.type_name(),
+                    causality,
+                    variability,
+                    initial,
+                    start: a.start.clone(),
+                }
+            })
+            .collect()
     }
 
-    fn functions(target: &Target) -> Functions {
-        target.fmu.f()
+    fn log_categories(fmu: &Fmu) -> Vec<String> {
+        fmu.md
+            .log_categories
+            .iter()
+            .map(|c| c.name.clone())
+            .collect()
+    }
+
+    fn functions(fmu: &Fmu) -> Functions {
+        fmu.f()
     }
 
     fn log_lines(inst: &Instance) -> Vec<String> {
@@ -132,53 +162,9 @@ impl Var {
     }
 }
 
-/// The FMU under test: its package and its variables.
-pub struct Target {
-    pub fmu: Fmu,
-    pub vars: Vec<Var>,
-    pub categories: Vec<CString>,
-}
+type Target = super::Target<Fmi3>;
 
 impl Target {
-    pub fn new(fmu: Fmu) -> Target {
-        let vars = fmu
-            .md
-            .model_variables
-            .iter()
-            .map(|v| {
-                let a = v.attributes();
-                let causality = v.causality().to_owned();
-                let variability = a.variability.clone().unwrap_or_else(|| "continuous".into());
-                // The standard's defaults for what our descriptions leave out.
-                let initial = a.initial.clone().or_else(|| match causality.as_str() {
-                    "parameter" => Some("exact".into()),
-                    "output" | "local" => Some("calculated".into()),
-                    _ => None,
-                });
-                Var {
-                    name: v.name().to_owned(),
-                    vr: v.value_reference().unwrap(),
-                    kind: v.type_name(),
-                    causality,
-                    variability,
-                    initial,
-                    start: a.start.clone(),
-                }
-            })
-            .collect();
-        let categories = fmu
-            .md
-            .log_categories
-            .iter()
-            .map(|c| CString::new(c.name.clone()).unwrap())
-            .collect();
-        Target {
-            fmu,
-            vars,
-            categories,
-        }
-    }
-
     fn of_kind(&self, kind: &str) -> Vec<&Var> {
         self.vars.iter().filter(|v| v.kind == kind).collect()
     }
