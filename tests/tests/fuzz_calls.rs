@@ -5,7 +5,7 @@
 //! `fmu_tests::fmi_model`, `call_fuzz::fmi3` with `fmu_tests::fmi3_model`): the calls and the
 //! tables differ.
 //!
-//! `FMU_FUZZ_CALLS` (per FMU, default 400 000) and `FMU_FUZZ_SEED` (base seed, default
+//! `FMU_FUZZ_CALLS` (per FMU, default 425 000) and `FMU_FUZZ_SEED` (base seed, default
 //! fixed so that CI is reproducible) change the run.
 
 use std::io::Read;
@@ -35,10 +35,13 @@ fn fuzz<V: Version>(name: &str, salt: u64) {
         fmu_path(fmu).exists(),
         "{fmu} is missing: run `cargo xtask fmus` first"
     );
-    let total = count_from_env("FMU_FUZZ_CALLS", 400_000);
+    // 17 batches: since fmi3FreeInstance counts as a call, as fmi2FreeInstance did, a batch
+    // of FMI 3.0 holds fewer sessions than the 16 batches of 400 000 calls gave.
+    let total = count_from_env("FMU_FUZZ_CALLS", 425_000);
     let base = seed_from_env("FMU_FUZZ_SEED", base_seed::<V>() ^ salt);
     let batches = total.div_ceil(BATCH).max(1);
     let mut calls = 0usize;
+    let mut sessions = 0usize;
     let mut steps = 0usize;
     for i in 0..batches {
         let seed = base.wrapping_add(i as u64);
@@ -103,13 +106,14 @@ fn fuzz<V: Version>(name: &str, salt: u64) {
             .collect();
         assert_eq!(numbers.len(), 6, "unexpected batch summary {out:?}");
         calls += numbers[0];
+        sessions += numbers[4];
         steps += numbers[5];
         assert!(
             numbers[1] > 0 && numbers[2] > 0,
             "{fmu} seed {seed:#x}: a batch needs both accepted and refused calls: {out}"
         );
     }
-    eprintln!("{fmu}: {calls} fuzzed calls in {batches} batches ({steps} successful steps), base seed {base:#x}");
+    eprintln!("{fmu}: {calls} fuzzed calls in {batches} batches ({sessions} sessions, {steps} successful steps), base seed {base:#x}");
     assert!(calls >= total, "{calls} calls < {total}");
     assert!(
         steps > batches * 100,
