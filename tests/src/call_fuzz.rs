@@ -55,6 +55,8 @@ pub trait Calls: Version + Sized {
     const INSTANTIATED: Self::ModelState;
     /// The badness of orderly sessions.
     const ORDERLY_BADNESS: f64;
+    /// The instantiation function, for the trace.
+    const INSTANTIATE: &'static str;
 
     /// The standard's name of a status.
     const STATUS_NAME: fn(i32) -> Option<&'static str>;
@@ -304,8 +306,8 @@ impl<'a, V: Calls> Fuzzer<'a, V> {
         self.stats.instances += 1;
         let mut s = V::start_session(self, &name, logging_on)?;
         self.note(format!(
-            "fmi{}Instantiate({name}, loggingOn = {logging_on}) -> OK",
-            V::NUMBER
+            "{}({name}, loggingOn = {logging_on}) -> OK",
+            V::INSTANTIATE
         ));
         for _ in 0..calls {
             V::one_call(self, &mut s)?;

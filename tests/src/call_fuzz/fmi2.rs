@@ -40,6 +40,7 @@ impl Calls for Fmi2 {
     const STATUS_NAME: fn(i32) -> Option<&'static str> = status_name;
     const NEXT_STATE: fn(Function, State, i32) -> Option<State> = next_state;
     const ORDERLY_BADNESS: f64 = 0.1;
+    const INSTANTIATE: &'static str = "fmi2Instantiate";
 
     fn vars(fmu: &Fmu) -> Vec<Var> {
         fmu.description()

@@ -35,6 +35,7 @@ impl Calls for Fmi3 {
     const STATUS_NAME: fn(i32) -> Option<&'static str> = status_name;
     const NEXT_STATE: fn(Function, State, i32) -> Option<State> = next_state;
     const ORDERLY_BADNESS: f64 = 0.05;
+    const INSTANTIATE: &'static str = "fmi3InstantiateCoSimulation";
 
     fn vars(fmu: &Fmu) -> Vec<Var> {
         fmu.md
