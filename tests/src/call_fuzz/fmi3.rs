@@ -101,6 +101,8 @@ impl Calls for Fmi3 {
     }
 
     fn one_call(fz: &mut Fuzzer, s: &mut Session) -> Result<(), String> {
+        // Only fmi3Reset leaves Terminated, where every error leads: without this, chaotic
+        // sessions would spend most of their calls there.
         if s.m.state == State::Terminated && fz.rng.chance(0.3) {
             return fz.call_reset(s);
         }
