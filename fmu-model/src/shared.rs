@@ -128,9 +128,11 @@ impl Clock {
     #[inline]
     pub fn check_step(&self, function: &str, t: f64, h: f64, stop_source: &str) -> CallResult<f64> {
         let end = t + h;
-        let on_time = h.is_finite()
-            && h > 0.0
-            && t.is_finite()
+        // Two comparisons (NaN fails both) rather than `is_finite` and a sign test, which
+        // compile to a dozen tests on the floats' bits.
+        let on_time = h > 0.0
+            && h < f64::INFINITY
+            && t.abs() < f64::INFINITY
             && (t - self.time).abs() <= time_tolerance(self.time);
         let before_stop = self
             .stop_time
