@@ -8,7 +8,7 @@ use model_description::table::{ModelTable, VariableDef, VariableType};
 use super::machine::{self, MachineState};
 use super::{Model, Phase};
 use crate::abi::*;
-use fmu_model::shared::{check_settable, Categories, Clock, StateFields};
+use fmu_model::shared::{not_settable, settable, Categories, Clock, StateFields};
 
 pub(crate) use fmu_model::boundary::{to_c_string, CallResult, Failure};
 use fmu_model::boundary::{Guarded, Status, ERROR, FATAL};
@@ -43,7 +43,15 @@ impl BaseType {
 #[derive(Clone)]
 struct VrIndex {
     slots: Vec<Option<&'static VariableDef>>,
+    /// Per value reference, [`KNOWN`] and whether it may be set before and after
+    /// initialization, worked out once from causality and variability: the check of each
+    /// value of a get or set is one byte tested against one mask.
+    flags: Vec<u8>,
 }
+
+const KNOWN: u8 = 1;
+const SETTABLE_BEFORE: u8 = 2;
+const SETTABLE_AFTER: u8 = 4;
 
 impl VrIndex {
     fn build(table: &'static ModelTable, base: BaseType) -> VrIndex {
@@ -53,14 +61,30 @@ impl VrIndex {
             .max()
             .unwrap_or(0);
         let mut slots = vec![None; len];
+        let mut flags = vec![0; len];
         for v in vars() {
-            slots[v.value_reference as usize] = Some(v);
+            let r = v.value_reference as usize;
+            slots[r] = Some(v);
+            flags[r] = KNOWN
+                | if settable(v, false) {
+                    SETTABLE_BEFORE
+                } else {
+                    0
+                }
+                | if settable(v, true) { SETTABLE_AFTER } else { 0 };
         }
-        VrIndex { slots }
+        VrIndex { slots, flags }
     }
     #[inline]
     fn get(&self, vr: u32) -> Option<&'static VariableDef> {
         self.slots.get(vr as usize).copied().flatten()
+    }
+    /// Whether `vr` has every flag of `mask`.
+    #[inline]
+    fn allows(&self, vr: u32, mask: u8) -> bool {
+        self.flags
+            .get(vr as usize)
+            .is_some_and(|&f| f & mask == mask)
     }
 }
 
@@ -204,21 +228,37 @@ impl<M: Model> Instance<M> {
     }
 
     #[inline]
+    fn index(&self, base: BaseType) -> &VrIndex {
+        match base {
+            BaseType::Real => &self.reals,
+            BaseType::Integer => &self.integers,
+            BaseType::Boolean => &self.booleans,
+        }
+    }
+
+    #[inline]
     fn variable(
         &self,
         function: &str,
         base: BaseType,
         vr: u32,
     ) -> CallResult<&'static VariableDef> {
-        let index = match base {
-            BaseType::Real => &self.reals,
-            BaseType::Integer => &self.integers,
-            BaseType::Boolean => &self.booleans,
-        };
-        match index.get(vr) {
+        match self.index(base).get(vr) {
             Some(v) => Ok(v),
             None => Err(Self::unknown(function, base, vr)),
         }
+    }
+
+    /// Every value reference of a get call known, checked before anything is calculated.
+    #[inline]
+    fn check_known(&self, function: &str, base: BaseType, vrs: &[u32]) -> CallResult {
+        let index = self.index(base);
+        for &vr in vrs {
+            if !index.allows(vr, KNOWN) {
+                return Err(Self::unknown(function, base, vr));
+            }
+        }
+        Ok(())
     }
 
     #[cold]
@@ -231,42 +271,74 @@ impl<M: Model> Instance<M> {
         ))
     }
 
-    /// Whether the variable may be set in the current state (standard, section 2.2.7 and the
-    /// state table): after initialization only inputs and tunable parameters.
+    /// Every value reference of a set call known and settable in the current state
+    /// (standard, section 2.2.7 and the state table: after initialization only inputs and
+    /// tunable parameters), by the index's table instead of the variable's causality and
+    /// variability on every value.
     #[inline]
-    fn check_settable(&self, function: &str, v: &VariableDef) -> CallResult {
-        let initialized = self.state == MachineState::StepComplete;
-        check_settable(
-            function,
-            v,
-            initialized,
-            format_args!("state {}", self.state),
-        )
-    }
-
-    fn refresh_outputs(&mut self, function: &str) -> CallResult {
-        if self.outputs_stale {
-            let phase = if self.state == MachineState::InitializationMode {
-                Phase::Initialization
-            } else {
-                Phase::Simulation
-            };
-            self.model
-                .calculate_outputs(self.clock.time, phase)
-                .map_err(|e| Failure::error(format!("{function}: {}", e.0)))?;
-            self.outputs_stale = false;
+    fn check_settable(&self, function: &str, base: BaseType, vrs: &[u32]) -> CallResult {
+        let mask = if self.state == MachineState::StepComplete {
+            KNOWN | SETTABLE_AFTER
+        } else {
+            KNOWN | SETTABLE_BEFORE
+        };
+        let index = self.index(base);
+        for &vr in vrs {
+            if !index.allows(vr, mask) {
+                return Err(self.not_settable(function, base, vr));
+            }
         }
         Ok(())
+    }
+
+    /// Why [`Instance::check_settable`] refused `vr`.
+    #[cold]
+    #[inline(never)]
+    fn not_settable(&self, function: &str, base: BaseType, vr: u32) -> Failure {
+        match self.variable(function, base, vr) {
+            Ok(v) => not_settable(function, v, format_args!("state {}", self.state)),
+            Err(unknown) => unknown,
+        }
+    }
+
+    /// Inline, with the model's failure out of line: every read passes here, and after the
+    /// first read of a step there is nothing to do but test the flag.
+    #[inline]
+    fn refresh_outputs(&mut self, function: &str) -> CallResult {
+        if self.outputs_stale {
+            self.calculate_outputs(function)?;
+        }
+        Ok(())
+    }
+
+    fn calculate_outputs(&mut self, function: &str) -> CallResult {
+        let phase = if self.state == MachineState::InitializationMode {
+            Phase::Initialization
+        } else {
+            Phase::Simulation
+        };
+        match self.model.calculate_outputs(self.clock.time, phase) {
+            Ok(()) => {
+                self.outputs_stale = false;
+                Ok(())
+            }
+            Err(e) => Err(Self::model_failed(function, e)),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn model_failed(function: &str, e: fmu_model::ModelError) -> Failure {
+        Failure::error(format!("{function}: {}", e.0))
     }
 
     // The get and set functions below check value references, settability and the
     // arrays' contents; the state machine is checked by their caller (`entry`), before it
     // makes the arrays, so that an illegal call is refused as such whatever it passes.
 
+    #[inline]
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
-        for &vr in vrs {
-            self.variable("fmi2GetReal", BaseType::Real, vr)?;
-        }
+        self.check_known("fmi2GetReal", BaseType::Real, vrs)?;
         self.refresh_outputs("fmi2GetReal")?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = self.model.get_real(vr);
@@ -275,9 +347,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
-        for &vr in vrs {
-            self.variable("fmi2GetInteger", BaseType::Integer, vr)?;
-        }
+        self.check_known("fmi2GetInteger", BaseType::Integer, vrs)?;
         self.refresh_outputs("fmi2GetInteger")?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = self.model.get_integer(vr);
@@ -286,9 +356,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
-        for &vr in vrs {
-            self.variable("fmi2GetBoolean", BaseType::Boolean, vr)?;
-        }
+        self.check_known("fmi2GetBoolean", BaseType::Boolean, vrs)?;
         self.refresh_outputs("fmi2GetBoolean")?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
             *o = if self.model.get_boolean(vr) {
@@ -321,11 +389,9 @@ impl<M: Model> Instance<M> {
 
     /// All value references are checked before any value is written, so a rejected call
     /// leaves the instance as it was.
+    #[inline]
     pub fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> CallResult {
-        for &vr in vrs {
-            let v = self.variable("fmi2SetReal", BaseType::Real, vr)?;
-            self.check_settable("fmi2SetReal", v)?;
-        }
+        self.check_settable("fmi2SetReal", BaseType::Real, vrs)?;
         for (&vr, &value) in vrs.iter().zip(values) {
             self.model.set_real(vr, value);
         }
@@ -334,10 +400,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> CallResult {
-        for &vr in vrs {
-            let v = self.variable("fmi2SetInteger", BaseType::Integer, vr)?;
-            self.check_settable("fmi2SetInteger", v)?;
-        }
+        self.check_settable("fmi2SetInteger", BaseType::Integer, vrs)?;
         for (&vr, &value) in vrs.iter().zip(values) {
             self.model.set_integer(vr, value);
         }
@@ -346,10 +409,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_boolean(&mut self, vrs: &[u32], values: &[i32]) -> CallResult {
-        for &vr in vrs {
-            let v = self.variable("fmi2SetBoolean", BaseType::Boolean, vr)?;
-            self.check_settable("fmi2SetBoolean", v)?;
-        }
+        self.check_settable("fmi2SetBoolean", BaseType::Boolean, vrs)?;
         for (&vr, &value) in vrs.iter().zip(values) {
             self.model.set_boolean(vr, value != FMI2_FALSE);
         }
@@ -420,6 +480,7 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> CallResult {
         self.require("fmi2DoStep", machine::DO_STEP)?;
         let end = self
