@@ -6,7 +6,7 @@ use model_description::table::{ModelTable, VariableDef, VariableType};
 
 use super::machine::{self, MachineState};
 use crate::abi::*;
-use fmu_model::shared::{check_settable, Categories, Clock, StateFields};
+use fmu_model::shared::{check_settable, settable, Categories, Clock, StateFields};
 
 pub(crate) use fmu_model::boundary::{to_c_string, CallResult, Failure};
 use fmu_model::boundary::{Guarded, Status};
@@ -103,6 +103,41 @@ fn has_start(slot: Slot) -> bool {
 /// not a search. FMI 3.0 value references are unique across types, so one index serves all.
 struct VrIndex {
     slots: Vec<Option<Slot>>,
+    /// Per value reference, its type's bit ([`VariableKind::bit`]) and whether it may be set
+    /// before and after initialization, worked out once: the check of each value of a get
+    /// or set is one byte tested against one mask.
+    flags: Vec<u8>,
+}
+
+const SETTABLE_BEFORE: u8 = 8;
+const SETTABLE_AFTER: u8 = 16;
+
+impl VariableKind {
+    #[inline]
+    const fn bit(self) -> u8 {
+        match self {
+            VariableKind::Float64 => 1,
+            VariableKind::Int32 => 2,
+            VariableKind::Boolean => 4,
+            // No variable has the types the models do not use: a bit no flags have.
+            _ => 128,
+        }
+    }
+}
+
+fn flags_of(slot: Slot) -> u8 {
+    let settable = match slot {
+        Slot::Variable(v) => {
+            (if settable(v, false) {
+                SETTABLE_BEFORE
+            } else {
+                0
+            }) | if settable(v, true) { SETTABLE_AFTER } else { 0 }
+        }
+        // Only fmi3DoStep advances the independent variable.
+        Slot::Time => 0,
+    };
+    slot.kind().bit() | settable
 }
 
 impl VrIndex {
@@ -120,12 +155,21 @@ impl VrIndex {
             slots[v.value_reference as usize] = Some(Slot::Variable(v));
         }
         slots[time as usize] = Some(Slot::Time);
-        VrIndex { slots }
+        let flags = slots.iter().map(|s| s.map_or(0, flags_of)).collect();
+        VrIndex { slots, flags }
     }
 
     #[inline]
     fn get(&self, vr: u32) -> Option<Slot> {
         self.slots.get(vr as usize).copied().flatten()
+    }
+
+    /// Whether `vr` has every flag of `mask`.
+    #[inline]
+    fn allows(&self, vr: u32, mask: u8) -> bool {
+        self.flags
+            .get(vr as usize)
+            .is_some_and(|&f| f & mask == mask)
     }
 }
 
@@ -293,9 +337,12 @@ impl<M: Model> Instance<M> {
 
     /// Every value reference of a call, checked before any value moves, so that a rejected
     /// call leaves the instance as it was.
+    #[inline]
     fn variables(&self, function: &str, kind: VariableKind, vrs: &[u32]) -> CallResult {
         for &vr in vrs {
-            self.variable(function, kind, vr)?;
+            if !self.index.allows(vr, kind.bit()) {
+                self.variable(function, kind, vr)?;
+            }
         }
         Ok(())
     }
@@ -346,19 +393,35 @@ impl<M: Model> Instance<M> {
         check_settable(function, v, initialized, self.state)
     }
 
+    /// Inline, with the model's failure out of line: every read passes here, and after the
+    /// first read of a step there is nothing to do but test the flag.
+    #[inline]
     fn refresh_outputs(&mut self, function: &str) -> CallResult {
         if self.outputs_stale {
-            let phase = if self.state == MachineState::InitializationMode {
-                Phase::Initialization
-            } else {
-                Phase::Simulation
-            };
-            self.model
-                .calculate_outputs(self.clock.time, phase)
-                .map_err(|e| Failure::error(format!("{function}: {}", e.0)))?;
-            self.outputs_stale = false;
+            self.calculate_outputs(function)?;
         }
         Ok(())
+    }
+
+    fn calculate_outputs(&mut self, function: &str) -> CallResult {
+        let phase = if self.state == MachineState::InitializationMode {
+            Phase::Initialization
+        } else {
+            Phase::Simulation
+        };
+        match self.model.calculate_outputs(self.clock.time, phase) {
+            Ok(()) => {
+                self.outputs_stale = false;
+                Ok(())
+            }
+            Err(e) => Err(Self::model_failed(function, e)),
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn model_failed(function: &str, e: fmu_model::ModelError) -> Failure {
+        Failure::error(format!("{function}: {}", e.0))
     }
 
     /// Reading in Step Mode right after setting inputs gives the outputs of the new inputs,
@@ -419,12 +482,28 @@ impl<M: Model> Instance<M> {
         self.variables(function, kind, vrs)
     }
 
+    #[inline]
     fn settable(&self, function: &str, kind: VariableKind, vrs: &[u32]) -> CallResult {
+        let mask = kind.bit()
+            | if self.state == MachineState::StepMode {
+                SETTABLE_AFTER
+            } else {
+                SETTABLE_BEFORE
+            };
         for &vr in vrs {
-            let slot = self.variable(function, kind, vr)?;
-            self.check_settable(function, slot)?;
+            if !self.index.allows(vr, mask) {
+                self.not_settable(function, kind, vr)?;
+            }
         }
         Ok(())
+    }
+
+    /// Why [`Instance::settable`] refused `vr`: the full checks, which the flags summarize.
+    #[cold]
+    #[inline(never)]
+    fn not_settable(&self, function: &str, kind: VariableKind, vr: u32) -> CallResult {
+        let slot = self.variable(function, kind, vr)?;
+        self.check_settable(function, slot)
     }
 
     pub fn set_float64(&mut self, vrs: &[u32], values: &[f64]) -> CallResult {
