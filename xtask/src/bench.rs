@@ -57,6 +57,16 @@ pub fn bench() -> TaskResult {
     let mut build = cargo();
     build.args(["build", "--release", "-p", "cosim", "--bin", "cosim"]);
     run(build)?;
+    let mut build = cargo();
+    build.args([
+        "build",
+        "--release",
+        "-p",
+        "experiments",
+        "--bin",
+        "step_cost",
+    ]);
+    run(build)?;
     python::ensure_venv()?;
     // libcosim and the rust-fmi host are what the figures compare against: without them the
     // bench fails, saying what is missing, instead of leaving their rows out.
@@ -846,6 +856,8 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             Target::AtMost(1.10),
             "in-process, recorder in memory; final q1 equal bit for bit",
         ));
+        eprintln!("bench: FMU step against the twin's, under callgrind");
+        figures.push(step_cost::ratio_figure());
         samples.push(Sample {
             name: "cosim step loop (`algorithm::run`, in-process, recorder in memory)".into(),
             seconds: looped.clone(),
@@ -1343,6 +1355,132 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         }
         if let Some(cap) = fmpy {
             let _ = writeln!(md, "\n{cap}.");
+        }
+    }
+
+    /// Issue 26: what our two FMUs cost per step, fmi2DoStep and the exchange (the host's
+    /// importer calls included), against the monolithic twin's step for the same physics, in
+    /// callgrind's instruction counts, which do not depend on the machine's load. The
+    /// `step_cost` binary (experiments) runs either loop; each step's calls are functions of
+    /// their own there, whose inclusive counts are summed and divided by the steps.
+    mod step_cost {
+        use std::path::Path;
+        use std::process::Command;
+
+        use super::{figure, root, tempfile_dir, Figure, Ratio, Target};
+
+        const STEPS: u32 = 10_000;
+        const FMU_PARTS: [&str; 4] = [
+            "plant_outputs",
+            "controller_exchange",
+            "plant_step",
+            "controller_step",
+        ];
+        const NAME: &str = "our FMUs' step / the twin's step (callgrind instructions)";
+        const TARGET: f64 = 1.2;
+
+        pub(super) fn ratio_figure() -> Figure {
+            let unmeasured = |note: String| {
+                let ratio = Ratio {
+                    median: f64::NAN,
+                    min: f64::NAN,
+                    max: f64::NAN,
+                    runs: "-".into(),
+                };
+                figure(NAME, ratio, Target::None, note)
+            };
+            let found = Command::new("valgrind").arg("--version").output();
+            if !found.is_ok_and(|o| o.status.success()) {
+                return unmeasured(format!("skipped: valgrind not found (target {TARGET})"));
+            }
+            match measure() {
+                Ok((fmus, twin)) => {
+                    let r = fmus / twin;
+                    let ratio = Ratio {
+                        median: r,
+                        min: r,
+                        max: r,
+                        runs: "1 count each".into(),
+                    };
+                    figure(
+                        NAME,
+                        ratio,
+                        Target::AtMost(TARGET),
+                        format!(
+                            "fig6, h = 1 ms, {STEPS} steps: {fmus:.0} against {twin:.0}                              instructions per step; final q1 equal bit for bit"
+                        ),
+                    )
+                }
+                Err(e) => unmeasured(format!("not measured: {e}")),
+            }
+        }
+
+        /// Instructions per step through the FMUs and in the twin.
+        fn measure() -> Result<(f64, f64), String> {
+            let binary = crate::target_dir()?.join("release").join("step_cost");
+            let scratch = tempfile_dir()?;
+            let out = scratch.join("step_cost.callgrind");
+            let fmu_dir = root().join("target").join("fmu");
+            let (fmus, q1_fmus) = count(&binary, &out, "fmus", &fmu_dir, &FMU_PARTS)?;
+            let (twin, q1_twin) = count(&binary, &out, "monolithic", &fmu_dir, &["monolithic"])?;
+            let _ = std::fs::remove_file(&out);
+            if q1_fmus != q1_twin {
+                return Err(format!(
+                    "the FMUs and the twin disagree: final q1 {q1_fmus} vs {q1_twin}"
+                ));
+            }
+            Ok((fmus / f64::from(STEPS), twin / f64::from(STEPS)))
+        }
+
+        /// The summed inclusive counts of `step_cost::<part>` for `parts` in one run of
+        /// `step_cost <mode>`, with the final q1 it printed.
+        fn count(
+            binary: &Path,
+            out: &Path,
+            mode: &str,
+            fmu_dir: &Path,
+            parts: &[&str],
+        ) -> Result<(f64, String), String> {
+            let run = Command::new("valgrind")
+                .arg("--tool=callgrind")
+                .arg(format!("--callgrind-out-file={}", out.display()))
+                .arg(binary)
+                .args([mode, &STEPS.to_string()])
+                .arg(fmu_dir)
+                .output()
+                .map_err(|e| format!("cannot run valgrind: {e}"))?;
+            let stdout = String::from_utf8_lossy(&run.stdout);
+            let q1 = stdout
+                .lines()
+                .find_map(|l| l.strip_prefix("final q1 = "))
+                .filter(|_| run.status.success())
+                .ok_or_else(|| {
+                    format!(
+                        "step_cost {mode} failed: {}",
+                        String::from_utf8_lossy(&run.stderr).trim()
+                    )
+                })?
+                .to_string();
+            let annotated = Command::new("callgrind_annotate")
+                .args(["--inclusive=yes", "--threshold=100"])
+                .arg(out)
+                .output()
+                .map_err(|e| format!("cannot run callgrind_annotate: {e}"))?;
+            let text = String::from_utf8_lossy(&annotated.stdout);
+            let mut total = 0.0;
+            for part in parts {
+                let symbol = format!(":step_cost::{part}");
+                let cost = text
+                    .lines()
+                    .find_map(|l| {
+                        let mut words = l.split_whitespace();
+                        let n = words.next()?.replace(',', "").parse::<f64>().ok()?;
+                        words.any(|w| w.ends_with(&symbol)).then_some(n)
+                    })
+                    .ok_or_else(|| format!("no step_cost::{part} in callgrind's counts"))?;
+                total += cost;
+            }
+            Ok((total, q1))
         }
     }
 
