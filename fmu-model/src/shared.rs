@@ -128,11 +128,12 @@ impl Clock {
     #[inline]
     pub fn check_step(&self, function: &str, t: f64, h: f64, stop_source: &str) -> CallResult<f64> {
         let end = t + h;
-        // Two comparisons (NaN fails both) rather than `is_finite` and a sign test, which
-        // compile to a dozen tests on the floats' bits.
+        // Finite as at most f64::MAX in magnitude (NaN fails every comparison): the compiler
+        // turns `is_finite` and comparisons with infinity into a dozen tests on the floats'
+        // bits, and these into two comparisons each.
         let on_time = h > 0.0
-            && h < f64::INFINITY
-            && t.abs() < f64::INFINITY
+            && h <= f64::MAX
+            && t.abs() <= f64::MAX
             && (t - self.time).abs() <= time_tolerance(self.time);
         let before_stop = self
             .stop_time
