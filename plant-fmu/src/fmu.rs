@@ -280,6 +280,16 @@ const STEP_INPUTS: [&str; 12] = [
     "input der(tau_d2,2)",
 ];
 
+/// Whether every value is finite, as a magnitude at most f64::MAX (NaN fails the
+/// comparison): the compiler turns `is_finite` into tests on each float's bits, this into
+/// one vector comparison per pair, and a step checks sixteen values.
+#[inline]
+fn all_finite(values: &[f64]) -> bool {
+    values
+        .iter()
+        .fold(true, |all, v| all & (v.abs() <= f64::MAX))
+}
+
 /// The first input of a step that is not finite, named.
 #[cold]
 fn non_finite_input(inputs: &[f64; 12]) -> ModelError {
@@ -527,7 +537,7 @@ impl Model for TwoLinkArm {
             )));
         }
         let inputs = self.step_inputs();
-        if !inputs.iter().all(|v| v.is_finite()) {
+        if !all_finite(&inputs) {
             return Err(non_finite_input(&inputs));
         }
         let applied = self.tau + self.tau_external;
@@ -545,7 +555,7 @@ impl Model for TwoLinkArm {
             };
             advance_interpolated(&self.arm, &self.disturbance, &self.state, t, h, &poly)
         };
-        if !(next.q.iter().chain(next.dq.iter()).all(|v| v.is_finite())) {
+        if !all_finite(&[next.q.x, next.q.y, next.dq.x, next.dq.y]) {
             // Keep the last good state so that a post-mortem read shows where it failed.
             return Err(ModelError(format!(
                 "the state became non-finite over [{t}, {}] with applied torque ({}, {}) N.m",
