@@ -505,20 +505,13 @@ impl Prepared {
                 min_step: None,
             });
         }
-        let (completed, stats) = adaptive::run_stepping(
+        stepped(
             system,
-            slaves,
             &mut self.plan,
-            &self.experiment,
-            &self.options,
-            &self.stepping,
+            (&self.experiment, &self.options, &self.stepping),
+            slaves,
             observer,
-        )?;
-        Ok(Report {
-            completed,
-            stats: Some(stats),
-            min_step: self.stepping.adaptive.map(|a| a.min_step),
-        })
+        )
     }
 
     /// [`Prepared::run`] on `system`, a copy of [`Prepared::system`] whose parameters differ
@@ -529,24 +522,34 @@ impl Prepared {
         slaves: &mut [Box<dyn Slave>],
         observer: &mut dyn Observer,
     ) -> Result<Report, RunError> {
-        let mut plan = Plan::new(system);
-        let (completed, stats) = adaptive::run_stepping(
+        stepped(
             system,
+            &mut Plan::new(system),
+            (&self.experiment, &self.options, &self.stepping),
             slaves,
-            &mut plan,
-            &self.experiment,
-            &self.options,
-            &self.stepping,
             observer,
-        )?;
-        Ok(Report {
-            completed,
-            stats: Some(stats),
-            min_step: self.stepping.adaptive.map(|a| a.min_step),
-        })
+        )
     }
 
     pub fn source(&self) -> &Path {
         Path::new(&self.loaded.system.file)
     }
+}
+
+/// Our algorithms' run of `system` over `plan` (laid out for it), as a [`Report`].
+fn stepped(
+    system: &crate::system::System,
+    plan: &mut Plan,
+    (experiment, options, stepping): (&Experiment, &RunOptions, &Stepping),
+    slaves: &mut [Box<dyn Slave>],
+    observer: &mut dyn Observer,
+) -> Result<Report, RunError> {
+    let (completed, stats) = adaptive::run_stepping(
+        system, slaves, plan, experiment, options, stepping, observer,
+    )?;
+    Ok(Report {
+        completed,
+        stats: Some(stats),
+        min_step: stepping.adaptive.map(|a| a.min_step),
+    })
 }
