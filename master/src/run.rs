@@ -36,6 +36,13 @@ pub enum InputSource {
     Text { label: String, text: String },
 }
 
+impl From<Option<PathBuf>> for InputSource {
+    /// `--input FILE`, or none.
+    fn from(file: Option<PathBuf>) -> InputSource {
+        file.map_or(InputSource::None, InputSource::File)
+    }
+}
+
 /// `--adaptive RTOL` and its companions, as given (defaults are chosen in
 /// [`RunSpec::prepare`], where the grid is known).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -54,6 +61,22 @@ impl AdaptiveSpec {
             min_step: None,
             max_step: None,
         }
+    }
+
+    /// `--adaptive RTOL` and its companions as every front takes them: no RTOL, no adaptive
+    /// step (the companions alone do nothing; the command line's `requires` refuses them).
+    pub fn given(
+        rtol: Option<f64>,
+        atol: Option<f64>,
+        min_step: Option<f64>,
+        max_step: Option<f64>,
+    ) -> Option<AdaptiveSpec> {
+        rtol.map(|rtol| AdaptiveSpec {
+            rtol,
+            atol,
+            min_step,
+            max_step,
+        })
     }
 }
 

@@ -21,7 +21,7 @@ use master::isolation;
 
 use master::results::ResultsError;
 use master::results::{self as output, CsvWriter, Output};
-use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec, SpecError};
+use master::run::{AdaptiveSpec, Compat, Hosting, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};
 use master::system::{ComponentModel, System};
@@ -420,17 +420,9 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         tolerance: args.tolerance,
         algorithm: args.algorithm,
         extrapolation: args.extrapolation,
-        adaptive: args.adaptive.map(|rtol| AdaptiveSpec {
-            rtol,
-            atol: args.atol,
-            min_step: args.min_step,
-            max_step: args.max_step,
-        }),
+        adaptive: AdaptiveSpec::given(args.adaptive, args.atol, args.min_step, args.max_step),
         variables: args.variables.clone(),
-        input: args
-            .input
-            .clone()
-            .map_or(InputSource::None, InputSource::File),
+        input: args.input.clone().into(),
         lenient: args.lenient,
         hosting,
         logging: InstanceOptions {

@@ -13,7 +13,7 @@ use master::algorithm::Algorithm;
 use master::human::{self, Human};
 use master::interrupt;
 use master::results::{self as output, Kind, Output};
-use master::run::{AdaptiveSpec, InputSource, RunSpec};
+use master::run::{AdaptiveSpec, RunSpec};
 use master::sweep::{
     error_field, header_line, parse_grid, parse_random, row_line, stopped, Design, MetricSpec,
     SweepPlan, SweepSpec,
@@ -506,16 +506,8 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
         tolerance: args.tolerance,
         algorithm: args.algorithm,
         extrapolation: args.extrapolation,
-        adaptive: args.adaptive.map(|rtol| AdaptiveSpec {
-            rtol,
-            atol: args.atol,
-            min_step: args.min_step,
-            max_step: args.max_step,
-        }),
-        input: args
-            .input
-            .clone()
-            .map_or(InputSource::None, InputSource::File),
+        adaptive: AdaptiveSpec::given(args.adaptive, args.atol, args.min_step, args.max_step),
+        input: args.input.clone().into(),
         ..RunSpec::new(&args.system)
     };
     Ok(SweepSpec {
