@@ -442,23 +442,25 @@ pub struct Report {
 }
 
 impl Report {
-    /// What a user should hear of after the run, a line each: pairs of steps kept over the
-    /// tolerance at `--min-step`, and an FMU that ended the simulation early.
-    pub fn notes(&self, stop: f64) -> Vec<String> {
-        let mut notes = Vec::new();
-        if let Some(stats) = self.stats.as_ref().filter(|s| s.forced > 0) {
-            notes.push(format!(
-                "warning: {} pairs of steps at --min-step {} were kept with an error estimate \
-                 above the tolerance (at worst {} times it)",
-                stats.forced,
-                Human(self.min_step.unwrap_or(0.0)),
-                Human(stats.worst_forced_error)
-            ));
-        }
-        if let Some(end) = &self.completed.ended {
-            notes.push(ended_note(end, stop));
-        }
-        notes
+    /// The warning that pairs of steps at `--min-step` were kept with an error estimate over
+    /// the tolerance, if any were.
+    pub fn min_step_warning(&self) -> Option<String> {
+        let stats = self.stats.as_ref().filter(|s| s.forced > 0)?;
+        Some(format!(
+            "warning: {} pairs of steps at --min-step {} were kept with an error estimate \
+             above the tolerance (at worst {} times it)",
+            stats.forced,
+            Human(self.min_step.unwrap_or(0.0)),
+            Human(stats.worst_forced_error)
+        ))
+    }
+
+    /// How `cosim` tells of an FMU that ended the run before `stop`, if one did.
+    pub fn ended_note(&self, stop: f64) -> Option<String> {
+        self.completed
+            .ended
+            .as_ref()
+            .map(|end| ended_note(end, stop))
     }
 }
 

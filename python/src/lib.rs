@@ -12,7 +12,7 @@ use master::algorithm::adaptive::Stats;
 use master::algorithm::{self, Algorithm, Values};
 use master::importer::{Fmu, LoadOptions};
 use master::results::Columns;
-use master::run::{ended_note, AdaptiveSpec, InputSource, RunSpec};
+use master::run::{AdaptiveSpec, InputSource, RunSpec};
 use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
 use master::sweep::{parse_grid, parse_random, Design, MetricSpec, PreparedSweep, SweepSpec};
@@ -132,15 +132,7 @@ fn run_spec(spec: RunSpec) -> Result<RunOutcome, String> {
     drop(slaves);
     let stop = prepared.experiment.stop;
     let (failure, ended, stats) = match result {
-        Ok(report) => (
-            None,
-            report
-                .completed
-                .ended
-                .as_ref()
-                .map(|end| ended_note(end, stop)),
-            report.stats,
-        ),
+        Ok(report) => (None, report.ended_note(stop), report.stats),
         Err(e) => (Some(e.to_string()), None, None),
     };
     Ok(RunOutcome {

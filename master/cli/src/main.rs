@@ -499,16 +499,13 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     let Some(report) = report else {
         return Ok(());
     };
-    let notes = report.notes(stop);
-    let (warnings, ended): (Vec<&String>, Vec<&String>) =
-        notes.iter().partition(|n| n.starts_with("warning: "));
-    for note in warnings {
-        eprintln!("{note}");
+    if let Some(warning) = report.min_step_warning() {
+        eprintln!("{warning}");
     }
     if let (Some(file), Some(stats)) = (stats_file, &report.stats) {
         file.write(stats, wall)?;
     }
-    for note in ended {
+    if let Some(note) = report.ended_note(stop) {
         eprintln!("{note}");
     }
     if args.verbose {
