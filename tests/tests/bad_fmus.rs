@@ -142,6 +142,7 @@ const PENDING: i32 = 3;
 const HANG: i32 = 4;
 const SEGFAULT: i32 = 5;
 const BAD_STATUS: i32 = 6;
+const GARBAGE_ENVIRONMENT: i32 = 10;
 
 /// Runs Rogue alone, 0..1 s at 0.1 s, failing from `fault_time`.
 fn rogue(dir: &Path, mode: i32, fault_time: f64, extra: &[&str]) -> (ExitStatus, String) {
@@ -237,6 +238,29 @@ fn without_a_fault_the_isolated_run_is_complete() {
     assert!(status.success(), "{stderr}");
     assert_eq!(names_in(&dir), ["r.csv"]);
     assert_eq!(rows(&dir.join("r.csv")).len(), 11);
+}
+
+#[test]
+fn a_logger_call_with_a_garbage_environment_is_delivered_by_name() {
+    // Each step from 0.5 on logs with componentEnvironment = (void*)1: the run completes and
+    // every message reaches stderr under the instance's name, in process and isolated.
+    for (name, extra) in [
+        ("garbage", &[][..]),
+        ("garbage-isolated", &["--isolate"][..]),
+    ] {
+        let dir = scratch(name);
+        let (status, stderr) = rogue(&dir, GARBAGE_ENVIRONMENT, 0.5, extra);
+        assert!(status.success(), "{extra:?}: {stderr}");
+        assert_eq!(names_in(&dir), ["r.csv"]);
+        assert_eq!(rows(&dir.join("r.csv")).len(), 11);
+        let logged: Vec<&str> = stderr
+            .lines()
+            .filter(|l| {
+                l.starts_with("[Rogue] fmi2Warning logStatusWarning: a garbage environment at t = ")
+            })
+            .collect();
+        assert_eq!(logged.len(), 5, "{extra:?}: {stderr}");
+    }
 }
 
 /// The pid in "(pid N)".

@@ -139,7 +139,7 @@ impl Instance {
             c_argument("GUID", guid)?,
             c_argument("resource URI", resource_uri)?,
         ];
-        let sink = Arc::new(LogSink::new(name, options.verbose));
+        let sink = LogSink::new(name, options.verbose);
         let callbacks = Box::new(Fmi2CallbackFunctions {
             logger: Some(cosim_fmi2_logger),
             allocate_memory: Some(calloc),

@@ -1,11 +1,16 @@
 //! Where an FMU's log messages go: one [`LogSink`] per instance, reached through the
 //! `componentEnvironment` pointer the FMU passes back to the C logger in `logger.c`.
+//!
+//! That pointer is never trusted: an FMU may pass back anything (an INTO-CPS Overture FMU
+//! passes `(void*)1`). The pointer is only compared with the sinks this process made and
+//! still has ([`live_sink`]); one that matches none is never dereferenced, and the message
+//! goes to the one live sink of that instance name, or to stderr.
 
 use std::collections::VecDeque;
 use std::ffi::{c_char, c_int, c_void, CStr};
 use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Mutex, MutexGuard};
+use std::sync::{Arc, Mutex, MutexGuard, Weak};
 
 use fmi2::abi::{self, Fmi2Status, FMI2_WARNING};
 
@@ -89,14 +94,49 @@ struct Kept {
     total: usize,
 }
 
+/// Every sink made and not yet dropped, by address: what a `componentEnvironment` coming
+/// back from an FMU is compared with. A dropped sink's entry only fails to upgrade (and is
+/// pruned at the next registration), so a stale address can never reach freed memory.
+static LIVE_SINKS: Mutex<Vec<Weak<LogSink>>> = Mutex::new(Vec::new());
+
+fn live_sinks() -> MutexGuard<'static, Vec<Weak<LogSink>>> {
+    // The list is only pushed to and pruned: a panic elsewhere cannot leave it inconsistent.
+    LIVE_SINKS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The live sink an FMU's callback means: the one at `environment`, else, when the FMU
+/// passed something else, the only live sink named `instance`; `None` when there is no such
+/// sink or more than one (a sweep's workers share instance names).
+fn live_sink(environment: *const c_void, instance: Option<&str>) -> Option<Arc<LogSink>> {
+    let sinks = live_sinks();
+    let live = || sinks.iter().filter_map(Weak::upgrade);
+    if let Some(sink) = live().find(|sink| std::ptr::eq(Arc::as_ptr(sink).cast(), environment)) {
+        return Some(sink);
+    }
+    let instance = instance?;
+    let mut named = live().filter(|sink| sink.instance == instance);
+    match (named.next(), named.next()) {
+        (Some(sink), None) => Some(sink),
+        _ => None,
+    }
+}
+
 impl LogSink {
-    pub fn new(instance: &str, verbose: bool) -> Self {
-        LogSink {
+    /// A sink, registered so that the loggers recognise its address when an FMU passes it
+    /// back; pass `Arc::as_ptr` of it as the instance's environment.
+    pub fn new(instance: &str, verbose: bool) -> Arc<Self> {
+        let sink = Arc::new(LogSink {
             instance: instance.to_owned(),
             verbose,
             messages: Mutex::new(Kept::default()),
             pushed: AtomicUsize::new(0),
-        }
+        });
+        let mut sinks = live_sinks();
+        sinks.retain(|sink| sink.strong_count() > 0);
+        sinks.push(Arc::downgrade(&sink));
+        sink
     }
 
     pub fn instance(&self) -> &str {
@@ -165,11 +205,39 @@ unsafe fn text_or(text: *const c_char, fallback: &str) -> String {
     }
 }
 
+/// Hands a message from an FMU to its sink, found by [`live_sink`]; with no sink to collect
+/// into, prints what deserves attention and drops the rest.
+pub(crate) fn deliver(
+    environment: *const c_void,
+    instance: Option<String>,
+    status: Fmi2Status,
+    category: String,
+    message: String,
+) {
+    let sink = live_sink(environment, instance.as_deref());
+    let instance = instance
+        .or_else(|| sink.as_ref().map(|sink| sink.instance.clone()))
+        .unwrap_or_else(|| "?".to_owned());
+    let entry = LogMessage {
+        instance,
+        status,
+        category,
+        message,
+    };
+    match sink {
+        Some(sink) => sink.push(entry),
+        None if deserves_attention(status) => {
+            let _ = writeln!(std::io::stderr(), "{}", entry.line());
+        }
+        None => {}
+    }
+}
+
 /// Called by `logger.c` with the formatted message.
 ///
 /// # Safety
-/// `component_environment` is NULL or the `LogSink` of a live instance; the strings are NULL
-/// or NUL-terminated.
+/// The strings are NULL or NUL-terminated; `component_environment` may be anything (it is
+/// only compared, see the module's comment).
 #[no_mangle]
 pub unsafe extern "C" fn cosim_fmi2_deliver_log(
     component_environment: *mut c_void,
@@ -180,22 +248,14 @@ pub unsafe extern "C" fn cosim_fmi2_deliver_log(
 ) {
     // A panic must not unwind into the FMU's C frames.
     let _ = std::panic::catch_unwind(|| {
-        let sink = (component_environment as *const LogSink).as_ref();
-        let fallback_name = sink.map_or("?", LogSink::instance);
-        let entry = LogMessage {
-            instance: text_or(instance_name, fallback_name),
+        let instance = (!instance_name.is_null()).then(|| text_or(instance_name, ""));
+        deliver(
+            component_environment,
+            instance,
             status,
-            category: text_or(category, ""),
-            message: text_or(message, ""),
-        };
-        match sink {
-            Some(sink) => sink.push(entry),
-            // No sink to collect into: print what matters and drop the rest.
-            None if deserves_attention(status) => {
-                let _ = writeln!(std::io::stderr(), "{}", entry.line());
-            }
-            None => {}
-        }
+            text_or(category, ""),
+            text_or(message, ""),
+        );
     });
 }
 
@@ -258,7 +318,7 @@ mod tests {
         // SAFETY: NULL strings are what is being tested; no variadic argument is read.
         unsafe {
             cosim_fmi2_logger(
-                &sink as *const LogSink as *mut c_void,
+                Arc::as_ptr(&sink) as *mut c_void,
                 std::ptr::null(),
                 FMI2_OK,
                 std::ptr::null(),
@@ -282,6 +342,41 @@ mod tests {
                 message: String::new(),
             }]
         );
+    }
+
+    #[test]
+    fn a_garbage_environment_is_never_dereferenced_and_the_name_finds_the_sink() {
+        // Overture's FMUs pass (void*)1; any address that is not a live sink must be safe,
+        // including one of a sink that was dropped.
+        let sink = LogSink::new("careless-fmu", false);
+        let dropped = Arc::as_ptr(&LogSink::new("gone", false));
+        for environment in [std::ptr::without_provenance_mut(1), dropped as *mut c_void] {
+            // SAFETY: valid strings; the environment is what is being tested.
+            unsafe {
+                cosim_fmi2_logger(
+                    environment,
+                    c"careless-fmu".as_ptr(),
+                    FMI2_WARNING,
+                    c"logAll".as_ptr(),
+                    c"value %d".as_ptr(),
+                    3 as c_int,
+                );
+            }
+        }
+        let messages = sink.messages();
+        assert_eq!(messages.len(), 2, "{messages:?}");
+        assert!(messages.iter().all(|m| m.message == "value 3"));
+        // With no live sink of the name (or two), the message goes nowhere it cannot.
+        let twin = LogSink::new("careless-fmu", false);
+        deliver(
+            std::ptr::without_provenance(1),
+            Some("careless-fmu".into()),
+            FMI2_OK,
+            String::new(),
+            "ambiguous".into(),
+        );
+        assert_eq!(sink.messages().len(), 2);
+        assert!(twin.messages().is_empty());
     }
 
     #[test]

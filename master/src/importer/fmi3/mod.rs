@@ -20,7 +20,7 @@ use libloading::Library;
 use self::layout::{Element, ElementType, Layout};
 use super::error::ImportError;
 use super::library::{binary_path, c_text, load_library};
-use super::logger::{LogMessage, LogSink};
+use super::logger::{deliver, LogMessage, LogSink};
 use super::MASTER_CATEGORY;
 use crate::slave::{Slave, SlaveError, StepOutcome};
 
@@ -241,11 +241,11 @@ impl Fmi3Library {
     }
 }
 
-/// `fmi3LogMessageCallback`: the environment is the instance's [`LogSink`].
+/// `fmi3LogMessageCallback`: the environment is the instance's [`LogSink`], recognised by
+/// address only (`logger::deliver`), never dereferenced as given.
 ///
 /// # Safety
-/// `environment` is NULL or the `LogSink` of a live instance; the strings are NULL or
-/// NUL-terminated.
+/// The strings are NULL or NUL-terminated; `environment` may be anything.
 unsafe extern "C" fn cosim_fmi3_logger(
     environment: Fmi3InstanceEnvironment,
     status: Fmi3Status,
@@ -262,15 +262,14 @@ unsafe extern "C" fn cosim_fmi3_logger(
                 unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
             }
         };
-        // SAFETY: see the function's contract.
-        if let Some(sink) = unsafe { (environment as *const LogSink).as_ref() } {
-            sink.push(LogMessage {
-                instance: sink.instance().to_owned(),
-                status,
-                category: text(category),
-                message: text(message),
-            });
-        }
+        // FMI 3.0's callback carries no instance name: the environment is all there is.
+        deliver(
+            environment.cast_const(),
+            None,
+            status,
+            text(category),
+            text(message),
+        );
     });
 }
 
@@ -419,7 +418,7 @@ impl Fmi3Instance {
             c_argument("instantiation token", token)?,
             c_argument("resource path", &resources)?,
         ];
-        let sink = Arc::new(LogSink::new(name, options.verbose));
+        let sink = LogSink::new(name, options.verbose);
         let failed = |sink: &LogSink| ImportError::Fmi3InstantiateFailed {
             instance: name.to_owned(),
             path: library.path().to_owned(),

@@ -55,7 +55,10 @@ pub mod rogue_mode {
     /// `fmi2DoStep` returns `fmi2Discard` without ending the simulation (`fmi2Terminated`
     /// false): a step the FMU could not do, a failure for a fixed-step master.
     pub const DISCARD: i32 = 9;
-    pub const LAST: i32 = DISCARD;
+    /// `fmi2DoStep` logs a warning with `(void*)1` as the logger's componentEnvironment,
+    /// as INTO-CPS Overture FMUs do, and goes on: a host that trusts the pointer crashes.
+    pub const GARBAGE_ENVIRONMENT: i32 = 10;
+    pub const LAST: i32 = GARBAGE_ENVIRONMENT;
 }
 
 /// The status code of [`rogue_mode::BAD_STATUS`].

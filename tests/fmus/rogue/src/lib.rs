@@ -120,6 +120,23 @@ impl Rogue {
                     );
                     return OUT_OF_RANGE_STATUS;
                 }
+                rogue_mode::GARBAGE_ENVIRONMENT => {
+                    if let (Some(logger), Ok(message)) = (
+                        self.logger,
+                        CString::new(format!("a garbage environment at t = {t}")),
+                    ) {
+                        // SAFETY: valid strings; the environment is the fault under test.
+                        unsafe {
+                            logger(
+                                std::ptr::without_provenance_mut(1),
+                                self.name.as_ptr(),
+                                FMI2_WARNING,
+                                c"logStatusWarning".as_ptr(),
+                                message.as_ptr(),
+                            )
+                        };
+                    }
+                }
                 rogue_mode::DISCARD => {
                     self.log(FMI2_ERROR, &format!("deliberate fmi2Discard at t = {t}"));
                     return FMI2_DISCARD;
