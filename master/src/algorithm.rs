@@ -144,9 +144,17 @@ impl Experiment {
         }
     }
 
-    /// The step passed to `fmi2DoStep` at `t_k`: `t_{k+1} - t_k`.
-    pub fn step_size(&self, k: u64, steps: u64) -> f64 {
-        self.time(k + 1, steps) - self.time(k, steps)
+    /// The step passed to `fmi2DoStep` at `t_k`: `t_{k+1} - t_k`, so that the FMU's time
+    /// after the step is exactly the next point; with `constant`, the nominal step `h`
+    /// itself (as FMPy passes it), except a last step shorter than `h` when the interval is
+    /// not a whole number of steps (by [`WHOLE_RATIO_TOLERANCE`]).
+    pub fn step_size(&self, k: u64, steps: u64, constant: bool) -> f64 {
+        let exact = self.time(k + 1, steps) - self.time(k, steps);
+        if constant && exact >= self.step * (1.0 - WHOLE_RATIO_TOLERANCE) {
+            self.step
+        } else {
+            exact
+        }
     }
 }
 
@@ -986,6 +994,10 @@ pub struct RunOptions {
     /// Unconnected inputs driven from a file: set in initialization mode at the start time
     /// and at every later communication point before the exchange.
     pub inputs: crate::inputs::ExternalInputs,
+    /// Pass the nominal step to every `fmi2DoStep` instead of `t_{k+1} - t_k`
+    /// ([`Experiment::step_size`]), for FMUs that refuse a step differing from it in its
+    /// last bits.
+    pub constant_step: bool,
 }
 
 impl Experiment {
@@ -1130,7 +1142,7 @@ pub fn run_with(
                     .map_err(at(t, rows))?;
             }
             let next = experiment.time(k + 1, steps);
-            let h = next - t;
+            let h = experiment.step_size(k, steps, options.constant_step);
             // The steps go out before the row is written, each with its slave's held sets,
             // whose outcome the flush gives before the row, as in-process.
             if algorithm == Algorithm::GaussSeidel && k < steps {
@@ -1155,7 +1167,7 @@ pub fn run_with(
                 flush_all(slaves).map_err(at(t, rows))?;
             }
             plan.extrapolation.remember(t, &values);
-            let ended = step_all(slaves, t, next, &mut ended_slaves).map_err(at(t, rows))?;
+            let ended = step_all(slaves, t, h, next, &mut ended_slaves).map_err(at(t, rows))?;
             if let Some(end) = ended {
                 let time = end.time;
                 plan.extrapolation.now = None;
@@ -1214,13 +1226,15 @@ pub(crate) fn wind_up<T>(slaves: &mut [Box<dyn Slave>], result: &Result<T, RunEr
 /// ([`StepOutcome::Terminated`]) are marked in `ended`; the earliest end is returned, at
 /// the time its slave reported if that lies within the step (1e-9 relative slack at its
 /// end), else at `next`.
+/// `fmi2DoStep(t, h)` on every slave; `next` is the point the step leads to, which a slave
+/// that ends the run may not pass.
 pub(crate) fn step_all(
     slaves: &mut [Box<dyn Slave>],
     t: f64,
+    h: f64,
     next: f64,
     ended: &mut [bool],
 ) -> Result<Option<Ended>, SlaveError> {
-    let h = next - t;
     let mut earliest: Option<Ended> = None;
     for (i, slave) in slaves.iter_mut().enumerate() {
         if let StepOutcome::Terminated { time: reported } = slave.do_step(t, h)? {

@@ -128,6 +128,9 @@ pub struct RunSpec {
     /// The FMUs' logging (`loggingOn`) and whether their messages are shown.
     pub logging: InstanceOptions,
     pub compat: Option<Compat>,
+    /// Pass the nominal step to every `fmi2DoStep` instead of `t_{k+1} - t_k`
+    /// ([`crate::algorithm::RunOptions::constant_step`]).
+    pub constant_step: bool,
 }
 
 impl RunSpec {
@@ -150,6 +153,7 @@ impl RunSpec {
             hosting: Hosting::InProcess,
             logging: InstanceOptions::default(),
             compat: None,
+            constant_step: false,
         }
     }
 }
@@ -225,6 +229,18 @@ impl RunSpec {
                         .into(),
                 ));
             }
+            if self.constant_step {
+                return Err(SpecError::Conflict(
+                    "--constant-step is not needed with --compat fmpy: fmpy's own time loop passes the nominal step"
+                        .into(),
+                ));
+            }
+        }
+        if self.constant_step && self.adaptive.is_some() {
+            return Err(SpecError::Conflict(
+                "--constant-step fixes the step passed to each FMU, --adaptive chooses it: use one or the other"
+                    .into(),
+            ));
         }
         let adaptive = self.adaptive.as_ref();
         for (flag, value) in [
@@ -338,6 +354,7 @@ impl RunSpec {
             inputs,
             tolerances: loaded.tolerances(self.tolerance),
             output_every,
+            constant_step: self.constant_step,
         };
         Ok(Prepared {
             experiment,

@@ -332,12 +332,18 @@ fn a_step_that_does_not_divide_the_interval_shortens_the_last_step() {
     );
     let steps: Vec<&String> = calls.iter().filter(|c| c.starts_with("src:step")).collect();
     assert_eq!(steps.len(), 4, "{calls:?}");
-    assert_eq!(
-        e.step_size(3, 4).to_bits(),
-        (1.0 - 3.0 * 0.3_f64).to_bits(),
-        "the last step is the rest of the interval"
-    );
-    assert!(e.step_size(3, 4) < 0.3 / 2.0);
+    for constant in [false, true] {
+        assert_eq!(
+            e.step_size(3, 4, constant).to_bits(),
+            (1.0 - 3.0 * 0.3_f64).to_bits(),
+            "the last step is the rest of the interval"
+        );
+        assert!(e.step_size(3, 4, constant) < 0.3 / 2.0);
+    }
+    // Exact: t_2 - t_1 = 0.6 - 0.3 = 0.3 in floating point; t_3 - t_2 = 0.8999999999999999
+    // - 0.6 is not, and only --constant-step passes 0.3 there.
+    assert_ne!(e.step_size(2, 4, false).to_bits(), 0.3_f64.to_bits());
+    assert_eq!(e.step_size(2, 4, true).to_bits(), 0.3_f64.to_bits());
     // A step longer than the interval is one short step.
     let one = Experiment {
         start: 0.0,
@@ -345,7 +351,8 @@ fn a_step_that_does_not_divide_the_interval_shortens_the_last_step() {
         step: 1.0,
     };
     assert_eq!(one.steps().unwrap(), 1);
-    assert_eq!(one.step_size(0, 1), 0.25);
+    assert_eq!(one.step_size(0, 1, false), 0.25);
+    assert_eq!(one.step_size(0, 1, true), 0.25);
 }
 
 #[test]

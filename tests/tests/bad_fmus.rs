@@ -143,6 +143,7 @@ const HANG: i32 = 4;
 const SEGFAULT: i32 = 5;
 const BAD_STATUS: i32 = 6;
 const GARBAGE_ENVIRONMENT: i32 = 10;
+const STRICT_STEP: i32 = 11;
 
 /// Runs Rogue alone, 0..1 s at 0.1 s, failing from `fault_time`.
 fn rogue(dir: &Path, mode: i32, fault_time: f64, extra: &[&str]) -> (ExitStatus, String) {
@@ -261,6 +262,47 @@ fn a_logger_call_with_a_garbage_environment_is_delivered_by_name() {
             .collect();
         assert_eq!(logged.len(), 5, "{extra:?}: {stderr}");
     }
+}
+
+#[test]
+fn constant_step_passes_the_nominal_step_to_an_fmu_that_refuses_any_other() {
+    // On the grid t_k = k 0.1, t_3 - t_2 = 0.10000000000000003: the exact grid fails there.
+    let dir = scratch("strict-exact");
+    let (status, stderr) = rogue(&dir, STRICT_STEP, 0.5, &[]);
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    let line = error_line(&stderr);
+    assert!(
+        line.contains("at t = 0.2: Rogue: fmi2DoStep returned fmi2Discard")
+            && line.contains("step size 0.10000000000000003"),
+        "{line}"
+    );
+    for (name, extra) in [
+        ("strict-constant", &["--constant-step"][..]),
+        (
+            "strict-constant-isolated",
+            &["--constant-step", "--isolate"][..],
+        ),
+    ] {
+        let dir = scratch(name);
+        let (status, stderr) = rogue(&dir, STRICT_STEP, 0.5, extra);
+        assert!(status.success(), "{extra:?}: {stderr}");
+        let times: Vec<String> = rows(&dir.join("r.csv"))
+            .iter()
+            .map(|row| row[0].clone())
+            .collect();
+        // The rows stay on t0 + k h; only the step passed changes.
+        let grid: Vec<String> = (0..=10).map(|k| format!("{:?}", k as f64 * 0.1)).collect();
+        assert_eq!(times, grid, "{extra:?}");
+    }
+}
+
+#[test]
+fn constant_step_is_refused_with_adaptive() {
+    let dir = scratch("strict-adaptive");
+    let (status, stderr) = rogue(&dir, NONE, 0.5, &["--constant-step", "--adaptive", "1e-3"]);
+    assert_eq!(status.code(), Some(1), "{stderr}");
+    assert!(error_line(&stderr).contains("--constant-step"), "{stderr}");
+    assert!(names_in(&dir).is_empty());
 }
 
 /// The pid in "(pid N)".

@@ -80,6 +80,13 @@ struct RunArgs {
     /// stepSize; for an SSP, its components' stepSize when they agree.
     #[arg(long, allow_negative_numbers = true, value_name = "H")]
     step: Option<f64>,
+    /// Pass h itself to every fmi2DoStep, as FMPy does, instead of t_{k+1} - t_k, which
+    /// can differ from h in its last bits (the points stay t0 + k h; a last step shorter
+    /// than h stays shorter). For FMUs that refuse a step that is not exactly h; each
+    /// FMU's own time then drifts from the grid by the rounding of its sum of steps. Not
+    /// with --adaptive or --compat.
+    #[arg(long)]
+    constant_step: bool,
     /// The results CSV. Written under a temporary name and renamed when complete; a run
     /// that fails midway leaves NAME.incomplete.csv and NAME.incomplete.txt instead.
     #[arg(long, value_name = "FILE")]
@@ -430,6 +437,7 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
             verbose: args.verbose,
         },
         compat: args.compat.map(|CompatArg::Fmpy| Compat::Fmpy),
+        constant_step: args.constant_step,
     })
 }
 

@@ -126,7 +126,7 @@ pub fn run_stepping(
     plan.set_extrapolation(stepping.extrapolation);
     match &stepping.adaptive {
         None => super::run_with(system, slaves, plan, experiment, options, observer).map(|done| {
-            let stats = Stats::of_fixed(experiment, &done, slaves.len());
+            let stats = Stats::of_fixed(experiment, &done, slaves.len(), options.constant_step);
             (done, stats)
         }),
         Some(settings) => run_adaptive(
@@ -247,8 +247,14 @@ impl Stats {
 
     /// The account of a fixed-step run that took `completed.steps` steps of
     /// `experiment` over `slaves` slaves. Every step is measured: `t_{k+1} - t_k` differs
-    /// from the nominal step in its last bits, and the last one may be shorter.
-    pub fn of_fixed(experiment: &Experiment, completed: &Completed, slaves: usize) -> Stats {
+    /// from the nominal step in its last bits (unless `constant_step`), and the last one
+    /// may be shorter.
+    pub fn of_fixed(
+        experiment: &Experiment,
+        completed: &Completed,
+        slaves: usize,
+        constant_step: bool,
+    ) -> Stats {
         let mut stats = Stats::default();
         let total = experiment.steps().unwrap_or(0);
         let taken = completed.steps.min(total);
@@ -256,7 +262,7 @@ impl Stats {
             let h = match &completed.ended {
                 // The slave that ended the run cut its last step short.
                 Some(end) if k + 1 == taken => end.time - experiment.time(k, total),
-                _ => experiment.step_size(k, total),
+                _ => experiment.step_size(k, total, constant_step),
             };
             stats.took(h);
         }
@@ -522,7 +528,7 @@ impl Adaptive<'_> {
         next: f64,
     ) -> Result<Round, SlaveError> {
         self.stats.do_step_calls += slaves.len() as u64;
-        let ended = step_all(slaves, t, next, &mut self.ended)?;
+        let ended = step_all(slaves, t, next - t, next, &mut self.ended)?;
         Ok(ended.map_or(Round::Complete, Round::Ended))
     }
 

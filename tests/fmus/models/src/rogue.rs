@@ -58,7 +58,10 @@ pub mod rogue_mode {
     /// `fmi2DoStep` logs a warning with `(void*)1` as the logger's componentEnvironment,
     /// as INTO-CPS Overture FMUs do, and goes on: a host that trusts the pointer crashes.
     pub const GARBAGE_ENVIRONMENT: i32 = 10;
-    pub const LAST: i32 = GARBAGE_ENVIRONMENT;
+    /// `fmi2DoStep` returns `fmi2Discard` for a step size that is not bit for bit the
+    /// first one it was given, as some exported FMUs do with `t_{k+1} - t_k`.
+    pub const STRICT_STEP: i32 = 11;
+    pub const LAST: i32 = STRICT_STEP;
 }
 
 /// The status code of [`rogue_mode::BAD_STATUS`].

@@ -27,6 +27,8 @@ struct Rogue {
     clock: f64,
     tolerance: f64,
     terminated: bool,
+    /// The first step size `fmi2DoStep` was given ([`rogue_mode::STRICT_STEP`]).
+    first_step: Option<f64>,
 }
 
 impl Rogue {
@@ -60,6 +62,14 @@ impl Rogue {
         if self.terminated {
             self.log(FMI2_ERROR, "fmi2DoStep after the simulation ended");
             return FMI2_ERROR;
+        }
+        let first_step = *self.first_step.get_or_insert(h);
+        if self.mode == rogue_mode::STRICT_STEP && h.to_bits() != first_step.to_bits() {
+            self.log(
+                FMI2_ERROR,
+                &format!("step size {h:?} at t = {t} is not the step size {first_step:?}"),
+            );
+            return FMI2_DISCARD;
         }
         let reaches = t + h >= self.fault_time;
         match self.mode {
@@ -243,6 +253,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         clock: 0.0,
         tolerance: 0.0,
         terminated: false,
+        first_step: None,
     });
     Box::into_raw(rogue).cast::<c_void>()
 }
@@ -337,6 +348,7 @@ pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
     r.clock = 0.0;
     r.tolerance = 0.0;
     r.terminated = false;
+    r.first_step = None;
     FMI2_OK
 }
 
