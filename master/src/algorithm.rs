@@ -49,6 +49,17 @@ impl std::fmt::Display for Algorithm {
     }
 }
 
+/// What a NaN or infinite output passed along a connection does (`--nan`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NonFinite {
+    /// Ends the run with an error naming the output, where it was read: a NaN would
+    /// otherwise spread silently through every FMU downstream.
+    #[default]
+    Stop,
+    /// Passes it on and records it, as FMPy does; the FMUs it reaches decide.
+    Continue,
+}
+
 /// An algorithm name that is none of [`Algorithm::NAMES`].
 #[derive(Clone, Debug, PartialEq, Eq, Error)]
 #[error("invalid value '{0}' for algorithm: expected gauss-seidel or jacobi")]
@@ -508,6 +519,8 @@ pub struct Plan {
     /// then must a call on one slave be preceded by flushing the others, which would make
     /// an exchange cost the square of the number of slaves.
     holding: bool,
+    /// The run's [`NonFinite`] policy, set by [`Plan::start`].
+    non_finite: NonFinite,
 }
 
 impl Plan {
@@ -624,6 +637,7 @@ impl Plan {
             ),
             extrapolation: Extrapolation::default(),
             holding: false,
+            non_finite: NonFinite::Stop,
         }
     }
 
@@ -643,7 +657,8 @@ impl Plan {
     /// to wait for the next call on their slave (one message per slave and step when
     /// isolated), after which every call on another slave and every row is preceded by a
     /// flush.
-    pub(crate) fn start(&mut self, slaves: &mut [Box<dyn Slave>]) {
+    pub(crate) fn start(&mut self, slaves: &mut [Box<dyn Slave>], non_finite: NonFinite) {
+        self.non_finite = non_finite;
         let longest_get = self
             .calls
             .iter()
@@ -792,7 +807,7 @@ impl Plan {
             Carrier::Real => {
                 let out = &mut values.real[call.slots.clone()];
                 slave.get_real(&call.vrs, out)?;
-                if !call.check_finite {
+                if !call.check_finite || self.non_finite == NonFinite::Continue {
                     return Ok(());
                 }
                 if let Some(bad) = out.iter().position(|v| !v.is_finite()) {
@@ -998,6 +1013,7 @@ pub struct RunOptions {
     /// ([`Experiment::step_size`]), for FMUs that refuse a step differing from it in its
     /// last bits.
     pub constant_step: bool,
+    pub non_finite: NonFinite,
 }
 
 impl Experiment {
@@ -1102,7 +1118,7 @@ pub fn run_with(
     let mut ended_slaves = vec![false; slaves.len()];
     // A copy whose buffers the loop fills: `options` is shared (a sweep runs it many times).
     let mut inputs = options.inputs.clone();
-    plan.start(slaves);
+    plan.start(slaves, options.non_finite);
     let result = (|| {
         let t0 = experiment.start;
         let at =

@@ -12,7 +12,8 @@ use thiserror::Error;
 
 use crate::algorithm::adaptive::{self, CannotSaveState, Settings, Stats, Stepping};
 use crate::algorithm::{
-    Algorithm, Completed, Ended, Experiment, ExperimentError, Observer, Plan, RunError, RunOptions,
+    Algorithm, Completed, Ended, Experiment, ExperimentError, NonFinite, Observer, Plan, RunError,
+    RunOptions,
 };
 use crate::compat::{run_fmpy, FmpyLayout};
 use crate::human::Human;
@@ -131,6 +132,8 @@ pub struct RunSpec {
     /// Pass the nominal step to every `fmi2DoStep` instead of `t_{k+1} - t_k`
     /// ([`crate::algorithm::RunOptions::constant_step`]).
     pub constant_step: bool,
+    /// What a NaN or infinite output passed along a connection does.
+    pub non_finite: NonFinite,
 }
 
 impl RunSpec {
@@ -154,6 +157,7 @@ impl RunSpec {
             logging: InstanceOptions::default(),
             compat: None,
             constant_step: false,
+            non_finite: NonFinite::Stop,
         }
     }
 }
@@ -355,6 +359,7 @@ impl RunSpec {
             tolerances: loaded.tolerances(self.tolerance),
             output_every,
             constant_step: self.constant_step,
+            non_finite: self.non_finite,
         };
         Ok(Prepared {
             experiment,

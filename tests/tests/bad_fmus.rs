@@ -211,6 +211,31 @@ fn a_nan_output_is_caught_where_it_is_read() {
 }
 
 #[test]
+fn with_nan_continue_a_nan_output_is_recorded_and_the_run_goes_on() {
+    for (name, extra) in [
+        ("nan-continue", &["--nan", "continue"][..]),
+        (
+            "nan-continue-isolated",
+            &["--nan", "continue", "--isolate"][..],
+        ),
+    ] {
+        let dir = scratch(name);
+        let (status, stderr) = rogue(&dir, NAN, 0.5, extra);
+        assert!(status.success(), "{extra:?}: {stderr}");
+        assert_eq!(names_in(&dir), ["r.csv"]);
+        let rows = rows(&dir.join("r.csv"));
+        assert_eq!(rows.len(), 11);
+        let y: Vec<&str> = rows.iter().map(|row| row[1].as_str()).collect();
+        // y' = u with u = 0 until the step from 0.5 makes it NaN, which stays.
+        assert!(y[..6].iter().all(|v| *v == "0.0" || *v == "0"), "{y:?}");
+        assert!(
+            y[6..].iter().all(|v| v.eq_ignore_ascii_case("nan")),
+            "{y:?}"
+        );
+    }
+}
+
+#[test]
 fn pending_from_do_step_is_a_failure() {
     fails_alike(
         "pending",

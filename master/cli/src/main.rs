@@ -13,7 +13,7 @@ use thiserror::Error;
 mod progress;
 mod sweep;
 
-use master::algorithm::{self, Algorithm};
+use master::algorithm::{self, Algorithm, NonFinite};
 use master::human::Human;
 use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
 use master::interrupt;
@@ -87,6 +87,11 @@ struct RunArgs {
     /// with --adaptive or --compat.
     #[arg(long)]
     constant_step: bool,
+    /// What a NaN or infinite Real output does: `stop` ends the run with an error naming
+    /// it (the rows so far kept as NAME.incomplete.csv); `continue` records it and passes
+    /// it along its connections, as FMPy does, leaving it to the FMUs it reaches.
+    #[arg(long, value_enum, value_name = "WHAT", default_value = "stop")]
+    nan: NanArg,
     /// The results CSV. Written under a temporary name and renamed when complete; a run
     /// that fails midway leaves NAME.incomplete.csv and NAME.incomplete.txt instead.
     #[arg(long, value_name = "FILE")]
@@ -204,6 +209,12 @@ struct RunArgs {
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum CompatArg {
     Fmpy,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum NanArg {
+    Stop,
+    Continue,
 }
 
 #[derive(Debug, Error)]
@@ -438,6 +449,10 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         },
         compat: args.compat.map(|CompatArg::Fmpy| Compat::Fmpy),
         constant_step: args.constant_step,
+        non_finite: match args.nan {
+            NanArg::Stop => NonFinite::Stop,
+            NanArg::Continue => NonFinite::Continue,
+        },
     })
 }
 

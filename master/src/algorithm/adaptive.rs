@@ -340,7 +340,7 @@ pub fn run_adaptive(
     }
     let mut values = plan.template.clone();
     let mut inputs = options.inputs.clone();
-    plan.start(slaves);
+    plan.start(slaves, options.non_finite);
     // The exchange's own Real outputs (not the extra reads of recorded variables), which
     // the estimate compares.
     let compared: Vec<usize> = plan
