@@ -65,6 +65,8 @@ enum Series {
 
 #[derive(Clone, Debug, PartialEq)]
 struct Column {
+    /// Its index among the file's cells (0 is `time`).
+    cell: usize,
     name: String,
     target: VarRef,
     value_reference: u32,
@@ -118,6 +120,8 @@ pub struct ExternalInputs {
     file: String,
     times: Vec<f64>,
     columns: Vec<Column>,
+    /// One line per column that names no variable of the system and is ignored.
+    warnings: Vec<String>,
     groups: Vec<Group>,
 }
 
@@ -139,6 +143,12 @@ impl ExternalInputs {
 
     pub fn is_empty(&self) -> bool {
         self.columns.is_empty()
+    }
+
+    /// What a user should hear about the file that did not stop the run: columns that
+    /// name no variable, ignored as FMPy ignores them.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
     }
 
     /// The file, as named in messages.
@@ -198,8 +208,33 @@ impl ExternalInputs {
             return Err(at(header_row, 0, "the first column must be `time`".into()));
         }
         let mut columns: Vec<Column> = Vec::with_capacity(names.len() - 1);
+        let mut warnings = Vec::new();
         for (ci, name) in names.iter().enumerate().skip(1) {
-            let target = resolve_column(system, naming, name).map_err(|m| at(header_row, ci, m))?;
+            let Some(target) =
+                resolve_column(system, naming, name).map_err(|m| at(header_row, ci, m))?
+            else {
+                warnings.push(format!(
+                    "{label}: column {} (`{name}`) names no variable of {}: ignored",
+                    ci + 1,
+                    match naming {
+                        Naming::Variable => system
+                            .components
+                            .first()
+                            .map_or("the FMU", |c| c.source.as_str())
+                            .to_owned(),
+                        Naming::Qualified => format!(
+                            "the system (name it instance.variable: {})",
+                            system
+                                .components
+                                .iter()
+                                .map(|c| c.name.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    }
+                ));
+                continue;
+            };
             if let Some(first) = columns.iter().position(|c| c.target == target) {
                 return Err(at(
                     header_row,
@@ -222,6 +257,7 @@ impl ExternalInputs {
                 }
             };
             columns.push(Column {
+                cell: ci,
                 name: name.clone(),
                 target,
                 value_reference: v.value_reference,
@@ -254,9 +290,9 @@ impl ExternalInputs {
                 }
             }
             times.push(t);
-            for (i, column) in columns.iter_mut().enumerate() {
-                let cell = &cells[i + 1];
-                let bad = |m: String| at(row, i + 1, m);
+            for column in columns.iter_mut() {
+                let cell = &cells[column.cell];
+                let bad = |m: String| at(row, column.cell, m);
                 match &mut column.series {
                     Series::Linear(v) | Series::Held(v) => v.push(parse_real(cell).map_err(bad)?),
                     Series::Integer(v) => v.push(parse_integer(cell).map_err(bad)?),
@@ -310,6 +346,7 @@ impl ExternalInputs {
             file: label.to_string(),
             times,
             columns,
+            warnings,
             groups,
         })
     }
@@ -431,8 +468,10 @@ impl ExternalInputs {
     }
 }
 
-/// The input a column header names, if the file may drive it.
-fn resolve_column(system: &System, naming: Naming, name: &str) -> Result<VarRef, String> {
+/// The input a column header names, if the file may drive it; `None` when it names no
+/// variable at all (a column the FMU does not have, which FMPy ignores), an error when it
+/// names one that cannot be driven.
+fn resolve_column(system: &System, naming: Naming, name: &str) -> Result<Option<VarRef>, String> {
     let found = match naming {
         Naming::Variable => system.components.first().and_then(|c| {
             c.model.variable_index(name).map(|variable| VarRef {
@@ -443,24 +482,7 @@ fn resolve_column(system: &System, naming: Naming, name: &str) -> Result<VarRef,
         Naming::Qualified => system.find(name),
     };
     let Some(r) = found else {
-        return Err(match naming {
-            Naming::Variable => format!(
-                "{} has no variable `{name}`",
-                system
-                    .components
-                    .first()
-                    .map_or("the FMU", |c| c.source.as_str())
-            ),
-            Naming::Qualified => format!(
-                "no input `{name}` in the system (name it instance.variable: {})",
-                system
-                    .components
-                    .iter()
-                    .map(|c| c.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
-        });
+        return Ok(None);
     };
     let v = system.variable(r);
     if v.causality != Causality::Input {
@@ -476,7 +498,7 @@ fn resolve_column(system: &System, naming: Naming, name: &str) -> Result<VarRef,
             system.qualified_name(link.from)
         ));
     }
-    Ok(r)
+    Ok(Some(r))
 }
 
 fn article(word: &str) -> &'static str {
@@ -838,16 +860,24 @@ mod tests {
     }
 
     #[test]
+    fn a_column_naming_no_variable_is_ignored_with_a_warning() {
+        let inputs = parse("time,nope,u\n0,7,1\n1,x,2\n").unwrap();
+        assert_eq!(
+            inputs.warnings(),
+            ["in.csv: column 2 (`nope`) names no variable of M.fmu: ignored"]
+        );
+        // Its cells are not read (`x` is no number), and `u` still is column 3.
+        assert_eq!(inputs.driven().count(), 1);
+        assert_eq!(inputs.names().collect::<Vec<_>>(), ["u"]);
+    }
+
+    #[test]
     fn bad_files_are_refused_naming_row_and_column() {
         refused("", &["empty"]);
         refused("\n  \n", &["empty"]);
         refused("time,u\n", &["no rows"]);
         refused("t,u\n0,1\n", &["row 1, column 1 (`t`)", "`time`"]);
         refused("u,time\n0,1\n", &["row 1, column 1 (`u`)", "`time`"]);
-        refused(
-            "time,nope\n0,1\n",
-            &["row 1, column 2 (`nope`)", "no variable `nope`"],
-        );
         refused(
             "time,y\n0,1\n",
             &["column 2 (`y`)", "an output, not an input"],
@@ -912,10 +942,10 @@ mod tests {
             e.contains("column 2 (`b.u`)") && e.contains("connected to a.y"),
             "{e}"
         );
-        let e = parse("time,u\n0,1\n").unwrap_err().0;
-        assert!(
-            e.contains("column 2 (`u`)") && e.contains("instance.variable"),
-            "{e}"
+        let unqualified = parse("time,u\n0,1\n").unwrap();
+        assert_eq!(
+            unqualified.warnings(),
+            ["in.csv: column 2 (`u`) names no variable of the system (name it instance.variable: a, b): ignored"]
         );
         let ok = parse("time,a.u\n0,1\n").unwrap();
         assert_eq!(

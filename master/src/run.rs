@@ -353,6 +353,7 @@ impl RunSpec {
         };
         let columns = Columns::for_variables(system, &mut plan, &recorded)?;
         warnings.extend(system.warnings.iter().cloned());
+        warnings.extend(inputs.warnings().iter().cloned());
         let options = RunOptions {
             algorithm: self.algorithm,
             inputs,

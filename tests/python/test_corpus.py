@@ -119,10 +119,17 @@ def test_corpus_fmu(rel):
     case = o.case
 
     if o.refused_input is not None:
-        # The whole file names columns that are no inputs: refused before the run, naming one.
-        assert not o.refused_input.ok, f"{rel}: cosim took an input file with columns that are no inputs"
-        assert_one_error_line(rel, case.input_file, o.refused_input.stderr)
-        assert any(n in o.refused_input.error for n in o.input_not_inputs), o.refused_input.error
+        # The whole file, with columns that are no inputs: a column naming a variable that
+        # cannot be driven (an output, a parameter) refuses the file before the run, naming
+        # one; columns naming no variable at all are ignored with a warning each, as fmpy
+        # ignores them.
+        given = o.refused_input
+        if given.ok:
+            for name in o.input_not_inputs:
+                assert f"(`{name}`) names no variable" in given.stderr, f"{rel}: {name}: {given.stderr}"
+        else:
+            assert_one_error_line(rel, case.input_file, given.stderr)
+            assert any(n in given.error for n in o.input_not_inputs), given.error
 
     if not o.ours.ok:
         # A value of the input file cosim cannot set is named with the file, not the FMU.

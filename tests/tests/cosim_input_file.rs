@@ -245,6 +245,45 @@ fn with_discrete_inputs(s: &Scratch) -> PathBuf {
 }
 
 #[test]
+fn a_column_naming_no_variable_is_ignored_with_one_warning() {
+    let s = Scratch::new();
+    let fmu = with_discrete_inputs(&s);
+    let plain = s.file("plain.csv", "time,u\n0,1\n1,3\n");
+    let extra = s.file("extra.csv", "time,nope,u\n0,9,1\n1,9,3\n");
+    let expected = s.run(
+        &fmu,
+        "plain.csv",
+        &[&GRID[..], &["--input", plain.to_str().unwrap()]].concat(),
+    );
+    let out = s.path("out").join("extra.csv");
+    let mut all = vec![
+        "run".to_string(),
+        fmu.display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    all.extend(GRID.iter().map(|a| a.to_string()));
+    all.extend(["--input".to_string(), extra.display().to_string()]);
+    let outcome = cosim(&all);
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    let warnings: Vec<&str> = outcome
+        .stderr_lines()
+        .into_iter()
+        .filter(|l| l.contains("(`nope`) names no variable"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{outcome:?}");
+    assert!(
+        warnings[0].starts_with("warning: ") && warnings[0].contains("extra.csv: column 2"),
+        "{}",
+        warnings[0]
+    );
+    assert_eq!(
+        std::fs::read(out).unwrap(),
+        std::fs::read(expected).unwrap()
+    );
+}
+
+#[test]
 fn a_bad_input_file_is_refused_before_the_run_naming_file_row_and_column() {
     let s = Scratch::new();
     let fmu = with_discrete_inputs(&s);
@@ -253,11 +292,6 @@ fn a_bad_input_file_is_refused_before_the_run_naming_file_row_and_column() {
         let args = [&GRID[..], &["--input", input.to_str().unwrap()]].concat();
         s.refuses(&fmu, &args, &[&[name][..], needles].concat());
     };
-    refuses(
-        "nothing.csv",
-        "time,nope\n0,1\n",
-        &["row 1, column 2 (`nope`)", "no variable `nope`"],
-    );
     refuses(
         "output.csv",
         "time,y\n0,1\n",
@@ -344,14 +378,30 @@ fn a_connected_input_cannot_be_driven() {
         &args,
         &["in.csv", "row 1, column 3 (`b.u`)", "connected to a.y"],
     );
-    // In a system a bare name is no column.
+    // In a system a bare name names no variable: ignored, with a warning saying how to
+    // name it.
     let input = s.file("bare.csv", "time,u\n0,1\n");
-    let args = [&GRID[..], &["--input", input.to_str().unwrap()]].concat();
-    s.refuses(
-        &ssp,
-        &args,
-        &["bare.csv", "column 2 (`u`)", "instance.variable"],
+    let out = s.path("out").join("bare.csv");
+    let mut all = vec!["run".to_string(), ssp.display().to_string(), "--out".into()];
+    all.push(out.display().to_string());
+    all.extend(
+        [&GRID[..], &["--input", input.to_str().unwrap()]]
+            .concat()
+            .iter()
+            .map(|a| a.to_string()),
     );
+    let outcome = cosim(&all);
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    let warning = outcome
+        .stderr_lines()
+        .into_iter()
+        .find(|l| l.contains("column 2 (`u`)"));
+    assert!(
+        warning
+            .is_some_and(|w| w.starts_with("warning: ") && w.contains("instance.variable: a, b")),
+        "{outcome:?}"
+    );
+    std::fs::remove_file(out).unwrap();
     let missing = s.path("missing.csv");
     let args = [&GRID[..], &["--input", missing.to_str().unwrap()]].concat();
     s.refuses(&ssp, &args, &["missing.csv"]);
