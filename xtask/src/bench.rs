@@ -72,7 +72,7 @@ pub fn bench() -> TaskResult {
     // bench fails, saying what is missing, instead of leaving their rows out.
     ensure_bench_requirements()?;
     if rust_fmi_host_present() {
-        crate::rust_fmi::ensure_libclang()?;
+        crate::build_tools::ensure()?;
         let mut host = cargo();
         // In its own target directory, where the measuring looks for it (as rust_fmi.rs).
         host.args(["build", "--release", "--manifest-path"])

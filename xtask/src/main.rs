@@ -2,6 +2,7 @@
 //! clone needs nothing but Rust, a C compiler and Python 3.
 
 mod bench;
+mod build_tools;
 mod demo;
 mod memcheck;
 mod package;
@@ -30,6 +31,9 @@ tasks:
           rust-fmi host, cosim sweep on 1 and all cores, --isolate; chains of 1 to 256 test
           FMUs against libcosim (libcosimpy, from xtask/bench-requirements.txt) and fmpy; peak
           RSS of 10^4 and 10^6 steps; ratios (medians, min, max) to out/bench.md
+  tools   check the tools that building the ode crate (SUNDIALS' CVODE) needs, cmake and
+          libclang, installing the missing ones with apt-get when run as root (test, memcheck,
+          demo and bench do this first)
   help    this text
 ";
 
@@ -39,11 +43,12 @@ fn main() -> ExitCode {
     let task = std::env::args().nth(1).unwrap_or_default();
     let result = match task.as_str() {
         "fmus" => package::fmus(),
+        "tools" => build_tools::ensure(),
         "test" => test(),
-        "memcheck" => memcheck::check(),
-        "bench" => bench::bench(),
+        "memcheck" => build_tools::ensure().and_then(|()| memcheck::check()),
+        "bench" => build_tools::ensure().and_then(|()| bench::bench()),
         "bench-measure" => bench::measure(),
-        "demo" => demo::demo(),
+        "demo" => build_tools::ensure().and_then(|()| demo::demo()),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())
@@ -136,6 +141,8 @@ fn test() -> TaskResult {
     let mut fmt = cargo();
     fmt.args(["fmt", "--all", "--check"]);
     run(fmt)?;
+    // Before anything builds the ode crate, whose sundials-sys runs cmake and bindgen.
+    build_tools::ensure()?;
     let mut clippy = cargo();
     clippy.args([
         "clippy",
