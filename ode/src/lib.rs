@@ -3,8 +3,10 @@
 //! and indicators at a time and state; the slave that wraps an ME FMU is one, a test's
 //! closed-form ODE another.
 
+mod cvode;
 mod euler;
 
+pub use cvode::Cvode;
 pub use euler::Euler;
 
 use thiserror::Error;
