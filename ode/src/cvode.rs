@@ -550,7 +550,16 @@ impl Solver for Cvode {
         // SAFETY: `memory` and `y` are CVODE's, made in `new`; the user data points at `call`,
         // which outlives the CVode call, and is cleared before `call` goes out of scope.
         let flag = unsafe {
-            let set = sun::CVodeSetStopTime(self.memory, stop);
+            // After a root inside CVODE's last step, CVODE is already past the root, maybe past
+            // `stop`: then it interpolates back, and a stop time there would be refused as
+            // behind it.
+            let mut internal = self.time;
+            let set =
+                if sun::CVodeGetCurrentTime(self.memory, &mut internal) == 0 && internal >= stop {
+                    0
+                } else {
+                    sun::CVodeSetStopTime(self.memory, stop)
+                };
             if set < 0 {
                 set
             } else {

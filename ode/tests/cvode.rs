@@ -247,6 +247,30 @@ fn a_falling_ball_is_caught_at_its_bounces() -> Result<(), SolverError> {
 }
 
 #[test]
+fn after_a_crossing_it_steps_on_without_a_reinit() -> Result<(), SolverError> {
+    // CVODE finds a root inside its last step, whose end is past the root: a stop between
+    // the two must still be reached (by interpolation), not refused as behind CVODE's time.
+    let mut cvode = Cvode::new(&settings(2, 1, 1e-8, 1e-8))?;
+    let mut system = ball();
+    let mut x = [1.0, 0.0];
+    cvode.reinit(0.0, &x)?;
+    let root = cvode.step_to(&mut system, 10.0, &mut x)?;
+    assert!(root.crossing);
+    let stop = root.time + 1e-9;
+    let reached = cvode.step_to(&mut system, stop, &mut x)?;
+    assert_eq!(
+        reached,
+        Reached {
+            time: stop,
+            crossing: false
+        }
+    );
+    let exact = 1.0 - G * stop * stop / 2.0;
+    assert!((x[0] - exact).abs() < 1e-7, "{x:?} against {exact}");
+    Ok(())
+}
+
+#[test]
 fn stop_is_never_passed() -> Result<(), SolverError> {
     // A loose tolerance on a slow decay: CVODE would take steps far longer than the spacing
     // of the stops, and stepping past one would show as a call after it.
