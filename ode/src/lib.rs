@@ -2,6 +2,10 @@
 //! Model Exchange slaves. Nothing here knows FMI: a [`System`] is whatever gives derivatives
 //! and indicators at a time and state; the slave that wraps an ME FMU is one, a test's
 //! closed-form ODE another.
+//!
+//! [`Euler`] is forward Euler with a fixed step, FMPy's and fmusim's `euler`; [`Cvode`] is
+//! SUNDIALS' CVODE, built from the sources `sundials-sys` vendors (so building this crate needs
+//! cmake and libclang), with the root finder locating an indicator's zero crossing.
 
 mod cvode;
 mod euler;
