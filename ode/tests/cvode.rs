@@ -584,3 +584,60 @@ fn cvode_can_move_to_another_thread() -> Result<(), Box<dyn std::error::Error>> 
     assert!((x - (-1.0f64).exp()).abs() < 1e-7);
     Ok(())
 }
+
+/// The run of `sundials_prints_nothing` that it checks, in a process of its own.
+const QUIET_CHILD: &str = "ODE_CVODE_QUIET_CHILD";
+
+/// CVODE's warnings ("t + h = t on the next step", many times over) and its error messages,
+/// which SUNDIALS prints to stdout and stderr unless told otherwise.
+fn noisy_failures() -> Result<(), SolverError> {
+    let mut cvode = Cvode::new(&settings(1, 0, 1e-6, 1e-8))?;
+    cvode.set_max_steps(100_000)?;
+    let mut system = Ode::new(
+        |_t, x: &[f64], dx: &mut [f64]| {
+            dx[0] = x[0] * x[0];
+            Ok(())
+        },
+        no_indicators,
+    );
+    let mut x = [1.0];
+    cvode.reinit(0.0, &x)?;
+    let blow_up = cvode.step_to(&mut system, 2.0, &mut x);
+    // With steps enough, the state overflows before CVODE gives up: a named error all the same.
+    assert!(
+        system_error(blow_up).starts_with("derivative 0 is not finite (inf) at t = 0.99"),
+        "{:?}",
+        cvode.statistics()
+    );
+    let mut cvode = Cvode::new(&settings(1, 0, 1e-6, 1e-8))?;
+    cvode.set_max_steps(5)?;
+    cvode.reinit(0.0, &[1.0])?;
+    let (flag, _, _) =
+        cvode_flag(cvode.step_to(&mut Ode::new(decay(1.0), no_indicators), 10.0, &mut x));
+    assert_eq!(flag, "CV_TOO_MUCH_WORK");
+    Ok(())
+}
+
+#[test]
+fn sundials_prints_nothing() -> Result<(), Box<dyn std::error::Error>> {
+    if std::env::var_os(QUIET_CHILD).is_some() {
+        return Ok(noisy_failures()?);
+    }
+    // SUNDIALS writes with C's stdio, which the test harness does not capture: run the
+    // failures in a child process and read what it wrote.
+    let child = std::process::Command::new(std::env::current_exe()?)
+        .args(["--exact", "sundials_prints_nothing", "--nocapture"])
+        .env(QUIET_CHILD, "1")
+        .output()?;
+    let stdout = String::from_utf8_lossy(&child.stdout);
+    let stderr = String::from_utf8_lossy(&child.stderr);
+    assert!(child.status.success(), "{stdout}{stderr}");
+    assert!(stdout.contains("1 passed"), "{stdout}");
+    for text in [&stdout, &stderr] {
+        assert!(
+            !text.contains("[WARNING]") && !text.contains("[ERROR]") && !text.contains("CVode"),
+            "SUNDIALS printed: {text}"
+        );
+    }
+    Ok(())
+}
