@@ -490,6 +490,33 @@ fn a_solution_that_blows_up_ends_with_a_named_flag() -> Result<(), SolverError> 
     assert!(flag.starts_with("CV_"), "{flag}");
     assert!(!message.is_empty());
     assert!(time > 0.99 && time < 1.0, "{time}");
+
+    // x' = 1/(1 - t): the derivative itself is singular at t = 1 and changes sign past it.
+    for max_steps in [500, 100_000] {
+        let mut cvode = Cvode::new(&settings(1, 0, 1e-6, 1e-8))?;
+        cvode.set_max_steps(max_steps)?;
+        let mut system = Ode::new(
+            |t: f64, _x: &[f64], dx: &mut [f64]| {
+                dx[0] = 1.0 / (1.0 - t);
+                Ok(())
+            },
+            no_indicators,
+        );
+        let mut x = [0.0];
+        cvode.reinit(0.0, &x)?;
+        let result = cvode.step_to(&mut system, 2.0, &mut x);
+        eprintln!(
+            "1/(1 - t), {max_steps} steps: {result:?} {:?}",
+            cvode.statistics()
+        );
+        // A named flag before the singularity, or the derivative's overflow named.
+        let named = match &result {
+            Err(SolverError::Failed { flag, time, .. }) => flag.starts_with("CV_") && *time < 1.0,
+            Err(SolverError::System(message)) => message.contains("is not finite"),
+            _ => false,
+        };
+        assert!(named, "{result:?}");
+    }
     Ok(())
 }
 
