@@ -1,8 +1,4 @@
-//! SUNDIALS' CVODE (BDF, Newton iteration, dense direct linear solver with a difference-quotient
-//! Jacobian, root finding over the event indicators), set up as FMPy 0.3.32's `CVodeSolver`
-//! where FMPy sets anything: 500 steps at most per call (FMPy's `maxNumSteps`), no inactive-root
-//! warning, the maximum step left to the caller ([`Cvode::set_max_step`]; FMPy's
-//! `simulate_fmu` gives `(stop - start) / 50`), CVODE's own maximum order (5) and initial step.
+//! SUNDIALS' CVODE through `sundials-sys`, as a [`Solver`].
 
 use std::any::Any;
 use std::ffi::{c_char, c_int, c_long, c_void, CStr};
@@ -18,6 +14,16 @@ const SOLVER: &str = "CVODE";
 /// FMPy's `maxNumSteps` default, which is CVODE's own.
 const DEFAULT_MAX_STEPS: c_long = 500;
 
+/// SUNDIALS' CVODE: BDF, Newton iteration, a dense direct linear solver with a
+/// difference-quotient Jacobian, and root finding over the event indicators. Set up as FMPy
+/// 0.3.32's `CVodeSolver` where FMPy sets anything: 500 steps at most per call (FMPy's
+/// `maxNumSteps`, [`Cvode::set_max_steps`]), no inactive-root warning, the maximum step left
+/// to the caller ([`Cvode::set_max_step`]; FMPy's `simulate_fmu` gives `(stop - start) / 50`),
+/// CVODE's own maximum order (5) and initial step. Unlike FMPy it sets CVODE's stop time to
+/// each `step_to`'s stop, so the system is never called past it.
+///
+/// With no states it integrates one placeholder state whose derivative is 0, as FMPy does,
+/// so that the root finder still watches the indicators.
 pub struct Cvode {
     context: sun::SUNContext,
     memory: *mut c_void,
@@ -340,6 +346,7 @@ impl Cvode {
             let values =
                 std::slice::from_raw_parts_mut(sun::N_VGetArrayPointer(abstol), self.states.max(1));
             if self.states == 0 {
+                // Any positive tolerance: the placeholder never moves.
                 values[0] = 1.0;
             } else {
                 values.copy_from_slice(&settings.absolute_tolerances);
