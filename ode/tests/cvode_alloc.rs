@@ -1,7 +1,8 @@
 //! `Cvode::step_to` and `reinit` allocate nothing once made, so an ME slave's step loop stays
 //! free of allocations (the master's tests/zero_alloc.rs holds the loop to that). A counting
-//! global allocator sees this thread's Rust allocations; SUNDIALS' C code allocates with
-//! malloc, which it does only when it sets up or reports an error.
+//! global allocator sees this thread's Rust allocations only. SUNDIALS' C code allocates with
+//! malloc, unseen here: when it sets up, reports an error, and each time its difference-quotient
+//! Jacobian is formed (a vector header, made and freed: `cvLsDenseDQJac`).
 
 use std::alloc::{GlobalAlloc, Layout, System as Malloc};
 use std::cell::Cell;
