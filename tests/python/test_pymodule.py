@@ -645,12 +645,19 @@ def test_failures_raise_cosim_error_with_the_command_lines_message(ssp, faulty, 
         assert rows == 51
         assert text == f"{message(name)} (the run is incomplete: {rows} rows kept in {kept})"
         assert "t = 0.5" in message(name)
-    # Every run failed: the command line's message, less the results file it wrote.
+    # Every run failed: the command line's message, less where it left the runs; an
+    # earlier results file stays as it was.
     swept = tmp_path / "all-failed.csv"
+    swept.write_text("earlier\n")
     text = cli_error("sweep", faulty, "--stop", "1", "--grid", "Faulty.fault_time=0.25",
                      "--torque", "Faulty.y", "--error", "Faulty.y", "--quiet", "--out", swept)
+    journal = swept.with_name("all-failed.incomplete.csv")
     assert text == message("sweep_all_failed").replace(
-        "every run failed;", f"every run failed ({swept} written);")
+        "every run failed;",
+        f"every run failed: {swept} not written; the runs and their errors are in {journal};"
+    ) + f"; {swept} is from an earlier run"
+    assert swept.read_text() == "earlier\n"
+    assert "fault_time" in journal.read_text().splitlines()[0]
 
 
 @pytest.mark.parametrize("mode", [7, 8])

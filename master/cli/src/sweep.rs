@@ -706,6 +706,21 @@ fn sweep_into(
         }
         text.push_str(&line);
     }
+    if failed == runs.len() {
+        if let Some(j) = journal {
+            // A table of failures must not replace an earlier result: the runs, each with
+            // its error, stay in the journal, which --resume would take as done. (main adds
+            // that an earlier file under the name is from an earlier run.)
+            return Err(format!(
+                "every run failed: {} not written; the runs and their errors are in {}; \
+                 the first: {}",
+                args.out.display(),
+                j.path.display(),
+                first_failure.unwrap_or_default()
+            )
+            .into());
+        }
+    }
     let mut out = Output::open(&args.out).map_err(|e| e.to_string())?;
     out.write_all(text.as_bytes()).map_err(|e| SweepFailure {
         message: format!("{}: {e}", args.out.display()),
