@@ -21,7 +21,7 @@ use crate::importer::InstanceOptions;
 use crate::inputs::{ExternalInputs, Naming};
 use crate::isolation;
 use crate::results::{select_variables, Columns, ResultsError};
-use crate::session::{is_fmu, LoadError, LoadedSystem, OpenOptions};
+use crate::session::{auto_interval, is_fmu, LoadError, LoadedSystem, OpenOptions};
 use crate::slave::Slave;
 use crate::ssp::{Ssp, SspError};
 use crate::system::{parse_param_argument, ParameterAssignment};
@@ -305,7 +305,22 @@ impl RunSpec {
             .stop
             .or(loaded.default_stop)
             .ok_or_else(|| SpecError::NoStop(self.source.clone()))?;
-        let step = loaded.step(self.step)?;
+        let step = match loaded.step(self.step)? {
+            Some(step) => step,
+            None if stop > start => {
+                let step = auto_interval(stop - start);
+                warnings.push(format!(
+                    "{}: no --step given and no DefaultExperiment stepSize: stepping at {} s, \
+                     FMPy's choice for {} s (500 to 1000 steps of a round size); give --step \
+                     to choose",
+                    self.source.display(),
+                    Human(step),
+                    Human(stop - start)
+                ));
+                step
+            }
+            None => return Err(ExperimentError::Stop { start, stop }.into()),
+        };
         let mut experiment = Experiment { start, stop, step };
         if self.compat.is_some() {
             return self.prepare_compat(loaded, experiment, warnings);

@@ -66,6 +66,30 @@ pub struct LoadedSystem {
     _ssp: Option<Ssp>,
 }
 
+/// FMPy's step for an interval `t` that nothing else sets one for (`fmpy.util.auto_interval`,
+/// 0.3.32): the power of ten nearest to `t / 1000`, then times 2, 4 or 5 or halved, so that
+/// `t` is about 500 to 1250 steps of a round size (1 s gives 0.002, 10 s 0.02, 3 s 0.005).
+pub fn auto_interval(t: f64) -> f64 {
+    // Rust's `round` takes halves away from zero where numpy's takes them to even: they
+    // differ only where log10(t) is exactly n + 0.5, which no double t gives.
+    let mut h = 10f64.powf(t.log10().round() - 3.0);
+    let samples = t / h;
+    if samples >= 2500.0 {
+        h *= 5.0;
+    } else if samples >= 2000.0 {
+        h *= 4.0;
+    } else if samples >= 1000.0 {
+        h *= 2.0;
+    } else if samples <= 200.0 {
+        h /= 5.0;
+    } else if samples <= 250.0 {
+        h /= 4.0;
+    } else if samples <= 500.0 {
+        h /= 2.0;
+    }
+    h
+}
+
 impl LoadedSystem {
     /// Loads an SSP archive or directory, or a single FMU (a system of one component named
     /// after its model, with no connections). Parameters apply in this order: the SSD's
@@ -204,17 +228,15 @@ impl LoadedSystem {
     }
 
     /// The communication step: `given`, else the default (a single FMU's DefaultExperiment
-    /// stepSize, an SSP's components' when they agree), else an error saying why there is
-    /// none.
-    pub fn step(&self, given: Option<f64>) -> Result<f64, LoadError> {
-        given.or(self.default_step).ok_or_else(|| {
-            LoadError::Usage(self.step_conflict.clone().unwrap_or_else(|| {
-                format!(
-                    "{}: no --step given and no DefaultExperiment stepSize",
-                    self.system.file
-                )
-            }))
-        })
+    /// stepSize, an SSP's components' when they agree); an error when the components'
+    /// differ; `None` when there is none at all (the caller then picks one for the
+    /// interval, [`auto_interval`]).
+    pub fn step(&self, given: Option<f64>) -> Result<Option<f64>, LoadError> {
+        match (given.or(self.default_step), &self.step_conflict) {
+            (Some(step), _) => Ok(Some(step)),
+            (None, Some(conflict)) => Err(LoadError::Usage(conflict.clone())),
+            (None, None) => Ok(None),
+        }
     }
 
     /// The relative tolerance for each component's `fmi2SetupExperiment`: `given` for
@@ -308,5 +330,42 @@ impl LoadedSystem {
             )?));
         }
         Ok(slaves)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::auto_interval;
+
+    #[test]
+    fn auto_interval_is_fmpys_to_the_bit() {
+        // What fmpy 0.3.32's `fmpy.util.auto_interval(t)` returns, printed with repr, for
+        // every branch the rule can take (x5, x4, x2, /2, as is; /4 and /5 would need fewer
+        // than 250 steps, which rounding log10 never leaves: at least 10^2.5).
+        let fmpy = [
+            (0.001, 2e-06),
+            (0.03, 5e-05),
+            (0.25, 0.0005),
+            (1.0, 0.002),
+            (2.0, 0.004),
+            (3.0, 0.005),
+            (4.5, 0.005),
+            (7.0, 0.01),
+            (10.0, 0.02),
+            (12.0, 0.02),
+            (20.0, 0.04),
+            (31.0, 0.05),
+            (60.0, 0.1),
+            (100.0, 0.2),
+            (86400.0, 100.0),
+        ];
+        for (t, expected) in fmpy {
+            let h: f64 = auto_interval(t);
+            assert_eq!(
+                h.to_bits(),
+                f64::to_bits(expected),
+                "t = {t}: {h} != {expected}"
+            );
+        }
     }
 }

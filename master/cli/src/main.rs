@@ -77,10 +77,12 @@ struct RunArgs {
     /// Where (stop - start) / h is a whole number (within 1e-9 relative) the last point is
     /// the stop time; otherwise the number of steps is rounded up and the last step is the
     /// shorter one that ends at the stop time. Default: the FMU's DefaultExperiment
-    /// stepSize; for an SSP, its components' stepSize when they agree.
+    /// stepSize; for an SSP, its components' stepSize when they agree; with neither,
+    /// FMPy's rule: a round step that makes the interval 500 to 1250 steps (a warning
+    /// says which).
     #[arg(long, allow_negative_numbers = true, value_name = "H")]
     step: Option<f64>,
-    /// Pass h itself to every fmi2DoStep, as FMPy does, instead of t_{k+1} - t_k, which
+    /// Pass h itself to every fmi2DoStep, as libcosim does, instead of t_{k+1} - t_k, which
     /// can differ from h in its last bits (the points stay t0 + k h; a last step shorter
     /// than h stays shorter). For FMUs that refuse a step that is not exactly h; each
     /// FMU's own time then drifts from the grid by the rounding of its sum of steps. Not

@@ -1,0 +1,45 @@
+//! With no `--step` and no DefaultExperiment stepSize, `cosim run` steps at FMPy's choice
+//! for the interval, and says so (docs/semantics.md, "Communication points").
+
+use fmu_tests::fmu_path;
+use fmu_tests::systems::{cosim, results, rewrite_zip, Edit};
+
+#[test]
+fn no_step_anywhere_takes_fmpys_auto_interval_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("NoStep.fmu");
+    rewrite_zip(&fmu_path("test/Dahlquist.fmu"), &fmu, |name, bytes| {
+        if name != "modelDescription.xml" {
+            return Edit::Keep;
+        }
+        let text = String::from_utf8(bytes.to_vec()).unwrap();
+        let without = text.replace(" stepSize=\"0.01\"", "");
+        assert_ne!(
+            without, text,
+            "the test FMU's DefaultExperiment has no stepSize to remove"
+        );
+        Edit::Replace(without.into_bytes())
+    });
+    let out = dir.path().join("r.csv");
+    let outcome = cosim(&[
+        "run",
+        fmu.to_str().unwrap(),
+        "--stop",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    let warnings = outcome.stderr_lines();
+    assert_eq!(warnings.len(), 1, "{warnings:?}");
+    assert!(
+        warnings[0].starts_with("warning: ") && warnings[0].contains("stepping at 0.005 s"),
+        "{}",
+        warnings[0]
+    );
+    // fmpy.util.auto_interval(3.0) = 0.005: 600 steps, 601 rows, the last at the stop time.
+    let table = results(&out);
+    assert_eq!(table.rows.len(), 601);
+    assert_eq!(table.rows[1][0], 0.005);
+    assert_eq!(table.rows[600][0], 3.0);
+}
