@@ -401,6 +401,7 @@ impl System {
                 }
             }
         }
+        let settings = resolve_parameters(&components, parameters, &links)?;
         for (ci, c) in components.iter().enumerate() {
             for (vi, v) in c.model.variables.iter().enumerate() {
                 let driven = links.iter().any(|l| {
@@ -409,7 +410,8 @@ impl System {
                         variable: vi,
                     }
                 });
-                if v.causality == Causality::Input && !driven && v.start.is_none() {
+                let given = settings[ci].iter().any(|(i, _)| *i == vi);
+                if v.causality == Causality::Input && !driven && !given && v.start.is_none() {
                     let error = SystemError::Unconnected {
                         file: file.clone(),
                         component: c.name.clone(),
@@ -424,7 +426,6 @@ impl System {
                 }
             }
         }
-        let settings = resolve_parameters(&components, parameters)?;
         let schedule = schedule(&file, &components, &links)?;
         let components = components
             .into_iter()
@@ -633,9 +634,13 @@ fn resolve_links(
     Ok(links)
 }
 
+/// Per component, the values to set before initialization: of parameters, and of
+/// unconnected inputs (their start value, as FMPy's `start_values` sets it; a connection
+/// would overwrite it at the first exchange).
 fn resolve_parameters(
     components: &[ComponentSpec],
     parameters: &[ParameterAssignment],
+    links: &[Link],
 ) -> Result<Vec<Vec<(usize, Value)>>, SystemError> {
     let mut settings: Vec<Vec<(usize, Value)>> = vec![Vec::new(); components.len()];
     for p in parameters {
@@ -652,8 +657,26 @@ fn resolve_parameters(
             .variable_index(variable_name)
             .ok_or_else(|| bad(format!("{} has no such variable", c.source)))?;
         let v = &c.model.variables[vi];
-        if v.causality != Causality::Parameter {
-            return Err(bad(format!("is {}, not a parameter", v.causality.as_str())));
+        match v.causality {
+            Causality::Parameter => {}
+            Causality::Input => {
+                let here = VarRef {
+                    component: ci,
+                    variable: vi,
+                };
+                if let Some(link) = links.iter().find(|l| l.to == here) {
+                    return Err(bad(format!(
+                        "is an input connected to {}: the connection sets it",
+                        name_of(components, link.from)
+                    )));
+                }
+            }
+            other => {
+                return Err(bad(format!(
+                    "is {}, not a parameter or an input",
+                    other.as_str()
+                )))
+            }
         }
         let value = typed_value(v.var_type, &p.value).map_err(bad)?;
         let list = &mut settings[ci];

@@ -7,7 +7,7 @@ mod common;
 
 use common::*;
 use master::ssp::{Connection, Connector, ConnectorKind, ConnectorType};
-use master::system::{AssignedValue, ParameterAssignment, System, SystemError};
+use master::system::{AssignedValue, ParameterAssignment, System, SystemError, Value};
 
 fn connect(a: &str, b: &str) -> Connection {
     let (ea, ca) = a.split_once('.').unwrap();
@@ -151,8 +151,19 @@ fn parameters_must_exist_and_be_parameters_with_valid_values() {
         m.contains("--param") && m.contains("g.kk") && m.contains("no such variable"),
         "{m}"
     );
-    let m = message(resolve(&[], &[("g.u", "1")]));
-    assert!(m.contains("g.u") && m.contains("not a parameter"), "{m}");
+    let m = message(resolve(&[], &[("src.y", "1")]));
+    assert!(
+        m.contains("src.y") && m.contains("not a parameter or an input"),
+        "{m}"
+    );
+    // An unconnected input's start value may be set, as FMPy's start_values does; a
+    // connected one gets its value from the connection.
+    let s = resolve(&[], &[("g.u", "2")]).unwrap();
+    let g = &s.components[1];
+    let u = g.model.variable_index("u").unwrap();
+    assert_eq!(g.parameters, [(u, Value::Real(2.0))]);
+    let m = message(resolve(&[connect("src.y", "g.u")], &[("g.u", "1")]));
+    assert!(m.contains("g.u") && m.contains("connected to src.y"), "{m}");
     let m = message(resolve(&[], &[("g.k", "fast")]));
     assert!(m.contains("g.k") && m.contains("`fast`"), "{m}");
     // The last assignment wins.

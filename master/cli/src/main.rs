@@ -105,7 +105,8 @@ struct RunArgs {
     /// the SSD's own parameter bindings.
     #[arg(long, value_name = "NAME")]
     parameter_set: Option<String>,
-    /// Set a parameter, after any parameter set; repeatable.
+    /// Set a parameter, or the start value of an input no connection drives, after any
+    /// parameter set; repeatable.
     #[arg(long = "param", value_name = "INSTANCE.NAME=VALUE")]
     params: Vec<String>,
     /// The coupling algorithm: gauss-seidel passes direct-feedthrough outputs on within

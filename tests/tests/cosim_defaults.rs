@@ -1,8 +1,9 @@
-//! With no `--step` and no DefaultExperiment stepSize, `cosim run` steps at FMPy's choice
-//! for the interval, and says so (docs/semantics.md, "Communication points").
+//! Defaults an FMPy user expects of `cosim run`: with no `--step` and no DefaultExperiment
+//! stepSize, FMPy's choice of step for the interval, said in a warning; `--param` on an
+//! input sets its start value (docs/semantics.md, "Communication points", "Initialization").
 
 use fmu_tests::fmu_path;
-use fmu_tests::systems::{cosim, results, rewrite_zip, Edit};
+use fmu_tests::systems::{column, cosim, results, rewrite_zip, Edit};
 
 #[test]
 fn no_step_anywhere_takes_fmpys_auto_interval_with_a_warning() {
@@ -42,4 +43,27 @@ fn no_step_anywhere_takes_fmpys_auto_interval_with_a_warning() {
     assert_eq!(table.rows.len(), 601);
     assert_eq!(table.rows[1][0], 0.005);
     assert_eq!(table.rows[600][0], 3.0);
+}
+
+#[test]
+fn param_sets_an_unconnected_inputs_start_value() {
+    // Feedthrough: y = k u + offset (k = 1, offset = 0 by default); u held at its start.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let fmu = fmu_path("test/Feedthrough.fmu");
+    let outcome = cosim(&[
+        "run",
+        fmu.to_str().unwrap(),
+        "--stop",
+        "1",
+        "--step",
+        "0.5",
+        "--param",
+        "Feedthrough.u=3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    let y = column(&results(&out), "Feedthrough.y");
+    assert_eq!(y, [3.0, 3.0, 3.0]);
 }
