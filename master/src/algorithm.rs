@@ -821,7 +821,7 @@ impl Plan {
                         .unwrap_or("?");
                     return Err(SlaveError {
                         slave: slave.name().to_string(),
-                        call: "fmi2GetReal",
+                        call: slave.fmi_version().call("fmi2GetReal"),
                         status: if value.is_nan() {
                             "a NaN output".into()
                         } else {

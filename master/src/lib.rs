@@ -1,5 +1,5 @@
-//! `cosim`, an FMI 2.0 Co-Simulation master, in layers that meet through small types:
-//! loading FMUs (`importer`), reading systems (`ssp`, `system`), coupling them
+//! `cosim`, a co-simulation master for FMI 2.0 and 3.0 FMUs, in layers that meet through
+//! small types: loading FMUs (`importer`), reading systems (`ssp`, `system`), coupling them
 //! (`algorithm`, over the [`slave::Slave`] trait) and writing results (`results`).
 
 pub mod algorithm;

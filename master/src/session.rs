@@ -321,13 +321,10 @@ impl LoadedSystem {
             // The unpacked directory: the child loads the very files this process
             // validated, without unpacking the archive again.
             let root = fmu.archive().root();
-            slaves.push(Box::new(RemoteSlave::spawn(
-                host,
-                root,
-                &component.name,
-                options,
-                call_timeout,
-            )?));
+            slaves.push(Box::new(
+                RemoteSlave::spawn(host, root, &component.name, options, call_timeout)?
+                    .speaking(fmu.version()),
+            ));
         }
         Ok(slaves)
     }

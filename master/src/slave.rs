@@ -29,6 +29,57 @@ fn detail(call: &str, message: &str) -> String {
     }
 }
 
+/// The FMI version a slave's messages speak: the `Slave` trait names its calls as FMI 2.0
+/// does, and a slave of another version says them in its own words.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FmiVersion {
+    #[default]
+    Fmi2,
+    Fmi3,
+}
+
+impl FmiVersion {
+    /// This version's name of the call FMI 2.0 names `fmi2_call` (the vocabulary of
+    /// [`Slave`]); a name this version does not rename is returned as it is.
+    pub fn call(self, fmi2_call: &'static str) -> &'static str {
+        match self {
+            FmiVersion::Fmi2 => fmi2_call,
+            FmiVersion::Fmi3 => match fmi2_call {
+                "fmi2Instantiate" => "fmi3InstantiateCoSimulation",
+                // FMI 3.0 passes the experiment to fmi3EnterInitializationMode.
+                "fmi2SetupExperiment" | "fmi2EnterInitializationMode" => {
+                    "fmi3EnterInitializationMode"
+                }
+                "fmi2ExitInitializationMode" => "fmi3ExitInitializationMode",
+                "fmi2SetReal" => "fmi3SetFloat64",
+                "fmi2GetReal" => "fmi3GetFloat64",
+                "fmi2SetInteger" => "fmi3SetInt32",
+                "fmi2GetInteger" => "fmi3GetInt32",
+                "fmi2SetBoolean" => "fmi3SetBoolean",
+                "fmi2GetBoolean" => "fmi3GetBoolean",
+                "fmi2DoStep" => "fmi3DoStep",
+                "fmi2Terminate" => "fmi3Terminate",
+                "fmi2Reset" => "fmi3Reset",
+                "fmi2GetFMUstate" => "fmi3GetFMUState",
+                "fmi2SetFMUstate" => "fmi3SetFMUState",
+                "fmi2FreeInstance" => "fmi3FreeInstance",
+                "fmi2GetRealOutputDerivatives" => "fmi3GetOutputDerivatives",
+                other => other,
+            },
+        }
+    }
+
+    /// This version's name of a status code, or `status N` for one outside the standard.
+    pub fn status(self, status: i32) -> String {
+        let name = match self {
+            FmiVersion::Fmi2 => fmi2::abi::status_name(status),
+            FmiVersion::Fmi3 => fmi3::abi::status_name(status),
+        };
+        name.map(str::to_owned)
+            .unwrap_or_else(|| format!("status {status}"))
+    }
+}
+
 /// How one `fmi2DoStep` ended, when it did not fail.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum StepOutcome {
@@ -56,6 +107,10 @@ const NO_STATE: &str = "this slave cannot save and restore its state";
 pub trait Slave {
     /// The instance name, used in every message about this slave.
     fn name(&self) -> &str;
+    /// Whose names its calls go by in messages about it ([`FmiVersion::call`]).
+    fn fmi_version(&self) -> FmiVersion {
+        FmiVersion::Fmi2
+    }
     /// `fmi2SetupExperiment`; `tolerance` is the relative tolerance (`toleranceDefined`
     /// when it is `Some`).
     fn setup_experiment(
@@ -82,7 +137,7 @@ pub trait Slave {
     fn reset(&mut self) -> Result<(), SlaveError> {
         Err(unsupported(
             self.name(),
-            "fmi2Reset",
+            self.fmi_version().call("fmi2Reset"),
             "this slave cannot be reset",
         ))
     }
@@ -103,7 +158,7 @@ pub trait Slave {
     ) -> Result<(), SlaveError> {
         Err(SlaveError {
             slave: self.name().to_string(),
-            call: "fmi2SetRealInputDerivatives",
+            call: self.fmi_version().call("fmi2SetRealInputDerivatives"),
             status: "not supported".into(),
             message: "this slave takes no input derivatives".into(),
         })
@@ -124,7 +179,7 @@ pub trait Slave {
     ) -> Result<(), SlaveError> {
         Err(SlaveError {
             slave: self.name().to_string(),
-            call: "fmi2GetRealOutputDerivatives",
+            call: self.fmi_version().call("fmi2GetRealOutputDerivatives"),
             status: "not supported".into(),
             message: "this slave computes no output derivatives".into(),
         })
@@ -139,11 +194,19 @@ pub trait Slave {
     /// memory (`fmi2GetFMUstate` on the previous state), so that saving at every point
     /// allocates nothing after the first.
     fn save_state(&mut self) -> Result<(), SlaveError> {
-        Err(unsupported(self.name(), "fmi2GetFMUstate", NO_STATE))
+        Err(unsupported(
+            self.name(),
+            self.fmi_version().call("fmi2GetFMUstate"),
+            NO_STATE,
+        ))
     }
     /// Returns the slave to the state saved last ([`Slave::save_state`]).
     fn restore_state(&mut self) -> Result<(), SlaveError> {
-        Err(unsupported(self.name(), "fmi2SetFMUstate", NO_STATE))
+        Err(unsupported(
+            self.name(),
+            self.fmi_version().call("fmi2SetFMUstate"),
+            NO_STATE,
+        ))
     }
 
     // Batching, for a slave in another process, where a round trip costs far more than

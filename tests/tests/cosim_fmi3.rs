@@ -322,3 +322,43 @@ fn a_crashing_fmi3_fmu_is_caught_by_isolate() {
     let outcome = cosim(&args(false));
     assert_eq!(outcome.code, None, "in-process: {}", outcome.stderr);
 }
+
+#[test]
+fn an_fmi3_failure_names_fmi3_calls_and_statuses_in_process_and_isolated() {
+    // Faulty's mode 1 returns fmi3Error from fmi3DoStep at 0.5; mode 3 leaves y = NaN.
+    for (mode, expected) in [
+        (
+            "1",
+            "error: at t = 0.5: Faulty: fmi3DoStep returned fmi3Error: fmi3DoStep at t = 0.5",
+        ),
+        (
+            "3",
+            "error: at t = 0.51: Faulty: fmi3GetFloat64 returned a NaN output: y = NaN",
+        ),
+    ] {
+        let mut lines = Vec::new();
+        for isolate in [false, true] {
+            let dir = scratch(&format!("faulty-{mode}-{isolate}"));
+            let mut args = vec![
+                "run".to_string(),
+                packaged("test/fmi3/Faulty.fmu").display().to_string(),
+                "--stop".into(),
+                "1".into(),
+                "--param".into(),
+                format!("Faulty.mode={mode}"),
+                "--out".into(),
+                dir.join("r.csv").display().to_string(),
+            ];
+            if isolate {
+                args.push("--isolate".into());
+            }
+            let outcome = cosim(&args);
+            assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+            let line = outcome.error_lines()[0].replace(&dir.display().to_string(), "DIR");
+            assert!(line.starts_with(expected), "{line}");
+            assert!(!line.contains("fmi2"), "{line}");
+            lines.push(line);
+        }
+        assert_eq!(lines[0], lines[1], "isolation changed the message");
+    }
+}

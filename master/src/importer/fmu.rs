@@ -11,7 +11,7 @@ use super::fmi3::layout::Layout;
 use super::fmi3::{Fmi3Instance, Fmi3Library};
 use super::instance::{Instance, InstanceOptions};
 use super::library::FmuLibrary;
-use crate::slave::Slave;
+use crate::slave::{FmiVersion, Slave};
 
 /// A loaded FMU. Instances share its library; its unpacked files live as long as it does,
 /// so drop the instances first (they hold the library, not the files, and FMUs read their
@@ -183,6 +183,14 @@ impl Fmu {
             },
             archive,
         })
+    }
+
+    /// Whose names messages about its calls use.
+    pub fn version(&self) -> FmiVersion {
+        match self.binary {
+            Binary::Fmi2(_) => FmiVersion::Fmi2,
+            Binary::Fmi3 { .. } => FmiVersion::Fmi3,
+        }
     }
 
     /// The FMI version of the FMU: `"2.0"` or `"3.0"`.

@@ -11,7 +11,7 @@ use super::error::ImportError;
 use super::library::{Fmi2Functions, FmuLibrary};
 use super::logger::{cosim_fmi2_logger, status_label, LogMessage, LogSink};
 use super::status::{classify, Outcome};
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::{FmiVersion, Slave, SlaveError, StepOutcome};
 
 extern "C" {
     // The C allocator, handed to FMUs as allocateMemory/freeMemory: exactly the contract
@@ -324,6 +324,7 @@ impl Instance {
             Outcome::Warning => {
                 self.sink.push(LogMessage {
                     instance: self.name.clone(),
+                    version: FmiVersion::Fmi2,
                     status,
                     category: MASTER_CATEGORY.to_owned(),
                     message: format!("{call} returned {}", status_label(status)),

@@ -14,6 +14,8 @@ use std::sync::{Arc, Mutex, MutexGuard, Weak};
 
 use fmi2::abi::{self, Fmi2Status, FMI2_WARNING};
 
+use crate::slave::FmiVersion;
+
 extern "C" {
     /// The variadic `fmi2CallbackLogger` defined in `logger.c`.
     pub(crate) fn cosim_fmi2_logger(
@@ -47,6 +49,8 @@ pub const MAX_KEPT_MESSAGES: usize = 10_000;
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct LogMessage {
     pub instance: String,
+    /// Whose names the status goes by.
+    pub version: FmiVersion,
     pub status: Fmi2Status,
     pub category: String,
     pub message: String,
@@ -58,7 +62,7 @@ impl LogMessage {
         format!(
             "[{}] {} {}: {}",
             self.instance,
-            status_label(self.status),
+            self.version.status(self.status),
             self.category,
             self.message
         )
@@ -209,6 +213,7 @@ unsafe fn text_or(text: *const c_char, fallback: &str) -> String {
 /// into, prints what deserves attention and drops the rest.
 pub(crate) fn deliver(
     environment: *const c_void,
+    version: FmiVersion,
     instance: Option<String>,
     status: Fmi2Status,
     category: String,
@@ -220,6 +225,7 @@ pub(crate) fn deliver(
         .unwrap_or_else(|| "?".to_owned());
     let entry = LogMessage {
         instance,
+        version,
         status,
         category,
         message,
@@ -251,6 +257,7 @@ pub unsafe extern "C" fn cosim_fmi2_deliver_log(
         let instance = (!instance_name.is_null()).then(|| text_or(instance_name, ""));
         deliver(
             component_environment,
+            FmiVersion::Fmi2,
             instance,
             status,
             text_or(category, ""),
@@ -292,6 +299,7 @@ mod tests {
             sink.messages(),
             vec![LogMessage {
                 instance: "arm".into(),
+                version: FmiVersion::Fmi2,
                 status: FMI2_ERROR,
                 category: "logStatusError".into(),
                 message: "q1=42".into(),
@@ -337,6 +345,7 @@ mod tests {
             sink.messages(),
             vec![LogMessage {
                 instance: "fallback-name".into(),
+                version: FmiVersion::Fmi2,
                 status: FMI2_OK,
                 category: String::new(),
                 message: String::new(),
@@ -370,6 +379,7 @@ mod tests {
         let twin = LogSink::new("careless-fmu", false);
         deliver(
             std::ptr::without_provenance(1),
+            FmiVersion::Fmi2,
             Some("careless-fmu".into()),
             FMI2_OK,
             String::new(),
@@ -383,6 +393,7 @@ mod tests {
     fn line_names_instance_status_and_category() {
         let message = LogMessage {
             instance: "plant".into(),
+            version: FmiVersion::Fmi2,
             status: FMI2_WARNING,
             category: "logAll".into(),
             message: "step reduced".into(),
@@ -400,6 +411,7 @@ mod tests {
         let sink = LogSink::new("s", false);
         let message = |i: usize| LogMessage {
             instance: "s".into(),
+            version: FmiVersion::Fmi2,
             status: FMI2_OK,
             category: String::new(),
             message: i.to_string(),

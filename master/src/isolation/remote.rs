@@ -20,7 +20,7 @@ use super::sys::{describe_exit, readable};
 use super::{shm, HOST_COMMAND, SHM_ENV};
 use crate::importer::InstanceOptions;
 use crate::interrupt;
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::{FmiVersion, Slave, SlaveError, StepOutcome};
 use crate::system::Carrier;
 
 #[derive(Debug, Error)]
@@ -133,6 +133,8 @@ pub struct RemoteSlave {
     timeout: Duration,
     /// Why the child can no longer be called, once that is so.
     gone: Option<String>,
+    /// The FMU's version, whose names the errors give its calls ([`RemoteSlave::speaking`]).
+    version: FmiVersion,
 }
 
 impl std::fmt::Debug for RemoteSlave {
@@ -220,6 +222,7 @@ impl RemoteSlave {
             position: 0,
             timeout,
             gone: None,
+            version: FmiVersion::Fmi2,
         };
         let start = |message: String| IsolationError::Start {
             instance: name.to_owned(),
@@ -250,10 +253,17 @@ impl RemoteSlave {
         self.child.id()
     }
 
+    /// The slave, its errors naming the calls as FMI `version` does (the protocol names
+    /// them as the `Slave` trait does).
+    pub fn speaking(mut self, version: FmiVersion) -> RemoteSlave {
+        self.version = version;
+        self
+    }
+
     fn error(&self, call: &'static str, status: &str, message: String) -> SlaveError {
         SlaveError {
             slave: self.name.clone(),
-            call,
+            call: self.version.call(call),
             status: status.to_owned(),
             message,
         }
@@ -765,6 +775,10 @@ fn check_lengths(
 impl Slave for RemoteSlave {
     fn name(&self) -> &str {
         &self.name
+    }
+
+    fn fmi_version(&self) -> FmiVersion {
+        self.version
     }
 
     fn setup_experiment(

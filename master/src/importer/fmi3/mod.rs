@@ -22,7 +22,7 @@ use super::error::ImportError;
 use super::library::{binary_path, c_text, load_library};
 use super::logger::{deliver, LogMessage, LogSink};
 use super::MASTER_CATEGORY;
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::{FmiVersion, Slave, SlaveError, StepOutcome};
 
 /// The platform folder under `binaries/` FMI 3.0 names for this build of the master.
 pub const PLATFORM: &str = "x86_64-linux";
@@ -265,6 +265,7 @@ unsafe extern "C" fn cosim_fmi3_logger(
         // FMI 3.0's callback carries no instance name: the environment is all there is.
         deliver(
             environment.cast_const(),
+            FmiVersion::Fmi3,
             None,
             status,
             text(category),
@@ -301,6 +302,7 @@ fn switch_off(
         FMI3_WARNING => {
             sink.push(LogMessage {
                 instance: sink.instance().to_owned(),
+                version: FmiVersion::Fmi3,
                 status,
                 category: MASTER_CATEGORY.to_owned(),
                 message: format!("{CALL} returned fmi3Warning"),
@@ -483,6 +485,7 @@ impl Fmi3Instance {
                         let said = refused.to_string();
                         sink.push(LogMessage {
                             instance: name.to_owned(),
+                            version: FmiVersion::Fmi3,
                             status: FMI3_WARNING,
                             category: MASTER_CATEGORY.to_owned(),
                             message: format!(
@@ -549,6 +552,7 @@ impl Fmi3Instance {
             FMI3_WARNING => {
                 self.sink.push(LogMessage {
                     instance: self.name.clone(),
+                    version: FmiVersion::Fmi3,
                     status,
                     category: MASTER_CATEGORY.to_owned(),
                     message: format!("{call} returned fmi3Warning"),
@@ -756,6 +760,10 @@ impl Drop for Fmi3Instance {
 impl Slave for Fmi3Instance {
     fn name(&self) -> &str {
         &self.name
+    }
+
+    fn fmi_version(&self) -> FmiVersion {
+        FmiVersion::Fmi3
     }
 
     /// FMI 3.0 has no fmi3SetupExperiment: the values go to fmi3EnterInitializationMode.
