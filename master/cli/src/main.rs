@@ -31,7 +31,7 @@ use master::system::{ComponentModel, System};
     name = "cosim",
     version,
     arg_required_else_help = true,
-    about = "An FMI co-simulation master for FMI 2.0 and 3.0 FMUs: runs SSP 1.0 systems and single FMUs, at a fixed or an error-controlled communication step"
+    about = "An FMI co-simulation master for FMI 2.0 and 3.0 FMUs: runs SSP 1.0 systems and single FMUs, at a fixed or an adaptive communication step"
 )]
 struct Cli {
     #[command(subcommand)]
