@@ -66,6 +66,20 @@ def _names(value, what):
         raise Error(f"{what}: expected a list of names") from None
 
 
+def _slave_host():
+    """The `cosim-slave-host` script installed with this module (its `[project.scripts]`),
+    which `isolate=True` starts once per FMU, as the command line starts itself."""
+    import shutil
+    import sysconfig
+
+    name = "cosim-slave-host"
+    found = shutil.which(name, path=sysconfig.get_path("scripts")) or shutil.which(name)
+    if found is None:
+        raise Error(f"isolate=True: the {name} script that comes with the cosim module is "
+                    f"not installed (reinstall the module with pip)")
+    return found
+
+
 def _time(value, what):
     if value is None:
         return None
@@ -98,7 +112,8 @@ def _input_csv(array):
 def run(system, stop=None, step=None, start=None, parameter_set=None, params=None,
         algorithm="gauss-seidel", variables=None, input=None, output_interval=None,
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
-        min_step=None, max_step=None, stats=None):
+        min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
+        compat=None, constant_step=False, nan="stop"):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -111,7 +126,11 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     step, with `atol`, `min_step` and `max_step` (as `--adaptive`, `--atol`, `--min-step`,
     `--max-step`); its rows are on the `output_interval` grid (default: `step`). `stats`
     names a JSON file to write the run's counts to, as `--stats` does, once the run has
-    completed.
+    completed. `isolate=True` runs each FMU in a child process of its own, with
+    `call_timeout` seconds for each call (as `--isolate`, `--call-timeout`); `compat="fmpy"`
+    reproduces fmpy's `simulate_ssp` (as `--compat fmpy`); `constant_step=True` passes the
+    nominal step to every doStep (as `--constant-step`); `nan="continue"` records a NaN
+    output and goes on (as `--nan continue`).
 
     A run that fails raises `cosim.Error` with the command line's message; when it failed
     after some rows, the exception's `partial` attribute holds them.
@@ -123,6 +142,9 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     elif input is not None:
         input_path = _path(input, "input")
     stats_path = None if stats is None else _path(stats, "stats")
+    if call_timeout is not None and not isolate:
+        raise Error("call_timeout needs isolate=True")
+    host = _slave_host() if isolate else None
     began = time.perf_counter()
     names, formats, data, notes, failure, ended, counted = _cosim.run(
         _path(system, "system"),
@@ -143,6 +165,11 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _time(atol, "atol"),
         _time(min_step, "min_step"),
         _time(max_step, "max_step"),
+        host,
+        _time(call_timeout, "call_timeout"),
+        compat,
+        bool(constant_step),
+        str(nan),
     )
     wall = time.perf_counter() - began
     for note in notes:

@@ -9,10 +9,10 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use master::algorithm::adaptive::Stats;
-use master::algorithm::{self, Algorithm, Values};
-use master::importer::{Fmu, LoadOptions};
+use master::algorithm::{self, Algorithm, NonFinite, Values};
+use master::importer::{Fmu, InstanceOptions, LoadOptions};
 use master::results::Columns;
-use master::run::{AdaptiveSpec, InputSource, RunSpec};
+use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
 use master::sweep::{parse_grid, parse_random, Design, MetricSpec, PreparedSweep, SweepSpec};
@@ -161,7 +161,8 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
 #[pyfunction]
 #[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
                     variables, input_path, input_text, output_interval, tolerance, lenient,
-                    extrapolation, adaptive, atol, min_step, max_step))]
+                    extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
+                    compat, constant_step, nan))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -183,6 +184,11 @@ fn run<'py>(
     atol: Option<f64>,
     min_step: Option<f64>,
     max_step: Option<f64>,
+    host: Option<PathBuf>,
+    call_timeout: Option<f64>,
+    compat: Option<&str>,
+    constant_step: bool,
+    nan: &str,
 ) -> PyResult<Bound<'py, PyAny>> {
     let input = match (input_path, input_text) {
         (Some(path), _) => InputSource::File(path),
@@ -203,6 +209,29 @@ fn run<'py>(
         variables,
         input,
         lenient,
+        hosting: match host {
+            Some(host) => Hosting::Isolated { host, call_timeout },
+            None => Hosting::InProcess,
+        },
+        compat: match compat {
+            None => None,
+            Some("fmpy") => Some(Compat::Fmpy),
+            Some(other) => {
+                return Err(error(format!(
+                    "invalid value '{other}' for compat: expected fmpy"
+                )))
+            }
+        },
+        constant_step,
+        non_finite: match nan {
+            "stop" => NonFinite::Stop,
+            "continue" => NonFinite::Continue,
+            other => {
+                return Err(error(format!(
+                    "invalid value '{other}' for nan: expected stop or continue"
+                )))
+            }
+        },
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec)).map_err(error)?;
@@ -520,12 +549,32 @@ impl Sweep {
     }
 }
 
+/// The child's side of `isolate=True`: the `cosim-slave-host` script calls it as the
+/// command line's `slave-host` runs, serving one instance to the master over the pipes and
+/// shared memory it inherited, until the master closes its stdin.
+#[pyfunction]
+fn slave_host(
+    py: Python<'_>,
+    fmu: PathBuf,
+    name: String,
+    logging_on: bool,
+    verbose: bool,
+) -> PyResult<()> {
+    let options = InstanceOptions {
+        logging_on,
+        verbose,
+    };
+    py.detach(|| master::isolation::host(&fmu, &name, &options))
+        .map_err(|message| error(format!("slave-host `{name}`: {message}")))
+}
+
 #[pymodule]
 fn _cosim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("Error", m.py().get_type::<Error>())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(info, m)?)?;
+    m.add_function(wrap_pyfunction!(slave_host, m)?)?;
     m.add_class::<Sweep>()?;
     Ok(())
 }

@@ -367,6 +367,35 @@ def test_adaptive_acts_as_the_flag_in_run_and_sweep(ssp, tmp_path):
                     max_step=1e-4)
 
 
+def test_isolate_compat_constant_step_and_nan_act_as_the_flags(ssp, rogue, tmp_path):
+    base = ["--parameter-set", "fig6", "--stop", "0.5", "--step", "0.001"]
+    for keywords, flags in [
+        ({"isolate": True}, ["--isolate"]),
+        ({"isolate": True, "call_timeout": 5}, ["--isolate", "--call-timeout", "5"]),
+        ({"compat": "fmpy"}, ["--compat", "fmpy"]),
+        ({"constant_step": True}, ["--constant-step"]),
+    ]:
+        result = cosim.run(ssp, stop=0.5, step=0.001, parameter_set="fig6", **keywords)
+        assert_same_as_csv(result, cli_run(tmp_path, ssp, *base, *flags))
+    # Isolated, the same doubles as in process.
+    alone = cosim.run(ssp, stop=0.5, step=0.001, parameter_set="fig6")
+    isolated = cosim.run(ssp, stop=0.5, step=0.001, parameter_set="fig6", isolate=True)
+    assert alone.tobytes() == isolated.tobytes()
+    # Rogue mode 2 leaves y = NaN from its fault time 0.5 on.
+    kept = cosim.run(rogue, params={"Rogue.mode": 2}, nan="continue")
+    assert_same_as_csv(kept, cli_run(tmp_path, rogue, "--param", "Rogue.mode=2", "--nan",
+                                     "continue"))
+    assert np.isnan(kept["Rogue.y"][-1]) and not np.isnan(kept["Rogue.y"][0])
+    for keywords, match in [
+        ({"compat": "libcosim"}, "invalid value 'libcosim' for compat"),
+        ({"nan": "ignore"}, "invalid value 'ignore' for nan"),
+        ({"call_timeout": 1}, "call_timeout needs isolate=True"),
+        ({"isolate": True, "call_timeout": 0}, "--call-timeout must be a positive number"),
+    ]:
+        with pytest.raises(cosim.Error, match=match):
+            cosim.run(ssp, stop=0.5, **keywords)
+
+
 def cli_sweep(tmp_path: Path, system, flags) -> Path:
     out = tmp_path / f"sweep-{len(list(tmp_path.iterdir()))}.csv"
     cli("sweep", system, *flags, "--threads", "2", "--quiet", "--out", out)
