@@ -160,11 +160,12 @@ impl LoadedSystem {
         let mut sources: Vec<PathBuf> = Vec::new();
         for c in &ssp.ssd.system.components {
             let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
-            let mut fmu = Fmu::load_with(&fmu_path, load)?;
+            let shown = ssp.shown_path(&fmu_path);
+            let mut fmu = Fmu::load_shown(&fmu_path, &shown, load)?;
             // Components of one source share its library (an FMU stored in the SSP is
             // unpacked once, in place), unless the FMU forbids a second instance in it.
             if sources.contains(&fmu_path) && fmu.instantiable_once_per_process() {
-                fmu = Fmu::load_private(&fmu_path, load)?;
+                fmu = Fmu::load_private_shown(&fmu_path, &shown, load)?;
             }
             sources.push(fmu_path.clone());
             specs.push(ComponentSpec {

@@ -193,3 +193,68 @@ pub enum DescriptionError {
         declared_type: String,
     },
 }
+
+/// A reading error in the words of the document, not of the deserializer: what serde and
+/// quick-xml say ("invalid type: string ..., expected struct ModelDescription", "missing
+/// field `@guid`") names Rust types and their encoding of attributes.
+pub(crate) fn read_error(error: quick_xml::DeError, xml: &str) -> DescriptionError {
+    DescriptionError::Read(readable(&error.to_string(), xml))
+}
+
+fn readable(message: &str, xml: &str) -> String {
+    match root_element(xml) {
+        Err(why) => return why,
+        Ok(root) if root != "fmiModelDescription" => {
+            return format!("the root element is <{root}>, not <fmiModelDescription>")
+        }
+        Ok(_) => {}
+    }
+    if let Some(field) = message
+        .strip_prefix("missing field `")
+        .and_then(|rest| rest.strip_suffix('`'))
+    {
+        return match field.strip_prefix('@') {
+            Some(attribute) => format!("a required attribute `{attribute}` is missing"),
+            None => format!("a required element <{field}> is missing"),
+        };
+    }
+    if let Some(rest) = message.strip_prefix("unknown variant `") {
+        if let Some((value, expected)) = rest.split_once("`, expected ") {
+            return format!(
+                "`{value}` is not a value the standard allows here (expected {expected})"
+            );
+        }
+    }
+    if let Some(rest) = message.strip_prefix("ill-formed document: ") {
+        return format!("not well-formed XML: {rest}");
+    }
+    message.to_owned()
+}
+
+/// The name of the document's root element, or why it has none.
+fn root_element(xml: &str) -> Result<String, String> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(xml);
+    loop {
+        match reader.read_event() {
+            Ok(Event::Start(e)) | Ok(Event::Empty(e)) => {
+                return Ok(String::from_utf8_lossy(e.local_name().as_ref()).into_owned())
+            }
+            Ok(Event::Eof) => {
+                return Err(if xml.trim().is_empty() {
+                    "the file is empty".to_owned()
+                } else {
+                    "not an XML document: it has no root element".to_owned()
+                })
+            }
+            Ok(Event::Text(_)) => {
+                if xml.trim_start().starts_with('<') {
+                    continue;
+                }
+                return Err("not an XML document: it has no root element".to_owned());
+            }
+            Ok(_) => continue,
+            Err(e) => return Err(format!("not well-formed XML: {e}")),
+        }
+    }
+}

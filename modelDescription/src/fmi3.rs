@@ -804,7 +804,7 @@ impl ModelDescription3 {
                 });
             }
         }
-        quick_xml::de::from_str(xml).map_err(|e| DescriptionError::Read(e.to_string()))
+        quick_xml::de::from_str(xml).map_err(|e| crate::error::read_error(e, xml))
     }
 
     /// The variable a value reference names.

@@ -106,7 +106,7 @@ impl ModelDescription {
                 });
             }
         }
-        quick_xml::de::from_str(xml).map_err(|e| DescriptionError::Read(e.to_string()))
+        quick_xml::de::from_str(xml).map_err(|e| error::read_error(e, xml))
     }
 
     /// Reads `modelDescription.xml` (or any file holding one) from disk.

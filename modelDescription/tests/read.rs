@@ -752,3 +752,37 @@ fn a_combination_the_standard_forbids_is_refused_unless_lenient() {
         Err(DescriptionError::IllegalCombination { .. })
     ));
 }
+
+#[test]
+fn reading_errors_speak_of_the_document_not_of_the_deserializer() {
+    let error = |xml: &str| match ModelDescription::from_xml(xml) {
+        Ok(_) => panic!("{xml:?} was read"),
+        Err(e) => e.to_string(),
+    };
+    let cases = [
+        (
+            "this is not xml",
+            "not an XML document: it has no root element",
+        ),
+        ("", "the file is empty"),
+        (
+            "<foo fmiVersion=\"2.0\"/>",
+            "the root element is <foo>, not <fmiModelDescription>",
+        ),
+        (
+            "<fmiModelDescription fmiVersion=\"2.0\"/>",
+            "a required attribute `modelName` is missing",
+        ),
+        (
+            "<fmiModelDescription fmiVersion=\"2.0\" modelName=\"m\" guid=\"g\"><ModelVariables>",
+            "not well-formed XML: ",
+        ),
+    ];
+    for (xml, expected) in cases {
+        let message = error(xml);
+        assert!(message.contains(expected), "{xml:?}: {message}");
+        for internal in ["struct ", "Event::", "`@", "invalid type"] {
+            assert!(!message.contains(internal), "{xml:?}: {message}");
+        }
+    }
+}

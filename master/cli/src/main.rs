@@ -727,7 +727,7 @@ fn info(path: &Path) -> Result<(), CliError> {
     for c in &ssd.system.components {
         writeln!(w, "  {} <- {}", c.name, c.source)?;
         let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
-        let fmu = Fmu::load_with(&fmu_path, lenient)?;
+        let fmu = Fmu::load_shown(&fmu_path, &ssp.shown_path(&fmu_path), lenient)?;
         print_fmu(w, &fmu, "    ")?;
     }
     writeln!(w, "connections:")?;

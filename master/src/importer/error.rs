@@ -1,6 +1,6 @@
 //! Everything that can go wrong between an `.fmu` path and a live instance.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use thiserror::Error;
 
@@ -106,6 +106,49 @@ pub enum ImportError {
         version: &'static str,
         what: &'static str,
     },
+}
+
+impl ImportError {
+    /// Every file the error names, for [`ImportError::shown_from`].
+    fn paths_mut(&mut self) -> Vec<&mut PathBuf> {
+        match self {
+            ImportError::Open { path, .. }
+            | ImportError::NotAZip { path, .. }
+            | ImportError::UnsafeEntry { path, .. }
+            | ImportError::Unpack { path, .. }
+            | ImportError::ReadModelDescription { path, .. }
+            | ImportError::ModelDescription { path, .. }
+            | ImportError::NotCoSimulation { path }
+            | ImportError::LoadLibrary { path, .. }
+            | ImportError::MissingSymbol { path, .. }
+            | ImportError::IncompatibleBinary { path, .. }
+            | ImportError::InstantiateFailed { path, .. }
+            | ImportError::Fmi3Layout { path, .. }
+            | ImportError::Fmi3NotCoSimulation { path, .. }
+            | ImportError::Fmi3InstantiateFailed { path, .. }
+            | ImportError::Fmi3Logging { path, .. }
+            | ImportError::WrongVersion { path, .. } => vec![path],
+            ImportError::MissingModelDescription { path, expected } => vec![path, expected],
+            ImportError::MissingBinary { expected, .. } => vec![expected],
+            ImportError::InvalidArgument { .. } | ImportError::UnknownVariable { .. } => Vec::new(),
+        }
+    }
+
+    /// The error with every file under `from` named as under `to` instead: the user's
+    /// name for what the master opened under another (an FMU unpacked to a temporary
+    /// folder, named as the archive it came from).
+    pub fn shown_from(mut self, from: &Path, to: &Path) -> ImportError {
+        for path in self.paths_mut() {
+            if let Ok(inner) = path.strip_prefix(from) {
+                *path = if inner.as_os_str().is_empty() {
+                    to.to_path_buf()
+                } else {
+                    to.join(inner)
+                };
+            }
+        }
+        self
+    }
 }
 
 fn list(found: &[String]) -> String {

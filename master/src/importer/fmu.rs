@@ -84,6 +84,21 @@ impl Fmu {
         Fmu::from_archive(archive, options).map_err(|e| name_the_source(e, &root, path))
     }
 
+    /// As [`Fmu::load_with`], with the errors naming `shown` where they would name `path`:
+    /// for an FMU the master unpacked from an SSP, named as the user knows it.
+    pub fn load_shown(path: &Path, shown: &Path, options: LoadOptions) -> Result<Fmu, ImportError> {
+        Fmu::load_with(path, options).map_err(|e| e.shown_from(path, shown))
+    }
+
+    /// As [`Fmu::load_private`], with the errors naming `shown` (see [`Fmu::load_shown`]).
+    pub fn load_private_shown(
+        path: &Path,
+        shown: &Path,
+        options: LoadOptions,
+    ) -> Result<Fmu, ImportError> {
+        Fmu::load_private(path, options).map_err(|e| e.shown_from(path, shown))
+    }
+
     /// As [`Fmu::load_with`], from a private copy when `path` is a directory: for a
     /// further instance of an FMU that [`Fmu::instantiable_once_per_process`] (a `.fmu`
     /// file is unpacked afresh at every load anyway).
@@ -362,26 +377,6 @@ fn lenient_warnings(shown: &Path, issues: &[model_description::DescriptionError]
 
 /// A `.fmu` is unpacked into a temporary directory, gone by the time the user reads the
 /// message and silent about which FMU failed: paths inside it are shown inside the FMU.
-fn name_the_source(mut e: ImportError, root: &Path, source: &Path) -> ImportError {
-    let shown = |p: &mut std::path::PathBuf| {
-        if let Ok(inner) = p.strip_prefix(root) {
-            *p = source.join(inner);
-        }
-    };
-    match &mut e {
-        ImportError::ReadModelDescription { path, .. }
-        | ImportError::ModelDescription { path, .. }
-        | ImportError::NotCoSimulation { path }
-        | ImportError::LoadLibrary { path, .. }
-        | ImportError::MissingSymbol { path, .. }
-        | ImportError::IncompatibleBinary { path, .. }
-        | ImportError::InstantiateFailed { path, .. }
-        | ImportError::Fmi3Layout { path, .. }
-        | ImportError::Fmi3NotCoSimulation { path, .. }
-        | ImportError::Fmi3InstantiateFailed { path, .. }
-        | ImportError::Fmi3Logging { path, .. } => shown(path),
-        ImportError::MissingBinary { expected, .. } => shown(expected),
-        _ => {}
-    }
-    e
+fn name_the_source(e: ImportError, root: &Path, source: &Path) -> ImportError {
+    e.shown_from(root, source)
 }

@@ -285,6 +285,15 @@ impl Ssp {
         format!("{}/{}", self.origin.display(), relative)
     }
 
+    /// A file of the SSP as messages name it: under the SSP's own path (`ArmControl.ssp/
+    /// resources/TwoLinkArm.fmu`), not under the folder it was unpacked to.
+    pub fn shown_path(&self, path: &Path) -> PathBuf {
+        match path.strip_prefix(&self.root) {
+            Ok(inner) => self.origin.join(inner),
+            Err(_) => path.to_path_buf(),
+        }
+    }
+
     /// The file a relative `source` URI names, refusing anything that leaves the SSP.
     pub fn resource_path(&self, source: &str, context: &str) -> Result<PathBuf, SspError> {
         let relative = relative_source(source).ok_or_else(|| SspError::Unsupported {
