@@ -48,6 +48,7 @@ pub const CAPABILITIES: CoSimulationCapabilities = CoSimulationCapabilities {
     can_interpolate_inputs: false,
     max_output_derivative_order: 0,
     provides_directional_derivative: false,
+    model_exchange: None,
 };
 
 /// A model error reported to the host as an error status, logged with the calling function's

@@ -47,6 +47,11 @@ pub enum DescriptionError {
     // ---- a table (or description) that is inconsistent ----
     #[error("model \"{model}\" has no variables (ModelVariables needs at least one)")]
     NoVariables { model: String },
+    #[error("Model Exchange: continuous state with value reference {value_reference}: {reason}")]
+    BadContinuousState {
+        value_reference: u32,
+        reason: String,
+    },
     #[error("\"{identifier}\" is not a valid modelIdentifier (a C identifier is required)")]
     BadModelIdentifier { identifier: String },
     #[error("variable name {name:?} is empty or contains a tab, carriage return or line feed")]

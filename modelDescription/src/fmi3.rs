@@ -174,12 +174,41 @@ pub struct ModelDescription3 {
     pub model_structure: ModelStructure3,
 }
 
-/// `ModelExchange` or `ScheduledExecution`: only read (our FMUs are Co-Simulation only), and
-/// only what tells a master what it is.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+/// `ModelExchange` or `ScheduledExecution`: the model identifier, and the flags written for
+/// a Model Exchange element (absent ones read as `None`, the standard's false).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct InterfaceType {
     #[serde(rename = "@modelIdentifier")]
     pub model_identifier: String,
+    /// Model Exchange only.
+    #[serde(
+        rename = "@needsCompletedIntegratorStep",
+        default,
+        deserialize_with = "de_opt_bool",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub needs_completed_integrator_step: Option<bool>,
+    #[serde(
+        rename = "@canGetAndSetFMUState",
+        default,
+        deserialize_with = "de_opt_bool",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub can_get_and_set_fmu_state: Option<bool>,
+    #[serde(
+        rename = "@canSerializeFMUState",
+        default,
+        deserialize_with = "de_opt_bool",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub can_serialize_fmu_state: Option<bool>,
+    #[serde(
+        rename = "@providesDirectionalDerivatives",
+        default,
+        deserialize_with = "de_opt_bool",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub provides_directional_derivatives: Option<bool>,
 }
 
 /// `CoSimulation`: the capability flags a master must respect. Absent flags read as the
@@ -723,7 +752,7 @@ impl ModelDescription3 {
                 .then(|| "s".to_owned()),
             ..Attributes::default()
         }));
-        model_variables.extend(table.variables.iter().map(variable));
+        model_variables.extend(table.variables.iter().map(|v| variable(table, v)));
         Ok(ModelDescription3 {
             fmi_version: FMI3_VERSION.to_owned(),
             model_name: checked.model_name,
@@ -736,7 +765,14 @@ impl ModelDescription3 {
             generation_tool: Some(GENERATION_TOOL.to_owned()),
             generation_date_and_time: None,
             variable_naming_convention: Some(VariableNamingConvention::Flat),
-            model_exchange: None,
+            model_exchange: table.model_exchange().map(|_| InterfaceType {
+                model_identifier: table.model_identifier.to_owned(),
+                // No step events: fmi3CompletedIntegratorStep does nothing a host must wait for.
+                needs_completed_integrator_step: Some(false),
+                can_get_and_set_fmu_state: Some(caps.can_get_and_set_fmu_state),
+                can_serialize_fmu_state: Some(caps.can_serialize_fmu_state),
+                provides_directional_derivatives: Some(false),
+            }),
             co_simulation: Some(CoSimulation3 {
                 model_identifier: table.model_identifier.to_owned(),
                 can_get_and_set_fmu_state: caps.can_get_and_set_fmu_state,
@@ -858,7 +894,7 @@ fn non_empty(text: &str) -> Option<String> {
 }
 
 /// A table's variable as FMI 3.0 types it: Real as Float64, Integer as Int32, Boolean.
-fn variable(v: &VariableDef) -> Variable {
+fn variable(table: &ModelTable, v: &VariableDef) -> Variable {
     let mut a = Attributes {
         name: v.name.to_owned(),
         value_reference: Some(v.value_reference),
@@ -877,6 +913,9 @@ fn variable(v: &VariableDef) -> Variable {
             min,
             max,
         } => {
+            a.derivative = table
+                .model_exchange()
+                .and_then(|me| me.state_of(v.value_reference));
             a.unit = unit.map(str::to_owned);
             a.min = float(min);
             a.max = float(max);
@@ -901,6 +940,16 @@ fn variable(v: &VariableDef) -> Variable {
 /// reference instead of by index).
 fn model_structure(table: &ModelTable) -> ModelStructure3 {
     let mut structure = ModelStructure3::default();
+    let me = table.model_exchange();
+    // In the order of the state vector, as the standard orders the states; dependencies left
+    // out, as in FMI 2.0 ("depends on all knowns").
+    for s in me.map_or(&[][..], |me| me.states) {
+        structure.continuous_state_derivatives.push(Unknown3 {
+            value_reference: s.derivative,
+            dependencies: None,
+            dependencies_kind: None,
+        });
+    }
     for v in table.variables {
         if v.causality == Causality::Output {
             let mut dependencies = v.depends_on.to_vec();
@@ -914,10 +963,13 @@ fn model_structure(table: &ModelTable) -> ModelStructure3 {
         let initial = v
             .initial
             .or_else(|| default_initial(v.causality, v.variability));
+        let calculated = matches!(initial, Some(Initial::Calculated | Initial::Approx));
+        let vr = v.value_reference;
         let exposed_at_init = match v.causality {
-            Causality::Output => matches!(initial, Some(Initial::Calculated | Initial::Approx)),
+            Causality::Output => calculated,
             Causality::CalculatedParameter => true,
-            _ => false,
+            // States and state derivatives calculated in Initialization Mode.
+            _ => calculated && me.is_some_and(|me| me.is_state(vr) || me.state_of(vr).is_some()),
         };
         if exposed_at_init {
             // Dependencies left out: "depends on all knowns", always true and always valid.

@@ -6,11 +6,12 @@ use std::collections::{HashMap, HashSet};
 use crate::enums::{default_initial, is_allowed_initial, is_legal_combination, BaseType};
 use crate::error::DescriptionError;
 use crate::schema::{
-    BaseUnit, Category, CoSimulation, DefaultExperiment, ModelDescription, ModelStructure, Unit,
-    Unknown,
+    BaseUnit, Category, CoSimulation, DefaultExperiment, ModelDescription, ModelExchange,
+    ModelStructure, Unit, Unknown,
 };
 use crate::table::{
-    Causality, DefaultExperimentDef, Initial, ModelTable, UnitDef, VariableDef, VariableType,
+    Causality, DefaultExperimentDef, Initial, ModelExchangeDef, ModelTable, UnitDef, Variability,
+    VariableDef, VariableType,
 };
 use crate::variable::{
     BooleanAttributes, IntegerAttributes, RealAttributes, ScalarType, ScalarVariable,
@@ -44,15 +45,27 @@ impl ModelDescription {
             .transpose()?;
         check_unique_names(table.variables)?;
         check_unique_value_references(table.variables)?;
+        if let Some(me) = table.model_exchange() {
+            check_model_exchange(table, me)?;
+        }
         let model_variables = table
             .variables
             .iter()
             .map(|v| {
                 check_variable(v, &units)?;
-                Ok(scalar_variable(v))
+                let mut scalar = scalar_variable(v);
+                if let (ScalarType::Real(real), Some(state)) = (
+                    &mut scalar.scalar_type,
+                    table
+                        .model_exchange()
+                        .and_then(|me| me.state_of(v.value_reference)),
+                ) {
+                    real.derivative = position_of(table.variables, state).map(index_of);
+                }
+                Ok(scalar)
             })
             .collect::<Result<Vec<_>, DescriptionError>>()?;
-        let model_structure = model_structure(table.variables)?;
+        let model_structure = model_structure(table)?;
 
         let caps = &table.capabilities;
         Ok(ModelDescription {
@@ -68,7 +81,18 @@ impl ModelDescription {
             generation_date_and_time: None,
             variable_naming_convention: Some(VariableNamingConvention::Flat),
             number_of_event_indicators: Some(0),
-            model_exchange: None,
+            model_exchange: table.model_exchange().map(|_| ModelExchange {
+                model_identifier: table.model_identifier.to_owned(),
+                needs_execution_tool: false,
+                // The arm has no step events: the export layer's fmi2CompletedIntegratorStep
+                // does nothing a host must wait for.
+                completed_integrator_step_not_needed: true,
+                can_be_instantiated_only_once_per_process: false,
+                can_not_use_memory_management_functions: true,
+                can_get_and_set_fmu_state: caps.can_get_and_set_fmu_state,
+                can_serialize_fmu_state: caps.can_serialize_fmu_state,
+                provides_directional_derivative: false,
+            }),
             co_simulation: Some(CoSimulation {
                 model_identifier: table.model_identifier.to_owned(),
                 needs_execution_tool: false,
@@ -416,9 +440,70 @@ fn index_of(position: usize) -> u32 {
     u32::try_from(position + 1).unwrap_or(u32::MAX)
 }
 
-fn model_structure(variables: &[VariableDef]) -> Result<ModelStructure, DescriptionError> {
+/// The position in the table of the variable with value reference `vr` (of any type).
+fn position_of(variables: &[VariableDef], vr: u32) -> Option<usize> {
+    variables.iter().position(|v| v.value_reference == vr)
+}
+
+/// Every state and derivative a Real, continuous variable of the table, none named twice,
+/// and no derivative a state or an input: what the `derivative` attributes and
+/// ModelStructure/Derivatives are written from.
+pub(crate) fn check_model_exchange(
+    table: &ModelTable,
+    me: &ModelExchangeDef,
+) -> Result<(), DescriptionError> {
+    let bad = |value_reference: u32, reason: String| DescriptionError::BadContinuousState {
+        value_reference,
+        reason,
+    };
+    let mut seen = HashSet::new();
+    for s in me.states {
+        for (role, vr) in [("state", s.state), ("derivative", s.derivative)] {
+            let v = table
+                .variable(vr)
+                .filter(|v| matches!(v.variable_type, VariableType::Real { .. }))
+                .ok_or_else(|| bad(s.state, format!("its {role} ({vr}) is no Real variable")))?;
+            if v.variability != Variability::Continuous {
+                return Err(bad(
+                    s.state,
+                    format!("its {role} \"{}\" is not continuous", v.name),
+                ));
+            }
+            if !seen.insert(vr) {
+                return Err(bad(s.state, format!("\"{}\" is named twice", v.name)));
+            }
+        }
+        let d = table.variable(s.derivative);
+        if d.is_some_and(|d| matches!(d.causality, Causality::Input | Causality::Parameter)) {
+            return Err(bad(
+                s.state,
+                "its derivative must be calculated by the model, not an input or parameter".into(),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Whether a variable is a continuous state or a state derivative of Model Exchange.
+fn is_state_or_derivative(table: &ModelTable, vr: u32) -> bool {
+    table
+        .model_exchange()
+        .is_some_and(|me| me.is_state(vr) || me.state_of(vr).is_some())
+}
+
+fn model_structure(table: &ModelTable) -> Result<ModelStructure, DescriptionError> {
+    let variables = table.variables;
     let mut outputs = Vec::new();
     let mut initial_unknowns = Vec::new();
+    // In the order of the state vector: FMI 2.0 orders the states by this list.
+    let mut derivatives = Vec::new();
+    for s in table.model_exchange().map_or(&[][..], |me| me.states) {
+        if let Some(position) = position_of(variables, s.derivative) {
+            // Dependencies left out ("depends on all knowns"): the accelerations depend on
+            // every state, every input and, through the built-in disturbance, on time.
+            derivatives.push(Unknown::new(index_of(position)));
+        }
+    }
     for (position, v) in variables.iter().enumerate() {
         let index = index_of(position);
         if v.causality == Causality::Output {
@@ -431,10 +516,13 @@ fn model_structure(variables: &[VariableDef]) -> Result<ModelStructure, Descript
         let initial = v
             .initial
             .or_else(|| default_initial(v.causality, v.variability));
+        let calculated = matches!(initial, Some(Initial::Calculated | Initial::Approx));
         let exposed_at_init = match v.causality {
-            Causality::Output => matches!(initial, Some(Initial::Calculated | Initial::Approx)),
+            Causality::Output => calculated,
             Causality::CalculatedParameter => true,
-            _ => false,
+            // The standard's third kind of initial unknown: states and state derivatives
+            // with initial approx or calculated.
+            _ => calculated && is_state_or_derivative(table, v.value_reference),
         };
         if exposed_at_init {
             // Dependencies left out: "depends on all knowns", always true and always valid.
@@ -443,7 +531,7 @@ fn model_structure(variables: &[VariableDef]) -> Result<ModelStructure, Descript
     }
     Ok(ModelStructure {
         outputs,
-        derivatives: Vec::new(),
+        derivatives,
         initial_unknowns,
     })
 }

@@ -29,6 +29,7 @@
 //!         can_handle_variable_communication_step_size: true, can_get_and_set_fmu_state: false,
 //!         can_serialize_fmu_state: false, can_interpolate_inputs: false,
 //!         max_output_derivative_order: 0, provides_directional_derivative: false,
+//!         model_exchange: None,
 //!     },
 //! };
 //!

@@ -154,7 +154,7 @@ pub struct ModelDescription {
     pub model_structure: ModelStructure,
 }
 
-/// `ModelExchange`: only read (our FMUs are Co-Simulation only).
+/// `ModelExchange`: read, and written for a table that offers Model Exchange.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelExchange {
     #[serde(rename = "@modelIdentifier")]

@@ -85,7 +85,8 @@ pub struct LogCategoryDef {
     pub description: &'static str,
 }
 
-/// The Co-Simulation capability flags the export layer implements.
+/// The capability flags the export layer implements: Co-Simulation's, and whether the model
+/// is offered for Model Exchange as well.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CoSimulationCapabilities {
     pub can_handle_variable_communication_step_size: bool,
@@ -94,6 +95,42 @@ pub struct CoSimulationCapabilities {
     pub can_interpolate_inputs: bool,
     pub max_output_derivative_order: u32,
     pub provides_directional_derivative: bool,
+    /// `Some` when the FMU also implements Model Exchange (a `<ModelExchange>` element beside
+    /// `<CoSimulation>`, same model identifier). Kept with the capabilities, which every table
+    /// takes from one shared constant, so that tables of Co-Simulation-only models need not
+    /// mention it.
+    pub model_exchange: Option<ModelExchangeDef>,
+}
+
+/// What Model Exchange needs beyond the variables: which variables are the continuous
+/// states, in the order of the state vector the FMI calls pass, and which variable is each
+/// one's time derivative. Both are ordinary Real variables of the table (the states usually
+/// outputs, the derivatives locals).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ModelExchangeDef {
+    pub states: &'static [ContinuousStateDef],
+}
+
+/// One continuous state and its derivative, by value reference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ContinuousStateDef {
+    pub state: u32,
+    pub derivative: u32,
+}
+
+impl ModelExchangeDef {
+    /// The state whose derivative `value_reference` is, if it is one.
+    pub fn state_of(&self, value_reference: u32) -> Option<u32> {
+        self.states
+            .iter()
+            .find(|s| s.derivative == value_reference)
+            .map(|s| s.state)
+    }
+
+    /// Whether `value_reference` is one of the continuous states.
+    pub fn is_state(&self, value_reference: u32) -> bool {
+        self.states.iter().any(|s| s.state == value_reference)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -110,6 +147,16 @@ pub struct ModelTable {
 }
 
 impl ModelTable {
+    /// The Model Exchange part, if the model offers Model Exchange.
+    pub fn model_exchange(&self) -> Option<&ModelExchangeDef> {
+        self.capabilities.model_exchange.as_ref()
+    }
+
+    /// The number of continuous states (0 without Model Exchange).
+    pub fn continuous_state_count(&self) -> usize {
+        self.model_exchange().map_or(0, |me| me.states.len())
+    }
+
     pub fn variable(&self, value_reference: u32) -> Option<&'static VariableDef> {
         self.variables
             .iter()
@@ -209,6 +256,32 @@ impl VariableDef {
                 max: None,
             },
             depends_on,
+        }
+    }
+
+    /// The time derivative of a continuous state (Model Exchange): a continuous local the
+    /// model calculates, in initialization mode too. Which state it belongs to is said by the
+    /// table's [`ModelExchangeDef`].
+    pub const fn real_derivative(
+        name: &'static str,
+        value_reference: u32,
+        unit: Option<&'static str>,
+        description: &'static str,
+    ) -> VariableDef {
+        VariableDef {
+            name,
+            value_reference,
+            description,
+            causality: Causality::Local,
+            variability: Variability::Continuous,
+            initial: Some(Initial::Calculated),
+            variable_type: VariableType::Real {
+                unit,
+                start: None,
+                min: None,
+                max: None,
+            },
+            depends_on: &[],
         }
     }
 

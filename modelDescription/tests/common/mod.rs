@@ -188,6 +188,7 @@ pub const CAPABILITIES: CoSimulationCapabilities = CoSimulationCapabilities {
     can_interpolate_inputs: false,
     max_output_derivative_order: 0,
     provides_directional_derivative: false,
+    model_exchange: None,
 };
 
 pub static TABLE: ModelTable = ModelTable {
