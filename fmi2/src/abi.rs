@@ -198,6 +198,52 @@ pub type Fmi2GetBooleanStatusFn =
 pub type Fmi2GetStringStatusFn =
     unsafe extern "C" fn(Fmi2Component, Fmi2StatusKind, *mut Fmi2String) -> Fmi2Status;
 
+/// `fmi2EventInfo`, what `fmi2NewDiscreteStates` writes.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Fmi2EventInfo {
+    pub new_discrete_states_needed: Fmi2Boolean,
+    pub terminate_simulation: Fmi2Boolean,
+    pub nominals_of_continuous_states_changed: Fmi2Boolean,
+    pub values_of_continuous_states_changed: Fmi2Boolean,
+    pub next_event_time_defined: Fmi2Boolean,
+    pub next_event_time: Fmi2Real,
+}
+
+pub type Fmi2EnterEventModeFn = unsafe extern "C" fn(Fmi2Component) -> Fmi2Status;
+pub type Fmi2NewDiscreteStatesFn =
+    unsafe extern "C" fn(Fmi2Component, *mut Fmi2EventInfo) -> Fmi2Status;
+pub type Fmi2EnterContinuousTimeModeFn = unsafe extern "C" fn(Fmi2Component) -> Fmi2Status;
+pub type Fmi2CompletedIntegratorStepFn = unsafe extern "C" fn(
+    Fmi2Component,
+    Fmi2Boolean,
+    *mut Fmi2Boolean,
+    *mut Fmi2Boolean,
+) -> Fmi2Status;
+pub type Fmi2SetTimeFn = unsafe extern "C" fn(Fmi2Component, Fmi2Real) -> Fmi2Status;
+pub type Fmi2SetContinuousStatesFn =
+    unsafe extern "C" fn(Fmi2Component, *const Fmi2Real, usize) -> Fmi2Status;
+/// `fmi2GetDerivatives`, `fmi2GetEventIndicators`, `fmi2GetContinuousStates` and
+/// `fmi2GetNominalsOfContinuousStates` share this signature.
+pub type Fmi2GetRealVectorFn =
+    unsafe extern "C" fn(Fmi2Component, *mut Fmi2Real, usize) -> Fmi2Status;
+
+/// The functions of Model Exchange only, by their C name: what an FMU exports besides
+/// [`CO_SIMULATION_FUNCTIONS`] when it implements Model Exchange too (our binaries export
+/// them always, refusing them for a model without Model Exchange).
+pub const MODEL_EXCHANGE_FUNCTIONS: [&str; 10] = [
+    "fmi2EnterEventMode",
+    "fmi2NewDiscreteStates",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2CompletedIntegratorStep",
+    "fmi2SetTime",
+    "fmi2SetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetContinuousStates",
+    "fmi2GetNominalsOfContinuousStates",
+];
+
 /// Every function an FMI 2.0 Co-Simulation FMU exports, by its C name.
 pub const CO_SIMULATION_FUNCTIONS: [&str; 34] = [
     "fmi2GetTypesPlatform",

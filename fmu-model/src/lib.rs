@@ -116,6 +116,41 @@ pub trait Model: Clone + Send + 'static {
     /// Writes every field that `restore` needs to continue bit for bit.
     fn save(&self, out: &mut StateWriter);
     fn restore(&mut self, input: &mut StateReader) -> Result<(), StateError>;
+
+    // Model Exchange. A model offers it by declaring its states in its table
+    // (`capabilities.model_exchange`) and implementing the methods below; the defaults are
+    // those of a model without continuous states, for which the export layers never call
+    // them. The layers have checked the call, its state and every array's length
+    // (`continuous_state_count`) before any of these is called; the model computes, at the
+    // time it is given, from its own state and inputs.
+
+    /// The number of continuous states: the table's, which the array lengths of every Model
+    /// Exchange call are checked against.
+    fn continuous_state_count() -> usize {
+        Self::table().continuous_state_count()
+    }
+
+    /// The continuous states, in the table's order, into `out` (of length
+    /// [`Model::continuous_state_count`]); in initialization mode those the parameters give.
+    fn continuous_states(&self, _out: &mut [f64]) {}
+
+    /// Sets the continuous states from `x` (the solver's), in the table's order. A value the
+    /// model cannot take (not finite) is refused and leaves the states as they were.
+    fn set_continuous_states(&mut self, _x: &[f64]) -> Result<(), ModelError> {
+        Ok(())
+    }
+
+    /// The time derivatives of the continuous states at `time`, for the current states and
+    /// inputs, into `out`, in the table's order.
+    fn continuous_state_derivatives(&self, _time: f64, _out: &mut [f64]) -> Result<(), ModelError> {
+        Ok(())
+    }
+
+    /// The nominal magnitude of each state, for a solver's error weights: 1 unless the
+    /// model knows better.
+    fn nominals_of_continuous_states(&self, out: &mut [f64]) {
+        out.fill(1.0);
+    }
 }
 
 /// Whether the model has been initialized: before the end of initialization mode, outputs are

@@ -285,3 +285,57 @@ impl<M: Model, S: MachineCode> Snapshot<M, S> {
         })
     }
 }
+
+/// The interface type an instance was created for. One binary serves both for a model that
+/// offers Model Exchange; each instance keeps to the calls of its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface {
+    CoSimulation,
+    ModelExchange,
+}
+
+impl Interface {
+    /// The standard's name, for messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Interface::CoSimulation => "Co-Simulation",
+            Interface::ModelExchange => "Model Exchange",
+        }
+    }
+}
+
+/// Why a call of one interface type was refused on an instance of the other.
+#[cold]
+#[inline(never)]
+pub fn wrong_interface(
+    function: &str,
+    instance: &str,
+    is: Interface,
+    belongs_to: Interface,
+) -> Failure {
+    Failure::error(format!(
+        "{function}: instance \"{instance}\" is a {} instance; {function} belongs to {}",
+        is.name(),
+        belongs_to.name()
+    ))
+}
+
+/// The array length a Model Exchange call was given against the one the model has: `what`
+/// names the argument (`nx`, `nz`), `count` what the model has.
+#[inline]
+pub fn check_length(
+    function: &str,
+    what: &str,
+    given: usize,
+    count: usize,
+    model: &str,
+    of_what: &str,
+) -> CallResult {
+    if given == count {
+        Ok(())
+    } else {
+        Err(Failure::error(format!(
+            "{function}: {what} = {given}, but {model} has {count} {of_what}"
+        )))
+    }
+}

@@ -5,13 +5,15 @@ use std::cell::Cell;
 
 use fmu_model::{Model, ModelError, Phase, StateError, StateReader, StateWriter};
 use model_description::table::{
-    CoSimulationCapabilities, DefaultExperimentDef, ModelTable, UnitDef, VariableDef,
+    CoSimulationCapabilities, ContinuousStateDef, DefaultExperimentDef, ModelExchangeDef,
+    ModelTable, UnitDef, VariableDef,
 };
 use nalgebra::Vector2;
 
 use crate::dynamics::ArmParameters;
 use crate::integrator::{
-    advance, advance_interpolated, ArmState, Disturbance, TorquePolynomial, MAX_INTERNAL_STEP,
+    advance, advance_interpolated, state_derivative, ArmState, Disturbance, TorquePolynomial,
+    MAX_INTERNAL_STEP,
 };
 use crate::kinematics::forward_kinematics;
 
@@ -39,6 +41,10 @@ pub mod vr {
     pub const DIST_A1: u32 = 29;
     pub const DIST_A2: u32 = 30;
     pub const DIST_W: u32 = 31;
+    pub const DER_Q1: u32 = 40;
+    pub const DER_Q2: u32 = 41;
+    pub const DER_DQ1: u32 = 42;
+    pub const DER_DQ2: u32 = 43;
 }
 
 const fn input(name: &'static str, value_reference: u32, description: &'static str) -> VariableDef {
@@ -69,7 +75,7 @@ const fn parameter(
 const P: ArmParameters = ArmParameters::PAPER;
 const X0: ArmState = ArmState::PAPER_INITIAL;
 
-static VARIABLES: [VariableDef; 22] = [
+static VARIABLES: [VariableDef; 26] = [
     input("tau1", vr::TAU1, "Joint torque on link 1"),
     input("tau2", vr::TAU2, "Joint torque on link 2"),
     input(
@@ -152,9 +158,55 @@ static VARIABLES: [VariableDef; 22] = [
         1.0,
         "Angular frequency of the built-in disturbance",
     ),
+    // Last, so that adding them moved no variable's index in ModelVariables.
+    VariableDef::real_derivative(
+        "der(q1)",
+        vr::DER_Q1,
+        Some("rad/s"),
+        "Time derivative of q1 (Model Exchange): dq1",
+    ),
+    VariableDef::real_derivative(
+        "der(q2)",
+        vr::DER_Q2,
+        Some("rad/s"),
+        "Time derivative of q2 (Model Exchange): dq2",
+    ),
+    VariableDef::real_derivative(
+        "der(dq1)",
+        vr::DER_DQ1,
+        Some("rad/s2"),
+        "Joint acceleration of link 1, eq. (18), with the built-in disturbance at the time",
+    ),
+    VariableDef::real_derivative(
+        "der(dq2)",
+        vr::DER_DQ2,
+        Some("rad/s2"),
+        "Joint acceleration of link 2, eq. (18), with the built-in disturbance at the time",
+    ),
 ];
 
-static UNITS: [UnitDef; 6] = [
+/// The continuous states of Model Exchange, in the order of the state vector: q1, q2, dq1,
+/// dq2, the integrator's [`ArmState`] flattened.
+static STATES: [ContinuousStateDef; 4] = [
+    ContinuousStateDef {
+        state: vr::Q1,
+        derivative: vr::DER_Q1,
+    },
+    ContinuousStateDef {
+        state: vr::Q2,
+        derivative: vr::DER_Q2,
+    },
+    ContinuousStateDef {
+        state: vr::DQ1,
+        derivative: vr::DER_DQ1,
+    },
+    ContinuousStateDef {
+        state: vr::DQ2,
+        derivative: vr::DER_DQ2,
+    },
+];
+
+static UNITS: [UnitDef; 7] = [
     UnitDef {
         name: "N.m",
         kg: 1,
@@ -197,6 +249,13 @@ static UNITS: [UnitDef; 6] = [
         s: -2,
         rad: 0,
     },
+    UnitDef {
+        name: "rad/s2",
+        kg: 0,
+        m: 0,
+        s: -2,
+        rad: 1,
+    },
 ];
 
 /// The paper's simulations run 10 s; 1 ms is the communication step of its experiments here.
@@ -221,6 +280,8 @@ pub static TABLE: ModelTable = ModelTable {
     // a step (`fmi2SetRealInputDerivatives`): the integrator applies the polynomial.
     capabilities: CoSimulationCapabilities {
         can_interpolate_inputs: true,
+        // Also a Model Exchange FMU: the host integrates the same equations of motion.
+        model_exchange: Some(ModelExchangeDef { states: &STATES }),
         ..fmu_model::CAPABILITIES
     },
 };
@@ -248,6 +309,9 @@ pub struct TwoLinkArm {
     /// sin/cos pairs and most hosts exchange only q and dq at a step. Cleared by every call
     /// that can change what is shown.
     end_effector: Cell<Option<Vector2<f64>>>,
+    /// The time the outputs were last calculated at, which the accelerations `der(dq1)` and
+    /// `der(dq2)` are read at (the built-in disturbance depends on it).
+    output_time: f64,
 }
 
 /// The longest communication step one `fmi2DoStep` takes, s. The integrator sub-steps at
@@ -402,6 +466,24 @@ impl TwoLinkArm {
         p
     }
 
+    /// Everything applied from outside: the torque input plus the external disturbance input
+    /// (the built-in disturbance is added by the physics at the time it is evaluated at).
+    fn applied_torque(&self) -> Vector2<f64> {
+        self.tau + self.tau_external
+    }
+
+    /// The state derivative of the state shown at `time` with the torques held, as the
+    /// integrator evaluates it at each stage.
+    fn derivative_at(&self, time: f64) -> crate::integrator::StateDerivative {
+        state_derivative(
+            &self.arm,
+            &self.disturbance,
+            time,
+            self.shown(),
+            &self.applied_torque(),
+        )
+    }
+
     fn check_initial_state(&self) -> Result<(), ModelError> {
         finite("q1_0", self.initial.q.x)?;
         finite("q2_0", self.initial.q.y)?;
@@ -427,6 +509,7 @@ impl Model for TwoLinkArm {
             state: ArmState::PAPER_INITIAL,
             initialized: false,
             end_effector: Cell::new(None),
+            output_time: 0.0,
         }
     }
 
@@ -455,6 +538,10 @@ impl Model for TwoLinkArm {
             vr::DIST_A1 => self.disturbance.amplitude.x,
             vr::DIST_A2 => self.disturbance.amplitude.y,
             vr::DIST_W => self.disturbance.frequency,
+            vr::DER_Q1 => s.dq.x,
+            vr::DER_Q2 => s.dq.y,
+            vr::DER_DQ1 => self.derivative_at(self.output_time).ddq.x,
+            vr::DER_DQ2 => self.derivative_at(self.output_time).ddq.y,
             _ => f64::NAN,
         }
     }
@@ -503,7 +590,8 @@ impl Model for TwoLinkArm {
 
     /// Outputs read in initialization mode come from the initial-state parameters and, for
     /// x and y, the lengths: refuse to hand out NaN for a non-finite one.
-    fn calculate_outputs(&mut self, _time: f64, phase: Phase) -> Result<(), ModelError> {
+    fn calculate_outputs(&mut self, time: f64, phase: Phase) -> Result<(), ModelError> {
+        self.output_time = time;
         // Not initialized yet means the outputs show the initial-state parameters, in
         // whatever state the instance is: also in the error state after a failure in
         // initialization mode, where a host reads them post mortem (the call fuzzer read
@@ -584,6 +672,58 @@ impl Model for TwoLinkArm {
             *slot = r.real(name)?;
         }
         self.initialized = r.boolean("initialized")?;
+        Ok(())
+    }
+
+    fn continuous_states(&self, out: &mut [f64]) {
+        let s = self.shown();
+        for (o, v) in out.iter_mut().zip([s.q.x, s.q.y, s.dq.x, s.dq.y]) {
+            *o = v;
+        }
+    }
+
+    fn set_continuous_states(&mut self, x: &[f64]) -> Result<(), ModelError> {
+        let [q1, q2, dq1, dq2] = match x {
+            &[a, b, c, d] => [a, b, c, d],
+            _ => {
+                return Err(ModelError(format!(
+                    "{} continuous states given, the arm has 4",
+                    x.len()
+                )))
+            }
+        };
+        for (name, value) in [("q1", q1), ("q2", q2), ("dq1", dq1), ("dq2", dq2)] {
+            finite(&format!("state {name}"), value)?;
+        }
+        self.state = ArmState {
+            q: Vector2::new(q1, q2),
+            dq: Vector2::new(dq1, dq2),
+        };
+        self.end_effector.set(None);
+        Ok(())
+    }
+
+    /// Exactly the right-hand side the Runge-Kutta stages of `do_step` evaluate with held
+    /// torques: the same function, the same arguments.
+    fn continuous_state_derivatives(&self, time: f64, out: &mut [f64]) -> Result<(), ModelError> {
+        self.arm.validate()?;
+        finite("time", time)?;
+        let inputs = self.step_inputs();
+        if !all_finite(&inputs[..4]) {
+            return Err(non_finite_input(&inputs));
+        }
+        let d = self.derivative_at(time);
+        let values = [d.dq.x, d.dq.y, d.ddq.x, d.ddq.y];
+        if !all_finite(&values) {
+            return Err(ModelError(format!(
+                "the state derivative at t = {time} is not finite (state {:?}, applied torque {:?})",
+                self.shown(),
+                self.applied_torque()
+            )));
+        }
+        for (o, v) in out.iter_mut().zip(values) {
+            *o = v;
+        }
         Ok(())
     }
 }

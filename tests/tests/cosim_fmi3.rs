@@ -199,7 +199,17 @@ fn a_value_reference_used_twice_is_refused() {
     refused(&fmu, &["value reference 10", "`q1`", "`q2`"]);
 }
 
+/// The description with `element` as its only interface type: the arm's Model Exchange
+/// element goes too.
 fn interface_only(xml: &str, element: &str) -> String {
+    let without_me = match xml.find("<ModelExchange ") {
+        Some(at) => {
+            let end = at + xml[at..].find("/>").unwrap();
+            format!("{}{}", &xml[..at], &xml[end + 2..])
+        }
+        None => xml.to_owned(),
+    };
+    let xml = without_me.as_str();
     let at = xml.find("<CoSimulation ").unwrap();
     let end = at + xml[at..].find("/>").unwrap();
     format!(

@@ -12,8 +12,9 @@ use master::slave::Slave;
 /// What the export layer's binaries of one version show a host.
 trait Layer: Version {
     /// Every function the binary must export, and nothing else: FMI 2.0 the Co-Simulation
-    /// functions, FMI 3.0 every function of `fmi3Functions.h` (the standard requires them
-    /// all, whatever interface types the FMU implements).
+    /// and Model Exchange functions (every binary has both, a model without Model Exchange
+    /// refusing its calls), FMI 3.0 every function of `fmi3Functions.h` (the standard
+    /// requires them all, whatever interface types the FMU implements).
     fn exported() -> Vec<&'static str>;
     fn binary(fmu: &Self::Fmu) -> PathBuf;
     const FATAL: &'static str;
@@ -23,7 +24,9 @@ trait Layer: Version {
 
 impl Layer for Fmi2 {
     fn exported() -> Vec<&'static str> {
-        fmi2::abi::CO_SIMULATION_FUNCTIONS.to_vec()
+        let mut all = fmi2::abi::CO_SIMULATION_FUNCTIONS.to_vec();
+        all.extend(fmi2::abi::MODEL_EXCHANGE_FUNCTIONS);
+        all
     }
     fn binary(fmu: &Self::Fmu) -> PathBuf {
         fmu.archive()

@@ -7,7 +7,7 @@
 use std::ffi::c_char;
 
 use fmu_model::boundary::{
-    self as b, c_text, c_texts, check_array, guarded, input_slice, install_panic_hook, ok,
+    self as b, c_text, c_texts, check_array, guarded, input_slice, install_panic_hook, ok, out_arg,
     output_slice,
 };
 
@@ -15,6 +15,10 @@ use super::instance::{CallResult, Failure, Instance, Logger, Snapshot, LOG_ERROR
 use super::machine;
 use super::Model;
 use crate::abi::*;
+use fmu_model::shared::Interface;
+
+const CS: Interface = Interface::CoSimulation;
+const ME: Interface = Interface::ModelExchange;
 
 /// Runs one FMI call on a live instance of model `M`; anything else gets `fmi2Error`.
 fn call<M: Model>(
@@ -68,12 +72,33 @@ pub unsafe fn instantiate<M: Model>(
         if display_name.is_empty() {
             return refuse("fmi2Instantiate: instanceName is NULL or empty".into());
         }
-        if fmu_type != FMI2_CO_SIMULATION {
-            return refuse(format!(
-                "fmi2Instantiate: fmuType = {fmu_type} is not supported: {} is a Co-Simulation FMU (fmi2CoSimulation = {FMI2_CO_SIMULATION})",
-                table.model_identifier
-            ));
-        }
+        let offers_me = table.model_exchange().is_some();
+        let interface = match fmu_type {
+            FMI2_CO_SIMULATION => Interface::CoSimulation,
+            FMI2_MODEL_EXCHANGE if offers_me => Interface::ModelExchange,
+            FMI2_MODEL_EXCHANGE => {
+                return refuse(format!(
+                    "fmi2Instantiate: fmuType = fmi2ModelExchange is not supported: {} is a Co-Simulation FMU only (its modelDescription.xml has no <ModelExchange> element)",
+                    table.model_identifier
+                ))
+            }
+            _ => {
+                return refuse(format!(
+                    "fmi2Instantiate: fmuType = {fmu_type} is not supported: {} is a {} FMU (fmi2CoSimulation = {FMI2_CO_SIMULATION}{})",
+                    table.model_identifier,
+                    if offers_me {
+                        "Model Exchange and Co-Simulation"
+                    } else {
+                        "Co-Simulation"
+                    },
+                    if offers_me {
+                        format!(", fmi2ModelExchange = {FMI2_MODEL_EXCHANGE}")
+                    } else {
+                        String::new()
+                    }
+                ))
+            }
+        };
         let expected = table.guid();
         match c_text(guid) {
             Some(g) if g == expected => {}
@@ -84,7 +109,7 @@ pub unsafe fn instantiate<M: Model>(
             }
             None => return refuse("fmi2Instantiate: fmuGUID is NULL".into()),
         }
-        b::create(Instance::<M>::new(logger))
+        b::create(Instance::<M>::new(logger, interface))
     });
     created.unwrap_or(std::ptr::null_mut())
 }
@@ -325,8 +350,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi2Component, state: Fmi2FmuState) -> 
     call::<M>(c, "fmi2SetFMUstate", |inst| {
         inst.require("fmi2SetFMUstate", machine::FMU_STATE_CALLS)?;
         let ptr = snapshot_ptr::<M>("fmi2SetFMUstate", state)?;
-        inst.restore(&*ptr);
-        Ok(FMI2_OK)
+        ok(inst.restore("fmi2SetFMUstate", &*ptr))
     })
 }
 
@@ -444,7 +468,7 @@ pub unsafe fn set_real_input_derivatives<M: Model>(
 ) -> Fmi2Status {
     const F: &str = "fmi2SetRealInputDerivatives";
     call::<M>(c, F, |inst| {
-        inst.require(F, machine::SET_REAL_INPUT_DERIVATIVES)?;
+        inst.require_in(F, CS, machine::SET_REAL_INPUT_DERIVATIVES)?;
         if !M::table().capabilities.can_interpolate_inputs {
             return Err(Failure::error(format!(
                 "{F}: {} cannot interpolate inputs (canInterpolateInputs=\"false\")",
@@ -468,8 +492,9 @@ pub unsafe fn get_real_output_derivatives<M: Model>(
     _value: *mut Fmi2Real,
 ) -> Fmi2Status {
     call::<M>(c, "fmi2GetRealOutputDerivatives", |inst| {
-        inst.require(
+        inst.require_in(
             "fmi2GetRealOutputDerivatives",
+            CS,
             machine::GET_REAL_OUTPUT_DERIVATIVES,
         )?;
         Err(Failure::error(format!(
@@ -497,7 +522,7 @@ pub unsafe fn do_step<M: Model>(
 pub unsafe fn cancel_step<M: Model>(c: Fmi2Component) -> Fmi2Status {
     // Steps are synchronous, so there is never one to cancel: the state table rejects it.
     call::<M>(c, "fmi2CancelStep", |inst| {
-        inst.require("fmi2CancelStep", machine::CANCEL_STEP)?;
+        inst.require_in("fmi2CancelStep", CS, machine::CANCEL_STEP)?;
         Ok(FMI2_OK)
     })
 }
@@ -510,7 +535,7 @@ fn status_value<M: Model, T>(
     answer: impl FnOnce(&Instance<M>, Fmi2StatusKind) -> Option<T>,
 ) -> Fmi2Status {
     call::<M>(c, function, |inst| {
-        inst.require(function, machine::GET_STATUS)?;
+        inst.require_in(function, CS, machine::GET_STATUS)?;
         if !(FMI2_DO_STEP_STATUS..=FMI2_TERMINATED).contains(&kind) {
             return Err(Failure::error(format!(
                 "{function}: unknown status kind {kind}"
@@ -586,4 +611,168 @@ pub unsafe fn get_string_status<M: Model>(
     value: *mut Fmi2String,
 ) -> Fmi2Status {
     status_value::<M, Fmi2String>(c, "fmi2GetStringStatus", kind, value, |_, _| None)
+}
+
+// Model Exchange. Each function checks, in this order, the interface type and the state (so
+// that an illegal call is refused as such whatever it passes), the array length against the
+// model's, then the pointers; nothing is written before every check has passed.
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn enter_event_mode<M: Model>(c: Fmi2Component) -> Fmi2Status {
+    const F: &str = "fmi2EnterEventMode";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::ENTER_EVENT_MODE)?;
+        inst.enter_event_mode();
+        Ok(FMI2_OK)
+    })
+}
+
+/// The arm has no discrete states, so an event changes nothing: every flag false.
+///
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn new_discrete_states<M: Model>(
+    c: Fmi2Component,
+    event_info: *mut Fmi2EventInfo,
+) -> Fmi2Status {
+    const F: &str = "fmi2NewDiscreteStates";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::NEW_DISCRETE_STATES)?;
+        let info = out_arg(F, "fmi2eventInfo", event_info)?;
+        *info = Fmi2EventInfo {
+            new_discrete_states_needed: FMI2_FALSE,
+            terminate_simulation: FMI2_FALSE,
+            nominals_of_continuous_states_changed: FMI2_FALSE,
+            values_of_continuous_states_changed: FMI2_FALSE,
+            next_event_time_defined: FMI2_FALSE,
+            next_event_time: 0.0,
+        };
+        Ok(FMI2_OK)
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn enter_continuous_time_mode<M: Model>(c: Fmi2Component) -> Fmi2Status {
+    const F: &str = "fmi2EnterContinuousTimeMode";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::ENTER_CONTINUOUS_TIME_MODE)?;
+        inst.enter_continuous_time_mode();
+        Ok(FMI2_OK)
+    })
+}
+
+/// No step events and no request to stop: both out-arguments false
+/// (`completedIntegratorStepNotNeeded="true"`, so a host may also never call it).
+///
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn completed_integrator_step<M: Model>(
+    c: Fmi2Component,
+    _no_set_fmu_state_prior: Fmi2Boolean,
+    enter_event_mode: *mut Fmi2Boolean,
+    terminate_simulation: *mut Fmi2Boolean,
+) -> Fmi2Status {
+    const F: &str = "fmi2CompletedIntegratorStep";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::COMPLETED_INTEGRATOR_STEP)?;
+        let event = out_arg(F, "enterEventMode", enter_event_mode)?;
+        let terminate = out_arg(F, "terminateSimulation", terminate_simulation)?;
+        *event = FMI2_FALSE;
+        *terminate = FMI2_FALSE;
+        Ok(FMI2_OK)
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn set_time<M: Model>(c: Fmi2Component, time: Fmi2Real) -> Fmi2Status {
+    const F: &str = "fmi2SetTime";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::SET_TIME)?;
+        ok(inst.set_time(time))
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn set_continuous_states<M: Model>(
+    c: Fmi2Component,
+    x: *const Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    const F: &str = "fmi2SetContinuousStates";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::SET_CONTINUOUS_STATES)?;
+        inst.check_nx(F, nx)?;
+        let x = input_slice(F, "x[]", x, nx)?;
+        ok(inst.set_continuous_states(x))
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_derivatives<M: Model>(
+    c: Fmi2Component,
+    derivatives: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    const F: &str = "fmi2GetDerivatives";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::GET_DERIVATIVES)?;
+        inst.check_nx(F, nx)?;
+        let out = output_slice(F, "derivatives[]", derivatives, nx)?;
+        ok(inst.get_derivatives(out))
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_event_indicators<M: Model>(
+    c: Fmi2Component,
+    indicators: *mut Fmi2Real,
+    ni: usize,
+) -> Fmi2Status {
+    const F: &str = "fmi2GetEventIndicators";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::GET_EVENT_INDICATORS)?;
+        inst.check_nz(F, ni)?;
+        output_slice(F, "eventIndicators[]", indicators, ni)?;
+        Ok(FMI2_OK)
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_continuous_states<M: Model>(
+    c: Fmi2Component,
+    x: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    const F: &str = "fmi2GetContinuousStates";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::GET_CONTINUOUS_STATES)?;
+        inst.check_nx(F, nx)?;
+        let out = output_slice(F, "x[]", x, nx)?;
+        inst.get_continuous_states(out);
+        Ok(FMI2_OK)
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_nominals_of_continuous_states<M: Model>(
+    c: Fmi2Component,
+    x_nominal: *mut Fmi2Real,
+    nx: usize,
+) -> Fmi2Status {
+    const F: &str = "fmi2GetNominalsOfContinuousStates";
+    call::<M>(c, F, |inst| {
+        inst.require_in(F, ME, machine::GET_NOMINALS_OF_CONTINUOUS_STATES)?;
+        inst.check_nx(F, nx)?;
+        let out = output_slice(F, "x_nominal[]", x_nominal, nx)?;
+        inst.get_nominals(out);
+        Ok(FMI2_OK)
+    })
 }

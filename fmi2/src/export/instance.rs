@@ -8,7 +8,10 @@ use model_description::table::{ModelTable, VariableDef, VariableType};
 use super::machine::{self, MachineState};
 use super::{Model, Phase};
 use crate::abi::*;
-use fmu_model::shared::{not_settable, settable, Categories, Clock, StateFields};
+use fmu_model::shared::{
+    check_length, not_settable, settable, wrong_interface, Categories, Clock, Interface,
+    StateFields,
+};
 
 pub(crate) use fmu_model::boundary::{to_c_string, CallResult, Failure};
 use fmu_model::boundary::{Guarded, Status, ERROR, FATAL};
@@ -52,6 +55,8 @@ struct VrIndex {
 const KNOWN: u8 = 1;
 const SETTABLE_BEFORE: u8 = 2;
 const SETTABLE_AFTER: u8 = 4;
+/// A continuous input: what Model Exchange's Continuous-Time Mode lets a host set.
+const SETTABLE_CONTINUOUS: u8 = 8;
 
 impl VrIndex {
     fn build(table: &'static ModelTable, base: BaseType) -> VrIndex {
@@ -71,7 +76,14 @@ impl VrIndex {
                 } else {
                     0
                 }
-                | if settable(v, true) { SETTABLE_AFTER } else { 0 };
+                | if settable(v, true) { SETTABLE_AFTER } else { 0 }
+                | if v.causality == model_description::table::Causality::Input
+                    && v.variability == model_description::table::Variability::Continuous
+                {
+                    SETTABLE_CONTINUOUS
+                } else {
+                    0
+                };
         }
         VrIndex { slots, flags }
     }
@@ -170,6 +182,8 @@ pub(crate) const STATE_FIELDS: StateFields = StateFields {
 pub(crate) struct Instance<M: Model> {
     pub logger: Logger,
     pub state: MachineState,
+    /// What the instance was created for; fixed for its life, `fmi2Reset` included.
+    pub interface: Interface,
     pub model: M,
     outputs_stale: bool,
     clock: Clock,
@@ -179,11 +193,12 @@ pub(crate) struct Instance<M: Model> {
 }
 
 impl<M: Model> Instance<M> {
-    pub fn new(logger: Logger) -> Instance<M> {
+    pub fn new(logger: Logger, interface: Interface) -> Instance<M> {
         let table = M::table();
         Instance {
             logger,
             state: MachineState::Instantiated,
+            interface,
             model: M::new(),
             outputs_stale: true,
             clock: Clock::default(),
@@ -215,6 +230,32 @@ impl<M: Model> Instance<M> {
             Ok(())
         } else {
             Err(self.illegal(function))
+        }
+    }
+
+    /// Checks a call of one interface type only: the instance is of that type and in a state
+    /// the type's table allows.
+    #[inline]
+    pub fn require_in(&self, function: &str, interface: Interface, legal: u16) -> CallResult {
+        if self.interface == interface && legal & self.state.bit() != 0 {
+            Ok(())
+        } else {
+            Err(self.refused_in(function, interface))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refused_in(&self, function: &str, interface: Interface) -> Failure {
+        if self.interface == interface {
+            self.illegal(function)
+        } else {
+            wrong_interface(
+                function,
+                &self.logger.display_name,
+                self.interface,
+                interface,
+            )
         }
     }
 
@@ -277,10 +318,10 @@ impl<M: Model> Instance<M> {
     /// variability on every value.
     #[inline]
     fn check_settable(&self, function: &str, base: BaseType, vrs: &[u32]) -> CallResult {
-        let mask = if self.state == MachineState::StepComplete {
-            KNOWN | SETTABLE_AFTER
-        } else {
-            KNOWN | SETTABLE_BEFORE
+        let mask = match self.state {
+            MachineState::StepComplete | MachineState::EventMode => KNOWN | SETTABLE_AFTER,
+            MachineState::ContinuousTimeMode => KNOWN | SETTABLE_AFTER | SETTABLE_CONTINUOUS,
+            _ => KNOWN | SETTABLE_BEFORE,
         };
         let index = self.index(base);
         for &vr in vrs {
@@ -296,6 +337,12 @@ impl<M: Model> Instance<M> {
     #[inline(never)]
     fn not_settable(&self, function: &str, base: BaseType, vr: u32) -> Failure {
         match self.variable(function, base, vr) {
+            Ok(v) if self.state == MachineState::ContinuousTimeMode && settable(v, true) => {
+                Failure::error(format!(
+                    "{function}: cannot set \"{}\" (value reference {vr}) in continuousTimeMode: only continuous inputs can be set there",
+                    v.name
+                ))
+            }
             Ok(v) => not_settable(function, v, format_args!("state {}", self.state)),
             Err(unknown) => unknown,
         }
@@ -475,14 +522,17 @@ impl<M: Model> Instance<M> {
         self.model
             .exit_initialization_mode(self.clock.start_time)
             .map_err(|e| Failure::error(format!("fmi2ExitInitializationMode: {}", e.0)))?;
-        self.state = MachineState::StepComplete;
+        self.state = match self.interface {
+            Interface::CoSimulation => MachineState::StepComplete,
+            Interface::ModelExchange => MachineState::EventMode,
+        };
         self.outputs_stale = true;
         Ok(())
     }
 
     #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> CallResult {
-        self.require("fmi2DoStep", machine::DO_STEP)?;
+        self.require_in("fmi2DoStep", Interface::CoSimulation, machine::DO_STEP)?;
         let end = self
             .clock
             .check_step("fmi2DoStep", t, h, "fmi2SetupExperiment")?;
@@ -500,6 +550,7 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
+    /// Back to Instantiated, of the same interface type.
     pub fn reset(&mut self) -> CallResult {
         self.require("fmi2Reset", machine::RESET)?;
         self.model = M::new();
@@ -522,12 +573,94 @@ impl<M: Model> Instance<M> {
     }
 
     /// Restoring an FMU state is also the standard's way out of the error state: the instance
-    /// takes the state machine's state the snapshot was taken in.
-    pub fn restore(&mut self, s: &Snapshot<M>) {
+    /// takes the state machine's state the snapshot was taken in, which must be one of its
+    /// own interface type's (or a shared one).
+    pub fn restore(&mut self, function: &str, s: &Snapshot<M>) -> CallResult {
+        if s.machine.interface().is_some_and(|i| i != self.interface) {
+            return Err(Failure::error(format!(
+                "{function}: the FMU state was taken in state {} of another interface type, and instance \"{}\" is a {} instance",
+                s.machine,
+                self.logger.display_name,
+                self.interface.name()
+            )));
+        }
         self.model = s.model.clone();
         self.state = s.machine;
         self.clock = s.clock;
         self.outputs_stale = true;
+        Ok(())
+    }
+
+    // Model Exchange. The entry functions have checked the interface type and the state
+    // (`require_in`) before making the arrays; these check the arrays' lengths and contents.
+
+    pub fn check_nx(&self, function: &str, nx: usize) -> CallResult {
+        check_length(
+            function,
+            "nx",
+            nx,
+            M::continuous_state_count(),
+            M::table().model_identifier,
+            "continuous states",
+        )
+    }
+
+    pub fn check_nz(&self, function: &str, nz: usize) -> CallResult {
+        check_length(
+            function,
+            "ni",
+            nz,
+            0,
+            M::table().model_identifier,
+            "event indicators",
+        )
+    }
+
+    pub fn set_time(&mut self, time: f64) -> CallResult {
+        if !time.is_finite() {
+            return Err(Failure::error(format!(
+                "fmi2SetTime: time = {time} is not finite"
+            )));
+        }
+        self.clock.time = time;
+        self.outputs_stale = true;
+        Ok(())
+    }
+
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> CallResult {
+        let f = "fmi2SetContinuousStates";
+        self.model
+            .set_continuous_states(x)
+            .map_err(|e| Failure::error(format!("{f}: {}", e.0)))?;
+        self.outputs_stale = true;
+        Ok(())
+    }
+
+    pub fn get_continuous_states(&self, out: &mut [f64]) {
+        self.model.continuous_states(out);
+    }
+
+    pub fn get_nominals(&self, out: &mut [f64]) {
+        self.model.nominals_of_continuous_states(out);
+    }
+
+    pub fn get_derivatives(&self, out: &mut [f64]) -> CallResult {
+        self.model
+            .continuous_state_derivatives(self.clock.time, out)
+            .map_err(|e| {
+                Failure::error(format!(
+                    "fmi2GetDerivatives at t = {}: {}",
+                    self.clock.time, e.0
+                ))
+            })
+    }
+
+    pub fn enter_event_mode(&mut self) {
+        self.state = MachineState::EventMode;
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) {
+        self.state = MachineState::ContinuousTimeMode;
     }
 }
 

@@ -1,4 +1,5 @@
-//! A generic implementation of the FMI 2.0 Co-Simulation API over the small [`Model`] trait.
+//! A generic implementation of the FMI 2.0 API over the small [`Model`] trait: Co-Simulation
+//! for every model, and Model Exchange for a model whose table declares continuous states.
 //!
 //! A model supplies its variable table and its behaviour; this layer supplies everything a
 //! host relies on: the state machine of the standard, validation of every pointer, array
@@ -24,8 +25,9 @@ pub mod state {
     pub use fmu_model::state::*;
 }
 
-/// Emits every `fmi2*` function of the Co-Simulation API for one model type. Call it once, in
-/// a crate whose only crate type is `cdylib`.
+/// Emits every `fmi2*` function of the Co-Simulation and Model Exchange APIs for one model
+/// type (the Model Exchange ones refuse every call for a model without Model Exchange). Call
+/// it once, in a crate whose only crate type is `cdylib`.
 #[macro_export]
 macro_rules! export_fmu {
     ($model:ty) => {
@@ -367,6 +369,99 @@ macro_rules! export_fmu {
                 value: *mut Fmi2Boolean,
             ) -> Fmi2Status {
                 ex::get_boolean_status::<$model>(c, kind, value)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterEventMode(c: Fmi2Component) -> Fmi2Status {
+                ex::enter_event_mode::<$model>(c)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2NewDiscreteStates(
+                c: Fmi2Component,
+                event_info: *mut Fmi2EventInfo,
+            ) -> Fmi2Status {
+                ex::new_discrete_states::<$model>(c, event_info)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: Fmi2Component) -> Fmi2Status {
+                ex::enter_continuous_time_mode::<$model>(c)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+                c: Fmi2Component,
+                no_set_fmu_state_prior: Fmi2Boolean,
+                enter_event_mode: *mut Fmi2Boolean,
+                terminate_simulation: *mut Fmi2Boolean,
+            ) -> Fmi2Status {
+                ex::completed_integrator_step::<$model>(
+                    c,
+                    no_set_fmu_state_prior,
+                    enter_event_mode,
+                    terminate_simulation,
+                )
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetTime(c: Fmi2Component, time: Fmi2Real) -> Fmi2Status {
+                ex::set_time::<$model>(c, time)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetContinuousStates(
+                c: Fmi2Component,
+                x: *const Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                ex::set_continuous_states::<$model>(c, x, nx)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetDerivatives(
+                c: Fmi2Component,
+                derivatives: *mut Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                ex::get_derivatives::<$model>(c, derivatives, nx)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetEventIndicators(
+                c: Fmi2Component,
+                indicators: *mut Fmi2Real,
+                ni: usize,
+            ) -> Fmi2Status {
+                ex::get_event_indicators::<$model>(c, indicators, ni)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetContinuousStates(
+                c: Fmi2Component,
+                x: *mut Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                ex::get_continuous_states::<$model>(c, x, nx)
+            }
+            /// # Safety
+            /// Called by an FMI host; every pointer is validated before use.
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+                c: Fmi2Component,
+                x_nominal: *mut Fmi2Real,
+                nx: usize,
+            ) -> Fmi2Status {
+                ex::get_nominals_of_continuous_states::<$model>(c, x_nominal, nx)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.

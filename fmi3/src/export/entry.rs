@@ -17,6 +17,10 @@ use super::instance::{
 };
 use super::machine::{self, MachineState};
 use crate::abi::*;
+use fmu_model::shared::Interface;
+
+const CS: Interface = Interface::CoSimulation;
+const ME: Interface = Interface::ModelExchange;
 
 /// Runs one FMI call on a live instance of model `M`; anything else gets `fmi3Error`.
 fn call<M: Model>(
@@ -116,7 +120,66 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
                 vrs[0], table.model_identifier
             ));
         }
-        b::create(Instance::<M>::new(logger))
+        b::create(Instance::<M>::new(logger, CS))
+    });
+    created.unwrap_or(std::ptr::null_mut())
+}
+
+/// `fmi3InstantiateModelExchange`: an instance for a model whose table offers Model Exchange,
+/// else no instance and a message saying why, as for any interface type not implemented.
+///
+/// # Safety
+/// Called by an FMI host with the arguments of `fmi3InstantiateModelExchange`.
+pub unsafe fn instantiate_model_exchange<M: Model>(
+    instance_name: Fmi3String,
+    instantiation_token: Fmi3String,
+    _resource_path: Fmi3String,
+    _visible: Fmi3Boolean,
+    logging_on: Fmi3Boolean,
+    instance_environment: Fmi3InstanceEnvironment,
+    log_message: Fmi3LogMessageCallback,
+) -> Fmi3Instance {
+    let f = "fmi3InstantiateModelExchange";
+    if M::table().model_exchange().is_none() {
+        return instantiate_other::<M>(
+            f,
+            "Model Exchange",
+            instance_name,
+            instance_environment,
+            log_message,
+        );
+    }
+    install_panic_hook();
+    let created = guarded(|| {
+        let table = M::table();
+        let display_name = c_text(instance_name).unwrap_or_default();
+        let logger = Logger::new(
+            table,
+            log_message,
+            instance_environment,
+            display_name.clone(),
+            logging_on != FMI3_FALSE,
+        );
+        let refuse = |message: String| {
+            logger.emit(FMI3_ERROR, LOG_ERROR, &message);
+            std::ptr::null_mut()
+        };
+        if display_name.trim().is_empty() {
+            return refuse(format!(
+                "{f}: instanceName is NULL, empty or only white space"
+            ));
+        }
+        let expected = table.guid();
+        match c_text(instantiation_token) {
+            Some(token) if token == expected => {}
+            Some(token) => {
+                return refuse(format!(
+                    "{f}: instantiationToken \"{token}\" does not match this FMU's \"{expected}\" (the model description and the binary are from different builds)"
+                ))
+            }
+            None => return refuse(format!("{f}: instantiationToken is NULL")),
+        }
+        b::create(Instance::<M>::new(logger, ME))
     });
     created.unwrap_or(std::ptr::null_mut())
 }
@@ -142,7 +205,7 @@ pub unsafe fn instantiate_other<M: Model>(
             FMI3_ERROR,
             LOG_ERROR,
             &format!(
-                "{function}: {} is a Co-Simulation FMU and does not implement {interface} (its modelDescription.xml has no <{}> element)",
+                "{function}: {} does not implement {interface} (its modelDescription.xml has no <{}> element)",
                 table.model_identifier,
                 interface.replace(' ', "")
             ),
@@ -204,6 +267,11 @@ pub unsafe fn exit_initialization_mode<M: Model>(c: Fmi3Instance) -> Fmi3Status 
 /// Called by an FMI host; every pointer is validated before use.
 pub unsafe fn enter_event_mode<M: Model>(c: Fmi3Instance) -> Fmi3Status {
     call::<M>(c, "fmi3EnterEventMode", |inst| {
+        if inst.interface == ME {
+            inst.require_in("fmi3EnterEventMode", ME, machine::ENTER_EVENT_MODE)?;
+            inst.enter_event_mode();
+            return Ok(FMI3_OK);
+        }
         Err(Failure::error(format!(
             "fmi3EnterEventMode: {} has no Event Mode (hasEventMode=\"false\"), and instance \"{}\" was instantiated with eventModeUsed = false",
             inst.table().model_identifier,
@@ -425,7 +493,8 @@ pub unsafe fn set_binary<M: Model>(
     })
 }
 
-/// `fmi3GetClock` and `fmi3SetClock`: legal only in Event Mode, which this FMU never enters.
+/// `fmi3GetClock` and `fmi3SetClock`: legal only in Event Mode (of a Model Exchange instance
+/// here), and about clocks, of which the models have none.
 ///
 /// # Safety
 /// Called by an FMI host; every pointer is validated before use.
@@ -436,9 +505,9 @@ pub unsafe fn clock_values<M: Model>(
     nvr: usize,
 ) -> Fmi3Status {
     call::<M>(c, function, |inst| {
-        inst.require(function, machine::EVENT_MODE_ONLY)?;
-        input_slice(function, "valueReferences[]", vr, nvr)?;
-        Ok(FMI3_OK)
+        inst.require(function, machine::CLOCK_VALUES)?;
+        let vrs = input_slice(function, "valueReferences[]", vr, nvr)?;
+        ok(inst.no_variables_of(function, machine::CLOCK_VALUES, VariableKind::Clock, vrs))
     })
 }
 
@@ -538,8 +607,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: Fmi3Instance, state: Fmi3FmuState) -> F
     call::<M>(c, "fmi3SetFMUState", |inst| {
         inst.require("fmi3SetFMUState", machine::FMU_STATE_CALLS)?;
         let ptr = snapshot_ptr::<M>("fmi3SetFMUState", state)?;
-        inst.restore(&*ptr);
-        Ok(FMI3_OK)
+        ok(inst.restore("fmi3SetFMUState", &*ptr))
     })
 }
 
@@ -665,31 +733,38 @@ pub unsafe fn evaluate_discrete_states<M: Model>(c: Fmi3Instance) -> Fmi3Status 
     })
 }
 
-/// # Safety
-/// Called by an FMI host; no pointer is dereferenced (the call is illegal in every state of
-/// this FMU).
-pub unsafe fn update_discrete_states<M: Model>(c: Fmi3Instance) -> Fmi3Status {
-    call::<M>(c, "fmi3UpdateDiscreteStates", |inst| {
-        ok(inst.require("fmi3UpdateDiscreteStates", machine::EVENT_MODE_ONLY))
-    })
-}
-
-/// A function of Model Exchange or Scheduled Execution called on an instance, which can only
-/// be a Co-Simulation instance.
+/// Event Mode (only a Model Exchange instance gets there): the arm has no discrete states, so
+/// every flag is false.
 ///
 /// # Safety
-/// Called by an FMI host; no pointer is dereferenced.
-pub unsafe fn other_interface<M: Model>(
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn update_discrete_states<M: Model>(
     c: Fmi3Instance,
-    function: &'static str,
-    interface: &'static str,
+    discrete_states_need_update: *mut Fmi3Boolean,
+    terminate_simulation: *mut Fmi3Boolean,
+    nominals_changed: *mut Fmi3Boolean,
+    values_changed: *mut Fmi3Boolean,
+    next_event_time_defined: *mut Fmi3Boolean,
+    next_event_time: *mut Fmi3Float64,
 ) -> Fmi3Status {
-    call::<M>(c, function, |inst| {
-        Err(Failure::error(format!(
-            "{function}: instance \"{}\" is a Co-Simulation instance; {function} belongs to {interface}, which {} does not implement",
-            inst.logger.display_name,
-            M::table().model_identifier
-        )))
+    let f = "fmi3UpdateDiscreteStates";
+    call::<M>(c, f, |inst| {
+        // Co-Simulation's Event Mode has this call too, so a Co-Simulation instance is told
+        // its state (it never has Event Mode), not that the call is of another interface.
+        inst.require(f, machine::UPDATE_DISCRETE_STATES)?;
+        let flags = [
+            out_arg(f, "discreteStatesNeedUpdate", discrete_states_need_update)?,
+            out_arg(f, "terminateSimulation", terminate_simulation)?,
+            out_arg(f, "nominalsOfContinuousStatesChanged", nominals_changed)?,
+            out_arg(f, "valuesOfContinuousStatesChanged", values_changed)?,
+            out_arg(f, "nextEventTimeDefined", next_event_time_defined)?,
+        ];
+        let time = out_arg(f, "nextEventTime", next_event_time)?;
+        for flag in flags {
+            *flag = FMI3_FALSE;
+        }
+        *time = 0.0;
+        Ok(FMI3_OK)
     })
 }
 
@@ -698,7 +773,7 @@ pub unsafe fn other_interface<M: Model>(
 pub unsafe fn enter_step_mode<M: Model>(c: Fmi3Instance) -> Fmi3Status {
     // Legal only in Event Mode: after initialization the instance is already in Step Mode.
     call::<M>(c, "fmi3EnterStepMode", |inst| {
-        ok(inst.require("fmi3EnterStepMode", machine::EVENT_MODE_ONLY))
+        ok(inst.require_in("fmi3EnterStepMode", CS, machine::EVENT_MODE_ONLY))
     })
 }
 
@@ -707,7 +782,7 @@ pub unsafe fn enter_step_mode<M: Model>(c: Fmi3Instance) -> Fmi3Status {
 pub unsafe fn get_output_derivatives<M: Model>(c: Fmi3Instance) -> Fmi3Status {
     let f = "fmi3GetOutputDerivatives";
     call::<M>(c, f, |inst| {
-        inst.require(f, machine::GET_OUTPUT_DERIVATIVES)?;
+        inst.require_in(f, CS, machine::GET_OUTPUT_DERIVATIVES)?;
         Err(Failure::error(format!(
             "{f}: {} provides no output derivatives (maxOutputDerivativeOrder=\"0\")",
             M::table().model_identifier
@@ -735,7 +810,7 @@ pub unsafe fn do_step<M: Model>(
 ) -> Fmi3Status {
     let f = "fmi3DoStep";
     call::<M>(c, f, |inst| {
-        inst.require(f, machine::DO_STEP)?;
+        inst.require_in(f, CS, machine::DO_STEP)?;
         let event = out_arg(f, "eventHandlingNeeded", event_handling_needed)?;
         let terminate = out_arg(f, "terminateSimulation", terminate_simulation)?;
         let early = out_arg(f, "earlyReturn", early_return)?;
@@ -749,5 +824,174 @@ pub unsafe fn do_step<M: Model>(
             Err(_) => inst.time(),
         };
         result.map(|_| FMI3_OK)
+    })
+}
+
+// Model Exchange. Each function checks, in this order, the interface type and the state (so
+// that an illegal call is refused as such whatever it passes), the array length against the
+// model's, then the pointers; nothing is written before every check has passed.
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn enter_continuous_time_mode<M: Model>(c: Fmi3Instance) -> Fmi3Status {
+    let f = "fmi3EnterContinuousTimeMode";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::ENTER_CONTINUOUS_TIME_MODE)?;
+        inst.enter_continuous_time_mode();
+        Ok(FMI3_OK)
+    })
+}
+
+/// No step events and no request to stop (`needsCompletedIntegratorStep="false"`).
+///
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn completed_integrator_step<M: Model>(
+    c: Fmi3Instance,
+    _no_set_fmu_state_prior: Fmi3Boolean,
+    enter_event_mode: *mut Fmi3Boolean,
+    terminate_simulation: *mut Fmi3Boolean,
+) -> Fmi3Status {
+    let f = "fmi3CompletedIntegratorStep";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::COMPLETED_INTEGRATOR_STEP)?;
+        let event = out_arg(f, "enterEventMode", enter_event_mode)?;
+        let terminate = out_arg(f, "terminateSimulation", terminate_simulation)?;
+        *event = FMI3_FALSE;
+        *terminate = FMI3_FALSE;
+        Ok(FMI3_OK)
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn set_time<M: Model>(c: Fmi3Instance, time: Fmi3Float64) -> Fmi3Status {
+    let f = "fmi3SetTime";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::SET_TIME)?;
+        ok(inst.set_time(time))
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn set_continuous_states<M: Model>(
+    c: Fmi3Instance,
+    states: *const Fmi3Float64,
+    n: usize,
+) -> Fmi3Status {
+    let f = "fmi3SetContinuousStates";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::SET_CONTINUOUS_STATES)?;
+        inst.check_nx(f, n)?;
+        let x = input_slice(f, "continuousStates[]", states, n)?;
+        ok(inst.set_continuous_states(x))
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_continuous_state_derivatives<M: Model>(
+    c: Fmi3Instance,
+    derivatives: *mut Fmi3Float64,
+    n: usize,
+) -> Fmi3Status {
+    let f = "fmi3GetContinuousStateDerivatives";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::EVALUATE_MODEL)?;
+        inst.check_nx(f, n)?;
+        let out = output_slice(f, "derivatives[]", derivatives, n)?;
+        ok(inst.get_derivatives(out))
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_event_indicators<M: Model>(
+    c: Fmi3Instance,
+    indicators: *mut Fmi3Float64,
+    n: usize,
+) -> Fmi3Status {
+    let f = "fmi3GetEventIndicators";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::EVALUATE_MODEL)?;
+        inst.check_nz(f, n)?;
+        output_slice(f, "eventIndicators[]", indicators, n)?;
+        Ok(FMI3_OK)
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_continuous_states<M: Model>(
+    c: Fmi3Instance,
+    states: *mut Fmi3Float64,
+    n: usize,
+) -> Fmi3Status {
+    let f = "fmi3GetContinuousStates";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::EVALUATE_MODEL)?;
+        inst.check_nx(f, n)?;
+        let out = output_slice(f, "continuousStates[]", states, n)?;
+        inst.get_continuous_states(out);
+        Ok(FMI3_OK)
+    })
+}
+
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_nominals_of_continuous_states<M: Model>(
+    c: Fmi3Instance,
+    nominals: *mut Fmi3Float64,
+    n: usize,
+) -> Fmi3Status {
+    let f = "fmi3GetNominalsOfContinuousStates";
+    call::<M>(c, f, |inst| {
+        inst.require_in(f, ME, machine::EVALUATE_MODEL)?;
+        inst.check_nx(f, n)?;
+        let out = output_slice(f, "nominals[]", nominals, n)?;
+        inst.get_nominals(out);
+        Ok(FMI3_OK)
+    })
+}
+
+/// `fmi3GetNumberOfContinuousStates` and `fmi3GetNumberOfEventIndicators`: the numbers the
+/// arrays of the calls above must have (fixed: the models have no structural parameters).
+///
+/// # Safety
+/// Called by an FMI host; every pointer is validated before use.
+pub unsafe fn get_number_of<M: Model>(
+    c: Fmi3Instance,
+    function: &'static str,
+    n: *mut usize,
+) -> Fmi3Status {
+    call::<M>(c, function, |inst| {
+        inst.require_in(function, ME, machine::GET_NUMBERS)?;
+        let out = out_arg(function, "n", n)?;
+        *out = if function == "fmi3GetNumberOfContinuousStates" {
+            M::continuous_state_count()
+        } else {
+            0
+        };
+        Ok(FMI3_OK)
+    })
+}
+
+/// A function of Scheduled Execution, which no model implements, called on an instance.
+///
+/// # Safety
+/// Called by an FMI host; no pointer is dereferenced.
+pub unsafe fn other_interface<M: Model>(
+    c: Fmi3Instance,
+    function: &'static str,
+    interface: &'static str,
+) -> Fmi3Status {
+    call::<M>(c, function, |inst| {
+        Err(Failure::error(format!(
+            "{function}: instance \"{}\" is a {} instance; {function} belongs to {interface}, which {} does not implement",
+            inst.logger.display_name,
+            inst.interface.name(),
+            M::table().model_identifier
+        )))
     })
 }

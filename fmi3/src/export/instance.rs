@@ -6,7 +6,11 @@ use model_description::table::{ModelTable, VariableDef, VariableType};
 
 use super::machine::{self, MachineState};
 use crate::abi::*;
-use fmu_model::shared::{check_settable, settable, Categories, Clock, StateFields};
+use fmu_model::shared::{
+    check_length, check_settable, settable, wrong_interface, Categories, Clock, Interface,
+    StateFields,
+};
+use model_description::table::{Causality, Variability};
 
 pub(crate) use fmu_model::boundary::{to_c_string, CallResult, Failure};
 use fmu_model::boundary::{Guarded, Status};
@@ -111,6 +115,8 @@ struct VrIndex {
 
 const SETTABLE_BEFORE: u8 = 8;
 const SETTABLE_AFTER: u8 = 16;
+/// A continuous input: what Model Exchange's Continuous-Time Mode lets a host set.
+const SETTABLE_CONTINUOUS: u8 = 32;
 
 impl VariableKind {
     #[inline]
@@ -132,7 +138,12 @@ fn flags_of(slot: Slot) -> u8 {
                 SETTABLE_BEFORE
             } else {
                 0
-            }) | if settable(v, true) { SETTABLE_AFTER } else { 0 }
+            }) | (if settable(v, true) { SETTABLE_AFTER } else { 0 })
+                | if v.causality == Causality::Input && v.variability == Variability::Continuous {
+                    SETTABLE_CONTINUOUS
+                } else {
+                    0
+                }
         }
         // Only fmi3DoStep advances the independent variable.
         Slot::Time => 0,
@@ -256,6 +267,8 @@ pub(crate) const STATE_FIELDS: StateFields = StateFields {
 pub(crate) struct Instance<M: Model> {
     pub logger: Logger,
     pub state: MachineState,
+    /// What the instance was created for; fixed for its life, `fmi3Reset` included.
+    pub interface: Interface,
     pub model: M,
     outputs_stale: bool,
     clock: Clock,
@@ -263,10 +276,11 @@ pub(crate) struct Instance<M: Model> {
 }
 
 impl<M: Model> Instance<M> {
-    pub fn new(logger: Logger) -> Instance<M> {
+    pub fn new(logger: Logger, interface: Interface) -> Instance<M> {
         Instance {
             logger,
             state: MachineState::Instantiated,
+            interface,
             model: M::new(),
             outputs_stale: true,
             clock: Clock::default(),
@@ -296,6 +310,32 @@ impl<M: Model> Instance<M> {
             Ok(())
         } else {
             Err(self.illegal(function))
+        }
+    }
+
+    /// Checks a call of one interface type only: the instance is of that type and in a state
+    /// the type's table allows.
+    #[inline]
+    pub fn require_in(&self, function: &str, interface: Interface, legal: u8) -> CallResult {
+        if self.interface == interface && legal & self.state.bit() != 0 {
+            Ok(())
+        } else {
+            Err(self.refused_in(function, interface))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn refused_in(&self, function: &str, interface: Interface) -> Failure {
+        if self.interface == interface {
+            self.illegal(function)
+        } else {
+            wrong_interface(
+                function,
+                &self.logger.display_name,
+                self.interface,
+                interface,
+            )
         }
     }
 
@@ -389,8 +429,20 @@ impl<M: Model> Instance<M> {
                 )))
             }
         };
-        let initialized = self.state == MachineState::StepMode;
-        check_settable(function, v, initialized, self.state)
+        let initialized = matches!(
+            self.state,
+            MachineState::StepMode | MachineState::EventMode | MachineState::ContinuousTimeMode
+        );
+        check_settable(function, v, initialized, self.state)?;
+        if self.state == MachineState::ContinuousTimeMode
+            && !(v.causality == Causality::Input && v.variability == Variability::Continuous)
+        {
+            return Err(Failure::error(format!(
+                "{function}: cannot set \"{}\" (value reference {}) in Continuous-Time Mode: only continuous inputs can be set there",
+                v.name, v.value_reference
+            )));
+        }
+        Ok(())
     }
 
     /// Inline, with the model's failure out of line: every read passes here, and after the
@@ -485,10 +537,10 @@ impl<M: Model> Instance<M> {
     #[inline]
     fn settable(&self, function: &str, kind: VariableKind, vrs: &[u32]) -> CallResult {
         let mask = kind.bit()
-            | if self.state == MachineState::StepMode {
-                SETTABLE_AFTER
-            } else {
-                SETTABLE_BEFORE
+            | match self.state {
+                MachineState::StepMode | MachineState::EventMode => SETTABLE_AFTER,
+                MachineState::ContinuousTimeMode => SETTABLE_AFTER | SETTABLE_CONTINUOUS,
+                _ => SETTABLE_BEFORE,
             };
         for &vr in vrs {
             if !self.index.allows(vr, mask) {
@@ -546,14 +598,18 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    /// Always to Step Mode: instantiation refused `eventModeUsed = true`.
+    /// Co-Simulation always to Step Mode (instantiation refused `eventModeUsed = true`),
+    /// Model Exchange always to Event Mode.
     pub fn exit_initialization_mode(&mut self) -> CallResult {
         let f = "fmi3ExitInitializationMode";
         self.require(f, machine::EXIT_INITIALIZATION_MODE)?;
         self.model
             .exit_initialization_mode(self.clock.start_time)
             .map_err(|e| Failure::error(format!("{f}: {}", e.0)))?;
-        self.state = MachineState::StepMode;
+        self.state = match self.interface {
+            Interface::CoSimulation => MachineState::StepMode,
+            Interface::ModelExchange => MachineState::EventMode,
+        };
         self.outputs_stale = true;
         Ok(())
     }
@@ -600,12 +656,93 @@ impl<M: Model> Instance<M> {
     }
 
     /// Restoring an FMU state is also the standard's way back from an error: the instance
-    /// takes the state machine's state the snapshot was taken in.
-    pub fn restore(&mut self, s: &Snapshot<M>) {
+    /// takes the state machine's state the snapshot was taken in, which must be one of its
+    /// own interface type's (or a shared one).
+    pub fn restore(&mut self, function: &str, s: &Snapshot<M>) -> CallResult {
+        if s.machine.interface().is_some_and(|i| i != self.interface) {
+            return Err(Failure::error(format!(
+                "{function}: the FMU state was taken in {} of another interface type, and instance \"{}\" is a {} instance",
+                s.machine,
+                self.logger.display_name,
+                self.interface.name()
+            )));
+        }
         self.model = s.model.clone();
         self.state = s.machine;
         self.clock = s.clock;
         self.outputs_stale = true;
+        Ok(())
+    }
+
+    // Model Exchange. The entry functions have checked the interface type and the state
+    // (`require_in`) before making the arrays; these check lengths and contents.
+
+    pub fn check_nx(&self, function: &str, n: usize) -> CallResult {
+        check_length(
+            function,
+            "nContinuousStates",
+            n,
+            M::continuous_state_count(),
+            M::table().model_identifier,
+            "continuous states",
+        )
+    }
+
+    pub fn check_nz(&self, function: &str, n: usize) -> CallResult {
+        check_length(
+            function,
+            "nEventIndicators",
+            n,
+            0,
+            M::table().model_identifier,
+            "event indicators",
+        )
+    }
+
+    pub fn set_time(&mut self, time: f64) -> CallResult {
+        if !time.is_finite() {
+            return Err(Failure::error(format!(
+                "fmi3SetTime: time = {time} is not finite"
+            )));
+        }
+        self.clock.time = time;
+        self.outputs_stale = true;
+        Ok(())
+    }
+
+    pub fn set_continuous_states(&mut self, x: &[f64]) -> CallResult {
+        self.model
+            .set_continuous_states(x)
+            .map_err(|e| Failure::error(format!("fmi3SetContinuousStates: {}", e.0)))?;
+        self.outputs_stale = true;
+        Ok(())
+    }
+
+    pub fn get_continuous_states(&self, out: &mut [f64]) {
+        self.model.continuous_states(out);
+    }
+
+    pub fn get_nominals(&self, out: &mut [f64]) {
+        self.model.nominals_of_continuous_states(out);
+    }
+
+    pub fn get_derivatives(&self, out: &mut [f64]) -> CallResult {
+        self.model
+            .continuous_state_derivatives(self.clock.time, out)
+            .map_err(|e| {
+                Failure::error(format!(
+                    "fmi3GetContinuousStateDerivatives at t = {}: {}",
+                    self.clock.time, e.0
+                ))
+            })
+    }
+
+    pub fn enter_event_mode(&mut self) {
+        self.state = MachineState::EventMode;
+    }
+
+    pub fn enter_continuous_time_mode(&mut self) {
+        self.state = MachineState::ContinuousTimeMode;
     }
 }
 

@@ -1,6 +1,7 @@
-//! A generic implementation of the FMI 3.0 Co-Simulation interface over the shared
-//! [`fmu_model::Model`] trait: the same models, variable tables and FMU-state format as the
-//! FMI 2.0 layer, behind the FMI 3.0 C API.
+//! A generic implementation of the FMI 3.0 Co-Simulation interface, and of Model Exchange
+//! for a model whose table declares continuous states, over the shared [`fmu_model::Model`]
+//! trait: the same models, variable tables and FMU-state format as the FMI 2.0 layer, behind
+//! the FMI 3.0 C API.
 //!
 //! A model supplies its variable table and its behaviour; this layer supplies everything a
 //! host relies on: the standard's state machine, validation of every pointer, array length
@@ -23,7 +24,8 @@ pub use machine::MachineState;
 /// Emits every function `fmi3Functions.h` declares, for one model type. Call it once, in a
 /// crate whose only crate type is `cdylib`.
 ///
-/// A Co-Simulation FMU exports the Model Exchange and Scheduled Execution functions too: the
+/// An FMU exports the functions of interface types it does not implement too (Scheduled
+/// Execution always, Model Exchange for a model without it): the
 /// standard (3.0.1 and later, section 2.5 "FMU Distribution") requires an FMU to implement
 /// every function declared in `fmi3Functions.h`, "even if they are only needed for interface
 /// types or optional capabilities that the FMU does not support", so that an importer can
@@ -66,10 +68,12 @@ macro_rules! export_fmu {
                 environment: Fmi3InstanceEnvironment,
                 log_message: Fmi3LogMessageCallback,
             ) -> Fmi3Instance {
-                ex::instantiate_other::<$model>(
-                    "fmi3InstantiateModelExchange",
-                    "Model Exchange",
+                ex::instantiate_model_exchange::<$model>(
                     name,
+                    token,
+                    resources,
+                    visible,
+                    logging_on,
                     environment,
                     log_message,
                 )
@@ -903,120 +907,118 @@ macro_rules! export_fmu {
             #[no_mangle]
             pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
                 c: Fmi3Instance,
-                _discrete_states_need_update: *mut Fmi3Boolean,
-                _terminate_simulation: *mut Fmi3Boolean,
-                _nominals_changed: *mut Fmi3Boolean,
-                _values_changed: *mut Fmi3Boolean,
-                _next_event_time_defined: *mut Fmi3Boolean,
-                _next_event_time: *mut Fmi3Float64,
+                discrete_states_need_update: *mut Fmi3Boolean,
+                terminate_simulation: *mut Fmi3Boolean,
+                nominals_changed: *mut Fmi3Boolean,
+                values_changed: *mut Fmi3Boolean,
+                next_event_time_defined: *mut Fmi3Boolean,
+                next_event_time: *mut Fmi3Float64,
             ) -> Fmi3Status {
-                ex::update_discrete_states::<$model>(c)
+                ex::update_discrete_states::<$model>(
+                    c,
+                    discrete_states_need_update,
+                    terminate_simulation,
+                    nominals_changed,
+                    values_changed,
+                    next_event_time_defined,
+                    next_event_time,
+                )
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: Fmi3Instance) -> Fmi3Status {
-                ex::other_interface::<$model>(c, "fmi3EnterContinuousTimeMode", "Model Exchange")
+                ex::enter_continuous_time_mode::<$model>(c)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
                 c: Fmi3Instance,
-                _no_set_fmu_state_prior: Fmi3Boolean,
-                _enter_event_mode: *mut Fmi3Boolean,
-                _terminate_simulation: *mut Fmi3Boolean,
+                no_set_fmu_state_prior: Fmi3Boolean,
+                enter_event_mode: *mut Fmi3Boolean,
+                terminate_simulation: *mut Fmi3Boolean,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(c, "fmi3CompletedIntegratorStep", "Model Exchange")
+                ex::completed_integrator_step::<$model>(
+                    c,
+                    no_set_fmu_state_prior,
+                    enter_event_mode,
+                    terminate_simulation,
+                )
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetTime(
-                c: Fmi3Instance,
-                _time: Fmi3Float64,
-            ) -> Fmi3Status {
-                ex::other_interface::<$model>(c, "fmi3SetTime", "Model Exchange")
+            pub unsafe extern "C" fn fmi3SetTime(c: Fmi3Instance, time: Fmi3Float64) -> Fmi3Status {
+                ex::set_time::<$model>(c, time)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3SetContinuousStates(
                 c: Fmi3Instance,
-                _states: *const Fmi3Float64,
-                _n: usize,
+                states: *const Fmi3Float64,
+                n: usize,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(c, "fmi3SetContinuousStates", "Model Exchange")
+                ex::set_continuous_states::<$model>(c, states, n)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
                 c: Fmi3Instance,
-                _values: *mut Fmi3Float64,
-                _n: usize,
+                values: *mut Fmi3Float64,
+                n: usize,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(
-                    c,
-                    "fmi3GetContinuousStateDerivatives",
-                    "Model Exchange",
-                )
+                ex::get_continuous_state_derivatives::<$model>(c, values, n)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetEventIndicators(
                 c: Fmi3Instance,
-                _values: *mut Fmi3Float64,
-                _n: usize,
+                values: *mut Fmi3Float64,
+                n: usize,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(c, "fmi3GetEventIndicators", "Model Exchange")
+                ex::get_event_indicators::<$model>(c, values, n)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetContinuousStates(
                 c: Fmi3Instance,
-                _values: *mut Fmi3Float64,
-                _n: usize,
+                values: *mut Fmi3Float64,
+                n: usize,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(c, "fmi3GetContinuousStates", "Model Exchange")
+                ex::get_continuous_states::<$model>(c, values, n)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
                 c: Fmi3Instance,
-                _values: *mut Fmi3Float64,
-                _n: usize,
+                values: *mut Fmi3Float64,
+                n: usize,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(
-                    c,
-                    "fmi3GetNominalsOfContinuousStates",
-                    "Model Exchange",
-                )
+                ex::get_nominals_of_continuous_states::<$model>(c, values, n)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(
                 c: Fmi3Instance,
-                _n: *mut usize,
+                n: *mut usize,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(c, "fmi3GetNumberOfEventIndicators", "Model Exchange")
+                ex::get_number_of::<$model>(c, "fmi3GetNumberOfEventIndicators", n)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(
                 c: Fmi3Instance,
-                _n: *mut usize,
+                n: *mut usize,
             ) -> Fmi3Status {
-                ex::other_interface::<$model>(
-                    c,
-                    "fmi3GetNumberOfContinuousStates",
-                    "Model Exchange",
-                )
+                ex::get_number_of::<$model>(c, "fmi3GetNumberOfContinuousStates", n)
             }
             /// # Safety
             /// Called by an FMI host; every pointer is validated before use.

@@ -430,10 +430,14 @@ pub fn instantiation_checks_its_arguments(s: &Subject) {
     }
     let messages: Vec<String> = sink.messages().into_iter().map(|m| m.message).collect();
     assert_eq!(messages.len(), 3, "{messages:?}");
-    assert!(
-        messages[0].contains("does not implement Model Exchange"),
-        "{messages:?}"
-    );
+    // The token given is wrong: a Model Exchange FMU says so, a Co-Simulation-only one
+    // says it has no Model Exchange at all.
+    let me_refusal = if fmu.md.model_exchange.is_some() {
+        "does not match this FMU's"
+    } else {
+        "does not implement Model Exchange"
+    };
+    assert!(messages[0].contains(me_refusal), "{messages:?}");
     assert!(
         messages[1].contains("does not implement Scheduled Execution"),
         "{messages:?}"

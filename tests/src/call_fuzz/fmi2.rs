@@ -199,10 +199,11 @@ impl Fuzzer<'_> {
         let uri = CString::new(fmu.resource_uri()).unwrap();
         let (what, name, kind, guid, callbacks): (_, _, _, _, *const Fmi2CallbackFunctions) =
             match self.rng.below(4) {
+                // Not fmi2ModelExchange: the arm is a Model Exchange FMU too.
                 0 => (
-                    "fmuType = ModelExchange",
+                    "fmuType = 2, neither interface type",
                     name.as_ptr(),
-                    FMI2_MODEL_EXCHANGE,
+                    2,
                     guid.as_ptr(),
                     &callbacks,
                 ),
