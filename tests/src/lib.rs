@@ -6,6 +6,7 @@ pub mod call_fuzz;
 pub mod fmi3_host;
 pub mod fmi3_model;
 pub mod fmi_model;
+pub mod me_host;
 pub mod mutate;
 pub mod rng;
 pub mod systems;
