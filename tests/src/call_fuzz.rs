@@ -16,6 +16,9 @@
 //! A crash or hang is caught by the parent process (`tests/tests/fuzz_calls.rs`), which runs
 //! batches in children (`fmu_fuzz`).
 //!
+//! The arm's Model Exchange calls, both versions, are fuzzed by [`me`] against
+//! [`crate::me_model`], with the same kinds of checks.
+//!
 //! Values the FMU may legitimately refuse later (a parameter other than its start value, a
 //! non-finite or large input) make the instance *tainted*: initialization, steps and reads
 //! may then fail, but must fail cleanly and never hand out a non-finite output. Reset, or
@@ -23,6 +26,7 @@
 
 pub mod fmi2;
 pub mod fmi3;
+pub mod me;
 
 use std::collections::VecDeque;
 use std::ffi::CString;

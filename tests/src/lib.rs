@@ -7,6 +7,7 @@ pub mod fmi3_host;
 pub mod fmi3_model;
 pub mod fmi_model;
 pub mod me_host;
+pub mod me_model;
 pub mod mutate;
 pub mod rng;
 pub mod systems;

@@ -133,3 +133,31 @@ fmu_tests::cases!(
     two_link_arm_survives_random_call_sequences(),
     backstepping_smc_survives_random_call_sequences(),
 );
+
+/// The arm's Model Exchange calls, both versions, in process (`fmu_tests::call_fuzz::me`):
+/// `FMU_FUZZ_ME_CALLS` per version (default 100 000) from `FMU_FUZZ_SEED` (the same default
+/// base as above, apart per version).
+#[test]
+fn two_link_arm_model_exchange_survives_random_call_sequences() {
+    use fmu_tests::me_host::Api;
+    let total = count_from_env("FMU_FUZZ_ME_CALLS", 100_000);
+    for (api, salt) in [(Api::Fmi2, 0xe2u64), (Api::Fmi3, 0xe3)] {
+        let base = seed_from_env("FMU_FUZZ_SEED", 0x5eed_e000_0000_0000 ^ salt);
+        let batches = total.div_ceil(BATCH).max(1);
+        let (mut calls, mut ok, mut error, mut sessions) = (0, 0, 0, 0);
+        for i in 0..batches {
+            let seed = base.wrapping_add(i as u64);
+            let stats = fmu_tests::call_fuzz::me::fuzz(api, seed, BATCH.min(total))
+                .unwrap_or_else(|e| panic!("{api:?} Model Exchange, seed {seed:#x}: {e}"));
+            calls += stats.calls;
+            ok += stats.ok;
+            error += stats.error;
+            sessions += stats.instances;
+        }
+        eprintln!("TwoLinkArm {api:?} Model Exchange: {calls} fuzzed calls ({ok} OK, {error} refused, {sessions} sessions), base seed {base:#x}");
+        assert!(
+            calls >= total && ok > calls / 10 && error > calls / 20,
+            "{calls} {ok} {error}"
+        );
+    }
+}
