@@ -1,5 +1,6 @@
 //! The memcheck step of `cargo xtask test`: valgrind over a full lifecycle of each FMU, FMI 2.0
-//! and FMI 3.0 (`fmu_lifecycle 2` and `fmu_lifecycle 3`, tests crate) and over a short
+//! and FMI 3.0, Co-Simulation and the arm's Model Exchange (`fmu_lifecycle 2` and
+//! `fmu_lifecycle 3`, tests crate) and over a short
 //! `cosim run`, all release builds. Fails on any invalid access or anything "definitely lost"
 //! beyond the documented suppressions of `xtask/memcheck.supp`.
 
@@ -100,8 +101,16 @@ pub fn check() -> TaskResult {
         "cosim",
     ]);
     run(build)?;
-    memcheck("the FMI 2.0 lifecycle of each FMU", "fmu_lifecycle", &["2"])?;
-    memcheck("the FMI 3.0 lifecycle of each FMU", "fmu_lifecycle", &["3"])?;
+    memcheck(
+        "the FMI 2.0 lifecycle of each FMU (CS, and ME for the arm)",
+        "fmu_lifecycle",
+        &["2"],
+    )?;
+    memcheck(
+        "the FMI 3.0 lifecycle of each FMU (CS, and ME for the arm)",
+        "fmu_lifecycle",
+        &["3"],
+    )?;
     let out = scratch_dir()?;
     let csv = out.join("memcheck.csv");
     let csv = csv.to_string_lossy();

@@ -3,8 +3,10 @@
 //!
 //! Without CYCLES (run under valgrind by `cargo xtask memcheck`, once per version): loads each
 //! FMU, runs a full lifecycle with 100 steps, FMU-state capture, serialization and restore, a
-//! few refused calls and a refused instantiation (which allocate their messages), frees
-//! everything and exits.
+//! few refused calls and a refused instantiation (which allocate their messages); then the
+//! arm's Model Exchange lifecycle (100 explicit Euler steps through the derivatives, FMU
+//! states in Continuous-Time Mode, refused lengths and calls, the controller's refused Model
+//! Exchange instantiation); frees everything and exits.
 //!
 //! With CYCLES: warms up, then makes CYCLES instantiate/initialize/step/free cycles of each
 //! FMU and prints `rss_growth_bytes N` (resident set size after minus before, from
@@ -12,8 +14,10 @@
 
 use std::process::ExitCode;
 
+use fmu_tests::me_host::{Api, Call, MeFmu};
 use fmu_tests::version::{Fmi2, Fmi3, Version};
 use fmu_tests::Scenario;
+use plant_fmu::fmu::vr;
 
 const FMUS: [&str; 2] = ["TwoLinkArm.fmu", "BacksteppingSMC.fmu"];
 
@@ -91,6 +95,75 @@ fn lifecycle<V: Version>(name: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// The arm integrated by the host: every Model Exchange call, the FMU states of Continuous-Time
+/// Mode, and refusals (each allocates its message).
+fn model_exchange_lifecycle(api: Api) -> Result<(), String> {
+    let fmu = MeFmu::load(api, "TwoLinkArm.fmu");
+    let inst = fmu
+        .instantiate("me", true)
+        .map_err(|log| format!("ME instantiation refused: {log:?}"))?;
+    let ok = |what: &str, status: i32| {
+        if status == 0 {
+            Ok(())
+        } else {
+            Err(format!("{what} returned {status}: {:?}", inst.messages()))
+        }
+    };
+    ok("set tau1", inst.set_real(vr::TAU1, 3.0))?;
+    ok("enter initialization", inst.enter_initialization_mode(0.0))?;
+    ok("exit initialization", inst.exit_initialization_mode())?;
+    ok("update discrete states", inst.update_discrete_states().0)?;
+    ok("enter continuous time", inst.enter_continuous_time_mode())?;
+    let h = 1e-3;
+    let (s, mut x) = inst.get_vector(Call::GetContinuousStates, 4);
+    ok("get states", s)?;
+    let mut saved = None;
+    for k in 0..100 {
+        ok("set time", inst.set_time(k as f64 * h))?;
+        let (s, dx) = inst.get_vector(Call::GetDerivatives, 4);
+        ok("get derivatives", s)?;
+        for (xi, di) in x.iter_mut().zip(&dx) {
+            *xi += h * di;
+        }
+        ok("set states", inst.set_states(&x))?;
+        ok("completed step", inst.completed_integrator_step().0)?;
+        if k == 50 {
+            let (s, state) = inst.get_state();
+            ok("get FMU state", s)?;
+            saved = Some((state, x.clone()));
+        }
+    }
+    let (state, at_50) = saved.ok_or("no FMU state was taken")?;
+    let bytes = inst.serialize(state);
+    ok("set FMU state", inst.set_state(state))?;
+    if inst.get_vector(Call::GetContinuousStates, 4).1 != at_50 {
+        return Err("restoring an FMU state did not restore the states".into());
+    }
+    ok("free FMU state", inst.free_state(state))?;
+    let (s, copy) = inst.deserialize(&bytes);
+    ok("deserialize", s)?;
+    ok("free FMU state", inst.free_state(copy))?;
+    let refused = [
+        inst.get_vector(Call::GetDerivatives, 3).0,
+        inst.do_step(0.0, h),
+    ];
+    if refused.contains(&0) {
+        return Err("a Model Exchange misuse was accepted".into());
+    }
+    ok("reset", inst.reset())?;
+    ok("enter initialization", inst.enter_initialization_mode(0.0))?;
+    ok("exit initialization", inst.exit_initialization_mode())?;
+    ok("terminate", inst.terminate())?;
+    drop(inst);
+    if MeFmu::load(api, "BacksteppingSMC.fmu")
+        .instantiate("me", true)
+        .is_ok()
+    {
+        return Err("the controller accepted a Model Exchange instantiation".into());
+    }
+    Ok(())
+}
+
 /// Resident set size in bytes (statm counts pages; the page size is the kernel's).
 fn rss() -> usize {
     let statm = std::fs::read_to_string("/proc/self/statm").unwrap_or_default();
@@ -141,10 +214,17 @@ fn cycles<V: Version>(n: usize) -> Result<usize, String> {
 
 fn workload<V: Version>(cycle_count: Option<&str>) -> Result<(), String> {
     match cycle_count {
-        None => FMUS
-            .iter()
-            .try_for_each(|n| lifecycle::<V>(n))
-            .map(|()| println!("lifecycle ok: FMI {}: {}", V::NUMBER, FMUS.join(", "))),
+        None => {
+            FMUS.iter().try_for_each(|n| lifecycle::<V>(n))?;
+            let api = if V::NUMBER == 2 { Api::Fmi2 } else { Api::Fmi3 };
+            model_exchange_lifecycle(api)?;
+            println!(
+                "lifecycle ok: FMI {}: {}, and TwoLinkArm as Model Exchange",
+                V::NUMBER,
+                FMUS.join(", ")
+            );
+            Ok(())
+        }
         Some(n) => match n.parse::<usize>() {
             Ok(n) => cycles::<V>(n).map(|growth| println!("rss_growth_bytes {growth}")),
             Err(_) => Err(format!("CYCLES {n} is not a count")),
