@@ -27,7 +27,9 @@ def test_fmpy_validation_finds_no_problem(name):
     md = read_model_description(str(fmi3), validate=True)
     assert md.fmiVersion == "3.0"
     assert md.coSimulation.modelIdentifier == name
-    assert md.modelExchange is None and md.scheduledExecution is None
+    # The arm is a Model Exchange FMU too (test_model_exchange.py), the controller is not.
+    assert (md.modelExchange is not None) == (name == "TwoLinkArm")
+    assert md.scheduledExecution is None
     with zipfile.ZipFile(fmi3) as z:
         assert f"binaries/x86_64-linux/{name}.so" in z.namelist()
 
