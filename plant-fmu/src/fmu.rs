@@ -839,6 +839,48 @@ mod tests {
     }
 
     #[test]
+    fn model_exchange_uses_the_integrators_right_hand_side() {
+        let mut arm = initialized();
+        arm.set_real(vr::TAU1, 30.0);
+        arm.set_real(vr::TAU_D2, -4.0);
+        let x = [0.2, -1.0, 2.0, -3.0];
+        arm.set_continuous_states(&x).unwrap();
+        let mut read = [0.0; 4];
+        arm.continuous_states(&mut read);
+        assert_eq!(read, x);
+        let mut d = [0.0; 4];
+        arm.continuous_state_derivatives(2.5, &mut d).unwrap();
+        let state = ArmState {
+            q: Vector2::new(x[0], x[1]),
+            dq: Vector2::new(x[2], x[3]),
+        };
+        let want = state_derivative(
+            &ArmParameters::PAPER,
+            &Disturbance::PAPER,
+            2.5,
+            &state,
+            &Vector2::new(30.0, -4.0),
+        );
+        let want = [want.dq.x, want.dq.y, want.ddq.x, want.ddq.y];
+        assert_eq!(d.map(f64::to_bits), want.map(f64::to_bits));
+        // The derivative variables read the same at the outputs' time.
+        arm.calculate_outputs(2.5, Phase::Simulation).unwrap();
+        let vars = [vr::DER_Q1, vr::DER_Q2, vr::DER_DQ1, vr::DER_DQ2].map(|r| arm.get_real(r));
+        assert_eq!(vars.map(f64::to_bits), want.map(f64::to_bits));
+        // A non-finite state is refused by name and leaves the states as they were.
+        let err = arm
+            .set_continuous_states(&[0.0, 0.0, f64::INFINITY, 0.0])
+            .unwrap_err();
+        assert_eq!(err.0, "state dq1 = inf is not finite");
+        arm.continuous_states(&mut read);
+        assert_eq!(read, x);
+        // A non-finite torque fails the derivatives instead of handing out NaN.
+        arm.set_real(vr::TAU2, f64::NAN);
+        let err = arm.continuous_state_derivatives(2.5, &mut d).unwrap_err();
+        assert_eq!(err.0, "input tau2 = NaN is not finite");
+    }
+
+    #[test]
     fn x_and_y_follow_the_state_shown() {
         let tip = |arm: &TwoLinkArm| [vr::X, vr::Y].map(|r| arm.get_real(r).to_bits());
         let of = |arm: &TwoLinkArm, q: Vector2<f64>| {

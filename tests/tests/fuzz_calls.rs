@@ -6,7 +6,9 @@
 //! tables differ.
 //!
 //! `FMU_FUZZ_CALLS` (per FMU, default 425 000) and `FMU_FUZZ_SEED` (base seed, default
-//! fixed so that CI is reproducible) change the run.
+//! fixed so that CI is reproducible) change the run. The arm's Model Exchange calls are
+//! fuzzed in process (`call_fuzz::me`, against `fmu_tests::me_model`), `FMU_FUZZ_ME_CALLS`
+//! per version.
 
 use std::io::Read;
 use std::process::{Command, Stdio};
