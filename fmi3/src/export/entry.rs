@@ -18,6 +18,7 @@ use super::instance::{
 use super::machine::{self, MachineState};
 use crate::abi::*;
 use fmu_model::shared::Interface;
+use model_description::table::ModelTable;
 
 const CS: Interface = Interface::CoSimulation;
 const ME: Interface = Interface::ModelExchange;
@@ -51,26 +52,26 @@ pub fn version() -> *const c_char {
     c"3.0".as_ptr()
 }
 
+/// What both instantiation functions check (a name, the token of this build) and then
+/// whatever `more` checks of the interface type's own arguments; an instance of `interface`,
+/// or NULL with the reason logged.
+///
 /// # Safety
-/// Called by an FMI host with the arguments of `fmi3InstantiateCoSimulation`.
+/// A non-NULL `instance_name` or `instantiation_token` must be a NUL-terminated string (the
+/// host's promise).
 #[allow(clippy::too_many_arguments)]
-pub unsafe fn instantiate_co_simulation<M: Model>(
+unsafe fn instantiate_checked<M: Model>(
+    f: &'static str,
+    interface: Interface,
     instance_name: Fmi3String,
     instantiation_token: Fmi3String,
-    _resource_path: Fmi3String,
-    _visible: Fmi3Boolean,
     logging_on: Fmi3Boolean,
-    event_mode_used: Fmi3Boolean,
-    _early_return_allowed: Fmi3Boolean,
-    required_intermediate_variables: *const Fmi3ValueReference,
-    n_required_intermediate_variables: usize,
     instance_environment: Fmi3InstanceEnvironment,
     log_message: Fmi3LogMessageCallback,
-    _intermediate_update: Fmi3IntermediateUpdateCallback,
+    more: impl FnOnce(&ModelTable) -> Result<(), String>,
 ) -> Fmi3Instance {
     install_panic_hook();
     let created = guarded(|| {
-        let f = "fmi3InstantiateCoSimulation";
         let table = M::table();
         let display_name = c_text(instance_name).unwrap_or_default();
         let logger = Logger::new(
@@ -99,30 +100,66 @@ pub unsafe fn instantiate_co_simulation<M: Model>(
             }
             None => return refuse(format!("{f}: instantiationToken is NULL")),
         }
-        if event_mode_used != FMI3_FALSE {
-            return refuse(format!(
-                "{f}: eventModeUsed = true, but {} has no Event Mode (hasEventMode=\"false\")",
-                table.model_identifier
-            ));
+        if let Err(message) = more(table) {
+            return refuse(message);
         }
-        if n_required_intermediate_variables > 0 {
-            let vrs = match input_slice(
-                f,
-                "requiredIntermediateVariables[]",
-                required_intermediate_variables,
-                n_required_intermediate_variables,
-            ) {
-                Ok(vrs) => vrs,
-                Err(e) => return refuse(e.message),
-            };
-            return refuse(format!(
-                "{f}: requiredIntermediateVariables names value reference {}, but {} has no intermediate variables (providesIntermediateUpdate=\"false\")",
-                vrs[0], table.model_identifier
-            ));
-        }
-        b::create(Instance::<M>::new(logger, CS))
+        b::create(Instance::<M>::new(logger, interface))
     });
     created.unwrap_or(std::ptr::null_mut())
+}
+
+/// # Safety
+/// Called by an FMI host with the arguments of `fmi3InstantiateCoSimulation`.
+#[allow(clippy::too_many_arguments)]
+pub unsafe fn instantiate_co_simulation<M: Model>(
+    instance_name: Fmi3String,
+    instantiation_token: Fmi3String,
+    _resource_path: Fmi3String,
+    _visible: Fmi3Boolean,
+    logging_on: Fmi3Boolean,
+    event_mode_used: Fmi3Boolean,
+    _early_return_allowed: Fmi3Boolean,
+    required_intermediate_variables: *const Fmi3ValueReference,
+    n_required_intermediate_variables: usize,
+    instance_environment: Fmi3InstanceEnvironment,
+    log_message: Fmi3LogMessageCallback,
+    _intermediate_update: Fmi3IntermediateUpdateCallback,
+) -> Fmi3Instance {
+    let f = "fmi3InstantiateCoSimulation";
+    instantiate_checked::<M>(
+        f,
+        CS,
+        instance_name,
+        instantiation_token,
+        logging_on,
+        instance_environment,
+        log_message,
+        |table| {
+            if event_mode_used != FMI3_FALSE {
+                return Err(format!(
+                    "{f}: eventModeUsed = true, but {} has no Event Mode (hasEventMode=\"false\")",
+                    table.model_identifier
+                ));
+            }
+            if n_required_intermediate_variables > 0 {
+                // SAFETY: the host's array of that length, checked before it is read.
+                let vrs = unsafe {
+                    input_slice(
+                        f,
+                        "requiredIntermediateVariables[]",
+                        required_intermediate_variables,
+                        n_required_intermediate_variables,
+                    )
+                }
+                .map_err(|e| e.message)?;
+                return Err(format!(
+                    "{f}: requiredIntermediateVariables names value reference {}, but {} has no intermediate variables (providesIntermediateUpdate=\"false\")",
+                    vrs[0], table.model_identifier
+                ));
+            }
+            Ok(())
+        },
+    )
 }
 
 /// `fmi3InstantiateModelExchange`: an instance for a model whose table offers Model Exchange,
@@ -149,39 +186,16 @@ pub unsafe fn instantiate_model_exchange<M: Model>(
             log_message,
         );
     }
-    install_panic_hook();
-    let created = guarded(|| {
-        let table = M::table();
-        let display_name = c_text(instance_name).unwrap_or_default();
-        let logger = Logger::new(
-            table,
-            log_message,
-            instance_environment,
-            display_name.clone(),
-            logging_on != FMI3_FALSE,
-        );
-        let refuse = |message: String| {
-            logger.emit(FMI3_ERROR, LOG_ERROR, &message);
-            std::ptr::null_mut()
-        };
-        if display_name.trim().is_empty() {
-            return refuse(format!(
-                "{f}: instanceName is NULL, empty or only white space"
-            ));
-        }
-        let expected = table.guid();
-        match c_text(instantiation_token) {
-            Some(token) if token == expected => {}
-            Some(token) => {
-                return refuse(format!(
-                    "{f}: instantiationToken \"{token}\" does not match this FMU's \"{expected}\" (the model description and the binary are from different builds)"
-                ))
-            }
-            None => return refuse(format!("{f}: instantiationToken is NULL")),
-        }
-        b::create(Instance::<M>::new(logger, ME))
-    });
-    created.unwrap_or(std::ptr::null_mut())
+    instantiate_checked::<M>(
+        f,
+        ME,
+        instance_name,
+        instantiation_token,
+        logging_on,
+        instance_environment,
+        log_message,
+        |_| Ok(()),
+    )
 }
 
 /// The instantiation function of an interface type this FMU does not implement: no instance,
