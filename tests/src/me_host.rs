@@ -175,13 +175,13 @@ impl MeFmu {
         let token = CString::new(self.token.clone()).unwrap();
         match self.api {
             Api::Fmi2 => {
-                let sink = Box::new(LogSink::new(name, false));
+                let sink = LogSink::new(name, false);
                 let callbacks = Box::new(Fmi2CallbackFunctions {
                     logger: Some(cosim_fmi2_logger),
                     allocate_memory: Some(calloc),
                     free_memory: Some(free),
                     step_finished: None,
-                    component_environment: &*sink as *const LogSink as *mut c_void,
+                    component_environment: Arc::as_ptr(&sink) as *mut c_void,
                 });
                 type Instantiate = unsafe extern "C" fn(
                     *const c_char,
@@ -284,7 +284,7 @@ impl MeFmu {
 
 enum Log {
     /// The sink, and the callbacks the FMU may keep a pointer to until it is freed.
-    Fmi2(Box<LogSink>, #[allow(dead_code)] Box<Fmi2CallbackFunctions>),
+    Fmi2(Arc<LogSink>, #[allow(dead_code)] Box<Fmi2CallbackFunctions>),
     Fmi3(Arc<fmi3_host::Log>),
 }
 
