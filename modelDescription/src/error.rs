@@ -162,6 +162,10 @@ pub enum DescriptionError {
     UnsupportedFmiVersion { version: String },
     #[error("fmiVersion \"{version}\" is not FMI 3.x")]
     NotFmi3 { version: String },
+    #[error("fmiVersion \"{version}\" is not FMI 1.x")]
+    NotFmi1 { version: String },
+    #[error("output \"{output}\": its DirectDependency names \"{input}\", which is not an input")]
+    Fmi1DependencyNotAnInput { output: String, input: String },
     #[error("model \"{model}\" has no CoSimulation element (it is not a Co-Simulation FMU)")]
     NoCoSimulation { model: String },
     #[error("ModelStructure/{section}: index {index} is outside 1..={count}")]

@@ -42,6 +42,7 @@
 
 mod enums;
 mod error;
+pub mod fmi1;
 pub mod fmi3;
 mod generate;
 mod query;
