@@ -100,6 +100,17 @@ pub enum ImportError {
         #[source]
         source: crate::slave::SlaveError,
     },
+    /// An FMI 1.0 binary lacks a function every run calls (named with its prefix).
+    #[error("FMU binary {} does not export {symbol}", .path.display())]
+    Fmi1MissingSymbol { path: PathBuf, symbol: String },
+    #[error("FMU {} offers only FMI 1.0 Model Exchange (its description has no Implementation element); FMI 1.0 Model Exchange is not supported yet", .path.display())]
+    Fmi1ModelExchange { path: PathBuf },
+    #[error("fmiInstantiateSlave of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
+    Fmi1InstantiateFailed {
+        instance: String,
+        path: PathBuf,
+        log: Vec<String>,
+    },
     #[error("FMU {} is an FMI {version} FMU; {what}", .path.display())]
     WrongVersion {
         path: PathBuf,

@@ -7,6 +7,7 @@ use model_description::{BaseType, Causality, ModelDescription, ScalarVariable};
 
 use super::archive::FmuArchive;
 use super::error::ImportError;
+use super::fmi1::{Fmi1Instance, Fmi1Library, Fmi1Setup};
 use super::fmi3::layout::Layout;
 use super::fmi3::{Fmi3Instance, Fmi3Library};
 use super::instance::{Instance, InstanceOptions};
@@ -32,6 +33,11 @@ pub struct Fmu {
 #[derive(Debug)]
 enum Binary {
     Fmi2(Arc<FmuLibrary>),
+    /// An FMI 1.0 Co-Simulation FMU: its binary and what every instantiation passes.
+    Fmi1 {
+        library: Arc<Fmi1Library>,
+        setup: Fmi1Setup,
+    },
     /// An FMI 3.0 FMU: its binary and its variables laid out as the scalar elements that
     /// [`Fmu::description`] shows.
     Fmi3 {
@@ -107,6 +113,9 @@ impl Fmu {
         let xml = archive.read_model_description()?;
         if model_description::fmi3::is_fmi3(&xml) {
             return Fmu::from_archive3(archive, &xml);
+        }
+        if model_description::fmi1::is_fmi1(&xml) {
+            return Fmu::from_archive1(archive, &xml);
         }
         let invalid = |source: model_description::DescriptionError| ImportError::ModelDescription {
             path: description_path.clone(),
@@ -185,9 +194,49 @@ impl Fmu {
         })
     }
 
-    /// The FMI version of the FMU: `"2.0"` or `"3.0"`.
+    /// An FMI 1.0 FMU: its description read and shown as the FMI 2.0 types
+    /// (`model_description::fmi1`), its Co-Simulation binary loaded from
+    /// `binaries/linux64/`. A Model Exchange FMU is refused in one line.
+    fn from_archive1(archive: FmuArchive, xml: &str) -> Result<Fmu, ImportError> {
+        let path = archive.model_description_path();
+        let md = model_description::fmi1::ModelDescription1::from_xml(xml).map_err(|e| {
+            ImportError::ModelDescription {
+                path: path.clone(),
+                source: Box::new(e),
+            }
+        })?;
+        let Some(cs) = &md.co_simulation else {
+            return Err(ImportError::Fmi1ModelExchange {
+                path: archive.source().to_owned(),
+            });
+        };
+        let library = Arc::new(Fmi1Library::load_from_fmu(
+            archive.root(),
+            &md.model_identifier,
+        )?);
+        // FMI 1.0's example is `file:///C:/temp/MyFMU`, and FMPy passes the folder so: no
+        // trailing slash, which FMUs that append `/resources/...` rely on.
+        let location = super::archive::file_uri_of_dir(archive.root());
+        let setup = Fmi1Setup {
+            guid: md.view.guid.clone(),
+            fmu_location: location.trim_end_matches('/').to_owned(),
+            mime_type: cs.mime_type().to_owned(),
+            can_interpolate_inputs: cs.capabilities.can_interpolate_inputs,
+            max_output_derivative_order: cs.capabilities.max_output_derivative_order,
+        };
+        Ok(Fmu {
+            model_identifier: md.model_identifier,
+            description: md.view,
+            warnings: Vec::new(),
+            binary: Binary::Fmi1 { library, setup },
+            archive,
+        })
+    }
+
+    /// The FMI version of the FMU: `"1.0"`, `"2.0"` or `"3.0"`.
     pub fn fmi_version(&self) -> &'static str {
         match self.binary {
+            Binary::Fmi1 { .. } => "1.0",
             Binary::Fmi2(_) => "2.0",
             Binary::Fmi3 { .. } => "3.0",
         }
@@ -202,6 +251,7 @@ impl Fmu {
     ) -> Result<Box<dyn Slave>, ImportError> {
         match &self.binary {
             Binary::Fmi2(_) => Ok(Box::new(self.instantiate(name, options)?)),
+            Binary::Fmi1 { .. } => Ok(Box::new(self.instantiate_fmi1(name, options)?)),
             Binary::Fmi3 { library, layout } => Fmi3Instance::instantiate(
                 Arc::clone(library),
                 Arc::clone(layout),
@@ -225,7 +275,7 @@ impl Fmu {
         let Binary::Fmi2(library) = &self.binary else {
             return Err(ImportError::WrongVersion {
                 path: self.archive.source().to_owned(),
-                version: "3.0",
+                version: self.fmi_version(),
                 what: "this use of it takes FMI 2.0 FMUs only",
             });
         };
@@ -255,6 +305,24 @@ impl Fmu {
         Ok(instance)
     }
 
+    /// A new FMI 1.0 Co-Simulation instance named `name` ([`Fmu::instantiate_slave`] for
+    /// any version).
+    pub fn instantiate_fmi1(
+        &self,
+        name: &str,
+        options: &InstanceOptions,
+    ) -> Result<Fmi1Instance, ImportError> {
+        let Binary::Fmi1 { library, setup } = &self.binary else {
+            return Err(ImportError::WrongVersion {
+                path: self.archive.source().to_owned(),
+                version: self.fmi_version(),
+                what: "this use of it takes FMI 1.0 FMUs only",
+            });
+        };
+        Fmi1Instance::instantiate(Arc::clone(library), name, setup, options)
+            .map_err(|e| name_the_source(e, self.archive.root(), self.archive.source()))
+    }
+
     pub fn description(&self) -> &ModelDescription {
         &self.description
     }
@@ -273,11 +341,11 @@ impl Fmu {
         &self.description.guid
     }
 
-    /// The FMI 2.0 binary; `None` for an FMI 3.0 FMU.
+    /// The FMI 2.0 binary; `None` for an FMI 1.0 or 3.0 FMU.
     pub fn library(&self) -> Option<&Arc<FmuLibrary>> {
         match &self.binary {
             Binary::Fmi2(library) => Some(library),
-            Binary::Fmi3 { .. } => None,
+            Binary::Fmi1 { .. } | Binary::Fmi3 { .. } => None,
         }
     }
 
@@ -371,7 +439,10 @@ fn name_the_source(mut e: ImportError, root: &Path, source: &Path) -> ImportErro
         | ImportError::Fmi3Layout { path, .. }
         | ImportError::Fmi3NotCoSimulation { path, .. }
         | ImportError::Fmi3InstantiateFailed { path, .. }
-        | ImportError::Fmi3Logging { path, .. } => shown(path),
+        | ImportError::Fmi3Logging { path, .. }
+        | ImportError::Fmi1MissingSymbol { path, .. }
+        | ImportError::Fmi1ModelExchange { path }
+        | ImportError::Fmi1InstantiateFailed { path, .. } => shown(path),
         ImportError::MissingBinary { expected, .. } => shown(expected),
         _ => {}
     }

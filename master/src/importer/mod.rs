@@ -21,6 +21,7 @@
 
 pub mod archive;
 mod error;
+pub mod fmi1;
 pub mod fmi3;
 mod fmu;
 mod instance;
