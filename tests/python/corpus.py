@@ -8,7 +8,8 @@ it). Two layouts are understood, wherever they appear under it:
 - fmi-cross-check: `<Model>.fmu` with, beside it, `<Model>_ref.csv` (the exporting tool's
   result, made with the input file), `<Model>_in.csv` (the input) and `<Model>_ref.opt`
   (`StartTime`, `StopTime`, `StepSize`, `RelTol`, one `key,value` a line);
-- Reference FMUs: `<version>/<Model>.fmu` and `results/<Model>/` one level up, holding
+- Reference FMUs: `<version>/<Model>.fmu` (`1.0/<cs|me>/<Model>.fmu` for FMI 1.0) and
+  `results/<Model>/` beside the version folder, holding
   `fmi-ls-ref.xml` (which names the result file), `<Model>_out.csv` (the output of the
   model's default experiment, so made without an input) and `<Model>_in.csv`.
 
@@ -339,8 +340,12 @@ def _find_files(case: Case, corpus: Path) -> None:
                 case.options[key.strip()] = float(text)
             except ValueError:
                 pass
-    # The Reference FMUs' layout: results/<Model>/ beside the version folder.
+    # The Reference FMUs' layout: results/<Model>/ beside the version folder, which for
+    # the FMI 1.0 builds is one level deeper (1.0/cs, 1.0/me: the commit they come from
+    # has no results of its own, and the README says to compare with these).
     results = beside.parent / "results" / stem
+    if not results.is_dir() and beside.parent.name == "1.0":
+        results = beside.parent.parent / "results" / stem
     if results.is_dir() and _under(results, corpus):
         result = results / f"{stem}_out.csv"
         manifest = results / "fmi-ls-ref.xml"

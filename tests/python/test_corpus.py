@@ -46,6 +46,14 @@ REASONS: dict[str, dict[str, str]] = {
         "on it with or without validation (it looks the default `initial` up in a table that "
         "has no entry for it).",
     },
+    "reference-fmus/1.0/cs/Feedthrough.fmu": {
+        "fmpy": "fmpy's row lags a direct-feedthrough output by one step, as it does for the "
+        "FMI 2.0 Feedthrough: the FMI 1.0 branch of its `simulateCS` also applies a point's "
+        "inputs at the top of the loop, steps, and records right after the step, so its row for t = 1 s "
+        "holds Int32_output = -2147483648, the output for the input of 0.9 s, where cosim's "
+        "holds 2147483647, the input file's value at 1 s (tests/python/test_fmi1.py checks "
+        "the lag row by row).",
+    },
     "reference-fmus/2.0/Feedthrough.fmu": {
         "fmpy": "fmpy's row for a communication point lags a direct-feedthrough output by one "
         "step: at t = 1 s, where the input file's Int32_input jumps to 2147483647, fmpy records "
@@ -118,6 +126,11 @@ def test_corpus_fmu(rel):
     o = outcome(rel)
     case = o.case
 
+    if unsupported_version(o):
+        # Refused whole, input file or not: the message names the FMU and what it lacks.
+        assert_one_error_line(rel, case.fmu, o.ours.stderr)
+        return
+
     if o.refused_input is not None:
         # The whole file names columns that are no inputs: refused before the run, naming one.
         assert not o.refused_input.ok, f"{rel}: cosim took an input file with columns that are no inputs"
@@ -128,8 +141,6 @@ def test_corpus_fmu(rel):
         # A value of the input file cosim cannot set is named with the file, not the FMU.
         named = o.input_used if o.input_used and str(o.input_used) in o.ours.stderr else case.fmu
         assert_one_error_line(rel, named, o.ours.stderr)
-        if unsupported_version(o):
-            return  # the message names the FMI version it does not support
         if not o.fmpy.ok:
             return  # cannot run here, in either host: the message says why
         check_within(rel, "cosim", False, f"cosim fails where fmpy runs: {o.ours.error}")
@@ -159,15 +170,23 @@ def _seconds(x: float) -> str:
     return f"{x:g}"
 
 
+# What cosim says of an FMU whose FMI version or interface it does not run yet.
+FMI1_ME = "FMI 1.0 Model Exchange is not supported yet"
+
+
 def unsupported_version(o: Outcome) -> bool:
     v = o.case.fmi_version
-    return not o.ours.ok and v != "2.0" and bool(v) and f'"{v}"' in o.ours.error
+    if o.ours.ok or not v:
+        return False
+    return FMI1_ME in o.ours.error or (v != "2.0" and f'"{v}"' in o.ours.error)
 
 
 def result_cell(o: Outcome) -> str:
     if not o.ours.ok:
         if unsupported_version(o):
             v = o.case.fmi_version
+            if FMI1_ME in o.ours.error:
+                return "FMI 1.0 Model Exchange: not supported yet"
             return f"FMI {v}: not supported yet" if v.startswith("3.") else f"FMI {v}: not supported"
         if o.input_used is not None and str(o.input_used) in o.ours.error:
             return "refuses its input file: " + o.ours.error.replace(str(o.input_used), o.input_used.name).removeprefix("error: ")
