@@ -3,9 +3,9 @@
 //! absent every test here says so and passes, unless CI=true, where its absence fails them.
 //!
 //! FMI 1.0 Co-Simulation through the importer: the FMI 1.0 Dahlquist FMU against the
-//! forward-Euler recurrence it integrates, parameters set before `fmiInitializeSlave`
-//! taking effect, a reset instance running the same run again, the status of every call
-//! checked, the logger finding the instance, and a Model Exchange FMU refused in one line.
+//! forward-Euler recurrence it integrates with a parameter set, a reset instance running the
+//! same run again, the status of every call checked, the logger finding the instance, and a
+//! Model Exchange FMU refused in one line.
 
 // Test helpers outside #[test] functions may fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
@@ -77,8 +77,9 @@ fn dahlquist_follows_its_euler_recurrence_and_exp_minus_k_t() {
     assert_eq!(info.causality, Causality::Parameter);
     assert_eq!(fmu.variable_info("x").unwrap().causality, Causality::Output);
 
-    // k other than its start value 1: that the result follows it shows the parameter set
-    // before fmiInitializeSlave took effect.
+    // k other than its start value 1, set as a master sets parameters, before
+    // fmiInitializeSlave (that the order is so, master/cli/tests/fmi1_calls.rs checks with a
+    // slave that refuses anything else; the Reference FMUs take parameters at any time).
     let (k, h, steps) = (0.5, 0.1, 100);
     let mut slave = instance(&fmu, "dahlquist");
     let xs = dahlquist_run(&fmu, &mut slave, k, h, steps);

@@ -420,12 +420,12 @@ impl Fmi1Instance {
 
 impl Drop for Fmi1Instance {
     fn drop(&mut self) {
-        logger::unregister(self.component.as_ptr());
-        if self.library.is_fatal() {
-            return;
+        if !self.library.is_fatal() {
+            // SAFETY: the component is live and freed exactly here, once.
+            unsafe { (self.library.functions().free_slave_instance)(self.component.as_ptr()) };
         }
-        // SAFETY: the component is live and freed exactly here, once.
-        unsafe { (self.library.functions().free_slave_instance)(self.component.as_ptr()) };
+        // After the free, so that what the FMU logs while freeing still finds the instance.
+        logger::unregister(self.component.as_ptr());
     }
 }
 
