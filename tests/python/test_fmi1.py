@@ -15,7 +15,8 @@ binaries through its own FMI 1.0 importer:
 - Feedthrough with an input file, each input type FMI 1.0 has: cosim's row t_k holds the
   inputs of t_k (it sets them before it reads), fmpy's row t_(k+1) holds them (it records
   right after the step, before it applies the next point's inputs; see test_input_file.py);
-- `--isolate` gives the in-process bytes; a Model Exchange only FMU is refused in one line.
+- `--isolate` gives the in-process bytes; `cosim info` shows the description; a Model
+  Exchange only FMU is refused in one line.
 """
 
 from __future__ import annotations
@@ -184,6 +185,21 @@ def test_isolated_run_writes_the_in_process_bytes(tmp_path):
         assert done.returncode == 0, done.stderr
         runs.append(out.read_bytes())
     assert runs[0] == runs[1]
+
+
+def test_info_shows_the_fmi1_description_as_fmi2_notions():
+    path = fmu("Feedthrough")
+    done = subprocess.run([str(cosim_binary()), "info", str(path)], capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    assert "(FMI 1.0, modelIdentifier Feedthrough," in done.stdout
+    rows = {line.split()[0]: line.split()[1:3] for line in done.stdout.splitlines()
+            if line.startswith("  ") and not line.strip().startswith("name")}
+    # internal -> local; variability parameter -> a fixed parameter; input, output kept.
+    assert rows["time"] == ["local", "continuous"]
+    assert rows["Float64_tunable_parameter"] == ["parameter", "fixed"]
+    assert rows["Int32_input"] == ["input", "discrete"]
+    assert rows["Enumeration_output"] == ["output", "discrete"]
 
 
 def test_model_exchange_only_is_refused_in_one_line(tmp_path):

@@ -158,3 +158,21 @@ fn a_step_discarded_half_way_ends_the_run_at_the_last_successful_time() {
         run.calls
     );
 }
+
+#[test]
+fn a_discard_whose_last_successful_time_is_outside_the_step_fails_it() {
+    let run = run("Trace.p=14");
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    let errors: Vec<&str> = run
+        .stderr
+        .lines()
+        .filter(|l| l.starts_with("error: "))
+        .collect();
+    assert_eq!(errors.len(), 1, "{}", run.stderr);
+    assert!(
+        errors[0].starts_with("error: at t = 0: Trace: fmiDoStep returned fmiDiscard: ")
+            && errors[0].contains("nowhere in the step"),
+        "{}",
+        errors[0]
+    );
+}

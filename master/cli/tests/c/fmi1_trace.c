@@ -3,7 +3,8 @@
  * gets, with its arguments, through the host's logger, so that a test can read the call
  * sequence a host makes. It holds a host to FMI 1.0's order: the parameter p may only be set
  * before fmiInitializeSlave, and nothing may be read or stepped before it. y = p * u.
- * With p = 13, fmiDoStep gets only half way (fmiDiscard, fmiLastSuccessfulTime = t + h/2).
+ * With p = 13, fmiDoStep gets only half way (fmiDiscard, fmiLastSuccessfulTime = t + h/2);
+ * with p = 14 it discards and names a last successful time before the step.
  */
 #include <stdarg.h>
 #include <stddef.h>
@@ -105,6 +106,10 @@ EXPORT fmiStatus Trace_fmiDoStep(fmiComponent c, fmiReal time, fmiReal h, fmiBoo
     if (t->p == 13) {
         t->last_successful = time + h / 2;
         return say(t, fmiDiscard, "only half way");
+    }
+    if (t->p == 14) {
+        t->last_successful = time - 1;
+        return say(t, fmiDiscard, "nowhere in the step");
     }
     return fmiOK;
 }

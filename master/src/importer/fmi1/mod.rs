@@ -527,8 +527,8 @@ impl Slave for Fmi1Instance {
     /// subinterval of the communication step") with `fmiGetRealStatus(fmiLastSuccessfulTime)`
     /// saying how far it got. cosim cannot repeat a step of an FMI 1.0 slave (it has no
     /// state to go back to), so such a step ends the run at that time, as FMI 2.0's
-    /// terminated slave does. A discard the FMU does not explain with a finite time, and
-    /// every other failure, stays the step's error.
+    /// terminated slave does. A discard the FMU does not explain with a time within the
+    /// step, and every other failure, stays the step's error.
     fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
         self.initialized()?;
         // SAFETY: plain values only.
@@ -542,7 +542,9 @@ impl Slave for Fmi1Instance {
             return Err(error);
         }
         match self.get_real_status(FMI_LAST_SUCCESSFUL_TIME) {
-            Ok(time) if time.is_finite() => Ok(StepOutcome::Terminated { time: Some(time) }),
+            Ok(time) if (current_time..=current_time + step_size).contains(&time) => {
+                Ok(StepOutcome::Terminated { time: Some(time) })
+            }
             _ => Err(error),
         }
     }
