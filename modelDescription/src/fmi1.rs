@@ -451,12 +451,27 @@ struct RawToolModel {
 // ---- conversion ----
 
 /// Parses attribute text where it is given, naming the element and attribute when it is
-/// malformed.
+/// malformed: a variable by the FMI 2.0 reader's messages, any other element by its name.
 struct Reader<'a> {
     element: &'a str,
+    variable: bool,
 }
 
-impl Reader<'_> {
+impl<'a> Reader<'a> {
+    fn variable(name: &'a str) -> Self {
+        Reader {
+            element: name,
+            variable: true,
+        }
+    }
+
+    fn element(name: &'a str) -> Self {
+        Reader {
+            element: name,
+            variable: false,
+        }
+    }
+
     fn parse<T>(
         &self,
         attribute: &'static str,
@@ -467,11 +482,20 @@ impl Reader<'_> {
         value
             .as_deref()
             .map(|text| {
-                parse(text).ok_or_else(|| DescriptionError::BadAttribute {
-                    variable: self.element.to_owned(),
-                    attribute,
-                    value: text.to_owned(),
-                    expected,
+                parse(text).ok_or_else(|| {
+                    if self.variable {
+                        DescriptionError::BadAttribute {
+                            variable: self.element.to_owned(),
+                            attribute,
+                            value: text.to_owned(),
+                            expected,
+                        }
+                    } else {
+                        DescriptionError::Read(format!(
+                            "{}: {attribute}=\"{text}\" is not a valid {expected}",
+                            self.element
+                        ))
+                    }
                 })
             })
             .transpose()
@@ -510,9 +534,15 @@ impl Reader<'_> {
         attribute: &'static str,
         v: Option<String>,
     ) -> Result<String, DescriptionError> {
-        v.ok_or_else(|| DescriptionError::MissingAttribute {
-            variable: self.element.to_owned(),
-            attribute,
+        v.ok_or_else(|| {
+            if self.variable {
+                DescriptionError::MissingAttribute {
+                    variable: self.element.to_owned(),
+                    attribute,
+                }
+            } else {
+                DescriptionError::Read(format!("{} has no {attribute} attribute", self.element))
+            }
         })
     }
 }
@@ -527,9 +557,7 @@ impl ModelDescription1 {
         let xml = xml.strip_prefix('\u{feff}').unwrap_or(xml);
         let raw: RawRoot =
             quick_xml::de::from_str(xml).map_err(|e| DescriptionError::Read(e.to_string()))?;
-        let root = Reader {
-            element: "fmiModelDescription",
-        };
+        let root = Reader::element("fmiModelDescription");
         let fmi_version = root.required("fmiVersion", raw.fmi_version)?;
         if !fmi_version.trim().starts_with("1.") {
             return Err(DescriptionError::NotFmi1 {
@@ -558,12 +586,10 @@ impl ModelDescription1 {
             .map(|text| match text.trim() {
                 "flat" => Ok(VariableNamingConvention::Flat),
                 "structured" => Ok(VariableNamingConvention::Structured),
-                _ => Err(DescriptionError::BadAttribute {
-                    variable: "fmiModelDescription".into(),
-                    attribute: "variableNamingConvention",
-                    value: text.to_owned(),
-                    expected: "flat or structured",
-                }),
+                _ => Err(DescriptionError::Read(format!(
+                    "fmiModelDescription: variableNamingConvention=\"{text}\" is not flat or \
+                     structured"
+                ))),
             })
             .transpose()?;
         let number_of_continuous_states = root
@@ -586,9 +612,7 @@ impl ModelDescription1 {
         let default_experiment = raw
             .default_experiment
             .map(|e| {
-                let r = Reader {
-                    element: "DefaultExperiment",
-                };
+                let r = Reader::element("DefaultExperiment");
                 Ok::<_, DescriptionError>(DefaultExperiment {
                     start_time: r.f64("startTime", &e.start_time)?,
                     stop_time: r.f64("stopTime", &e.stop_time)?,
@@ -683,17 +707,13 @@ fn units(raw: RawUnits) -> Result<Vec<Unit>, DescriptionError> {
     raw.units
         .into_iter()
         .map(|u| {
-            let r = Reader {
-                element: "UnitDefinitions/BaseUnit",
-            };
+            let r = Reader::element("UnitDefinitions/BaseUnit");
             let name = r.required("unit", u.unit)?;
             let display_units = u
                 .display_units
                 .into_iter()
                 .map(|d| {
-                    let r = Reader {
-                        element: "DisplayUnitDefinition",
-                    };
+                    let r = Reader::element("DisplayUnitDefinition");
                     Ok(DisplayUnit {
                         name: r.required("displayUnit", d.display_unit)?,
                         factor: r.f64("gain", &d.gain)?.unwrap_or(1.0),
@@ -714,11 +734,9 @@ fn types(raw: RawTypes) -> Result<Vec<SimpleType>, DescriptionError> {
     raw.types
         .into_iter()
         .map(|t| {
-            let name = Reader {
-                element: "TypeDefinitions/Type",
-            }
-            .required("name", t.name)?;
-            let r = Reader { element: &name };
+            let name = Reader::element("TypeDefinitions/Type").required("name", t.name)?;
+            let shown = format!("Type \"{name}\"");
+            let r = Reader::element(&shown);
             let elements = [
                 t.real.map(|e| (BaseType::Real, e)),
                 t.integer.map(|e| (BaseType::Integer, e)),
@@ -727,14 +745,12 @@ fn types(raw: RawTypes) -> Result<Vec<SimpleType>, DescriptionError> {
                 t.enumeration.map(|e| (BaseType::Enumeration, e)),
             ];
             let count = elements.iter().flatten().count();
-            if count > 1 {
-                return Err(DescriptionError::MultipleTypeElements {
-                    variable: name,
-                    count,
-                });
-            }
-            let Some((base_type, e)) = elements.into_iter().flatten().next() else {
-                return Err(DescriptionError::MissingTypeElement { variable: name });
+            let mut present = elements.into_iter().flatten();
+            let (Some((base_type, e)), None) = (present.next(), present.next()) else {
+                return Err(DescriptionError::Read(format!(
+                    "{shown} has {count} type elements; exactly one of RealType, IntegerType, \
+                     BooleanType, StringType, EnumerationType is allowed"
+                )));
             };
             let kind = match base_type {
                 BaseType::Real => SimpleTypeKind::Real(RealType {
@@ -794,7 +810,7 @@ fn implementation(raw: RawImplementation) -> Result<CoSimulation1, DescriptionEr
             ))
         }
     };
-    let r = Reader { element };
+    let r = Reader::element(element);
     let c = cs.capabilities.unwrap_or_default();
     let capabilities = Capabilities {
         can_handle_variable_communication_step_size: r.flag(
@@ -824,13 +840,10 @@ fn implementation(raw: RawImplementation) -> Result<CoSimulation1, DescriptionEr
         )?,
     };
     let implementation = if tool {
-        let model = cs.model.ok_or_else(|| DescriptionError::MissingAttribute {
-            variable: element.to_owned(),
-            attribute: "Model element",
-        })?;
-        let r = Reader {
-            element: "CoSimulation_Tool/Model",
-        };
+        let model = cs
+            .model
+            .ok_or_else(|| DescriptionError::Read(format!("{element} has no Model element")))?;
+        let r = Reader::element("CoSimulation_Tool/Model");
         Implementation::Tool {
             entry_point: r.required("entryPoint", model.entry_point)?,
             manual_start: r.flag("manualStart", &model.manual_start)?,
@@ -856,7 +869,7 @@ fn variable(
     let name = raw.name.ok_or_else(|| DescriptionError::MissingName {
         value_reference: raw.value_reference.clone(),
     })?;
-    let r = Reader { element: &name };
+    let r = Reader::variable(&name);
     let value_reference = r
         .parse(
             "valueReference",

@@ -280,7 +280,7 @@ fn a_malformed_description_gives_one_error_naming_what_is_wrong() {
         ),
         (
             DESCRIPTION.replace(r#" modelIdentifier="Mixed_1""#, ""),
-            r#"variable "fmiModelDescription" has no modelIdentifier attribute"#,
+            "invalid modelDescription.xml: fmiModelDescription has no modelIdentifier attribute",
         ),
         (
             DESCRIPTION.replace(r#"modelIdentifier="Mixed_1""#, r#"modelIdentifier="../x""#),
@@ -307,6 +307,14 @@ fn a_malformed_description_gives_one_error_naming_what_is_wrong() {
         (
             DESCRIPTION.replace(r#"fmiVersion="1.0""#, r#"fmiVersion="2.0""#),
             r#"fmiVersion "2.0" is not FMI 1.x"#,
+        ),
+        (
+            DESCRIPTION.replace(r#"startTime="0.5""#, r#"startTime="soon""#),
+            r#"invalid modelDescription.xml: DefaultExperiment: startTime="soon" is not a valid xs:double"#,
+        ),
+        (
+            DESCRIPTION.replace(r#"<RealType unit="rad" min="-4"/>"#, ""),
+            r#"invalid modelDescription.xml: Type "Angle" has 0 type elements"#,
         ),
         (
             DESCRIPTION.replace("</ModelVariables>", ""),
