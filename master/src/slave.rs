@@ -33,6 +33,7 @@ fn detail(call: &str, message: &str) -> String {
 /// does, and a slave of another version says them in its own words.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum FmiVersion {
+    Fmi1,
     #[default]
     Fmi2,
     Fmi3,
@@ -43,6 +44,26 @@ impl FmiVersion {
     /// [`Slave`]); a name this version does not rename is returned as it is.
     pub fn call(self, fmi2_call: &'static str) -> &'static str {
         match self {
+            FmiVersion::Fmi1 => match fmi2_call {
+                "fmi2Instantiate" => "fmiInstantiateSlave",
+                // FMI 1.0 has one call where 2.0 has three.
+                "fmi2SetupExperiment"
+                | "fmi2EnterInitializationMode"
+                | "fmi2ExitInitializationMode" => "fmiInitializeSlave",
+                "fmi2SetReal" => "fmiSetReal",
+                "fmi2GetReal" => "fmiGetReal",
+                "fmi2SetInteger" => "fmiSetInteger",
+                "fmi2GetInteger" => "fmiGetInteger",
+                "fmi2SetBoolean" => "fmiSetBoolean",
+                "fmi2GetBoolean" => "fmiGetBoolean",
+                "fmi2DoStep" => "fmiDoStep",
+                "fmi2Terminate" => "fmiTerminateSlave",
+                "fmi2Reset" => "fmiResetSlave",
+                "fmi2FreeInstance" => "fmiFreeSlaveInstance",
+                "fmi2SetRealInputDerivatives" => "fmiSetRealInputDerivatives",
+                "fmi2GetRealOutputDerivatives" => "fmiGetRealOutputDerivatives",
+                other => other,
+            },
             FmiVersion::Fmi2 => fmi2_call,
             FmiVersion::Fmi3 => match fmi2_call {
                 "fmi2Instantiate" => "fmi3InstantiateCoSimulation",
@@ -72,6 +93,17 @@ impl FmiVersion {
     /// This version's name of a status code, or `status N` for one outside the standard.
     pub fn status(self, status: i32) -> String {
         let name = match self {
+            // FMI 1.0's fmiStatus has FMI 2.0's codes under its own names.
+            FmiVersion::Fmi1 => fmi2::abi::status_name(status)
+                .and_then(|name| name.strip_prefix("fmi2"))
+                .map(|bare| match bare {
+                    "OK" => "fmiOK",
+                    "Warning" => "fmiWarning",
+                    "Discard" => "fmiDiscard",
+                    "Error" => "fmiError",
+                    "Fatal" => "fmiFatal",
+                    _ => "fmiPending",
+                }),
             FmiVersion::Fmi2 => fmi2::abi::status_name(status),
             FmiVersion::Fmi3 => fmi3::abi::status_name(status),
         };

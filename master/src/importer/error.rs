@@ -100,6 +100,17 @@ pub enum ImportError {
         #[source]
         source: crate::slave::SlaveError,
     },
+    /// An FMI 1.0 binary lacks a function every run calls (named with its prefix).
+    #[error("FMU binary {} does not export {symbol}", .path.display())]
+    Fmi1MissingSymbol { path: PathBuf, symbol: String },
+    #[error("FMU {} offers only FMI 1.0 Model Exchange (its description has no Implementation element); FMI 1.0 Model Exchange is not supported yet", .path.display())]
+    Fmi1ModelExchange { path: PathBuf },
+    #[error("fmiInstantiateSlave of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
+    Fmi1InstantiateFailed {
+        instance: String,
+        path: PathBuf,
+        log: Vec<String>,
+    },
     #[error("FMU {} is an FMI {version} FMU; {what}", .path.display())]
     WrongVersion {
         path: PathBuf,
@@ -127,7 +138,10 @@ impl ImportError {
             | ImportError::Fmi3NotCoSimulation { path, .. }
             | ImportError::Fmi3InstantiateFailed { path, .. }
             | ImportError::Fmi3Logging { path, .. }
-            | ImportError::WrongVersion { path, .. } => vec![path],
+            | ImportError::WrongVersion { path, .. }
+            | ImportError::Fmi1MissingSymbol { path, .. }
+            | ImportError::Fmi1ModelExchange { path }
+            | ImportError::Fmi1InstantiateFailed { path, .. } => vec![path],
             ImportError::MissingModelDescription { path, expected } => vec![path, expected],
             ImportError::MissingBinary { expected, .. } => vec![expected],
             ImportError::InvalidArgument { .. } | ImportError::UnknownVariable { .. } => Vec::new(),
