@@ -164,6 +164,8 @@ pub enum DescriptionError {
     NotFmi3 { version: String },
     #[error("model \"{model}\" has no CoSimulation element (it is not a Co-Simulation FMU)")]
     NoCoSimulation { model: String },
+    #[error("model \"{model}\" has no ModelExchange element (it is not a Model Exchange FMU)")]
+    NoModelExchange { model: String },
     #[error("ModelStructure/{section}: index {index} is outside 1..={count}")]
     IndexOutOfRange {
         section: &'static str,

@@ -175,11 +175,33 @@ pub struct ModelDescription3 {
 }
 
 /// `ModelExchange` or `ScheduledExecution`: only read (our FMUs are Co-Simulation only), and
-/// only what tells a master what it is.
+/// only what tells a master what it is and what a Model Exchange master must respect.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct InterfaceType {
     #[serde(rename = "@modelIdentifier")]
     pub model_identifier: String,
+    /// Model Exchange: the FMU wants `fmi3CompletedIntegratorStep` after every solver step.
+    #[serde(
+        rename = "@needsCompletedIntegratorStep",
+        default,
+        deserialize_with = "de_bool",
+        skip_serializing_if = "std::ops::Not::not"
+    )]
+    pub needs_completed_integrator_step: bool,
+    #[serde(
+        rename = "@canBeInstantiatedOnlyOncePerProcess",
+        default,
+        deserialize_with = "de_bool",
+        skip_serializing_if = "std::ops::Not::not"
+    )]
+    pub can_be_instantiated_only_once_per_process: bool,
+    #[serde(
+        rename = "@canGetAndSetFMUState",
+        default,
+        deserialize_with = "de_bool",
+        skip_serializing_if = "std::ops::Not::not"
+    )]
+    pub can_get_and_set_fmu_state: bool,
 }
 
 /// `CoSimulation`: the capability flags a master must respect. Absent flags read as the

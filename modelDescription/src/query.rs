@@ -4,13 +4,17 @@ use std::collections::HashSet;
 
 use crate::enums::BaseType;
 use crate::error::DescriptionError;
-use crate::schema::{CoSimulation, ModelDescription, Unknown};
+use crate::schema::{CoSimulation, ModelDescription, ModelExchange, Unknown};
 use crate::table::Causality;
 use crate::variable::{ScalarType, ScalarVariable};
 
 impl ModelDescription {
     pub fn co_simulation(&self) -> Option<&CoSimulation> {
         self.co_simulation.as_ref()
+    }
+
+    pub fn model_exchange(&self) -> Option<&ModelExchange> {
+        self.model_exchange.as_ref()
     }
 
     /// The variable with this name (names are unique in a valid description).
@@ -80,7 +84,7 @@ impl ModelDescription {
     /// a CoSimulation element, unique names, ModelStructure indices in range and Outputs
     /// naming exactly the outputs, declared types and units that exist.
     pub fn validate(&self) -> Result<(), DescriptionError> {
-        match self.lenient_issues()?.into_iter().next() {
+        match self.lenient_issues(false)?.into_iter().next() {
             Some(first) => Err(first),
             None => Ok(()),
         }
@@ -100,27 +104,45 @@ impl ModelDescription {
     /// that leaves the description unusable (the version, no CoSimulation, the
     /// modelIdentifier, a name given twice) is still the error.
     pub fn validate_lenient(&mut self) -> Result<Vec<DescriptionError>, DescriptionError> {
-        let issues = self.lenient_issues()?;
+        let issues = self.lenient_issues(false)?;
+        self.repair_structure();
+        Ok(issues)
+    }
+
+    /// [`ModelDescription::validate_lenient`] for a Model Exchange master: a ModelExchange
+    /// element instead of the CoSimulation one, the rest the same.
+    pub fn validate_lenient_model_exchange(
+        &mut self,
+    ) -> Result<Vec<DescriptionError>, DescriptionError> {
+        let issues = self.lenient_issues(true)?;
         self.repair_structure();
         Ok(issues)
     }
 
     /// The strict checks as the error, then every lenient-able breach, in the order
-    /// `validate` reports them.
-    fn lenient_issues(&self) -> Result<Vec<DescriptionError>, DescriptionError> {
+    /// `validate` reports them; `model_exchange` asks for the ModelExchange element.
+    fn lenient_issues(
+        &self,
+        model_exchange: bool,
+    ) -> Result<Vec<DescriptionError>, DescriptionError> {
         if !self.fmi_version.trim().starts_with("2.") {
             return Err(DescriptionError::UnsupportedFmiVersion {
                 version: self.fmi_version.clone(),
             });
         }
-        let Some(cs) = &self.co_simulation else {
-            return Err(DescriptionError::NoCoSimulation {
-                model: self.model_name.clone(),
-            });
+        let model = || self.model_name.clone();
+        let id = if model_exchange {
+            let me = self.model_exchange.as_ref();
+            &me.ok_or_else(|| DescriptionError::NoModelExchange { model: model() })?
+                .model_identifier
+        } else {
+            let cs = self.co_simulation.as_ref();
+            &cs.ok_or_else(|| DescriptionError::NoCoSimulation { model: model() })?
+                .model_identifier
         };
         // The master looks for binaries/<platform>/<modelIdentifier>.so: it must be a plain
         // file name.
-        let id = cs.model_identifier.as_str();
+        let id = id.as_str();
         if id.trim().is_empty() || id.contains(['/', '\\']) || id == "." || id == ".." {
             return Err(DescriptionError::BadModelIdentifier {
                 identifier: id.to_owned(),
