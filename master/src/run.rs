@@ -16,7 +16,8 @@ use crate::algorithm::{
 };
 use crate::compat::{run_fmpy, FmpyLayout};
 use crate::human::Human;
-use crate::importer::InstanceOptions;
+use crate::importer::model_exchange::{Integration, DEFAULT_TOLERANCE};
+use crate::importer::{InstanceOptions, Interface, SolverKind};
 use crate::inputs::{ExternalInputs, Naming};
 use crate::isolation;
 use crate::results::{select_variables, Columns, ResultsError};
@@ -128,6 +129,11 @@ pub struct RunSpec {
     /// The FMUs' logging (`loggingOn`) and whether their messages are shown.
     pub logging: InstanceOptions,
     pub compat: Option<Compat>,
+    /// The interface every FMU runs through (`--interface-type`); `None`: Co-Simulation
+    /// where an FMU offers it, else Model Exchange.
+    pub interface: Option<Interface>,
+    /// The solver of the Model Exchange FMUs (`--solver`); `None`: [`SolverKind::default`].
+    pub solver: Option<SolverKind>,
 }
 
 impl RunSpec {
@@ -150,6 +156,8 @@ impl RunSpec {
             hosting: Hosting::InProcess,
             logging: InstanceOptions::default(),
             compat: None,
+            interface: None,
+            solver: None,
         }
     }
 }
@@ -272,8 +280,9 @@ impl RunSpec {
         self.check()?;
         let open = OpenOptions {
             lenient: self.lenient,
+            interface: self.interface,
         };
-        let loaded = LoadedSystem::open_with(
+        let mut loaded = LoadedSystem::open_with(
             &self.source,
             self.parameter_set.as_deref(),
             &self.assignments()?,
@@ -287,6 +296,7 @@ impl RunSpec {
             .ok_or_else(|| SpecError::NoStop(self.source.clone()))?;
         let step = loaded.step(self.step)?;
         let mut experiment = Experiment { start, stop, step };
+        self.integrate_model_exchange(&mut loaded, step)?;
         if self.compat.is_some() {
             return self.prepare_compat(loaded, experiment, warnings);
         }
@@ -357,6 +367,49 @@ impl RunSpec {
             logging: self.logging.clone(),
             loaded,
         })
+    }
+
+    /// Gives every Model Exchange FMU its solver: the relative tolerance is `--tolerance`,
+    /// else the FMU's DefaultExperiment tolerance, else FMPy's 1e-5; Euler steps at the
+    /// communication step.
+    fn integrate_model_exchange(
+        &self,
+        loaded: &mut LoadedSystem,
+        step: f64,
+    ) -> Result<(), SpecError> {
+        let me: Vec<String> = loaded
+            .system
+            .components
+            .iter()
+            .zip(&loaded.fmus)
+            .filter(|(_, fmu)| fmu.interface() == Interface::ModelExchange)
+            .map(|(c, _)| c.name.clone())
+            .collect();
+        if me.is_empty() {
+            return Ok(());
+        }
+        let refuse = |what: &str| {
+            SpecError::Conflict(format!(
+                "{what} runs Co-Simulation FMUs only, and `{}` runs as Model Exchange \
+                 (--interface-type me, or an FMU without Co-Simulation)",
+                me[0]
+            ))
+        };
+        if matches!(self.hosting, Hosting::Isolated { .. }) {
+            return Err(refuse("--isolate"));
+        }
+        if self.compat.is_some() {
+            return Err(refuse("--compat"));
+        }
+        let tolerances = loaded.tolerances(self.tolerance);
+        for (fmu, tolerance) in loaded.fmus.iter_mut().zip(tolerances) {
+            fmu.set_integration(Integration {
+                solver: self.solver.unwrap_or_default(),
+                relative_tolerance: tolerance.unwrap_or(DEFAULT_TOLERANCE),
+                euler_step: step,
+            });
+        }
+        Ok(())
     }
 
     /// `--compat fmpy`: fmpy's own grid and columns, the SSD's connectors.
@@ -475,8 +528,9 @@ pub fn ended_note(end: &Ended, stop: f64) -> String {
         None => "; it did not say when, so the last row is at the step's end".into(),
     };
     format!(
-        "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep returned \
-         fmi2Discard with fmi2Terminated): a normal end, the results are complete{when}",
+        "{} ended the simulation at t = {}, before the stop time {} (the FMU asked to \
+         terminate: fmi2DoStep's fmi2Discard with fmi2Terminated, or terminateSimulation in \
+         FMI 3.0 and in Model Exchange): a normal end, the results are complete{when}",
         end.slave,
         Human(end.time),
         Human(stop),

@@ -44,6 +44,9 @@ pub struct OpenOptions {
     /// (a model description's lenient-able rules, an input with neither a connection nor a
     /// start value), each reported once in [`LoadedSystem::warnings`].
     pub lenient: bool,
+    /// The interface every FMU is run through; `None`: each FMU's default (Co-Simulation
+    /// where it offers it).
+    pub interface: Option<crate::importer::Interface>,
 }
 
 /// A validated system with the FMUs and files it runs on.
@@ -87,6 +90,7 @@ impl LoadedSystem {
     ) -> Result<LoadedSystem, LoadError> {
         let load = LoadOptions {
             lenient: options.lenient,
+            interface: options.interface,
         };
         if !path.exists() {
             return Err(LoadError::Usage(format!(

@@ -113,9 +113,13 @@ fn broken(dir: &Path, name: &str, edit: impl Fn(&str) -> String, drop_binaries: 
 }
 
 fn refused(fmu: &Path, needles: &[&str]) {
+    refused_with(fmu, &[], needles);
+}
+
+fn refused_with(fmu: &Path, extra: &[&str], needles: &[&str]) {
     let dir = fmu.parent().unwrap();
     let out = dir.join("r.csv");
-    let outcome = cosim(&[
+    let mut args = vec![
         "run".to_string(),
         fmu.display().to_string(),
         "--stop".into(),
@@ -124,7 +128,9 @@ fn refused(fmu: &Path, needles: &[&str]) {
         "1e-3".into(),
         "--out".into(),
         out.display().to_string(),
-    ]);
+    ];
+    args.extend(extra.iter().map(|a| a.to_string()));
+    let outcome = cosim(&args);
     assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
     let lines = outcome.stderr_lines();
     assert_eq!(lines.len(), 1, "one line expected: {}", outcome.stderr);
@@ -218,7 +224,21 @@ fn model_exchange_only_and_scheduled_execution_only_are_refused_saying_so() {
         |x| interface_only(x, "ModelExchange"),
         false,
     );
-    refused(&fmu, &["offers only Model Exchange", "Co-Simulation"]);
+    // Asked for Co-Simulation, the FMU lacks it; run as what it offers, its binary (our
+    // Co-Simulation arm) refuses Model Exchange, and the error quotes why.
+    refused_with(
+        &fmu,
+        &["--interface-type", "cs"],
+        &["offers only Model Exchange", "Co-Simulation"],
+    );
+    refused(
+        &fmu,
+        &[
+            "fmi3InstantiateModelExchange",
+            "returned NULL",
+            "does not implement Model Exchange",
+        ],
+    );
     let dir = scratch("se");
     let fmu = broken(
         &dir,

@@ -15,7 +15,7 @@ mod sweep;
 
 use master::algorithm::{self, Algorithm};
 use master::human::Human;
-use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
+use master::importer::{Fmu, ImportError, InstanceOptions, Interface, LoadOptions, SolverKind};
 use master::interrupt;
 use master::isolation;
 
@@ -115,9 +115,28 @@ struct RunArgs {
     #[arg(long, value_name = "DT")]
     output_interval: Option<f64>,
     /// The relative tolerance passed to every FMU's fmi2SetupExperiment. Default: each
-    /// FMU's DefaultExperiment tolerance, else none (toleranceDefined false).
+    /// FMU's DefaultExperiment tolerance, else none (toleranceDefined false). A Model
+    /// Exchange FMU's solver integrates with it (default there: the DefaultExperiment
+    /// tolerance, else 1e-5, as FMPy), each state's absolute tolerance being this times
+    /// the state's nominal value.
     #[arg(long, value_name = "TOL")]
     tolerance: Option<f64>,
+    /// The FMI interface to run every FMU through: cs (Co-Simulation: the FMU integrates
+    /// itself between communication points) or me (Model Exchange: cosim integrates the
+    /// FMU's equations with --solver, handling its time, state and step events). Default:
+    /// cs where the FMU offers it, else me. An FMU without the interface asked for is
+    /// refused.
+    #[arg(long, value_name = "TYPE",
+          value_parser = PossibleValuesParser::new(Interface::NAMES).try_map(|s| s.parse::<Interface>()))]
+    interface_type: Option<Interface>,
+    /// The solver of Model Exchange FMUs: cvode (variable step and order BDF with root
+    /// finding, SUNDIALS' CVODE, as FMPy's default) or euler (forward Euler with --step as
+    /// its fixed step; a state event is seen at the end of the step in which an indicator
+    /// changed sign). Time events shorten a step to land on them. Default: euler until this
+    /// build has cvode. No effect on Co-Simulation FMUs.
+    #[arg(long, value_name = "SOLVER",
+          value_parser = PossibleValuesParser::new(SolverKind::NAMES).try_map(|s| s.parse::<SolverKind>()))]
+    solver: Option<SolverKind>,
     /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
     /// from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
@@ -430,6 +449,8 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
             verbose: args.verbose,
         },
         compat: args.compat.map(|CompatArg::Fmpy| Compat::Fmpy),
+        interface: args.interface_type,
+        solver: args.solver,
     })
 }
 
@@ -679,7 +700,10 @@ fn info(path: &Path) -> Result<(), CliError> {
     }
     // Leniently, saying what is wrong: a description is worth reading even where the
     // run would need --lenient.
-    let lenient = LoadOptions { lenient: true };
+    let lenient = LoadOptions {
+        lenient: true,
+        ..LoadOptions::default()
+    };
     if is_fmu(path) {
         let fmu = Fmu::load_with(path, lenient)?;
         print_fmu(w, &fmu, "")?;

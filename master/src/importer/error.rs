@@ -47,6 +47,11 @@ pub enum ImportError {
     },
     #[error("FMU {} does not support Co-Simulation (no <CoSimulation> element)", .path.display())]
     NotCoSimulation { path: PathBuf },
+    #[error("FMU {} does not support Model Exchange (no <ModelExchange> element)", .path.display())]
+    NotModelExchange { path: PathBuf },
+    /// A description a Model Exchange run cannot integrate: a derivative without its state.
+    #[error("{}: {message}", .path.display())]
+    ModelExchangeDescription { path: PathBuf, message: String },
     #[error("FMU binary {} is missing; binaries/ contains: {}", .expected.display(), list(.found))]
     MissingBinary {
         expected: PathBuf,
@@ -84,10 +89,11 @@ pub enum ImportError {
     /// without a size, a value reference used twice, ...
     #[error("invalid model description {}: {message}", .path.display())]
     Fmi3Layout { path: PathBuf, message: String },
-    #[error("FMU {} offers only {offers}; cosim runs FMI 3.0 Co-Simulation (no <CoSimulation> element)", .path.display())]
+    #[error("FMU {} offers only {offers}, not Co-Simulation (no <CoSimulation> element)", .path.display())]
     Fmi3NotCoSimulation { path: PathBuf, offers: String },
-    #[error("fmi3InstantiateCoSimulation of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
+    #[error("{function} of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
     Fmi3InstantiateFailed {
+        function: &'static str,
         instance: String,
         path: PathBuf,
         log: Vec<String>,

@@ -11,6 +11,7 @@ use super::fmi3::layout::Layout;
 use super::fmi3::{Fmi3Instance, Fmi3Library};
 use super::instance::{Instance, InstanceOptions};
 use super::library::FmuLibrary;
+use super::model_exchange::{Integration, MeModel, MeSlave};
 use crate::slave::Slave;
 
 /// A loaded FMU. Instances share its library; its unpacked files live as long as it does,
@@ -23,6 +24,12 @@ pub struct Fmu {
     /// accepted, one line per rule.
     warnings: Vec<String>,
     model_identifier: String,
+    /// The interface its instances are made for.
+    interface: Interface,
+    /// What its Model Exchange instances need ([`Interface::ModelExchange`] only).
+    me_model: Option<MeModel>,
+    /// How its Model Exchange instances are integrated.
+    integration: Integration,
     binary: Binary,
     // Last: the temporary directory is deleted after the library is released.
     archive: FmuArchive,
@@ -40,13 +47,59 @@ enum Binary {
     },
 }
 
-/// How strictly to read an FMU.
+/// How strictly to read an FMU, and as what.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LoadOptions {
     /// Accept a model description that breaks a rule of the standard which does not keep
     /// the FMU from running (see `ModelDescription::validate_lenient`), with one warning
     /// per rule broken ([`Fmu::warnings`]).
     pub lenient: bool,
+    /// The interface to run it through; `None`: Co-Simulation where the FMU offers it,
+    /// else Model Exchange.
+    pub interface: Option<Interface>,
+}
+
+/// An FMI interface type (fmusim's `--interface-type`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface {
+    CoSimulation,
+    ModelExchange,
+}
+
+impl Interface {
+    /// The names every front parses.
+    pub const NAMES: [&'static str; 2] = ["cs", "me"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Interface::CoSimulation => "cs",
+            Interface::ModelExchange => "me",
+        }
+    }
+
+    /// `given`, else Co-Simulation where the FMU offers it, else Model Exchange where it
+    /// offers that (else Co-Simulation, whose absence is then the error).
+    fn choose(given: Option<Interface>, cs: bool, me: bool) -> Interface {
+        given.unwrap_or(if !cs && me {
+            Interface::ModelExchange
+        } else {
+            Interface::CoSimulation
+        })
+    }
+}
+
+impl std::str::FromStr for Interface {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Interface, String> {
+        match s {
+            "cs" => Ok(Interface::CoSimulation),
+            "me" => Ok(Interface::ModelExchange),
+            other => Err(format!(
+                "unknown interface type `{other}`; the interface types are cs (Co-Simulation) \
+                 and me (Model Exchange)"
+            )),
+        }
+    }
 }
 
 /// A breach `--lenient` would accept, refused: the message says so.
@@ -97,30 +150,54 @@ impl Fmu {
     /// (`canBeInstantiatedOnlyOncePerProcess`): a second instance needs its own copy of
     /// the binary.
     pub fn instantiable_once_per_process(&self) -> bool {
-        self.description
-            .co_simulation()
-            .is_some_and(|cs| cs.can_be_instantiated_only_once_per_process)
+        match self.interface {
+            Interface::CoSimulation => self
+                .description
+                .co_simulation()
+                .is_some_and(|cs| cs.can_be_instantiated_only_once_per_process),
+            Interface::ModelExchange => self
+                .description
+                .model_exchange()
+                .is_some_and(|me| me.can_be_instantiated_only_once_per_process),
+        }
     }
 
     fn from_archive(archive: FmuArchive, options: LoadOptions) -> Result<Fmu, ImportError> {
         let description_path = archive.model_description_path();
         let xml = archive.read_model_description()?;
         if model_description::fmi3::is_fmi3(&xml) {
-            return Fmu::from_archive3(archive, &xml);
+            return Fmu::from_archive3(archive, &xml, options.interface);
         }
         let invalid = |source: model_description::DescriptionError| ImportError::ModelDescription {
             path: description_path.clone(),
             source: Box::new(source),
         };
         let mut description = ModelDescription::from_xml(&xml).map_err(invalid)?;
+        let interface = Interface::choose(
+            options.interface,
+            description.co_simulation.is_some(),
+            description.model_exchange.is_some(),
+        );
         // Before `validate`, which also rejects this, for the error that says what to fix.
-        let model_identifier = description
-            .co_simulation()
-            .map(|cs| cs.model_identifier.clone())
-            .ok_or_else(|| ImportError::NotCoSimulation {
-                path: description_path.clone(),
-            })?;
-        let mut issues = description.validate_lenient().map_err(invalid)?;
+        let model_identifier = match interface {
+            Interface::CoSimulation => description
+                .co_simulation()
+                .map(|cs| cs.model_identifier.clone())
+                .ok_or_else(|| ImportError::NotCoSimulation {
+                    path: description_path.clone(),
+                })?,
+            Interface::ModelExchange => description
+                .model_exchange()
+                .map(|me| me.model_identifier.clone())
+                .ok_or_else(|| ImportError::NotModelExchange {
+                    path: description_path.clone(),
+                })?,
+        };
+        let mut issues = match interface {
+            Interface::CoSimulation => description.validate_lenient(),
+            Interface::ModelExchange => description.validate_lenient_model_exchange(),
+        }
+        .map_err(invalid)?;
         if !options.lenient && !issues.is_empty() {
             return Err(ImportError::ModelDescription {
                 path: description_path,
@@ -133,10 +210,20 @@ impl Fmu {
             archive.root(),
             &model_identifier,
         )?);
+        let me_model = match interface {
+            Interface::CoSimulation => None,
+            Interface::ModelExchange => {
+                library.model_exchange_functions()?;
+                Some(me_model(&description, &shown)?)
+            }
+        };
         Ok(Fmu {
             description,
             warnings,
             model_identifier,
+            interface,
+            me_model,
+            integration: Integration::default(),
             binary: Binary::Fmi2(library),
             archive,
         })
@@ -144,7 +231,11 @@ impl Fmu {
 
     /// An FMI 3.0 FMU: its description read and laid out as scalar elements, its
     /// Co-Simulation binary loaded from `binaries/x86_64-linux/`.
-    fn from_archive3(archive: FmuArchive, xml: &str) -> Result<Fmu, ImportError> {
+    fn from_archive3(
+        archive: FmuArchive,
+        xml: &str,
+        interface: Option<Interface>,
+    ) -> Result<Fmu, ImportError> {
         let path = archive.model_description_path();
         let md = model_description::fmi3::ModelDescription3::from_xml(xml).map_err(|e| {
             ImportError::ModelDescription {
@@ -152,7 +243,20 @@ impl Fmu {
                 source: Box::new(e),
             }
         })?;
-        let Some(cs) = &md.co_simulation else {
+        let interface = Interface::choose(
+            interface,
+            md.co_simulation.is_some(),
+            md.model_exchange.is_some(),
+        );
+        let identifier = match (interface, &md.co_simulation, &md.model_exchange) {
+            (Interface::CoSimulation, Some(cs), _) => Some(cs.model_identifier.clone()),
+            (Interface::ModelExchange, _, Some(me)) => Some(me.model_identifier.clone()),
+            (Interface::ModelExchange, _, None) => {
+                return Err(ImportError::NotModelExchange { path })
+            }
+            (Interface::CoSimulation, None, _) => None,
+        };
+        let Some(model_identifier) = identifier else {
             let offers = match (&md.model_exchange, &md.scheduled_execution) {
                 (Some(_), Some(_)) => "Model Exchange and Scheduled Execution",
                 (Some(_), None) => "Model Exchange",
@@ -164,7 +268,6 @@ impl Fmu {
                 offers: offers.to_owned(),
             });
         };
-        let model_identifier = cs.model_identifier.clone();
         let layout = Layout::new(&md).map_err(|message| ImportError::Fmi3Layout {
             path: path.clone(),
             message,
@@ -173,10 +276,21 @@ impl Fmu {
             archive.root(),
             &model_identifier,
         )?);
+        let me_model = match interface {
+            Interface::CoSimulation => None,
+            Interface::ModelExchange => {
+                library.require(true)?;
+                let shown = archive.source().join("modelDescription.xml");
+                Some(me_model(&layout.view, &shown)?)
+            }
+        };
         Ok(Fmu {
             description: layout.view.clone(),
             warnings: Vec::new(),
             model_identifier,
+            interface,
+            me_model,
+            integration: Integration::default(),
             binary: Binary::Fmi3 {
                 library,
                 layout: Arc::new(layout),
@@ -200,6 +314,9 @@ impl Fmu {
         name: &str,
         options: &InstanceOptions,
     ) -> Result<Box<dyn Slave>, ImportError> {
+        if let Some(model) = &self.me_model {
+            return self.instantiate_model_exchange(name, options, model);
+        }
         match &self.binary {
             Binary::Fmi2(_) => Ok(Box::new(self.instantiate(name, options)?)),
             Binary::Fmi3 { library, layout } => Fmi3Instance::instantiate(
@@ -215,6 +332,62 @@ impl Fmu {
         }
     }
 
+    /// A Model Exchange instance of either version, with its solver.
+    fn instantiate_model_exchange(
+        &self,
+        name: &str,
+        options: &InstanceOptions,
+        model: &MeModel,
+    ) -> Result<Box<dyn Slave>, ImportError> {
+        let named = |e| name_the_source(e, self.archive.root(), self.archive.source());
+        match &self.binary {
+            Binary::Fmi2(library) => {
+                let instance = Instance::instantiate_as(
+                    Arc::clone(library),
+                    name,
+                    &self.description.guid,
+                    &self.resource_uri(),
+                    options,
+                    fmi2::abi::FMI2_MODEL_EXCHANGE,
+                )
+                .map_err(named)?;
+                Ok(Box::new(MeSlave::new(
+                    instance,
+                    model.clone(),
+                    self.integration,
+                )))
+            }
+            Binary::Fmi3 { library, layout } => {
+                let instance = Fmi3Instance::instantiate_for(
+                    Arc::clone(library),
+                    Arc::clone(layout),
+                    name,
+                    &self.description.guid,
+                    &self.archive.resources_dir(),
+                    options,
+                    true,
+                )
+                .map_err(named)?;
+                Ok(Box::new(MeSlave::new(
+                    instance,
+                    model.clone(),
+                    self.integration,
+                )))
+            }
+        }
+    }
+
+    /// The interface its instances are made for.
+    pub fn interface(&self) -> Interface {
+        self.interface
+    }
+
+    /// How its Model Exchange instances are integrated from now on (nothing for a
+    /// Co-Simulation FMU).
+    pub fn set_integration(&mut self, integration: Integration) {
+        self.integration = integration;
+    }
+
     /// A new FMI 2.0 Co-Simulation instance named `name`, with this FMU's GUID and
     /// resources ([`Fmu::instantiate_slave`] for either version).
     pub fn instantiate(
@@ -222,6 +395,11 @@ impl Fmu {
         name: &str,
         options: &InstanceOptions,
     ) -> Result<Instance, ImportError> {
+        if self.interface == Interface::ModelExchange {
+            return Err(ImportError::NotCoSimulation {
+                path: self.archive.source().to_owned(),
+            });
+        }
         let Binary::Fmi2(library) = &self.binary else {
             return Err(ImportError::WrongVersion {
                 path: self.archive.source().to_owned(),
@@ -314,6 +492,66 @@ impl Fmu {
     }
 }
 
+/// What a Model Exchange instance needs of the description: its states (each Derivatives
+/// entry must be a Real naming the state it is the derivative of), its event indicators and
+/// capabilities.
+fn me_model(md: &ModelDescription, shown: &Path) -> Result<MeModel, ImportError> {
+    let bad = |message: String| ImportError::ModelExchangeDescription {
+        path: shown.to_owned(),
+        message,
+    };
+    let Some(me) = md.model_exchange() else {
+        return Err(ImportError::NotModelExchange {
+            path: shown.to_owned(),
+        });
+    };
+    for unknown in &md.model_structure.derivatives {
+        let Some(derivative) = md.variable_at(unknown.index) else {
+            return Err(bad(format!(
+                "ModelStructure/Derivatives: index {} names no variable",
+                unknown.index
+            )));
+        };
+        let state = match &derivative.scalar_type {
+            model_description::ScalarType::Real(r) => r.derivative,
+            _ => None,
+        };
+        let Some(state) = state else {
+            return Err(bad(format!(
+                "the derivative `{}` listed in ModelStructure/Derivatives has no derivative \
+                 attribute naming its state",
+                derivative.name
+            )));
+        };
+        if !md
+            .variable_at(state)
+            .is_some_and(|s| matches!(s.scalar_type, model_description::ScalarType::Real(_)))
+        {
+            return Err(bad(format!(
+                "the derivative `{}` names state {state}, which is no Real variable",
+                derivative.name
+            )));
+        }
+    }
+    let discrete_real_inputs = md
+        .model_variables
+        .iter()
+        .filter(|v| {
+            v.causality() == Causality::Input
+                && matches!(v.scalar_type, model_description::ScalarType::Real(_))
+                && v.variability() != model_description::Variability::Continuous
+        })
+        .map(|v| v.value_reference)
+        .collect();
+    Ok(MeModel {
+        states: md.model_structure.derivatives.len(),
+        event_indicators: md.number_of_event_indicators.unwrap_or(0) as usize,
+        needs_completed_integrator_step: !me.completed_integrator_step_not_needed,
+        can_save_state: me.can_get_and_set_fmu_state,
+        discrete_real_inputs,
+    })
+}
+
 /// One line per rule broken: the first breach of the rule, how many more there are, and what
 /// the master does about it.
 fn lenient_warnings(shown: &Path, issues: &[model_description::DescriptionError]) -> Vec<String> {
@@ -364,6 +602,8 @@ fn name_the_source(mut e: ImportError, root: &Path, source: &Path) -> ImportErro
         ImportError::ReadModelDescription { path, .. }
         | ImportError::ModelDescription { path, .. }
         | ImportError::NotCoSimulation { path }
+        | ImportError::NotModelExchange { path }
+        | ImportError::ModelExchangeDescription { path, .. }
         | ImportError::LoadLibrary { path, .. }
         | ImportError::MissingSymbol { path, .. }
         | ImportError::IncompatibleBinary { path, .. }

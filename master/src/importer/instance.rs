@@ -120,6 +120,26 @@ impl Instance {
         resource_uri: &str,
         options: &InstanceOptions,
     ) -> Result<Instance, ImportError> {
+        Instance::instantiate_as(
+            library,
+            name,
+            guid,
+            resource_uri,
+            options,
+            FMI2_CO_SIMULATION,
+        )
+    }
+
+    /// [`Instance::instantiate`] for the interface `fmu_type` (`FMI2_MODEL_EXCHANGE` or
+    /// `FMI2_CO_SIMULATION`).
+    pub fn instantiate_as(
+        library: Arc<FmuLibrary>,
+        name: &str,
+        guid: &str,
+        resource_uri: &str,
+        options: &InstanceOptions,
+        fmu_type: Fmi2Type,
+    ) -> Result<Instance, ImportError> {
         if name.trim().is_empty() {
             return Err(ImportError::InvalidArgument {
                 what: "instance name",
@@ -152,7 +172,7 @@ impl Instance {
         let component = unsafe {
             (library.functions().instantiate)(
                 arguments[0].as_ptr(),
-                FMI2_CO_SIMULATION,
+                fmu_type,
                 arguments[1].as_ptr(),
                 arguments[2].as_ptr(),
                 &*callbacks,
@@ -618,6 +638,7 @@ fn fmi2_bool(value: bool) -> Fmi2Boolean {
     }
 }
 
+mod model_exchange;
 #[cfg(test)]
 mod tests;
 

@@ -101,12 +101,98 @@ functions! {
     }
 }
 
+/// `fmi2EventInfo`, which `fmi2NewDiscreteStates` fills.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Fmi2EventInfo {
+    pub new_discrete_states_needed: Fmi2Boolean,
+    pub terminate_simulation: Fmi2Boolean,
+    pub nominals_of_continuous_states_changed: Fmi2Boolean,
+    pub values_of_continuous_states_changed: Fmi2Boolean,
+    pub next_event_time_defined: Fmi2Boolean,
+    pub next_event_time: Fmi2Real,
+}
+
+pub type Fmi2SetTimeFn = unsafe extern "C" fn(Fmi2Component, Fmi2Real) -> Fmi2Status;
+pub type Fmi2SetContinuousStatesFn =
+    unsafe extern "C" fn(Fmi2Component, *const Fmi2Real, usize) -> Fmi2Status;
+/// `fmi2GetDerivatives`, `fmi2GetEventIndicators`, `fmi2GetContinuousStates` and
+/// `fmi2GetNominalsOfContinuousStates`: a vector of `n` reals.
+pub type Fmi2GetVectorFn = unsafe extern "C" fn(Fmi2Component, *mut Fmi2Real, usize) -> Fmi2Status;
+pub type Fmi2NewDiscreteStatesFn =
+    unsafe extern "C" fn(Fmi2Component, *mut Fmi2EventInfo) -> Fmi2Status;
+pub type Fmi2CompletedIntegratorStepFn = unsafe extern "C" fn(
+    Fmi2Component,
+    Fmi2Boolean,
+    *mut Fmi2Boolean,
+    *mut Fmi2Boolean,
+) -> Fmi2Status;
+
+/// The FMI 2.0 Model Exchange functions, apart from the Co-Simulation table because a
+/// Co-Simulation-only binary has none of them.
+#[derive(Clone, Copy, Debug)]
+pub struct Fmi2MeFunctions {
+    pub enter_event_mode: Fmi2ComponentFn,
+    pub new_discrete_states: Fmi2NewDiscreteStatesFn,
+    pub enter_continuous_time_mode: Fmi2ComponentFn,
+    pub completed_integrator_step: Fmi2CompletedIntegratorStepFn,
+    pub set_time: Fmi2SetTimeFn,
+    pub set_continuous_states: Fmi2SetContinuousStatesFn,
+    pub get_derivatives: Fmi2GetVectorFn,
+    pub get_event_indicators: Fmi2GetVectorFn,
+    pub get_continuous_states: Fmi2GetVectorFn,
+    pub get_nominals_of_continuous_states: Fmi2GetVectorFn,
+}
+
+impl Fmi2MeFunctions {
+    pub const NAMES: [&'static str; 10] = [
+        "fmi2EnterEventMode",
+        "fmi2NewDiscreteStates",
+        "fmi2EnterContinuousTimeMode",
+        "fmi2CompletedIntegratorStep",
+        "fmi2SetTime",
+        "fmi2SetContinuousStates",
+        "fmi2GetDerivatives",
+        "fmi2GetEventIndicators",
+        "fmi2GetContinuousStates",
+        "fmi2GetNominalsOfContinuousStates",
+    ];
+
+    /// The table, or the first name the binary does not export.
+    ///
+    /// # Safety
+    /// `library` must be an FMI 2.0 binary whose exports have the standard signatures.
+    unsafe fn resolve(library: &Library) -> Result<Self, &'static str> {
+        macro_rules! get {
+            ($name:literal) => {
+                *library
+                    .get(concat!($name, "\0").as_bytes())
+                    .map_err(|_| $name)?
+            };
+        }
+        Ok(Fmi2MeFunctions {
+            enter_event_mode: get!("fmi2EnterEventMode"),
+            new_discrete_states: get!("fmi2NewDiscreteStates"),
+            enter_continuous_time_mode: get!("fmi2EnterContinuousTimeMode"),
+            completed_integrator_step: get!("fmi2CompletedIntegratorStep"),
+            set_time: get!("fmi2SetTime"),
+            set_continuous_states: get!("fmi2SetContinuousStates"),
+            get_derivatives: get!("fmi2GetDerivatives"),
+            get_event_indicators: get!("fmi2GetEventIndicators"),
+            get_continuous_states: get!("fmi2GetContinuousStates"),
+            get_nominals_of_continuous_states: get!("fmi2GetNominalsOfContinuousStates"),
+        })
+    }
+}
+
 /// A loaded FMU binary. Shared (`Arc`) by every instance made from it, so the code stays
 /// mapped while any instance exists.
 #[derive(Debug)]
 pub struct FmuLibrary {
     path: PathBuf,
     functions: Fmi2Functions,
+    /// The Model Exchange functions, or the first of them the binary lacks.
+    model_exchange: Result<Fmi2MeFunctions, &'static str>,
     /// Set when any instance got `fmi2Fatal`, which the standard defines as corrupting every
     /// instance of the FMU: from then on no instance calls into the library again.
     fatal: AtomicBool,
@@ -128,9 +214,12 @@ impl FmuLibrary {
         let library = load_library(path)?;
         // SAFETY: the symbols are FMI 2.0 functions with the standard's signatures.
         let functions = unsafe { Fmi2Functions::resolve(&library, path) }?;
+        // SAFETY: as above.
+        let model_exchange = unsafe { Fmi2MeFunctions::resolve(&library) };
         let loaded = FmuLibrary {
             path: path.to_owned(),
             functions,
+            model_exchange,
             fatal: AtomicBool::new(false),
             _library: Some(library),
         };
@@ -168,6 +257,7 @@ impl FmuLibrary {
         FmuLibrary {
             path: path.to_owned(),
             functions,
+            model_exchange: Err("fmi2EnterEventMode"),
             fatal: AtomicBool::new(false),
             _library: None,
         }
@@ -179,6 +269,16 @@ impl FmuLibrary {
 
     pub fn functions(&self) -> &Fmi2Functions {
         &self.functions
+    }
+
+    /// The Model Exchange functions, or the error naming the first one missing.
+    pub fn model_exchange_functions(&self) -> Result<&Fmi2MeFunctions, ImportError> {
+        self.model_exchange
+            .as_ref()
+            .map_err(|symbol| ImportError::MissingSymbol {
+                path: self.path.clone(),
+                symbol,
+            })
     }
 
     pub fn is_fatal(&self) -> bool {

@@ -26,11 +26,13 @@ mod fmu;
 mod instance;
 pub mod library;
 pub mod logger;
+pub mod model_exchange;
 pub mod status;
 
 pub use archive::{is_fmu, FmuArchive};
 pub use error::ImportError;
-pub use fmu::{Fmu, LoadOptions, VariableInfo};
+pub use fmu::{Fmu, Interface, LoadOptions, VariableInfo};
 pub use instance::{FmuState, Instance, InstanceOptions, MASTER_CATEGORY};
 pub use library::{Fmi2Functions, FmuLibrary};
 pub use logger::{LogMessage, LogSink};
+pub use model_exchange::{Integration, MeSlave, SolverKind};

@@ -249,7 +249,10 @@ fn run_host(
     };
     // Leniently: the master validated this very FMU before it started the host, and said
     // what it accepted; the host must not refuse what the master agreed to run.
-    let lenient = LoadOptions { lenient: true };
+    let lenient = LoadOptions {
+        lenient: true,
+        ..LoadOptions::default()
+    };
     let loaded = Fmu::load_with(fmu, lenient)
         .map_err(|e| e.to_string())
         .and_then(|fmu| {

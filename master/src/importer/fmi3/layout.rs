@@ -10,8 +10,8 @@ use std::collections::HashMap;
 use model_description::fmi3::{ModelDescription3, TypeDefinition, Variable};
 use model_description::{
     BooleanAttributes, Causality, CoSimulation, EnumerationAttributes, Initial, IntegerAttributes,
-    ModelDescription, ModelStructure, RealAttributes, ScalarType, ScalarVariable, StringAttributes,
-    Unknown, Variability,
+    ModelDescription, ModelExchange, ModelStructure, RealAttributes, ScalarType, ScalarVariable,
+    StringAttributes, Unknown, Variability,
 };
 
 /// The FMI 3.0 type of an element, which picks the `fmi3Get*`/`fmi3Set*` pair.
@@ -415,6 +415,7 @@ impl Layout {
                 }
                 Ok(out)
             };
+        let event_indicators = unknowns(&md.model_structure.event_indicators)?.len();
         let model_structure = ModelStructure {
             outputs: unknowns(&md.model_structure.outputs)?,
             derivatives: unknowns(&md.model_structure.continuous_state_derivatives)?,
@@ -434,6 +435,16 @@ impl Layout {
             can_serialize_fmu_state: cs.can_serialize_fmu_state,
             provides_directional_derivative: cs.provides_directional_derivatives,
         });
+        let model_exchange = md.model_exchange.as_ref().map(|me| ModelExchange {
+            model_identifier: me.model_identifier.clone(),
+            needs_execution_tool: false,
+            completed_integrator_step_not_needed: !me.needs_completed_integrator_step,
+            can_be_instantiated_only_once_per_process: me.can_be_instantiated_only_once_per_process,
+            can_not_use_memory_management_functions: true,
+            can_get_and_set_fmu_state: me.can_get_and_set_fmu_state,
+            can_serialize_fmu_state: false,
+            provides_directional_derivative: false,
+        });
         let view = ModelDescription {
             fmi_version: md.fmi_version.clone(),
             model_name: md.model_name.clone(),
@@ -446,8 +457,8 @@ impl Layout {
             generation_tool: md.generation_tool.clone(),
             generation_date_and_time: md.generation_date_and_time.clone(),
             variable_naming_convention: md.variable_naming_convention,
-            number_of_event_indicators: None,
-            model_exchange: None,
+            number_of_event_indicators: u32::try_from(event_indicators).ok(),
+            model_exchange,
             co_simulation,
             unit_definitions: Vec::new(),
             type_definitions: Vec::new(),

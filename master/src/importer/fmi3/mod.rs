@@ -4,6 +4,7 @@
 //! positions, translated here to the FMU's own value references and array entries.
 
 pub mod layout;
+mod model_exchange;
 
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
@@ -91,12 +92,13 @@ impl Logging {
 #[derive(Clone, Copy, Debug)]
 pub struct Fmi3Functions {
     pub get_version: Fmi3GetVersionFn,
-    pub instantiate_co_simulation: Fmi3InstantiateCoSimulationFn,
+    /// `None` in a binary without Co-Simulation (a Model Exchange FMU).
+    pub instantiate_co_simulation: Option<Fmi3InstantiateCoSimulationFn>,
     pub free_instance: Fmi3FreeInstanceFn,
     pub enter_initialization_mode: Fmi3EnterInitializationModeFn,
     pub exit_initialization_mode: Fmi3InstanceFn,
     pub terminate: Fmi3InstanceFn,
-    pub do_step: Fmi3DoStepFn,
+    pub do_step: Option<Fmi3DoStepFn>,
     pub get_float32: Fmi3GetFn<f32>,
     pub get_float64: Fmi3GetFn<f64>,
     pub get_int8: Fmi3GetFn<i8>,
@@ -135,6 +137,8 @@ pub struct Fmi3Functions {
 pub struct Fmi3Library {
     path: PathBuf,
     functions: Fmi3Functions,
+    /// The Model Exchange functions, or the first of them the binary lacks.
+    model_exchange: Result<model_exchange::Fmi3MeFunctions, &'static str>,
     /// Set when any instance returned `fmi3Fatal`: no instance calls into the library again.
     fatal: AtomicBool,
     _library: Library,
@@ -174,12 +178,10 @@ impl Fmi3Library {
         }
         let functions = resolve! {
             get_version = "fmi3GetVersion",
-            instantiate_co_simulation = "fmi3InstantiateCoSimulation",
             free_instance = "fmi3FreeInstance",
             enter_initialization_mode = "fmi3EnterInitializationMode",
             exit_initialization_mode = "fmi3ExitInitializationMode",
             terminate = "fmi3Terminate",
-            do_step = "fmi3DoStep",
             get_float32 = "fmi3GetFloat32",
             get_float64 = "fmi3GetFloat64",
             get_int8 = "fmi3GetInt8",
@@ -203,6 +205,8 @@ impl Fmi3Library {
             set_uint64 = "fmi3SetUInt64",
             set_boolean = "fmi3SetBoolean";
             optional:
+            instantiate_co_simulation = "fmi3InstantiateCoSimulation",
+            do_step = "fmi3DoStep",
             reset = "fmi3Reset",
             get_fmu_state = "fmi3GetFMUState",
             set_fmu_state = "fmi3SetFMUState",
@@ -220,9 +224,12 @@ impl Fmi3Library {
                 expected: FMI3_VERSION,
             });
         }
+        // SAFETY: the symbols are FMI 3.0 functions with the standard's signatures.
+        let model_exchange = unsafe { model_exchange::Fmi3MeFunctions::resolve(&library) };
         Ok(Fmi3Library {
             path: path.to_owned(),
             functions,
+            model_exchange,
             fatal: AtomicBool::new(false),
             _library: library,
         })
@@ -234,6 +241,26 @@ impl Fmi3Library {
 
     pub fn functions(&self) -> &Fmi3Functions {
         &self.functions
+    }
+
+    /// The first function the interface needs that the binary does not export.
+    pub fn require(&self, model_exchange: bool) -> Result<(), ImportError> {
+        let missing = if model_exchange {
+            self.model_exchange.as_ref().err().copied()
+        } else if self.functions.instantiate_co_simulation.is_none() {
+            Some("fmi3InstantiateCoSimulation")
+        } else if self.functions.do_step.is_none() {
+            Some("fmi3DoStep")
+        } else {
+            None
+        };
+        match missing {
+            Some(symbol) => Err(ImportError::MissingSymbol {
+                path: self.path.clone(),
+                symbol,
+            }),
+            None => Ok(()),
+        }
     }
 
     pub fn is_fatal(&self) -> bool {
@@ -405,6 +432,21 @@ impl Fmi3Instance {
         resource_dir: &Path,
         options: &super::InstanceOptions,
     ) -> Result<Fmi3Instance, ImportError> {
+        Fmi3Instance::instantiate_for(library, layout, name, token, resource_dir, options, false)
+    }
+
+    /// [`Fmi3Instance::instantiate`], with `fmi3InstantiateModelExchange` when
+    /// `model_exchange` says so.
+    pub fn instantiate_for(
+        library: Arc<Fmi3Library>,
+        layout: Arc<Layout>,
+        name: &str,
+        token: &str,
+        resource_dir: &Path,
+        options: &super::InstanceOptions,
+        model_exchange: bool,
+    ) -> Result<Fmi3Instance, ImportError> {
+        library.require(model_exchange)?;
         if name.trim().is_empty() {
             return Err(ImportError::InvalidArgument {
                 what: "instance name",
@@ -421,6 +463,11 @@ impl Fmi3Instance {
         ];
         let sink = Arc::new(LogSink::new(name, options.verbose));
         let failed = |sink: &LogSink| ImportError::Fmi3InstantiateFailed {
+            function: if model_exchange {
+                "fmi3InstantiateModelExchange"
+            } else {
+                "fmi3InstantiateCoSimulation"
+            },
             instance: name.to_owned(),
             path: library.path().to_owned(),
             log: sink.messages().iter().map(LogMessage::line).collect(),
@@ -430,11 +477,30 @@ impl Fmi3Instance {
         }
         let logging = Logging::choose(&layout, library.functions(), options.logging_on);
         let functions = *library.functions();
+        let me_instantiate = library.model_exchange.as_ref().ok().map(|f| f.instantiate);
         let create = |logging_on: bool| {
+            if let (true, Some(instantiate)) = (model_exchange, me_instantiate) {
+                // SAFETY: as below.
+                let instance = unsafe {
+                    instantiate(
+                        arguments[0].as_ptr(),
+                        arguments[1].as_ptr(),
+                        arguments[2].as_ptr(),
+                        FMI3_FALSE,
+                        u8::from(logging_on),
+                        Arc::as_ptr(&sink) as *mut c_void,
+                        Some(cosim_fmi3_logger),
+                    )
+                };
+                return NonNull::new(instance).ok_or_else(|| failed(&sink));
+            }
+            let Some(instantiate_co_simulation) = functions.instantiate_co_simulation else {
+                return Err(failed(&sink));
+            };
             // SAFETY: every pointer is valid for the call and, for the FMU's later use, for
             // the life of the instance (the strings and the sink are kept in it).
             let instance = unsafe {
-                (functions.instantiate_co_simulation)(
+                instantiate_co_simulation(
                     arguments[0].as_ptr(),
                     arguments[1].as_ptr(),
                     arguments[2].as_ptr(),
@@ -464,7 +530,11 @@ impl Fmi3Instance {
                         let once = layout
                             .view
                             .co_simulation()
-                            .is_some_and(|cs| cs.can_be_instantiated_only_once_per_process);
+                            .is_some_and(|cs| cs.can_be_instantiated_only_once_per_process)
+                            || layout
+                                .view
+                                .model_exchange()
+                                .is_some_and(|me| me.can_be_instantiated_only_once_per_process);
                         if once || library.is_fatal() {
                             if !library.is_fatal() {
                                 // SAFETY: live, and freed here once.
@@ -915,6 +985,9 @@ impl Slave for Fmi3Instance {
     fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
         const CALL: &str = "fmi3DoStep";
         self.live(CALL)?;
+        let do_step = self.library.functions().do_step.ok_or_else(|| {
+            self.error(CALL, "not exported", "the binary has no fmi3DoStep".into())
+        })?;
         let mut event_needed = FMI3_FALSE;
         let mut terminate = FMI3_FALSE;
         let mut early = FMI3_FALSE;
@@ -922,7 +995,7 @@ impl Slave for Fmi3Instance {
         let before = self.sink.count();
         // SAFETY: plain values and four out-pointers to locals.
         let status = unsafe {
-            (self.library.functions().do_step)(
+            do_step(
                 self.instance.as_ptr(),
                 current_time,
                 step_size,
