@@ -296,7 +296,7 @@ impl RunSpec {
             .ok_or_else(|| SpecError::NoStop(self.source.clone()))?;
         let step = loaded.step(self.step)?;
         let mut experiment = Experiment { start, stop, step };
-        self.integrate_model_exchange(&mut loaded, step)?;
+        self.integrate_model_exchange(&mut loaded, &experiment)?;
         if self.compat.is_some() {
             return self.prepare_compat(loaded, experiment, warnings);
         }
@@ -371,11 +371,11 @@ impl RunSpec {
 
     /// Gives every Model Exchange FMU its solver: the relative tolerance is `--tolerance`,
     /// else the FMU's DefaultExperiment tolerance, else FMPy's 1e-5; Euler steps at the
-    /// communication step.
+    /// communication step; CVODE's longest step is a 50th of the interval, as FMPy's.
     fn integrate_model_exchange(
         &self,
         loaded: &mut LoadedSystem,
-        step: f64,
+        experiment: &Experiment,
     ) -> Result<(), SpecError> {
         let me: Vec<String> = loaded
             .system
@@ -406,7 +406,8 @@ impl RunSpec {
             fmu.set_integration(Integration {
                 solver: self.solver.unwrap_or_default(),
                 relative_tolerance: tolerance.unwrap_or(DEFAULT_TOLERANCE),
-                euler_step: step,
+                euler_step: experiment.step,
+                max_step: Some((experiment.stop - experiment.start) / 50.0),
             });
         }
         Ok(())

@@ -129,11 +129,12 @@ struct RunArgs {
     #[arg(long, value_name = "TYPE",
           value_parser = PossibleValuesParser::new(Interface::NAMES).try_map(|s| s.parse::<Interface>()))]
     interface_type: Option<Interface>,
-    /// The solver of Model Exchange FMUs: cvode (variable step and order BDF with root
-    /// finding, SUNDIALS' CVODE, as FMPy's default) or euler (forward Euler with --step as
-    /// its fixed step; a state event is seen at the end of the step in which an indicator
-    /// changed sign). Time events shorten a step to land on them. Default: euler until this
-    /// build has cvode. No effect on Co-Simulation FMUs.
+    /// The solver of Model Exchange FMUs: cvode (SUNDIALS' CVODE, variable step and order
+    /// BDF with root finding that locates each state event, its longest step a 50th of the
+    /// interval, as FMPy's default) or euler (forward Euler with --step as its fixed step; a
+    /// state event is seen at the end of the step in which an indicator changed sign). Time
+    /// events shorten a step to land on them. Default: cvode. No effect on Co-Simulation
+    /// FMUs.
     #[arg(long, value_name = "SOLVER",
           value_parser = PossibleValuesParser::new(SolverKind::NAMES).try_map(|s| s.parse::<SolverKind>()))]
     solver: Option<SolverKind>,

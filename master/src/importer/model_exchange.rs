@@ -82,10 +82,10 @@ pub(crate) fn finite(
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SolverKind {
     /// CVODE (BDF with Newton iteration and root finding), as FMPy's default.
+    #[default]
     Cvode,
     /// Forward Euler with a fixed step, events seen at the end of a step (FMPy's and
-    /// fmusim's `euler`). The default until this build has CVODE.
-    #[default]
+    /// fmusim's `euler`).
     Euler,
 }
 
@@ -124,6 +124,10 @@ pub struct Integration {
     pub relative_tolerance: f64,
     /// Euler's fixed step (the communication step, `--step`).
     pub euler_step: f64,
+    /// CVODE's longest internal step; `None`: no limit. FMPy's `simulate_fmu` gives a 50th
+    /// of the simulated interval, which keeps CVODE from stepping over a short excursion of
+    /// an indicator.
+    pub max_step: Option<f64>,
 }
 
 impl Default for Integration {
@@ -132,6 +136,7 @@ impl Default for Integration {
             solver: SolverKind::default(),
             relative_tolerance: DEFAULT_TOLERANCE,
             euler_step: 1e-3,
+            max_step: None,
         }
     }
 }
@@ -144,15 +149,15 @@ impl Integration {
     fn solver(&self, settings: &Settings) -> Result<Box<dyn Solver>, SolverError> {
         match self.solver {
             SolverKind::Euler => Ok(Box::new(ode::Euler::new(settings, self.euler_step)?)),
-            SolverKind::Cvode => make_cvode(settings),
+            SolverKind::Cvode => {
+                let mut cvode = ode::Cvode::new(settings)?;
+                if let Some(step) = self.max_step {
+                    cvode.set_max_step(step)?;
+                }
+                Ok(Box::new(cvode))
+            }
         }
     }
-}
-
-fn make_cvode(_settings: &Settings) -> Result<Box<dyn Solver>, SolverError> {
-    Err(SolverError::Settings(
-        "the cvode solver is not available in this build of cosim; use --solver euler".into(),
-    ))
 }
 
 /// What the model description says a Model Exchange instance needs.
