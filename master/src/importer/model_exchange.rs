@@ -372,15 +372,12 @@ impl<F: ModelExchange> MeSlave<F> {
         if let (SolverError::System(_), Some(failure)) = (&e, self.failure.take()) {
             return failure;
         }
-        self.error(
-            "the solver",
-            "a failure",
-            format!(
-                "{} at t = {}: {e}",
-                self.integration.solver.name(),
-                Human(self.time)
-            ),
-        )
+        let message = match e {
+            // CVODE's failure names itself and its time.
+            SolverError::Failed { .. } => e.to_string(),
+            _ => format!("{}: {e}", self.integration.solver.name()),
+        };
+        self.error("the solver", "a failure", message)
     }
 
     /// The index and value of the indicator nearest zero, which is the one that keeps
@@ -512,7 +509,14 @@ impl<F: ModelExchange> FmuSystem<'_, F> {
         Ok(())
     }
 
-    fn failed(&mut self, e: SlaveError) -> String {
+    /// Keeps the FMU's error for the step's caller, with the time inside the step it came
+    /// at (the run's error names the communication point the step started from).
+    fn failed(&mut self, mut e: SlaveError, time: f64) -> String {
+        e.message = if e.message.is_empty() {
+            format!("at t = {}", Human(time))
+        } else {
+            format!("{} (at t = {})", e.message, Human(time))
+        };
         let text = e.to_string();
         self.failure = Some(e);
         text
@@ -528,7 +532,7 @@ impl<F: ModelExchange> ode::System for FmuSystem<'_, F> {
     ) -> Result<(), String> {
         self.at(time, states)
             .and_then(|()| self.fmu.get_derivatives(derivatives))
-            .map_err(|e| self.failed(e))
+            .map_err(|e| self.failed(e, time))
     }
 
     fn event_indicators(
@@ -539,7 +543,7 @@ impl<F: ModelExchange> ode::System for FmuSystem<'_, F> {
     ) -> Result<(), String> {
         self.at(time, states)
             .and_then(|()| self.fmu.get_event_indicators(indicators))
-            .map_err(|e| self.failed(e))
+            .map_err(|e| self.failed(e, time))
     }
 }
 
@@ -587,19 +591,37 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         self.restart()
     }
 
+    /// In continuous-time mode FMI allows only continuous inputs to be set: a discrete one
+    /// that changes takes event mode first, one that holds its value is not set again.
     fn set_real(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), SlaveError> {
         let mut changed = false;
-        let mut discrete = false;
+        let mut discrete_changed = false;
+        let mut discrete_held = false;
         for (vr, value) in vrs.iter().zip(values) {
+            let discrete = self.model.discrete_real_inputs.contains(vr);
             if self.inputs.real.insert(*vr, value.to_bits()) != Some(value.to_bits()) {
                 changed = true;
-                discrete |= self.model.discrete_real_inputs.contains(vr);
+                discrete_changed |= discrete;
+            } else {
+                discrete_held |= discrete;
             }
         }
-        if discrete {
+        if discrete_changed {
             self.before_discrete_set()?;
         }
         self.inputs.changed |= changed;
+        if discrete_held && self.mode == Mode::Continuous {
+            let (vrs, values): (Vec<u32>, Vec<f64>) = vrs
+                .iter()
+                .zip(values)
+                .filter(|(vr, _)| !self.model.discrete_real_inputs.contains(vr))
+                .map(|(vr, v)| (*vr, *v))
+                .unzip();
+            if vrs.is_empty() {
+                return Ok(());
+            }
+            return self.fmu.set_real(&vrs, &values);
+        }
         self.fmu.set_real(vrs, values)
     }
 
@@ -615,6 +637,9 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         if changed {
             self.before_discrete_set()?;
             self.inputs.changed = true;
+        } else if self.mode == Mode::Continuous {
+            // The FMU holds these values already, and takes no discrete set here.
+            return Ok(());
         }
         self.fmu.set_integer(vrs, values)
     }
@@ -631,6 +656,8 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         if changed {
             self.before_discrete_set()?;
             self.inputs.changed = true;
+        } else if self.mode == Mode::Continuous {
+            return Ok(());
         }
         self.fmu.set_boolean(vrs, values)
     }
