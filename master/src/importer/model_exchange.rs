@@ -380,9 +380,15 @@ impl<F: ModelExchange> MeSlave<F> {
         self.error("the solver", "a failure", message)
     }
 
-    /// The index and value of the indicator nearest zero, which is the one that keeps
-    /// crossing when the model chatters.
-    fn chattering_indicator(&mut self) -> String {
+    /// What keeps the events coming: the time event the FMU keeps asking for, or the
+    /// indicator nearest zero, which is the one that keeps crossing.
+    fn chattering_cause(&mut self, time_event: bool) -> String {
+        if time_event {
+            return format!(
+                "the FMU keeps asking for a time event at t = {}",
+                Human(self.next_event_time.unwrap_or(self.time))
+            );
+        }
         if self.indicators.is_empty()
             || self.fmu.get_event_indicators(&mut self.indicators).is_err()
         {
@@ -456,7 +462,7 @@ impl<F: ModelExchange> MeSlave<F> {
                 if close(self.time, last_event) || self.time == last_event {
                     events_here += 1;
                     if events_here >= EVENTS_AT_ONE_TIME {
-                        let which = self.chattering_indicator();
+                        let which = self.chattering_cause(time_event);
                         return Err(self.error(
                             "the event handling",
                             "chattering",
@@ -772,3 +778,6 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         false
     }
 }
+
+#[cfg(test)]
+mod tests;
