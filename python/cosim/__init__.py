@@ -66,6 +66,12 @@ def _names(value, what):
         raise Error(f"{what}: expected a list of names") from None
 
 
+def _choice(value, what):
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(f"{what} must be a string or None, not {type(value).__name__}")
+
+
 def _time(value, what):
     if value is None:
         return None
@@ -98,7 +104,7 @@ def _input_csv(array):
 def run(system, stop=None, step=None, start=None, parameter_set=None, params=None,
         algorithm="gauss-seidel", variables=None, input=None, output_interval=None,
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
-        min_step=None, max_step=None, stats=None):
+        min_step=None, max_step=None, stats=None, interface_type=None, solver=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -111,7 +117,9 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     step, with `atol`, `min_step` and `max_step` (as `--adaptive`, `--atol`, `--min-step`,
     `--max-step`); its rows are on the `output_interval` grid (default: `step`). `stats`
     names a JSON file to write the run's counts to, as `--stats` does, once the run has
-    completed.
+    completed. `interface_type` is "cs" or "me" (as `--interface-type`: default, Co-Simulation
+    where an FMU offers it, else Model Exchange) and `solver` "cvode" or "euler", the solver
+    of the Model Exchange FMUs (as `--solver`, default "cvode").
 
     A run that fails raises `cosim.Error` with the command line's message; when it failed
     after some rows, the exception's `partial` attribute holds them.
@@ -143,6 +151,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _time(atol, "atol"),
         _time(min_step, "min_step"),
         _time(max_step, "max_step"),
+        _choice(interface_type, "interface_type"),
+        _choice(solver, "solver"),
     )
     wall = time.perf_counter() - began
     for note in notes:

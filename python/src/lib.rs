@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use master::algorithm::adaptive::Stats;
 use master::algorithm::{self, Algorithm, Values};
-use master::importer::{Fmu, LoadOptions};
+use master::importer::{Fmu, Interface, LoadOptions, SolverKind};
 use master::results::Columns;
 use master::run::{AdaptiveSpec, InputSource, RunSpec};
 use master::session::is_fmu;
@@ -161,7 +161,8 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
 #[pyfunction]
 #[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
                     variables, input_path, input_text, output_interval, tolerance, lenient,
-                    extrapolation, adaptive, atol, min_step, max_step))]
+                    extrapolation, adaptive, atol, min_step, max_step, interface_type,
+                    solver))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -183,7 +184,15 @@ fn run<'py>(
     atol: Option<f64>,
     min_step: Option<f64>,
     max_step: Option<f64>,
+    interface_type: Option<String>,
+    solver: Option<String>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let interface = interface_type
+        .map(|name| name.parse::<Interface>().map_err(error))
+        .transpose()?;
+    let solver = solver
+        .map(|name| name.parse::<SolverKind>().map_err(error))
+        .transpose()?;
     let input = match (input_path, input_text) {
         (Some(path), _) => InputSource::File(path),
         (None, Some((label, text))) => InputSource::Text { label, text },
@@ -203,6 +212,8 @@ fn run<'py>(
         variables,
         input,
         lenient,
+        interface,
+        solver,
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec)).map_err(error)?;
@@ -306,7 +317,10 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     }
     // Leniently, as the command line: a description is worth reading even where a run
     // would need --lenient.
-    let lenient = LoadOptions { lenient: true };
+    let lenient = LoadOptions {
+        lenient: true,
+        ..LoadOptions::default()
+    };
     let out = PyDict::new(py);
     out.set_item("path", system.display().to_string())?;
     let components = PyList::empty(py);
