@@ -1,4 +1,5 @@
-//! `cosim`, an FMI 2.0 Co-Simulation master, in layers that meet through small types:
+//! `cosim`, an FMI 2.0 and 3.0 master of Co-Simulation and Model Exchange FMUs, in layers
+//! that meet through small types:
 //! loading FMUs (`importer`), reading systems (`ssp`, `system`), coupling them
 //! (`algorithm`, over the [`slave::Slave`] trait) and writing results (`results`).
 
