@@ -140,6 +140,12 @@ impl LoadedSystem {
         let mut sources: Vec<PathBuf> = Vec::new();
         for c in &ssp.ssd.system.components {
             let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
+            // The SSD's implementation is the component's own choice; --interface-type
+            // decides for those that leave it to the master.
+            let load = LoadOptions {
+                interface: c.implementation.or(load.interface),
+                ..load
+            };
             let mut fmu = Fmu::load_with(&fmu_path, load)?;
             // Components of one source share its library (an FMU stored in the SSP is
             // unpacked once, in place), unless the FMU forbids a second instance in it.

@@ -579,6 +579,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                     name: format!("d{i}"),
                     source: "resources/Dahlquist.fmu".into(),
                     component_type: Some(FMU_MIME_TYPE.into()),
+                    implementation: None,
                     connectors,
                     parameter_bindings: Vec::new(),
                 }

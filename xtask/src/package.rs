@@ -243,6 +243,7 @@ fn write_system(dir: &Path) -> TaskResult {
         name: name.to_owned(),
         source: format!("resources/{}.fmu", table.model_identifier),
         component_type: Some(master::ssp::FMU_MIME_TYPE.to_owned()),
+        implementation: None,
         connectors: connectors(name, table),
         parameter_bindings: Vec::new(),
     };

@@ -517,3 +517,60 @@ fn repack(fmu: &Path, to: &Path, description: &str) {
     }
     out.finish().unwrap();
 }
+
+#[test]
+fn an_ssp_component_with_implementation_model_exchange_runs_as_the_single_fmu_does() {
+    for version in VERSIONS {
+        let Some(fmu) = reference(&format!("{version}/Dahlquist.fmu")) else {
+            return;
+        };
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("resources")).unwrap();
+        std::fs::copy(&fmu, dir.path().join("resources/Dahlquist.fmu")).unwrap();
+        let component = |name: &str, implementation: &str| {
+            format!(
+                r#"<ssd:Component name="{name}" source="resources/Dahlquist.fmu"{implementation}>
+                  <ssd:Connectors><ssd:Connector name="x" kind="output"><ssc:Real/></ssd:Connector></ssd:Connectors>
+                </ssd:Component>"#
+            )
+        };
+        std::fs::write(
+            dir.path().join("SystemStructure.ssd"),
+            format!(
+                r#"<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" version="1.0" name="Two">
+  <ssd:System name="Two"><ssd:Elements>{}{}{}</ssd:Elements></ssd:System>
+</ssd:SystemStructureDescription>"#,
+                component("me", r#" implementation="ModelExchange""#),
+                component("cs", r#" implementation="CoSimulation""#),
+                component("any", ""),
+            ),
+        )
+        .unwrap();
+        let grid = ["--stop", "2", "--step", "0.1", "--solver", "euler"];
+        let system = ok(
+            dir.path(),
+            &[&grid[..], &["--interface-type", "cs"]].concat(),
+        );
+        let alone_me = ok(&fmu, &grid);
+        let alone_cs = ok(&fmu, &[&grid[..], &["--interface-type", "cs"]].concat());
+        let x = |t: &Table, name: &str| column(t, name);
+        assert_eq!(
+            x(&system, "me.x"),
+            x(&alone_me, "Dahlquist.x"),
+            "FMI {version}"
+        );
+        assert_eq!(
+            x(&system, "cs.x"),
+            x(&alone_cs, "Dahlquist.x"),
+            "FMI {version}"
+        );
+        // `any` follows --interface-type.
+        assert_eq!(
+            x(&system, "any.x"),
+            x(&alone_cs, "Dahlquist.x"),
+            "FMI {version}"
+        );
+        assert_ne!(x(&alone_me, "Dahlquist.x"), x(&alone_cs, "Dahlquist.x"));
+    }
+}

@@ -50,6 +50,9 @@ pub struct Component {
     pub source: String,
     /// The MIME type; `None` means the standard's default, an FMU.
     pub component_type: Option<String>,
+    /// The FMI interface the SSD asks for (`implementation`: `CoSimulation` or
+    /// `ModelExchange`); `None` for the standard's `any`, which leaves it to the master.
+    pub implementation: Option<crate::importer::Interface>,
     pub connectors: Vec<Connector>,
     /// Bindings on a component: parameter names are the variable names, or
     /// `instance.variable` as in the system's parameter sets.

@@ -2,6 +2,7 @@
 
 use super::xml::{self, Element};
 use super::*;
+use crate::importer::Interface;
 
 struct Reader<'a> {
     file: &'a str,
@@ -123,12 +124,21 @@ impl Reader<'_> {
                 return Err(self.unsupported(&context, format!("component type `{t}`")));
             }
         }
-        if let Some(implementation) = e.attribute("implementation") {
-            if implementation == "ModelExchange" {
-                return Err(self.unsupported(&context, "implementation=\"ModelExchange\""));
+        let implementation = match e.attribute("implementation") {
+            None | Some("any") => None,
+            Some("CoSimulation") => Some(Interface::CoSimulation),
+            Some("ModelExchange") => Some(Interface::ModelExchange),
+            Some(other) => {
+                return Err(self.invalid(
+                    &context,
+                    format!(
+                        "implementation=\"{other}\" is none of any, CoSimulation, ModelExchange"
+                    ),
+                ))
             }
-        }
+        };
         Ok(Component {
+            implementation,
             connectors: self.connectors(e, &context)?,
             parameter_bindings: self.bindings(e, &context)?,
             name,

@@ -100,6 +100,13 @@ impl Serialize for Component {
             st.serialize_field("@type", t)?;
         }
         st.serialize_field("@source", &self.source)?;
+        if let Some(implementation) = self.implementation {
+            let name = match implementation {
+                crate::importer::Interface::CoSimulation => "CoSimulation",
+                crate::importer::Interface::ModelExchange => "ModelExchange",
+            };
+            st.serialize_field("@implementation", name)?;
+        }
         if !self.connectors.is_empty() {
             st.serialize_field(
                 "ssd:Connectors",
