@@ -206,10 +206,12 @@ impl Fmu {
         }
         let shown = archive.source().join("modelDescription.xml");
         let warnings = lenient_warnings(&shown, &issues);
-        let library = Arc::new(FmuLibrary::load_from_fmu(
-            archive.root(),
-            &model_identifier,
-        )?);
+        let library = Arc::new(match interface {
+            Interface::CoSimulation => FmuLibrary::load_from_fmu(archive.root(), &model_identifier),
+            Interface::ModelExchange => {
+                FmuLibrary::load_from_fmu_for_model_exchange(archive.root(), &model_identifier)
+            }
+        }?);
         let me_model = match interface {
             Interface::CoSimulation => None,
             Interface::ModelExchange => {

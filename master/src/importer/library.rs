@@ -17,6 +17,7 @@ pub const PLATFORM: &str = "linux64";
 macro_rules! functions {
     (
         required { $($rfield:ident: $rty:ty = $rname:literal,)* }
+        co_simulation { $($cfield:ident: $cty:ty = $cname:literal => $absent:ident,)* }
         optional { $($ofield:ident: $oty:ty = $oname:literal,)* }
     ) => {
         /// Every FMI 2.0 Co-Simulation function of one library. Fields are public so that
@@ -30,16 +31,24 @@ macro_rules! functions {
         #[derive(Clone, Copy, Debug)]
         pub struct Fmi2Functions {
             $(pub $rfield: $rty,)*
+            $(pub $cfield: $cty,)*
             $(pub $ofield: Option<$oty>,)*
         }
 
         impl Fmi2Functions {
             /// The C names of every function in the table, required first.
-            pub const NAMES: &'static [&'static str] = &[$($rname,)* $($oname,)*];
+            pub const NAMES: &'static [&'static str] = &[$($rname,)* $($cname,)* $($oname,)*];
 
             /// # Safety
             /// `library` must be an FMI 2.0 binary whose exports have the standard signatures.
-            unsafe fn resolve(library: &Library, path: &Path) -> Result<Self, ImportError> {
+            /// `model_exchange`: the binary is loaded for Model Exchange, and a Co-Simulation
+            /// function it lacks gets a placeholder answering `fmi2Error` (the master never
+            /// calls one on a Model Exchange instance).
+            unsafe fn resolve(
+                library: &Library,
+                path: &Path,
+                model_exchange: bool,
+            ) -> Result<Self, ImportError> {
                 Ok(Fmi2Functions {
                     $($rfield: {
                         let symbol = library
@@ -49,6 +58,16 @@ macro_rules! functions {
                                 symbol: $rname,
                             })?;
                         *symbol
+                    },)*
+                    $($cfield: match library.get::<$cty>(concat!($cname, "\0").as_bytes()) {
+                        Ok(symbol) => *symbol,
+                        Err(_) if model_exchange => $absent,
+                        Err(_) => {
+                            return Err(ImportError::MissingSymbol {
+                                path: path.to_owned(),
+                                symbol: $cname,
+                            })
+                        }
                     },)*
                     $($ofield: library
                         .get::<$oty>(concat!($oname, "\0").as_bytes())
@@ -80,12 +99,14 @@ functions! {
         set_integer: Fmi2SetIntegerFn = "fmi2SetInteger",
         set_boolean: Fmi2SetBooleanFn = "fmi2SetBoolean",
         set_string: Fmi2SetStringFn = "fmi2SetString",
-        do_step: Fmi2DoStepFn = "fmi2DoStep",
-        get_status: Fmi2GetStatusFn = "fmi2GetStatus",
-        get_real_status: Fmi2GetRealStatusFn = "fmi2GetRealStatus",
-        get_integer_status: Fmi2GetIntegerStatusFn = "fmi2GetIntegerStatus",
-        get_boolean_status: Fmi2GetBooleanStatusFn = "fmi2GetBooleanStatus",
-        get_string_status: Fmi2GetStringStatusFn = "fmi2GetStringStatus",
+    }
+    co_simulation {
+        do_step: Fmi2DoStepFn = "fmi2DoStep" => absent_do_step,
+        get_status: Fmi2GetStatusFn = "fmi2GetStatus" => absent_get_status,
+        get_real_status: Fmi2GetRealStatusFn = "fmi2GetRealStatus" => absent_get_real_status,
+        get_integer_status: Fmi2GetIntegerStatusFn = "fmi2GetIntegerStatus" => absent_get_integer_status,
+        get_boolean_status: Fmi2GetBooleanStatusFn = "fmi2GetBooleanStatus" => absent_get_integer_status,
+        get_string_status: Fmi2GetStringStatusFn = "fmi2GetStringStatus" => absent_get_string_status,
     }
     optional {
         get_fmu_state: Fmi2GetFmuStateFn = "fmi2GetFMUstate",
@@ -99,6 +120,45 @@ functions! {
         get_real_output_derivatives: Fmi2GetRealOutputDerivativesFn = "fmi2GetRealOutputDerivatives",
         cancel_step: Fmi2CancelStepFn = "fmi2CancelStep",
     }
+}
+
+// The placeholders of the Co-Simulation functions a Model Exchange binary need not export.
+unsafe extern "C" fn absent_do_step(
+    _: Fmi2Component,
+    _: Fmi2Real,
+    _: Fmi2Real,
+    _: Fmi2Boolean,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+unsafe extern "C" fn absent_get_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2Status,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+unsafe extern "C" fn absent_get_real_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2Real,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+/// Also `fmi2GetBooleanStatus`'s: an `fmi2Boolean` is an int.
+unsafe extern "C" fn absent_get_integer_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2Integer,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+unsafe extern "C" fn absent_get_string_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2String,
+) -> Fmi2Status {
+    FMI2_ERROR
 }
 
 /// `fmi2EventInfo`, which `fmi2NewDiscreteStates` fills.
@@ -207,13 +267,26 @@ impl FmuLibrary {
         Self::load(&binary_path(fmu_root, PLATFORM, model_identifier)?)
     }
 
+    /// As [`FmuLibrary::load_from_fmu`], for Model Exchange: the Co-Simulation functions
+    /// need not be there.
+    pub fn load_from_fmu_for_model_exchange(
+        fmu_root: &Path,
+        model_identifier: &str,
+    ) -> Result<Self, ImportError> {
+        Self::load_as(&binary_path(fmu_root, PLATFORM, model_identifier)?, true)
+    }
+
     /// Loads the FMI 2.0 binary at `path` and resolves its functions.
     ///
     /// A path without a slash is looked up by the dynamic loader's search rules.
     pub fn load(path: &Path) -> Result<Self, ImportError> {
+        Self::load_as(path, false)
+    }
+
+    fn load_as(path: &Path, model_exchange: bool) -> Result<Self, ImportError> {
         let library = load_library(path)?;
         // SAFETY: the symbols are FMI 2.0 functions with the standard's signatures.
-        let functions = unsafe { Fmi2Functions::resolve(&library, path) }?;
+        let functions = unsafe { Fmi2Functions::resolve(&library, path, model_exchange) }?;
         // SAFETY: as above.
         let model_exchange = unsafe { Fmi2MeFunctions::resolve(&library) };
         let loaded = FmuLibrary {
