@@ -11,6 +11,7 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 
 use master::algorithm::Algorithm;
 use master::human::{self, Human};
+use master::importer::{Interface, SolverKind};
 use master::interrupt;
 use master::results::{self as output, Kind, Output};
 use master::run::{AdaptiveSpec, RunSpec};
@@ -67,9 +68,19 @@ pub struct SweepArgs {
           value_parser = PossibleValuesParser::new(Algorithm::NAMES).try_map(|s| s.parse::<Algorithm>()))]
     pub algorithm: Algorithm,
     /// The relative tolerance passed to every FMU, as for `cosim run`. Default: each FMU's
-    /// DefaultExperiment tolerance, else none.
+    /// DefaultExperiment tolerance, else none (a Model Exchange FMU's solver: else 1e-5).
     #[arg(long, value_name = "TOL")]
     pub tolerance: Option<f64>,
+    /// The FMI interface every FMU runs through, as for `cosim run`: cs or me. Default: cs
+    /// where the FMU offers it, else me.
+    #[arg(long, value_name = "TYPE",
+          value_parser = PossibleValuesParser::new(Interface::NAMES).try_map(|s| s.parse::<Interface>()))]
+    pub interface_type: Option<Interface>,
+    /// The solver of Model Exchange FMUs, as for `cosim run`: cvode (the default) or euler
+    /// (forward Euler with --step as its fixed step).
+    #[arg(long, value_name = "SOLVER",
+          value_parser = PossibleValuesParser::new(SolverKind::NAMES).try_map(|s| s.parse::<SolverKind>()))]
+    pub solver: Option<SolverKind>,
     /// Input extrapolation, as for `cosim run`: 0 (hold), 1 (linear) or 2 (quadratic).
     #[arg(long, value_name = "ORDER", default_value_t = 0,
           value_parser = master::algorithm::parse_extrapolation)]
@@ -261,6 +272,16 @@ fn settings_text(args: &SweepArgs) -> String {
     line("step", number(args.step));
     line("algorithm", args.algorithm.name().to_string());
     line("tolerance", number(args.tolerance));
+    line(
+        "interface-type",
+        args.interface_type
+            .map_or("default", Interface::name)
+            .to_string(),
+    );
+    line(
+        "solver",
+        args.solver.map_or("default", SolverKind::name).to_string(),
+    );
     line("extrapolation", args.extrapolation.to_string());
     line("adaptive", number(args.adaptive));
     line("atol", number(args.atol));
@@ -508,6 +529,8 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
         extrapolation: args.extrapolation,
         adaptive: AdaptiveSpec::given(args.adaptive, args.atol, args.min_step, args.max_step),
         input: args.input.clone().into(),
+        interface: args.interface_type,
+        solver: args.solver,
         ..RunSpec::new(&args.system)
     };
     Ok(SweepSpec {

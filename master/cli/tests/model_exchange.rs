@@ -574,3 +574,48 @@ fn an_ssp_component_with_implementation_model_exchange_runs_as_the_single_fmu_do
         assert_ne!(x(&alone_me, "Dahlquist.x"), x(&alone_cs, "Dahlquist.x"));
     }
 }
+
+#[test]
+fn a_sweep_reuses_a_reset_model_exchange_instance_and_gets_the_single_runs_result() {
+    let Some(fmu) = reference("2.0/VanDerPol.fmu") else {
+        return;
+    };
+    let single = ok(&fmu, &["--param", "Van der Pol oscillator.mu=2"]);
+    let peak = column(&single, "Van der Pol oscillator.x0")
+        .iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep.csv");
+    // One thread: the second run is on the instance the first one left, reset.
+    let done = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .arg("sweep")
+        .arg(&fmu)
+        .args([
+            "--grid",
+            "Van der Pol oscillator.mu=2,2",
+            "--interface-type",
+            "me",
+            "--threads",
+            "1",
+            "--torque",
+            "Van der Pol oscillator.x0",
+            "--error",
+            "Van der Pol oscillator.x1",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        done.status.success(),
+        "{}",
+        String::from_utf8_lossy(&done.stderr)
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let peaks: Vec<f64> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(peaks, [peak, peak], "{text}");
+}
