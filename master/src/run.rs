@@ -395,9 +395,6 @@ impl RunSpec {
                 me[0]
             ))
         };
-        if matches!(self.hosting, Hosting::Isolated { .. }) {
-            return Err(refuse("--isolate"));
-        }
         if self.compat.is_some() {
             return Err(refuse("--compat"));
         }

@@ -8,7 +8,7 @@ use std::time::Duration;
 use thiserror::Error;
 
 pub use crate::importer::is_fmu;
-use crate::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
+use crate::importer::{Fmu, ImportError, InstanceOptions, Interface, LoadOptions};
 use crate::isolation::{IsolationError, RemoteSlave};
 use crate::slave::Slave;
 use crate::ssp::{Ssp, SspError};
@@ -309,11 +309,14 @@ impl LoadedSystem {
             // The unpacked directory: the child loads the very files this process
             // validated, without unpacking the archive again.
             let root = fmu.archive().root();
-            slaves.push(Box::new(RemoteSlave::spawn(
+            let model_exchange =
+                (fmu.interface() == Interface::ModelExchange).then(|| fmu.integration());
+            slaves.push(Box::new(RemoteSlave::spawn_with(
                 host,
                 root,
                 &component.name,
                 options,
+                model_exchange,
                 call_timeout,
             )?));
         }

@@ -15,7 +15,9 @@ mod sweep;
 
 use master::algorithm::{self, Algorithm};
 use master::human::Human;
-use master::importer::{Fmu, ImportError, InstanceOptions, Interface, LoadOptions, SolverKind};
+use master::importer::{
+    Fmu, ImportError, InstanceOptions, Integration, Interface, LoadOptions, SolverKind,
+};
 use master::interrupt;
 use master::isolation;
 
@@ -61,6 +63,10 @@ enum Command {
         logging_on: bool,
         #[arg(long)]
         verbose: bool,
+        /// Run the FMU as Model Exchange, integrated as SOLVER,RTOL,EULER_STEP,MAX_STEP say
+        /// (what the master chose for it).
+        #[arg(long, value_name = "INTEGRATION")]
+        model_exchange: Option<String>,
     },
 }
 
@@ -286,14 +292,23 @@ fn main() -> ExitCode {
             name,
             logging_on,
             verbose,
+            model_exchange,
         } => {
             let options = InstanceOptions {
                 logging_on,
                 verbose,
             };
-            isolation::host(&fmu, &name, &options).map_err(|message| CliError::Run {
-                message: format!("slave-host `{name}`: {message}"),
-            })
+            model_exchange
+                .map(|text| Integration::from_arg(&text))
+                .transpose()
+                .map_err(CliError::Usage)
+                .and_then(|model_exchange| {
+                    isolation::host_with(&fmu, &name, &options, model_exchange).map_err(|message| {
+                        CliError::Run {
+                            message: format!("slave-host `{name}`: {message}"),
+                        }
+                    })
+                })
         }
         Command::Sweep(args) => {
             let earlier = output::earlier_note(&args.out);

@@ -619,3 +619,22 @@ fn a_sweep_reuses_a_reset_model_exchange_instance_and_gets_the_single_runs_resul
         .collect();
     assert_eq!(peaks, [peak, peak], "{text}");
 }
+
+#[test]
+fn isolated_model_exchange_runs_are_the_in_process_ones_bit_for_bit() {
+    for version in VERSIONS {
+        let Some(ball) = reference(&format!("{version}/BouncingBall.fmu")) else {
+            return;
+        };
+        let Some(stair) = reference(&format!("{version}/Stair.fmu")) else {
+            return;
+        };
+        for fmu in [&ball, &stair] {
+            for solver in ["cvode", "euler"] {
+                let here = ok(fmu, &["--solver", solver]);
+                let isolated = ok(fmu, &["--solver", solver, "--isolate"]);
+                assert_eq!(here.rows, isolated.rows, "{} {solver}", fmu.display());
+            }
+        }
+    }
+}

@@ -384,6 +384,11 @@ impl Fmu {
         self.interface
     }
 
+    /// How its Model Exchange instances are integrated.
+    pub fn integration(&self) -> Integration {
+        self.integration
+    }
+
     /// How its Model Exchange instances are integrated from now on (nothing for a
     /// Co-Simulation FMU).
     pub fn set_integration(&mut self, integration: Integration) {

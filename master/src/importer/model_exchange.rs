@@ -146,6 +146,38 @@ impl Default for Integration {
 pub const DEFAULT_TOLERANCE: f64 = 1e-5;
 
 impl Integration {
+    /// The command-line form a child process is given (`--isolate`): every number in its
+    /// shortest round-trip form, so the child integrates with the very same values.
+    pub fn to_arg(&self) -> String {
+        format!(
+            "{},{:?},{:?},{}",
+            self.solver.name(),
+            self.relative_tolerance,
+            self.euler_step,
+            self.max_step
+                .map_or("none".to_string(), |h| format!("{h:?}"))
+        )
+    }
+
+    /// [`Integration::to_arg`] read back.
+    pub fn from_arg(text: &str) -> Result<Integration, String> {
+        let bad = || format!("`{text}` is not SOLVER,RTOL,EULER_STEP,MAX_STEP");
+        let parts: Vec<&str> = text.split(',').collect();
+        let [solver, rtol, step, max] = parts[..] else {
+            return Err(bad());
+        };
+        let number = |s: &str| s.parse::<f64>().map_err(|_| bad());
+        Ok(Integration {
+            solver: solver.parse()?,
+            relative_tolerance: number(rtol)?,
+            euler_step: number(step)?,
+            max_step: match max {
+                "none" => None,
+                h => Some(number(h)?),
+            },
+        })
+    }
+
     fn solver(&self, settings: &Settings) -> Result<Box<dyn Solver>, SolverError> {
         match self.solver {
             SolverKind::Euler => Ok(Box::new(ode::Euler::new(settings, self.euler_step)?)),

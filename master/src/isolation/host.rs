@@ -13,7 +13,7 @@ use super::protocol::{
 };
 use super::sys::{exit_with_parent, hung_up, take_stdout};
 use super::{shm, SHM_ENV};
-use crate::importer::{Fmu, InstanceOptions, LoadOptions};
+use crate::importer::{Fmu, InstanceOptions, Integration, Interface, LoadOptions};
 use crate::slave::{Slave, SlaveError, StepOutcome};
 
 /// Runs one request on `slave`: the one place a request becomes a [`Slave`] call.
@@ -209,6 +209,17 @@ fn take_shm() -> Result<Option<OwnedFd>, String> {
 /// Started by [`RemoteSlave::spawn`](super::RemoteSlave::spawn), it talks through the shared memory it was given;
 /// without it (run by hand), through stdin and stdout.
 pub fn host(fmu: &Path, name: &str, options: &InstanceOptions) -> Result<(), String> {
+    host_with(fmu, name, options, None)
+}
+
+/// [`host`], running the FMU as Model Exchange, integrated as `model_exchange` says, when
+/// that is given.
+pub fn host_with(
+    fmu: &Path,
+    name: &str,
+    options: &InstanceOptions,
+    model_exchange: Option<Integration>,
+) -> Result<(), String> {
     // Before any thread starts: the environment is changed here.
     let shm = take_shm()?;
     let output = take_stdout().map_err(|e| format!("stdout: {e}"))?;
@@ -227,11 +238,18 @@ pub fn host(fmu: &Path, name: &str, options: &InstanceOptions) -> Result<(), Str
                 master: ends.peer,
                 wake: &output,
             };
-            run_host(fmu, name, options, &mut input, &mut answers)
+            run_host(fmu, name, options, model_exchange, &mut input, &mut answers)
         }
         None => {
             let mut answers = BufWriter::new(&output);
-            run_host(fmu, name, options, &mut io::stdin().lock(), &mut answers)
+            run_host(
+                fmu,
+                name,
+                options,
+                model_exchange,
+                &mut io::stdin().lock(),
+                &mut answers,
+            )
         }
     }
 }
@@ -240,6 +258,7 @@ fn run_host(
     fmu: &Path,
     name: &str,
     options: &InstanceOptions,
+    model_exchange: Option<Integration>,
     input: &mut impl Read,
     output: &mut impl Write,
 ) -> Result<(), String> {
@@ -251,11 +270,18 @@ fn run_host(
     // what it accepted; the host must not refuse what the master agreed to run.
     let lenient = LoadOptions {
         lenient: true,
-        ..LoadOptions::default()
+        interface: Some(if model_exchange.is_some() {
+            Interface::ModelExchange
+        } else {
+            Interface::CoSimulation
+        }),
     };
     let loaded = Fmu::load_with(fmu, lenient)
         .map_err(|e| e.to_string())
-        .and_then(|fmu| {
+        .and_then(|mut fmu| {
+            if let Some(integration) = model_exchange {
+                fmu.set_integration(integration);
+            }
             let instance = fmu
                 .instantiate_slave(name, options)
                 .map_err(|e| e.to_string())?;

@@ -45,7 +45,7 @@ mod remote;
 mod shm;
 mod sys;
 
-pub use host::{answer, host, serve};
+pub use host::{answer, host, host_with, serve};
 pub use protocol::{read_frame, write_frame, Reply, Request};
 pub use remote::{IsolationError, RemoteSlave};
 pub use sys::describe_exit;

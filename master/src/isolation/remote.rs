@@ -18,7 +18,7 @@ use super::protocol::{
 };
 use super::sys::{describe_exit, readable};
 use super::{shm, HOST_COMMAND, SHM_ENV};
-use crate::importer::InstanceOptions;
+use crate::importer::{InstanceOptions, Integration};
 use crate::interrupt;
 use crate::slave::{Slave, SlaveError, StepOutcome};
 use crate::system::Carrier;
@@ -155,6 +155,19 @@ impl RemoteSlave {
         options: &InstanceOptions,
         timeout: Duration,
     ) -> Result<RemoteSlave, IsolationError> {
+        RemoteSlave::spawn_with(host, fmu, name, options, None, timeout)
+    }
+
+    /// [`RemoteSlave::spawn`], the child running the FMU as Model Exchange, integrated as
+    /// `model_exchange` says, when that is given.
+    pub fn spawn_with(
+        host: &Path,
+        fmu: &Path,
+        name: &str,
+        options: &InstanceOptions,
+        model_exchange: Option<Integration>,
+        timeout: Duration,
+    ) -> Result<RemoteSlave, IsolationError> {
         let shared = |source: io::Error| IsolationError::Spawn {
             instance: name.to_owned(),
             host: host.display().to_string(),
@@ -175,6 +188,9 @@ impl RemoteSlave {
         }
         if options.verbose {
             command.arg("--verbose");
+        }
+        if let Some(integration) = model_exchange {
+            command.arg("--model-exchange").arg(integration.to_arg());
         }
         command
             .stdin(Stdio::piped())
