@@ -638,3 +638,34 @@ fn isolated_model_exchange_runs_are_the_in_process_ones_bit_for_bit() {
         }
     }
 }
+
+#[test]
+fn an_adaptive_run_saves_and_restores_model_exchange_states() {
+    for version in VERSIONS {
+        let Some(fmu) = reference(&format!("{version}/VanDerPol.fmu")) else {
+            return;
+        };
+        // The ModelExchange element's canGetAndSetFMUstate is what counts; each restore
+        // restarts the solver from the restored states.
+        let adaptive = ok(
+            &fmu,
+            &[
+                "--adaptive",
+                "1e-4",
+                "--step",
+                "0.05",
+                "--output-interval",
+                "0.1",
+            ],
+        );
+        let fixed = ok(&fmu, &["--step", "0.05", "--output-interval", "0.1"]);
+        assert_eq!(adaptive.rows.len(), fixed.rows.len());
+        // Every restart of CVODE (here one per communication step, at each restore) commits
+        // a local error of the order of the tolerance (1e-5 on states of size 2): over 400
+        // of them the runs part by about 1e-2, and a restore that lost the state would
+        // part them by the size of the states.
+        let x = &adaptive.names[0];
+        let difference = max_difference(&column(&adaptive, x), &column(&fixed, x));
+        assert!(difference < 0.05, "FMI {version}: {difference}");
+    }
+}

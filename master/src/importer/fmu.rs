@@ -353,6 +353,10 @@ impl Fmu {
                     fmi2::abi::FMI2_MODEL_EXCHANGE,
                 )
                 .map_err(named)?;
+                let mut instance = instance;
+                instance.set_saves_state(
+                    model.can_save_state && library.functions().get_fmu_state.is_some(),
+                );
                 Ok(Box::new(MeSlave::new(
                     instance,
                     model.clone(),

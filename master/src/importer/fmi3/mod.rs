@@ -390,6 +390,9 @@ pub struct Fmi3Instance {
     /// The state [`Slave::save_state`] keeps, overwritten by each save and freed with the
     /// instance.
     saved: Option<NonNull<c_void>>,
+    /// Made with `fmi3InstantiateModelExchange`: its capabilities are the ModelExchange
+    /// element's.
+    model_exchange: bool,
     _arguments: [CString; 3],
     // Last: the code the instance calls into stays loaded until after the free.
     library: Arc<Fmi3Library>,
@@ -573,6 +576,7 @@ impl Fmi3Instance {
             sink,
             layout,
             experiment: (None, 0.0, None),
+            model_exchange,
             vrs: Vec::new(),
             saved: None,
             _arguments: arguments,
@@ -1063,12 +1067,18 @@ impl Slave for Fmi3Instance {
 
     fn can_save_state(&self) -> bool {
         let functions = self.library.functions();
-        self.layout
-            .view
-            .co_simulation()
-            .is_some_and(|cs| cs.can_get_and_set_fmu_state)
-            && functions.get_fmu_state.is_some()
-            && functions.set_fmu_state.is_some()
+        let declared = if self.model_exchange {
+            self.layout
+                .view
+                .model_exchange()
+                .is_some_and(|me| me.can_get_and_set_fmu_state)
+        } else {
+            self.layout
+                .view
+                .co_simulation()
+                .is_some_and(|cs| cs.can_get_and_set_fmu_state)
+        };
+        declared && functions.get_fmu_state.is_some() && functions.set_fmu_state.is_some()
     }
 
     /// `fmi3GetFMUState`, into the state saved before when there is one (the standard lets
