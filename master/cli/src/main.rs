@@ -863,6 +863,16 @@ fn print_fmu(w: &mut dyn Write, fmu: &Fmu, indent: &str) -> std::io::Result<()> 
             cs.max_output_derivative_order
         )?;
     }
+    if let Some(me) = md.model_exchange() {
+        writeln!(
+            w,
+            "{indent}model exchange: {} continuous states, {} event indicators, completedIntegratorStep {}, get/set FMU state {}",
+            md.model_structure.derivatives.len(),
+            md.number_of_event_indicators.unwrap_or(0),
+            if me.completed_integrator_step_not_needed { "not needed" } else { "needed" },
+            me.can_get_and_set_fmu_state,
+        )?;
+    }
     if let Some(e) = &md.default_experiment {
         writeln!(
             w,
