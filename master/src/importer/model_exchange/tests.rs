@@ -18,6 +18,8 @@ struct Script {
     reset_to: Option<f64>,
     /// `completedIntegratorStep` asks for an event.
     step_event: bool,
+    /// From this time on the indicator is NaN.
+    nan_from: Option<f64>,
 }
 
 #[derive(Default)]
@@ -119,8 +121,17 @@ impl ModelExchange for Scripted {
         ok()
     }
     fn get_event_indicators(&mut self, indicators: &mut [f64]) -> Result<(), SlaveError> {
-        indicators[0] = self.x - self.script.level;
-        ok()
+        indicators[0] = match self.script.nan_from {
+            Some(t) if self.time >= t => f64::NAN,
+            _ => self.x - self.script.level,
+        };
+        // As the FMI instances check what an FMU gives.
+        finite(
+            "scripted",
+            "fmi2GetEventIndicators",
+            "event indicator",
+            indicators,
+        )
     }
     fn get_continuous_states(&mut self, states: &mut [f64]) -> Result<(), SlaveError> {
         self.log.push(format!("get_states at {}", self.time));
@@ -385,4 +396,26 @@ fn a_restored_state_restarts_the_solver_at_its_time_and_the_steps_repeat() {
     assert!(slave.inner().log.iter().any(|l| l == "get_states at 0.5"));
     slave.do_step(0.5, 0.5).unwrap();
     assert_eq!(slave.inner().x, first);
+}
+
+#[test]
+fn a_nan_indicator_inside_a_step_is_the_fmus_error_with_the_time_it_came_at() {
+    let script = Script {
+        rate: 1.0,
+        level: 100.0,
+        nan_from: Some(0.3),
+        ..Script::default()
+    };
+    let mut slave = started(script, 0.1);
+    let error = slave.do_step(0.0, 1.0).unwrap_err();
+    assert_eq!(error.call, "fmi2GetEventIndicators");
+    assert_eq!(error.status, "a NaN event indicator");
+    // The Euler step ending at 0.3 (up to rounding) is the first to see it.
+    assert!(
+        error
+            .message
+            .starts_with("event indicator 0 = NaN (at t = 0.3"),
+        "{}",
+        error.message
+    );
 }
