@@ -49,6 +49,17 @@ impl std::fmt::Display for Algorithm {
     }
 }
 
+/// What a NaN or infinite output passed along a connection does (`--nan`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum NonFinite {
+    /// Ends the run with an error naming the output, where it was read: a NaN would
+    /// otherwise spread silently through every FMU downstream.
+    #[default]
+    Stop,
+    /// Passes it on and records it, as FMPy does; the FMUs it reaches decide.
+    Continue,
+}
+
 /// An algorithm name that is none of [`Algorithm::NAMES`].
 #[derive(Clone, Debug, PartialEq, Eq, Error)]
 #[error("invalid value '{0}' for algorithm: expected gauss-seidel or jacobi")]
@@ -144,9 +155,17 @@ impl Experiment {
         }
     }
 
-    /// The step passed to `fmi2DoStep` at `t_k`: `t_{k+1} - t_k`.
-    pub fn step_size(&self, k: u64, steps: u64) -> f64 {
-        self.time(k + 1, steps) - self.time(k, steps)
+    /// The step passed to `fmi2DoStep` at `t_k`: `t_{k+1} - t_k`, so that the FMU's time
+    /// after the step is exactly the next point; with `constant`, the nominal step `h`
+    /// itself (as FMPy passes it), except a last step shorter than `h` when the interval is
+    /// not a whole number of steps (by [`WHOLE_RATIO_TOLERANCE`]).
+    pub fn step_size(&self, k: u64, steps: u64, constant: bool) -> f64 {
+        let exact = self.time(k + 1, steps) - self.time(k, steps);
+        if constant && exact >= self.step * (1.0 - WHOLE_RATIO_TOLERANCE) {
+            self.step
+        } else {
+            exact
+        }
     }
 }
 
@@ -500,6 +519,8 @@ pub struct Plan {
     /// then must a call on one slave be preceded by flushing the others, which would make
     /// an exchange cost the square of the number of slaves.
     holding: bool,
+    /// The run's [`NonFinite`] policy, set by [`Plan::start`].
+    non_finite: NonFinite,
 }
 
 impl Plan {
@@ -616,6 +637,7 @@ impl Plan {
             ),
             extrapolation: Extrapolation::default(),
             holding: false,
+            non_finite: NonFinite::Stop,
         }
     }
 
@@ -635,7 +657,8 @@ impl Plan {
     /// to wait for the next call on their slave (one message per slave and step when
     /// isolated), after which every call on another slave and every row is preceded by a
     /// flush.
-    pub(crate) fn start(&mut self, slaves: &mut [Box<dyn Slave>]) {
+    pub(crate) fn start(&mut self, slaves: &mut [Box<dyn Slave>], non_finite: NonFinite) {
+        self.non_finite = non_finite;
         let longest_get = self
             .calls
             .iter()
@@ -784,7 +807,7 @@ impl Plan {
             Carrier::Real => {
                 let out = &mut values.real[call.slots.clone()];
                 slave.get_real(&call.vrs, out)?;
-                if !call.check_finite {
+                if !call.check_finite || self.non_finite == NonFinite::Continue {
                     return Ok(());
                 }
                 if let Some(bad) = out.iter().position(|v| !v.is_finite()) {
@@ -798,7 +821,7 @@ impl Plan {
                         .unwrap_or("?");
                     return Err(SlaveError {
                         slave: slave.name().to_string(),
-                        call: "fmi2GetReal",
+                        call: slave.fmi_version().call("fmi2GetReal"),
                         status: if value.is_nan() {
                             "a NaN output".into()
                         } else {
@@ -986,6 +1009,11 @@ pub struct RunOptions {
     /// Unconnected inputs driven from a file: set in initialization mode at the start time
     /// and at every later communication point before the exchange.
     pub inputs: crate::inputs::ExternalInputs,
+    /// Pass the nominal step to every `fmi2DoStep` instead of `t_{k+1} - t_k`
+    /// ([`Experiment::step_size`]), for FMUs that refuse a step differing from it in its
+    /// last bits.
+    pub constant_step: bool,
+    pub non_finite: NonFinite,
 }
 
 impl Experiment {
@@ -1090,7 +1118,7 @@ pub fn run_with(
     let mut ended_slaves = vec![false; slaves.len()];
     // A copy whose buffers the loop fills: `options` is shared (a sweep runs it many times).
     let mut inputs = options.inputs.clone();
-    plan.start(slaves);
+    plan.start(slaves, options.non_finite);
     let result = (|| {
         let t0 = experiment.start;
         let at =
@@ -1130,7 +1158,7 @@ pub fn run_with(
                     .map_err(at(t, rows))?;
             }
             let next = experiment.time(k + 1, steps);
-            let h = next - t;
+            let h = experiment.step_size(k, steps, options.constant_step);
             // The steps go out before the row is written, each with its slave's held sets,
             // whose outcome the flush gives before the row, as in-process.
             if algorithm == Algorithm::GaussSeidel && k < steps {
@@ -1155,7 +1183,7 @@ pub fn run_with(
                 flush_all(slaves).map_err(at(t, rows))?;
             }
             plan.extrapolation.remember(t, &values);
-            let ended = step_all(slaves, t, next, &mut ended_slaves).map_err(at(t, rows))?;
+            let ended = step_all(slaves, t, h, next, &mut ended_slaves).map_err(at(t, rows))?;
             if let Some(end) = ended {
                 let time = end.time;
                 plan.extrapolation.now = None;
@@ -1214,13 +1242,15 @@ pub(crate) fn wind_up<T>(slaves: &mut [Box<dyn Slave>], result: &Result<T, RunEr
 /// ([`StepOutcome::Terminated`]) are marked in `ended`; the earliest end is returned, at
 /// the time its slave reported if that lies within the step (1e-9 relative slack at its
 /// end), else at `next`.
+/// `fmi2DoStep(t, h)` on every slave; `next` is the point the step leads to, which a slave
+/// that ends the run may not pass.
 pub(crate) fn step_all(
     slaves: &mut [Box<dyn Slave>],
     t: f64,
+    h: f64,
     next: f64,
     ended: &mut [bool],
 ) -> Result<Option<Ended>, SlaveError> {
-    let h = next - t;
     let mut earliest: Option<Ended> = None;
     for (i, slave) in slaves.iter_mut().enumerate() {
         if let StepOutcome::Terminated { time: reported } = slave.do_step(t, h)? {

@@ -1,6 +1,6 @@
-//! `cosim`, an FMI 2.0 and 3.0 master of Co-Simulation and Model Exchange FMUs, in layers
-//! that meet through small types:
-//! loading FMUs (`importer`), reading systems (`ssp`, `system`), coupling them
+//! `cosim`, a co-simulation master for FMI 2.0 and 3.0 FMUs, Co-Simulation and Model
+//! Exchange, in layers that meet through small types: loading FMUs (`importer`), reading
+//! systems (`ssp`, `system`), coupling them
 //! (`algorithm`, over the [`slave::Slave`] trait) and writing results (`results`).
 
 pub mod algorithm;

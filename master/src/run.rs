@@ -12,7 +12,8 @@ use thiserror::Error;
 
 use crate::algorithm::adaptive::{self, CannotSaveState, Settings, Stats, Stepping};
 use crate::algorithm::{
-    Algorithm, Completed, Ended, Experiment, ExperimentError, Observer, Plan, RunError, RunOptions,
+    Algorithm, Completed, Ended, Experiment, ExperimentError, NonFinite, Observer, Plan, RunError,
+    RunOptions,
 };
 use crate::compat::{run_fmpy, FmpyLayout};
 use crate::human::Human;
@@ -21,7 +22,7 @@ use crate::importer::{InstanceOptions, Interface, SolverKind};
 use crate::inputs::{ExternalInputs, Naming};
 use crate::isolation;
 use crate::results::{select_variables, Columns, ResultsError};
-use crate::session::{is_fmu, LoadError, LoadedSystem, OpenOptions};
+use crate::session::{auto_interval, is_fmu, LoadError, LoadedSystem, OpenOptions};
 use crate::slave::Slave;
 use crate::ssp::{Ssp, SspError};
 use crate::system::{parse_param_argument, ParameterAssignment};
@@ -129,6 +130,11 @@ pub struct RunSpec {
     /// The FMUs' logging (`loggingOn`) and whether their messages are shown.
     pub logging: InstanceOptions,
     pub compat: Option<Compat>,
+    /// Pass the nominal step to every `fmi2DoStep` instead of `t_{k+1} - t_k`
+    /// ([`crate::algorithm::RunOptions::constant_step`]).
+    pub constant_step: bool,
+    /// What a NaN or infinite output passed along a connection does.
+    pub non_finite: NonFinite,
     /// The interface every FMU runs through (`--interface-type`); `None`: Co-Simulation
     /// where an FMU offers it, else Model Exchange.
     pub interface: Option<Interface>,
@@ -156,6 +162,8 @@ impl RunSpec {
             hosting: Hosting::InProcess,
             logging: InstanceOptions::default(),
             compat: None,
+            constant_step: false,
+            non_finite: NonFinite::Stop,
             interface: None,
             solver: None,
         }
@@ -233,6 +241,18 @@ impl RunSpec {
                         .into(),
                 ));
             }
+            if self.constant_step {
+                return Err(SpecError::Conflict(
+                    "--constant-step is not needed with --compat fmpy: fmpy's own time loop passes the nominal step"
+                        .into(),
+                ));
+            }
+        }
+        if self.constant_step && self.adaptive.is_some() {
+            return Err(SpecError::Conflict(
+                "--constant-step fixes the step passed to each FMU, --adaptive chooses it: use one or the other"
+                    .into(),
+            ));
         }
         let adaptive = self.adaptive.as_ref();
         for (flag, value) in [
@@ -294,7 +314,22 @@ impl RunSpec {
             .stop
             .or(loaded.default_stop)
             .ok_or_else(|| SpecError::NoStop(self.source.clone()))?;
-        let step = loaded.step(self.step)?;
+        let step = match loaded.step(self.step)? {
+            Some(step) => step,
+            None if stop > start => {
+                let step = auto_interval(stop - start);
+                warnings.push(format!(
+                    "{}: no --step given and no DefaultExperiment stepSize: stepping at {} s, \
+                     FMPy's choice for {} s (500 to 1000 steps of a round size); give --step \
+                     to choose",
+                    self.source.display(),
+                    Human(step),
+                    Human(stop - start)
+                ));
+                step
+            }
+            None => return Err(ExperimentError::Stop { start, stop }.into()),
+        };
         let mut experiment = Experiment { start, stop, step };
         self.integrate_model_exchange(&mut loaded, &experiment)?;
         if self.compat.is_some() {
@@ -343,11 +378,14 @@ impl RunSpec {
         };
         let columns = Columns::for_variables(system, &mut plan, &recorded)?;
         warnings.extend(system.warnings.iter().cloned());
+        warnings.extend(inputs.warnings().iter().cloned());
         let options = RunOptions {
             algorithm: self.algorithm,
             inputs,
             tolerances: loaded.tolerances(self.tolerance),
             output_every,
+            constant_step: self.constant_step,
+            non_finite: self.non_finite,
         };
         Ok(Prepared {
             experiment,

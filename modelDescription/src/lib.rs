@@ -29,6 +29,7 @@
 //!         can_handle_variable_communication_step_size: true, can_get_and_set_fmu_state: false,
 //!         can_serialize_fmu_state: false, can_interpolate_inputs: false,
 //!         max_output_derivative_order: 0, provides_directional_derivative: false,
+//!         model_exchange: None,
 //!     },
 //! };
 //!
@@ -106,7 +107,7 @@ impl ModelDescription {
                 });
             }
         }
-        quick_xml::de::from_str(xml).map_err(|e| DescriptionError::Read(e.to_string()))
+        quick_xml::de::from_str(xml).map_err(|e| error::read_error(e, xml))
     }
 
     /// Reads `modelDescription.xml` (or any file holding one) from disk.

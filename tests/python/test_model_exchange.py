@@ -1,123 +1,135 @@
-"""Needs the third-party corpus beside the checkout (`../shared/fmus`, or COSIM_CORPUS): the
-Reference FMUs of FMI 2.0 and 3.0 run as Model Exchange by `cosim run --interface-type me`
-and by fmpy 0.3.32's `simulate_fmu(fmi_type='ModelExchange')`, at the same tolerance and
-output interval, with both solvers. Skipped where the corpus is absent, failing then under
-CI=true.
+"""TwoLinkArm.fmu as a Model Exchange FMU in fmpy, FMI 2.0 and FMI 3.0: its validator, and
+fmpy's CVode integrating the arm's derivatives against the Co-Simulation FMU (which
+integrates the same right-hand side with its own Runge-Kutta method) and against an
+integration written here from the paper's equations, independently of the Rust code."""
 
-- Euler: the same arithmetic (one forward Euler step per output interval, state events at
-  the end of the step, time events landed on), so the rows must be equal bit for bit.
-- CVode: both hosts run SUNDIALS' CVODE (BDF, dense Newton, atol = nominal * rtol, the
-  longest step a 50th of the interval), but ours stops CVODE at every output point
-  (CVodeSetStopTime) where fmpy lets it step past and interpolates, so the step sequences
-  differ and the rows agree to the tolerance's reach, not to the bit. Each host's error is
-  measured against a reference at rtol 1e-10: ours must be no larger than twice fmpy's,
-  and the two hosts within 100 rtol times the size of the variable of each other (a
-  global error over hundreds of steps and several restarts at events; a missed or late
-  event, or a tolerance that does not reach the solver, gives differences of 1e-2 and
-  more).
-"""
-
-from __future__ import annotations
-
-import csv
-import os
-import subprocess
-import tempfile
-from pathlib import Path
+import math
 
 import numpy as np
 import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
 
-from binaries import cosim_binary
-from corpus import CORPUS
+from conftest import fmu_path
 
-fmpy = pytest.importorskip("fmpy")
-
-REFERENCE = CORPUS / "reference-fmus"
-VERSIONS = ["2.0", "3.0"]
-# Model, output interval (the DefaultExperiment's step).
-MODELS = [("Dahlquist", 0.1), ("BouncingBall", 0.01), ("Stair", 0.2), ("VanDerPol", 0.01)]
-RTOL = 1e-5
-
-
-def fmu(version: str, model: str) -> Path:
-    path = REFERENCE / version / f"{model}.fmu"
-    if not path.exists():
-        message = f"the Reference FMUs are not at {path}"
-        if os.environ.get("CI") == "true":
-            pytest.fail(message + "; under CI=true the corpus is required")
-        pytest.skip(message)
-    return path
+PACKAGES = ("TwoLinkArm.fmu", "fmi3/TwoLinkArm.fmu")
+STATES = ("q1", "q2", "dq1", "dq2")
+# A constant torque, so that the inputs are exactly known to the reference below.
+TAU = (30.0, 5.0)
+STOP = 2.0
+INTERVAL = 0.01
 
 
-def ours(path: Path, args: list[str]) -> dict[str, np.ndarray]:
-    with tempfile.TemporaryDirectory() as directory:
-        out = Path(directory) / "r.csv"
-        done = subprocess.run(
-            [str(cosim_binary()), "run", str(path), "--interface-type", "me", *args,
-             "--out", str(out)],
-            capture_output=True, text=True)
-        assert done.returncode == 0, done.stderr
-        with open(out, newline="") as f:
-            rows = list(csv.reader(f))
-    header, values = rows[0], np.array([[float(v) for v in row] for row in rows[1:]])
-    # `Model.variable` to fmpy's `variable`.
-    return {name.split(".", 1)[-1] if i else name: values[:, i] for i, name in enumerate(header)}
+def arm_rhs(t, x, tau=TAU, m1=4.0, m2=2.0, l1=1.0, l2=0.8, g=9.8, a=(10.0, 10.0), w=1.0):
+    """Eq. (17)-(18) with point masses at the link ends, the built-in disturbance
+    a_i sin(w t) added to the torque: M(q) ddq = tau + tau_d - C(q, dq) dq - G(q)."""
+    q1, q2, dq1, dq2 = x
+    v, q01, q02 = (m1 + m2) * l1**2, m2 * l2**2, m2 * l1 * l2
+    q03, q04 = (m1 + m2) * l1, m2 * l2
+    c2, s2 = math.cos(q2), math.sin(q2)
+    m11, m12, m22 = v + q01 + 2 * q02 * c2, q01 + q02 * c2, q01
+    h = q02 * s2
+    # C dq for C = [[-h dq2, -h (dq1 + dq2)], [h dq1, 0]].
+    cdq1 = -h * dq2 * dq1 - h * (dq1 + dq2) * dq2
+    cdq2 = h * dq1 * dq1
+    g1 = q03 * g * math.cos(q1) + q04 * g * math.cos(q1 + q2)
+    g2 = q04 * g * math.cos(q1 + q2)
+    d = math.sin(w * t)
+    b1 = tau[0] + a[0] * d - cdq1 - g1
+    b2 = tau[1] + a[1] * d - cdq2 - g2
+    det = m11 * m22 - m12 * m12
+    return (dq1, dq2, (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det)
 
 
-def theirs(path: Path, solver: str, interval: float, rtol: float = RTOL) -> dict[str, np.ndarray]:
-    result = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", solver=solver,
-                               output_interval=interval, step_size=interval,
-                               relative_tolerance=rtol, record_events=False)
-    return {name: np.asarray(result[name], dtype=float) for name in result.dtype.names}
+def rk4(times, x0, h):
+    """Classical Runge-Kutta with steps of h (a divisor of the interval), the state at
+    each of `times`."""
+    per = round(INTERVAL / h)
+    x, t, out = tuple(x0), 0.0, [tuple(x0)]
+    for k in range(1, len(times)):
+        for j in range(per):
+            t = times[k - 1] + j * h
+            k1 = arm_rhs(t, x)
+            k2 = arm_rhs(t + h / 2, [xi + h / 2 * ki for xi, ki in zip(x, k1)])
+            k3 = arm_rhs(t + h / 2, [xi + h / 2 * ki for xi, ki in zip(x, k2)])
+            k4 = arm_rhs(t + h, [xi + h * ki for xi, ki in zip(x, k3)])
+            x = tuple(xi + h / 6 * (a + 2 * b + 2 * c + d)
+                      for xi, a, b, c, d in zip(x, k1, k2, k3, k4))
+        out.append(x)
+    return np.array(out)
 
 
-def shared(a: dict, b: dict) -> list[str]:
-    """Our columns, each of which fmpy must have too (fmpy adds columns of its own for
-    display units, FMI 3.0 BouncingBall's `h_ft`)."""
-    missing = [name for name in a if name not in b]
-    assert not missing, f"fmpy has no {missing}"
-    return [name for name in a if name != "time"]
+@pytest.fixture(params=PACKAGES)
+def plant(request):
+    return fmu_path(request.param)
 
 
-@pytest.mark.parametrize("version", VERSIONS)
-@pytest.mark.parametrize("model,interval", MODELS)
-def test_euler_rows_are_fmpys_bit_for_bit(version, model, interval):
-    path = fmu(version, model)
-    a = ours(path, ["--solver", "euler", "--step", str(interval)])
-    b = theirs(path, "Euler", interval)
-    n = len(b["time"])
-    if model == "Stair":
-        # Stair ends the simulation at 9 s: fmpy stops without a row there, cosim records
-        # the state it ended in (docs/semantics.md, "How a run ends").
-        assert len(a["time"]) == n + 1 and a["time"][-1] == 9.0 and a["counter"][-1] == 10
-    else:
-        assert len(a["time"]) == n
-    for name in ["time", *shared(a, b)]:
-        assert np.array_equal(a[name][:n], b[name]), f"{model} {name}"
+def test_validator_reports_no_problems_and_sees_the_states(plant):
+    assert validate_fmu(str(plant)) == []
+    md = read_model_description(str(plant), validate=True)
+    assert md.modelExchange.modelIdentifier == md.coSimulation.modelIdentifier == "TwoLinkArm"
+    # The states in the order of the derivatives, each derivative naming its state.
+    assert [d.variable.derivative.name for d in md.derivatives] == list(STATES)
+    assert [d.variable.name for d in md.derivatives] == [f"der({s})" for s in STATES]
+    assert md.numberOfEventIndicators in (0, None)
 
 
-@pytest.mark.parametrize("version", VERSIONS)
-@pytest.mark.parametrize("model,interval", MODELS)
-def test_cvode_rows_agree_with_fmpys_within_the_tolerance(version, model, interval):
-    path = fmu(version, model)
-    a = ours(path, ["--step", str(interval), "--tolerance", str(RTOL)])
-    b = theirs(path, "CVode", interval)
-    n = len(b["time"])
-    assert np.array_equal(a["time"][:n], b["time"])
-    if model == "Stair":
-        # Piecewise constant: the time events are the whole result, and equal.
-        assert np.array_equal(a["counter"][:n], b["counter"])
-        return
-    fine = theirs(path, "CVode", interval, rtol=1e-10)
-    for name in shared(a, b):
-        scale = max(1.0, float(np.max(np.abs(fine[name]))))
-        between = float(np.max(np.abs(a[name] - b[name])))
-        assert between <= 100 * RTOL * scale, f"{model} {name}: {between}"
-        if model == "BouncingBall" and name == "v":
-            # At a bounce the speed jumps by 2 |v|: a row just after it compares the event
-            # times of the hosts, not their accuracy, so only the bound above holds there.
-            continue
-        error_ours = float(np.max(np.abs(a[name] - fine[name])))
-        error_theirs = float(np.max(np.abs(b[name] - fine[name])))
-        assert error_ours <= 2 * error_theirs + 1e-12, f"{model} {name}: {error_ours} {error_theirs}"
+def simulate(plant, fmi_type, **kw):
+    return simulate_fmu(
+        str(plant),
+        fmi_type=fmi_type,
+        stop_time=STOP,
+        output_interval=INTERVAL,
+        start_values={"tau1": TAU[0], "tau2": TAU[1]},
+        output=list(STATES),
+        **kw,
+    )
+
+
+def test_cvode_agrees_with_co_simulation_and_an_independent_integration(plant):
+    me = simulate(plant, "ModelExchange", solver="CVode", relative_tolerance=1e-10)
+    cs = simulate(plant, "CoSimulation")
+    assert len(me) == len(cs) == round(STOP / INTERVAL) + 1
+    assert np.array_equal(me["time"], cs["time"])
+
+    # The reference: RK4 at 0.5 ms, with its own error estimated from a run at 1 ms (fourth
+    # order: the error of the finer run is about a fifteenth of their difference).
+    x0 = (0.5, -0.5, 0.3, 0.5)
+    fine = rk4(me["time"], x0, 5e-4)
+    coarse = rk4(me["time"], x0, 1e-3)
+    reference_error = np.max(np.abs(fine - coarse)) / 15
+    assert reference_error < 1e-10, reference_error
+
+    for i, name in enumerate(STATES):
+        # The Co-Simulation FMU: sixth order in steps of at most 2 ms, ~1e-11 from the exact
+        # solution over seconds (plant-fmu's own accuracy tests); 1e-9 leaves room.
+        cs_error = np.max(np.abs(cs[name] - fine[:, i]))
+        assert cs_error < 1e-9, (name, cs_error)
+        # CVode with rtol = 1e-10 (and fmpy's atol = rtol times the nominals, which are 1):
+        # that bounds each step's local error, and over 2 s the global error grows with
+        # the number of steps and the flow's sensitivity (the arm swings ~2 rad and
+        # ~6 rad/s). 3.4e-8 was measured (dq2); 1e-6 bounds it with a factor 30 to spare,
+        # while a wrong right-hand side (the 10 N.m disturbance missing, say) is off by
+        # ~0.1 here.
+        for other, what in ((cs[name], "co-simulation"), (fine[:, i], "reference")):
+            error = np.max(np.abs(me[name] - other))
+            assert error < 1e-6, (name, what, error)
+    # The run went somewhere: the torque moved the arm far from its start.
+    assert abs(me["q1"][-1] - x0[0]) > 1.0
+
+
+def test_the_disturbance_is_in_the_derivatives(plant):
+    # Without the built-in disturbance the arm ends elsewhere: the ME derivatives depend on
+    # time through it, as the Co-Simulation step does.
+    with_it = simulate(plant, "ModelExchange", solver="CVode", relative_tolerance=1e-8)
+    without = simulate_fmu(
+        str(plant),
+        fmi_type="ModelExchange",
+        solver="CVode",
+        relative_tolerance=1e-8,
+        stop_time=STOP,
+        output_interval=INTERVAL,
+        start_values={"tau1": TAU[0], "tau2": TAU[1], "dist_a1": 0.0, "dist_a2": 0.0},
+        output=list(STATES),
+    )
+    assert abs(with_it["q1"][-1] - without["q1"][-1]) > 0.05

@@ -205,7 +205,17 @@ fn a_value_reference_used_twice_is_refused() {
     refused(&fmu, &["value reference 10", "`q1`", "`q2`"]);
 }
 
+/// The description with `element` as its only interface type: the arm's Model Exchange
+/// element goes too.
 fn interface_only(xml: &str, element: &str) -> String {
+    let without_me = match xml.find("<ModelExchange ") {
+        Some(at) => {
+            let end = at + xml[at..].find("/>").unwrap();
+            format!("{}{}", &xml[..at], &xml[end + 2..])
+        }
+        None => xml.to_owned(),
+    };
+    let xml = without_me.as_str();
     let at = xml.find("<CoSimulation ").unwrap();
     let end = at + xml[at..].find("/>").unwrap();
     format!(
@@ -216,7 +226,7 @@ fn interface_only(xml: &str, element: &str) -> String {
 }
 
 #[test]
-fn model_exchange_only_and_scheduled_execution_only_are_refused_saying_so() {
+fn model_exchange_only_runs_as_that_and_scheduled_execution_only_is_refused_saying_so() {
     let dir = scratch("me");
     let fmu = broken(
         &dir,
@@ -224,21 +234,25 @@ fn model_exchange_only_and_scheduled_execution_only_are_refused_saying_so() {
         |x| interface_only(x, "ModelExchange"),
         false,
     );
-    // Asked for Co-Simulation, the FMU lacks it; run as what it offers, its binary (our
-    // Co-Simulation arm) refuses Model Exchange, and the error quotes why.
+    // Asked for Co-Simulation, the FMU lacks it; without --interface-type it runs as what
+    // it offers (the arm's binary is a Model Exchange FMU too).
     refused_with(
         &fmu,
         &["--interface-type", "cs"],
         &["offers only Model Exchange", "Co-Simulation"],
     );
-    refused(
-        &fmu,
-        &[
-            "fmi3InstantiateModelExchange",
-            "returned NULL",
-            "does not implement Model Exchange",
-        ],
-    );
+    let out = dir.join("me.csv");
+    let outcome = cosim(&[
+        "run".to_string(),
+        fmu.display().to_string(),
+        "--stop".into(),
+        "0.01".into(),
+        "--step".into(),
+        "1e-3".into(),
+        "--out".into(),
+        out.display().to_string(),
+    ]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
     let dir = scratch("se");
     let fmu = broken(
         &dir,
@@ -341,4 +355,44 @@ fn a_crashing_fmi3_fmu_is_caught_by_isolate() {
     let _ = fs::remove_file(dir.join("r.incomplete.csv"));
     let outcome = cosim(&args(false));
     assert_eq!(outcome.code, None, "in-process: {}", outcome.stderr);
+}
+
+#[test]
+fn an_fmi3_failure_names_fmi3_calls_and_statuses_in_process_and_isolated() {
+    // Faulty's mode 1 returns fmi3Error from fmi3DoStep at 0.5; mode 3 leaves y = NaN.
+    for (mode, expected) in [
+        (
+            "1",
+            "error: at t = 0.5: Faulty: fmi3DoStep returned fmi3Error: fmi3DoStep at t = 0.5",
+        ),
+        (
+            "3",
+            "error: at t = 0.51: Faulty: fmi3GetFloat64 returned a NaN output: y = NaN",
+        ),
+    ] {
+        let mut lines = Vec::new();
+        for isolate in [false, true] {
+            let dir = scratch(&format!("faulty-{mode}-{isolate}"));
+            let mut args = vec![
+                "run".to_string(),
+                packaged("test/fmi3/Faulty.fmu").display().to_string(),
+                "--stop".into(),
+                "1".into(),
+                "--param".into(),
+                format!("Faulty.mode={mode}"),
+                "--out".into(),
+                dir.join("r.csv").display().to_string(),
+            ];
+            if isolate {
+                args.push("--isolate".into());
+            }
+            let outcome = cosim(&args);
+            assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+            let line = outcome.error_lines()[0].replace(&dir.display().to_string(), "DIR");
+            assert!(line.starts_with(expected), "{line}");
+            assert!(!line.contains("fmi2"), "{line}");
+            lines.push(line);
+        }
+        assert_eq!(lines[0], lines[1], "isolation changed the message");
+    }
 }

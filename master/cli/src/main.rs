@@ -13,7 +13,7 @@ use thiserror::Error;
 mod progress;
 mod sweep;
 
-use master::algorithm::{self, Algorithm};
+use master::algorithm::{self, Algorithm, NonFinite};
 use master::human::Human;
 use master::importer::{
     Fmu, ImportError, InstanceOptions, Integration, Interface, LoadOptions, SolverKind,
@@ -33,7 +33,7 @@ use master::system::{ComponentModel, System};
     name = "cosim",
     version,
     arg_required_else_help = true,
-    about = "An FMI 2.0 Co-Simulation master: runs SSP 1.0 systems and single FMUs at a fixed communication step"
+    about = "An FMI co-simulation master for FMI 2.0 and 3.0 FMUs: runs SSP 1.0 systems and single FMUs, at a fixed or an adaptive communication step"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -83,9 +83,23 @@ struct RunArgs {
     /// Where (stop - start) / h is a whole number (within 1e-9 relative) the last point is
     /// the stop time; otherwise the number of steps is rounded up and the last step is the
     /// shorter one that ends at the stop time. Default: the FMU's DefaultExperiment
-    /// stepSize; for an SSP, its components' stepSize when they agree.
+    /// stepSize; for an SSP, its components' stepSize when they agree; with neither,
+    /// FMPy's rule: a round step that makes the interval 500 to 1250 steps (a warning
+    /// says which).
     #[arg(long, allow_negative_numbers = true, value_name = "H")]
     step: Option<f64>,
+    /// Pass h itself to every fmi2DoStep, as libcosim does, instead of t_{k+1} - t_k, which
+    /// can differ from h in its last bits (the points stay t0 + k h; a last step shorter
+    /// than h stays shorter). For FMUs that refuse a step that is not exactly h; each
+    /// FMU's own time then drifts from the grid by the rounding of its sum of steps. Not
+    /// with --adaptive or --compat.
+    #[arg(long)]
+    constant_step: bool,
+    /// What a NaN or infinite Real output does: `stop` ends the run with an error naming
+    /// it (the rows so far kept as NAME.incomplete.csv); `continue` records it and passes
+    /// it along its connections, as FMPy does, leaving it to the FMUs it reaches.
+    #[arg(long, value_enum, value_name = "WHAT", default_value = "stop")]
+    nan: NanArg,
     /// The results CSV. Written under a temporary name and renamed when complete; a run
     /// that fails midway leaves NAME.incomplete.csv and NAME.incomplete.txt instead.
     #[arg(long, value_name = "FILE")]
@@ -97,7 +111,8 @@ struct RunArgs {
     /// the SSD's own parameter bindings.
     #[arg(long, value_name = "NAME")]
     parameter_set: Option<String>,
-    /// Set a parameter, after any parameter set; repeatable.
+    /// Set a parameter, or the start value of an input no connection drives, after any
+    /// parameter set; repeatable.
     #[arg(long = "param", value_name = "INSTANCE.NAME=VALUE")]
     params: Vec<String>,
     /// The coupling algorithm: gauss-seidel passes direct-feedthrough outputs on within
@@ -223,6 +238,12 @@ struct RunArgs {
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum CompatArg {
     Fmpy,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum NanArg {
+    Stop,
+    Continue,
 }
 
 #[derive(Debug, Error)]
@@ -465,6 +486,11 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
             verbose: args.verbose,
         },
         compat: args.compat.map(|CompatArg::Fmpy| Compat::Fmpy),
+        constant_step: args.constant_step,
+        non_finite: match args.nan {
+            NanArg::Stop => NonFinite::Stop,
+            NanArg::Continue => NonFinite::Continue,
+        },
         interface: args.interface_type,
         solver: args.solver,
     })
@@ -741,7 +767,7 @@ fn info(path: &Path) -> Result<(), CliError> {
     for c in &ssd.system.components {
         writeln!(w, "  {} <- {}", c.name, c.source)?;
         let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
-        let fmu = Fmu::load_with(&fmu_path, lenient)?;
+        let fmu = Fmu::load_shown(&fmu_path, &ssp.shown_path(&fmu_path), lenient)?;
         print_fmu(w, &fmu, "    ")?;
     }
     writeln!(w, "connections:")?;

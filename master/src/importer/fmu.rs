@@ -12,7 +12,7 @@ use super::fmi3::{Fmi3Instance, Fmi3Library};
 use super::instance::{Instance, InstanceOptions};
 use super::library::FmuLibrary;
 use super::model_exchange::{Integration, MeModel, MeSlave};
-use crate::slave::Slave;
+use crate::slave::{FmiVersion, Slave};
 
 /// A loaded FMU. Instances share its library; its unpacked files live as long as it does,
 /// so drop the instances first (they hold the library, not the files, and FMUs read their
@@ -135,6 +135,21 @@ impl Fmu {
         let archive = FmuArchive::open(path)?;
         let root = archive.root().to_path_buf();
         Fmu::from_archive(archive, options).map_err(|e| name_the_source(e, &root, path))
+    }
+
+    /// As [`Fmu::load_with`], with the errors naming `shown` where they would name `path`:
+    /// for an FMU the master unpacked from an SSP, named as the user knows it.
+    pub fn load_shown(path: &Path, shown: &Path, options: LoadOptions) -> Result<Fmu, ImportError> {
+        Fmu::load_with(path, options).map_err(|e| e.shown_from(path, shown))
+    }
+
+    /// As [`Fmu::load_private`], with the errors naming `shown` (see [`Fmu::load_shown`]).
+    pub fn load_private_shown(
+        path: &Path,
+        shown: &Path,
+        options: LoadOptions,
+    ) -> Result<Fmu, ImportError> {
+        Fmu::load_private(path, options).map_err(|e| e.shown_from(path, shown))
     }
 
     /// As [`Fmu::load_with`], from a private copy when `path` is a directory: for a
@@ -299,6 +314,14 @@ impl Fmu {
             },
             archive,
         })
+    }
+
+    /// Whose names messages about its calls use.
+    pub fn version(&self) -> FmiVersion {
+        match self.binary {
+            Binary::Fmi2(_) => FmiVersion::Fmi2,
+            Binary::Fmi3 { .. } => FmiVersion::Fmi3,
+        }
     }
 
     /// The FMI version of the FMU: `"2.0"` or `"3.0"`.
@@ -603,28 +626,6 @@ fn lenient_warnings(shown: &Path, issues: &[model_description::DescriptionError]
 
 /// A `.fmu` is unpacked into a temporary directory, gone by the time the user reads the
 /// message and silent about which FMU failed: paths inside it are shown inside the FMU.
-fn name_the_source(mut e: ImportError, root: &Path, source: &Path) -> ImportError {
-    let shown = |p: &mut std::path::PathBuf| {
-        if let Ok(inner) = p.strip_prefix(root) {
-            *p = source.join(inner);
-        }
-    };
-    match &mut e {
-        ImportError::ReadModelDescription { path, .. }
-        | ImportError::ModelDescription { path, .. }
-        | ImportError::NotCoSimulation { path }
-        | ImportError::NotModelExchange { path }
-        | ImportError::ModelExchangeDescription { path, .. }
-        | ImportError::LoadLibrary { path, .. }
-        | ImportError::MissingSymbol { path, .. }
-        | ImportError::IncompatibleBinary { path, .. }
-        | ImportError::InstantiateFailed { path, .. }
-        | ImportError::Fmi3Layout { path, .. }
-        | ImportError::Fmi3NotCoSimulation { path, .. }
-        | ImportError::Fmi3InstantiateFailed { path, .. }
-        | ImportError::Fmi3Logging { path, .. } => shown(path),
-        ImportError::MissingBinary { expected, .. } => shown(expected),
-        _ => {}
-    }
-    e
+fn name_the_source(e: ImportError, root: &Path, source: &Path) -> ImportError {
+    e.shown_from(root, source)
 }

@@ -438,10 +438,14 @@ impl Layout {
         let model_exchange = md.model_exchange.as_ref().map(|me| ModelExchange {
             model_identifier: me.model_identifier.clone(),
             needs_execution_tool: false,
-            completed_integrator_step_not_needed: !me.needs_completed_integrator_step,
-            can_be_instantiated_only_once_per_process: me.can_be_instantiated_only_once_per_process,
+            completed_integrator_step_not_needed: !me
+                .needs_completed_integrator_step
+                .unwrap_or(false),
+            can_be_instantiated_only_once_per_process: me
+                .can_be_instantiated_only_once_per_process
+                .unwrap_or(false),
             can_not_use_memory_management_functions: true,
-            can_get_and_set_fmu_state: me.can_get_and_set_fmu_state,
+            can_get_and_set_fmu_state: me.can_get_and_set_fmu_state.unwrap_or(false),
             can_serialize_fmu_state: false,
             provides_directional_derivative: false,
         });

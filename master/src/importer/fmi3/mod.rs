@@ -21,9 +21,9 @@ use libloading::Library;
 use self::layout::{Element, ElementType, Layout};
 use super::error::ImportError;
 use super::library::{binary_path, c_text, load_library};
-use super::logger::{LogMessage, LogSink};
+use super::logger::{deliver, LogMessage, LogSink};
 use super::MASTER_CATEGORY;
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::{FmiVersion, Slave, SlaveError, StepOutcome};
 
 /// The platform folder under `binaries/` FMI 3.0 names for this build of the master.
 pub const PLATFORM: &str = "x86_64-linux";
@@ -268,11 +268,11 @@ impl Fmi3Library {
     }
 }
 
-/// `fmi3LogMessageCallback`: the environment is the instance's [`LogSink`].
+/// `fmi3LogMessageCallback`: the environment is the instance's [`LogSink`], recognised by
+/// address only (`logger::deliver`), never dereferenced as given.
 ///
 /// # Safety
-/// `environment` is NULL or the `LogSink` of a live instance; the strings are NULL or
-/// NUL-terminated.
+/// The strings are NULL or NUL-terminated; `environment` may be anything.
 unsafe extern "C" fn cosim_fmi3_logger(
     environment: Fmi3InstanceEnvironment,
     status: Fmi3Status,
@@ -289,15 +289,15 @@ unsafe extern "C" fn cosim_fmi3_logger(
                 unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
             }
         };
-        // SAFETY: see the function's contract.
-        if let Some(sink) = unsafe { (environment as *const LogSink).as_ref() } {
-            sink.push(LogMessage {
-                instance: sink.instance().to_owned(),
-                status,
-                category: text(category),
-                message: text(message),
-            });
-        }
+        // FMI 3.0's callback carries no instance name: the environment is all there is.
+        deliver(
+            environment.cast_const(),
+            FmiVersion::Fmi3,
+            None,
+            status,
+            text(category),
+            text(message),
+        );
     });
 }
 
@@ -329,6 +329,7 @@ fn switch_off(
         FMI3_WARNING => {
             sink.push(LogMessage {
                 instance: sink.instance().to_owned(),
+                version: FmiVersion::Fmi3,
                 status,
                 category: MASTER_CATEGORY.to_owned(),
                 message: format!("{CALL} returned fmi3Warning"),
@@ -464,7 +465,7 @@ impl Fmi3Instance {
             c_argument("instantiation token", token)?,
             c_argument("resource path", &resources)?,
         ];
-        let sink = Arc::new(LogSink::new(name, options.verbose));
+        let sink = LogSink::new(name, options.verbose);
         let failed = |sink: &LogSink| ImportError::Fmi3InstantiateFailed {
             function: if model_exchange {
                 "fmi3InstantiateModelExchange"
@@ -557,6 +558,7 @@ impl Fmi3Instance {
                         let said = refused.to_string();
                         sink.push(LogMessage {
                             instance: name.to_owned(),
+                            version: FmiVersion::Fmi3,
                             status: FMI3_WARNING,
                             category: MASTER_CATEGORY.to_owned(),
                             message: format!(
@@ -624,6 +626,7 @@ impl Fmi3Instance {
             FMI3_WARNING => {
                 self.sink.push(LogMessage {
                     instance: self.name.clone(),
+                    version: FmiVersion::Fmi3,
                     status,
                     category: MASTER_CATEGORY.to_owned(),
                     message: format!("{call} returned fmi3Warning"),
@@ -831,6 +834,10 @@ impl Drop for Fmi3Instance {
 impl Slave for Fmi3Instance {
     fn name(&self) -> &str {
         &self.name
+    }
+
+    fn fmi_version(&self) -> FmiVersion {
+        FmiVersion::Fmi3
     }
 
     /// FMI 3.0 has no fmi3SetupExperiment: the values go to fmi3EnterInitializationMode.

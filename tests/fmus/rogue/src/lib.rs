@@ -27,6 +27,8 @@ struct Rogue {
     clock: f64,
     tolerance: f64,
     terminated: bool,
+    /// The first step size `fmi2DoStep` was given ([`rogue_mode::STRICT_STEP`]).
+    first_step: Option<f64>,
 }
 
 impl Rogue {
@@ -60,6 +62,14 @@ impl Rogue {
         if self.terminated {
             self.log(FMI2_ERROR, "fmi2DoStep after the simulation ended");
             return FMI2_ERROR;
+        }
+        let first_step = *self.first_step.get_or_insert(h);
+        if self.mode == rogue_mode::STRICT_STEP && h.to_bits() != first_step.to_bits() {
+            self.log(
+                FMI2_ERROR,
+                &format!("step size {h:?} at t = {t} is not the step size {first_step:?}"),
+            );
+            return FMI2_DISCARD;
         }
         let reaches = t + h >= self.fault_time;
         match self.mode {
@@ -119,6 +129,23 @@ impl Rogue {
                         &format!("deliberate status {OUT_OF_RANGE_STATUS} at t = {t}"),
                     );
                     return OUT_OF_RANGE_STATUS;
+                }
+                rogue_mode::GARBAGE_ENVIRONMENT => {
+                    if let (Some(logger), Ok(message)) = (
+                        self.logger,
+                        CString::new(format!("a garbage environment at t = {t}")),
+                    ) {
+                        // SAFETY: valid strings; the environment is the fault under test.
+                        unsafe {
+                            logger(
+                                std::ptr::without_provenance_mut(1),
+                                self.name.as_ptr(),
+                                FMI2_WARNING,
+                                c"logStatusWarning".as_ptr(),
+                                message.as_ptr(),
+                            )
+                        };
+                    }
                 }
                 rogue_mode::DISCARD => {
                     self.log(FMI2_ERROR, &format!("deliberate fmi2Discard at t = {t}"));
@@ -226,6 +253,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         clock: 0.0,
         tolerance: 0.0,
         terminated: false,
+        first_step: None,
     });
     Box::into_raw(rogue).cast::<c_void>()
 }
@@ -320,6 +348,7 @@ pub unsafe extern "C" fn fmi2Reset(c: Fmi2Component) -> Fmi2Status {
     r.clock = 0.0;
     r.tolerance = 0.0;
     r.terminated = false;
+    r.first_step = None;
     FMI2_OK
 }
 
