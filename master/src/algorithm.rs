@@ -1014,6 +1014,10 @@ pub struct RunOptions {
     /// last bits.
     pub constant_step: bool,
     pub non_finite: NonFinite,
+    /// A row also just before and just after each event inside a step of a slave that
+    /// pauses at them ([`Slave::pause_at_events`]), as FMPy's `record_events`. For a system
+    /// of one component: the others would be at the step's end.
+    pub record_events: bool,
 }
 
 impl Experiment {
@@ -1119,6 +1123,10 @@ pub fn run_with(
     // A copy whose buffers the loop fills: `options` is shared (a sweep runs it many times).
     let mut inputs = options.inputs.clone();
     plan.start(slaves, options.non_finite);
+    // Every run says it: a slave reused from a run that recorded events must not pause.
+    for slave in slaves.iter_mut() {
+        slave.pause_at_events(options.record_events);
+    }
     let result = (|| {
         let t0 = experiment.start;
         let at =
@@ -1183,7 +1191,30 @@ pub fn run_with(
                 flush_all(slaves).map_err(at(t, rows))?;
             }
             plan.extrapolation.remember(t, &values);
-            let ended = step_all(slaves, t, h, next, &mut ended_slaves).map_err(at(t, rows))?;
+            let mut ended = step_all(slaves, t, h, next, &mut ended_slaves).map_err(at(t, rows))?;
+            if options.record_events {
+                // The slave came back at an event: its row there, then on to the step's end.
+                while ended.is_none() {
+                    let Some(at_event) = slaves.iter().find_map(|s| s.paused_at()) else {
+                        break;
+                    };
+                    match algorithm {
+                        Algorithm::GaussSeidel => plan
+                            .exchange_sequential(slaves, &mut values, None)
+                            .map_err(at(at_event, rows))?,
+                        Algorithm::Jacobi => plan
+                            .get_all(slaves, &mut values)
+                            .map_err(at(at_event, rows))?,
+                    }
+                    plan.read_recorded(slaves, &mut values)
+                        .map_err(at(at_event, rows))?;
+                    flush_all(slaves).map_err(at(at_event, rows))?;
+                    record(observer, at_event, &values, rows)?;
+                    rows += 1;
+                    ended = step_all(slaves, at_event, next - at_event, next, &mut ended_slaves)
+                        .map_err(at(at_event, rows))?;
+                }
+            }
             if let Some(end) = ended {
                 let time = end.time;
                 plan.extrapolation.now = None;

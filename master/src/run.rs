@@ -140,6 +140,9 @@ pub struct RunSpec {
     pub interface: Option<Interface>,
     /// The solver of the Model Exchange FMUs (`--solver`); `None`: [`SolverKind::default`].
     pub solver: Option<SolverKind>,
+    /// Rows also just before and after each event of a Model Exchange FMU run alone
+    /// (`--record-events`, FMPy's `record_events`).
+    pub record_events: bool,
 }
 
 impl RunSpec {
@@ -166,6 +169,7 @@ impl RunSpec {
             non_finite: NonFinite::Stop,
             interface: None,
             solver: None,
+            record_events: false,
         }
     }
 }
@@ -265,6 +269,23 @@ impl RunSpec {
         ] {
             if let Some(value) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(SpecError::NotPositive { flag, value });
+            }
+        }
+        if self.record_events {
+            let with = if self.adaptive.is_some() {
+                Some("--adaptive")
+            } else if self.compat.is_some() {
+                Some("--compat")
+            } else if matches!(self.hosting, Hosting::Isolated { .. }) {
+                Some("--isolate")
+            } else {
+                None
+            };
+            if let Some(flag) = with {
+                return Err(SpecError::Conflict(format!(
+                    "--record-events is not available with {flag}: it records a Model Exchange \
+                     FMU run alone, in this process, at a fixed step"
+                )));
             }
         }
         self.call_timeout()?;
@@ -386,6 +407,7 @@ impl RunSpec {
             output_every,
             constant_step: self.constant_step,
             non_finite: self.non_finite,
+            record_events: self.record_events,
         };
         Ok(Prepared {
             experiment,
@@ -415,6 +437,14 @@ impl RunSpec {
         loaded: &mut LoadedSystem,
         experiment: &Experiment,
     ) -> Result<(), SpecError> {
+        if self.record_events && loaded.fmus.len() > 1 {
+            return Err(SpecError::Conflict(format!(
+                "--record-events records a Model Exchange FMU run alone, and {} has {} \
+                 components",
+                loaded.system.file,
+                loaded.fmus.len()
+            )));
+        }
         let me: Vec<String> = loaded
             .system
             .components

@@ -209,6 +209,20 @@ pub trait Slave {
         ))
     }
 
+    /// Makes [`Slave::do_step`] return at each event of a step, once just before the event
+    /// is handled and once just after (unless it falls on the step's end), so that a caller
+    /// can record the slave there, as FMPy's `record_events` does; the caller then steps on
+    /// from [`Slave::paused_at`] to the same end. Returns whether the slave does (a Model
+    /// Exchange slave in this process does; a Co-Simulation one has no events to show).
+    fn pause_at_events(&mut self, _on: bool) -> bool {
+        false
+    }
+    /// Where the last [`Slave::do_step`] paused at an event, or `None` when it reached
+    /// the end of its step.
+    fn paused_at(&self) -> Option<f64> {
+        None
+    }
+
     // Batching, for a slave in another process, where a round trip costs far more than
     // the call. In-process these do nothing and every call takes effect when made.
 

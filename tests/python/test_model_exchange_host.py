@@ -121,3 +121,40 @@ def test_cvode_rows_agree_with_fmpys_within_the_tolerance(version, model, interv
         error_ours = float(np.max(np.abs(a[name] - fine[name])))
         error_theirs = float(np.max(np.abs(b[name] - fine[name])))
         assert error_ours <= 2 * error_theirs + 1e-12, f"{model} {name}: {error_ours} {error_theirs}"
+
+
+def without_repeats(rows: dict[str, np.ndarray], names: list[str]) -> dict[str, np.ndarray]:
+    """fmpy's Euler compares each step's indicators with those it read before the last
+    event's reset (its solver's `reset` does nothing), so the step after a bounce shows a
+    second, empty event: the same row twice. Dropping such repeats leaves the events."""
+    keep = [0]
+    for i in range(1, len(rows["time"])):
+        if not all(rows[n][i] == rows[n][i - 1] for n in ["time", *names]):
+            keep.append(i)
+    return {n: rows[n][keep] for n in rows}
+
+
+@pytest.mark.parametrize("version", VERSIONS)
+@pytest.mark.parametrize("model,interval", [("BouncingBall", 0.01), ("Stair", 0.3)])
+def test_record_events_rows_are_fmpys_with_euler(version, model, interval):
+    path = fmu(version, model)
+    a = ours(path, ["--solver", "euler", "--step", str(interval), "--record-events"])
+    b = theirs_events(path, interval)
+    names = shared(a, b)
+    b = without_repeats(b, names)
+    n = len(b["time"])
+    if model == "Stair":
+        # fmpy ends at the event that terminates (9 s) with the row before it; cosim adds
+        # the state it ended in, as without --record-events.
+        assert len(a["time"]) == n + 1 and a["time"][-1] == a["time"][-2] == 9.0
+    else:
+        assert len(a["time"]) == n
+    for name in ["time", *names]:
+        assert np.array_equal(a[name][:n], b[name]), f"{model} {name}"
+
+
+def theirs_events(path: Path, interval: float) -> dict[str, np.ndarray]:
+    result = fmpy.simulate_fmu(str(path), fmi_type="ModelExchange", solver="Euler",
+                               output_interval=interval, step_size=interval,
+                               relative_tolerance=RTOL, record_events=True)
+    return {name: np.asarray(result[name], dtype=float) for name in result.dtype.names}

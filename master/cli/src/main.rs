@@ -159,6 +159,13 @@ struct RunArgs {
     #[arg(long, value_name = "SOLVER",
           value_parser = PossibleValuesParser::new(SolverKind::NAMES).try_map(|s| s.parse::<SolverKind>()))]
     solver: Option<SolverKind>,
+    /// Also a row just before and one just after each event of a Model Exchange FMU (time,
+    /// state or step event) inside a communication step, both stamped with the event's
+    /// time, as FMPy's record_events; an event on a communication point gets the row before
+    /// it, the point's own row being the one after. For an FMU run alone; not with
+    /// --adaptive, --isolate or --compat.
+    #[arg(long)]
+    record_events: bool,
     /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
     /// from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
@@ -493,6 +500,7 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         },
         interface: args.interface_type,
         solver: args.solver,
+        record_events: args.record_events,
     })
 }
 

@@ -669,3 +669,64 @@ fn an_adaptive_run_saves_and_restores_model_exchange_states() {
         assert!(difference < 0.05, "FMI {version}: {difference}");
     }
 }
+
+#[test]
+fn record_events_adds_the_rows_just_before_and_after_each_bounce() {
+    let (exact, _) = bounces();
+    for version in VERSIONS {
+        let Some(fmu) = reference(&format!("{version}/BouncingBall.fmu")) else {
+            return;
+        };
+        let plain = ok(&fmu, &["--step", "0.01"]);
+        let table = ok(&fmu, &["--step", "0.01", "--record-events"]);
+        let t = times(&table);
+        let h = column(&table, "BouncingBall.h");
+        let v = column(&table, "BouncingBall.v");
+        // Pairs of rows at one time: before the bounce falling, after it rising.
+        let pairs: Vec<usize> = (1..t.len()).filter(|&i| t[i] == t[i - 1]).collect();
+        assert!(pairs.len() >= exact.len(), "FMI {version}: {pairs:?}");
+        for (k, (&i, bounce)) in pairs.iter().zip(&exact).enumerate() {
+            assert!(v[i - 1] < 0.0 && v[i] > 0.0, "FMI {version}, t = {}", t[i]);
+            assert!(h[i - 1].abs() < 1e-9 && h[i] >= 0.0 && h[i] < 1e-300);
+            // CVODE's root finder puts each bounce where its own trajectory crosses: 6.6e-7
+            // off for the first, the later ones shifted by the states' error so far (up
+            // to 8e-5 in h, divided by speeds that fall to 0.7^k of 3.1 m/s; 1e-5 measured
+            // by the third, 1.6e-4 by the seventh).
+            let bound = 1e-4 / 0.7f64.powi(k as i32);
+            assert!(
+                (t[i] - bounce).abs() < bound,
+                "FMI {version}: {} for {bounce}",
+                t[i]
+            );
+        }
+        // Apart from those, the rows are the plain run's, bit for bit.
+        let events: Vec<usize> = pairs.iter().flat_map(|&i| [i - 1, i]).collect();
+        let rest: Vec<&Vec<f64>> = (0..t.len())
+            .filter(|i| !events.contains(i))
+            .map(|i| &table.rows[i])
+            .collect();
+        assert_eq!(rest, plain.rows.iter().collect::<Vec<_>>(), "FMI {version}");
+    }
+}
+
+#[test]
+fn record_events_is_refused_where_it_cannot_apply() {
+    let Some(fmu) = reference("2.0/BouncingBall.fmu") else {
+        return;
+    };
+    for (args, needle) in [
+        (&["--record-events", "--adaptive", "1e-3"][..], "--adaptive"),
+        (&["--record-events", "--isolate"], "--isolate"),
+    ] {
+        let r = run(&fmu, args);
+        assert_eq!(r.code, 1, "{}", r.stderr);
+        assert!(
+            r.stderr
+                .starts_with("error: --record-events is not available with ")
+                && r.stderr.contains(needle),
+            "{}",
+            r.stderr
+        );
+        assert!(r.left.is_empty(), "{:?}", r.left);
+    }
+}

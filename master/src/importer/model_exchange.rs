@@ -273,6 +273,31 @@ pub struct MeSlave<F: ModelExchange> {
     saved: Option<Saved>,
     /// The FMU's error from inside a solver call, which the solver passes on as text.
     failure: Option<SlaveError>,
+    /// Events in a row at one time, and the time of the last.
+    events_here: usize,
+    last_event: f64,
+    /// `do_step` returns at each event, before and after it ([`Slave::pause_at_events`]).
+    pause: bool,
+    /// An event reached and not handled yet, because the step paused before it.
+    pending: Option<Pending>,
+    /// Where the last `do_step` paused.
+    paused: Option<f64>,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Pending {
+    time_event: bool,
+    /// The event falls on the step's end, whose row shows the state after it.
+    at_end: bool,
+}
+
+/// How [`MeSlave::advance`] ended.
+enum Advance {
+    Reached,
+    /// The FMU ended the simulation, at this time.
+    Ended(f64),
+    /// Paused before an event.
+    Paused,
 }
 
 impl<F: ModelExchange> MeSlave<F> {
@@ -293,6 +318,11 @@ impl<F: ModelExchange> MeSlave<F> {
             inputs: Inputs::default(),
             saved: None,
             failure: None,
+            events_here: 0,
+            last_event: f64::NAN,
+            pause: false,
+            pending: None,
+            paused: None,
         }
     }
 
@@ -463,11 +493,37 @@ impl<F: ModelExchange> MeSlave<F> {
         Ok(reached)
     }
 
-    /// Integrates to `target`, handling every event on the way. Returns the time the FMU
-    /// ended the simulation at, if it did.
-    fn advance(&mut self, target: f64) -> Result<Option<f64>, SlaveError> {
-        let mut events_here = 0usize;
-        let mut last_event = f64::NAN;
+    /// Handles the event the FMU is at: event mode, the event iteration, the solver
+    /// restarted. Returns true when the FMU ended the simulation there. Too many events
+    /// without time advancing are chattering, an error.
+    fn handle_event(&mut self, time_event: bool) -> Result<bool, SlaveError> {
+        if close(self.time, self.last_event) || self.time == self.last_event {
+            self.events_here += 1;
+            if self.events_here >= EVENTS_AT_ONE_TIME {
+                let which = self.chattering_cause(time_event);
+                return Err(self.error(
+                    "the event handling",
+                    "chattering",
+                    format!(
+                        "{EVENTS_AT_ONE_TIME} events at t = {} without time advancing: {which}",
+                        Human(self.time)
+                    ),
+                ));
+            }
+        } else {
+            self.events_here = 0;
+        }
+        self.last_event = self.time;
+        self.fmu.enter_event_mode()?;
+        if self.event_iteration()? {
+            return Ok(true);
+        }
+        self.restart()?;
+        Ok(false)
+    }
+
+    /// Integrates to `target`, handling every event on the way (or pausing before one).
+    fn advance(&mut self, target: f64) -> Result<Advance, SlaveError> {
         loop {
             let mut stop = target;
             let mut time_event = false;
@@ -488,35 +544,21 @@ impl<F: ModelExchange> MeSlave<F> {
             };
             if terminate {
                 self.mode = Mode::Ended;
-                return Ok(Some(self.time));
+                return Ok(Advance::Ended(self.time));
             }
+            let at_end = reached.time >= target || close(reached.time, target);
             if time_event || reached.crossing || step_event {
-                if close(self.time, last_event) || self.time == last_event {
-                    events_here += 1;
-                    if events_here >= EVENTS_AT_ONE_TIME {
-                        let which = self.chattering_cause(time_event);
-                        return Err(self.error(
-                            "the event handling",
-                            "chattering",
-                            format!(
-                                "{EVENTS_AT_ONE_TIME} events at t = {} without time \
-                                 advancing: {which}",
-                                Human(self.time)
-                            ),
-                        ));
-                    }
-                } else {
-                    events_here = 0;
+                if self.pause {
+                    self.pending = Some(Pending { time_event, at_end });
+                    self.paused = Some(self.time);
+                    return Ok(Advance::Paused);
                 }
-                last_event = self.time;
-                self.fmu.enter_event_mode()?;
-                if self.event_iteration()? {
-                    return Ok(Some(self.time));
+                if self.handle_event(time_event)? {
+                    return Ok(Advance::Ended(self.time));
                 }
-                self.restart()?;
             }
-            if reached.time >= target || close(reached.time, target) {
-                return Ok(None);
+            if at_end {
+                return Ok(Advance::Reached);
             }
         }
     }
@@ -709,6 +751,7 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
     /// next are that point's.
     fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError> {
         const CALL: &str = "the integration";
+        self.paused = None;
         match self.mode {
             Mode::Continuous | Mode::Event => {}
             Mode::Ended => {
@@ -733,6 +776,19 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
                 ),
             ));
         }
+        if let Some(pending) = self.pending.take() {
+            // The step paused before this event: handle it, then pause after it, unless
+            // it fell on the step's end, whose row is the one after it.
+            if self.handle_event(pending.time_event)? {
+                return Ok(StepOutcome::Terminated {
+                    time: Some(self.time),
+                });
+            }
+            if !pending.at_end {
+                self.paused = Some(self.time);
+            }
+            return Ok(StepOutcome::Complete);
+        }
         if self.mode == Mode::Event {
             // A discrete input changed at this point: its event comes first.
             if self.event_iteration()? {
@@ -746,8 +802,8 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
             self.restart()?;
         }
         match self.advance(current_time + step_size)? {
-            Some(time) => Ok(StepOutcome::Terminated { time: Some(time) }),
-            None => Ok(StepOutcome::Complete),
+            Advance::Ended(time) => Ok(StepOutcome::Terminated { time: Some(time) }),
+            Advance::Reached | Advance::Paused => Ok(StepOutcome::Complete),
         }
     }
 
@@ -763,6 +819,10 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         self.solver = None;
         self.nominals_stale = true;
         self.next_event_time = None;
+        self.pending = None;
+        self.paused = None;
+        self.events_here = 0;
+        self.last_event = f64::NAN;
         self.inputs = Inputs::default();
         self.time = 0.0;
         self.start_time = 0.0;
@@ -808,6 +868,15 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
 
     fn hold_sets(&mut self, _hold: bool) -> bool {
         false
+    }
+
+    fn pause_at_events(&mut self, on: bool) -> bool {
+        self.pause = on;
+        true
+    }
+
+    fn paused_at(&self) -> Option<f64> {
+        self.paused
     }
 }
 
