@@ -119,7 +119,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         algorithm="gauss-seidel", variables=None, input=None, output_interval=None,
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
-        compat=None, constant_step=False, nan="stop", interface_type=None, solver=None):
+        compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
+        record_events=False):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -139,7 +140,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     output and goes on (as `--nan continue`).
     `interface_type` is "cs" or "me" (as `--interface-type`: default, Co-Simulation where an
     FMU offers it, else Model Exchange) and `solver` "cvode" or "euler", the solver of the
-    Model Exchange FMUs (as `--solver`, default "cvode").
+    Model Exchange FMUs (as `--solver`, default "cvode"); `record_events=True` adds the rows
+    just before and after each event (as `--record-events`).
 
     A run that fails raises `cosim.Error` with the command line's message; when it failed
     after some rows, the exception's `partial` attribute holds them.
@@ -181,6 +183,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         str(nan),
         _choice(interface_type, "interface_type"),
         _choice(solver, "solver"),
+        bool(record_events),
     )
     wall = time.perf_counter() - began
     for note in notes:

@@ -162,7 +162,7 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
 #[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
-                    compat, constant_step, nan, interface_type, solver))]
+                    compat, constant_step, nan, interface_type, solver, record_events))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -191,6 +191,7 @@ fn run<'py>(
     nan: &str,
     interface_type: Option<String>,
     solver: Option<String>,
+    record_events: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
     let interface = interface_type
         .map(|name| name.parse::<Interface>().map_err(error))
@@ -242,6 +243,7 @@ fn run<'py>(
         },
         interface,
         solver,
+        record_events,
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec)).map_err(error)?;
