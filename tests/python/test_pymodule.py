@@ -1,7 +1,7 @@
 """The Python module `cosim` (python/) against the `cosim` command line it fronts.
 
 - `cosim.run` gives the values of `cosim run`'s CSV bit for bit (fig4..fig7 of ArmControl.ssp,
-  a single FMU), and `params`, `input`, `variables` and `output_interval` do what the flags
+  a single FMU, the arm as Model Exchange with both solvers), and `params`, `input`, `variables` and `output_interval` do what the flags
   `--param`, `--input`, `--variables` and `--output-interval` do.
 - A simulation leaves the GIL: Python code keeps running beside two simulations running in
   two threads, and their results are those of the same runs one after the other.
@@ -144,6 +144,16 @@ def test_run_equals_the_command_line_on_a_single_fmu(plant_fmu, tmp_path):
     assert result.dtype.names == ("time", "TwoLinkArm.q1", "TwoLinkArm.q2", "TwoLinkArm.dq1",
                                   "TwoLinkArm.dq2", "TwoLinkArm.x", "TwoLinkArm.y")
     assert_same_as_csv(result, cli_run(tmp_path, plant_fmu, "--stop", "3"))
+
+
+@pytest.mark.parametrize("solver", ["cvode", "euler"])
+def test_run_equals_the_command_line_as_model_exchange(plant_fmu, tmp_path, solver):
+    # The arm is a Model Exchange FMU as well: interface_type= and solver= are the flags.
+    result = cosim.run(plant_fmu, stop=0.5, interface_type="me", solver=solver)
+    assert_same_as_csv(result, cli_run(tmp_path, plant_fmu, "--stop", "0.5",
+                                       "--interface-type", "me", "--solver", solver))
+    with pytest.raises(cosim.Error, match="unknown interface type `xx`"):
+        cosim.run(plant_fmu, stop=0.5, interface_type="xx")
 
 
 def test_integer_columns_keep_their_type(controller_fmu, tmp_path):
