@@ -17,7 +17,8 @@ use crate::algorithm::{
 };
 use crate::compat::{run_fmpy, FmpyLayout};
 use crate::human::Human;
-use crate::importer::InstanceOptions;
+use crate::importer::model_exchange::{Integration, DEFAULT_TOLERANCE};
+use crate::importer::{InstanceOptions, Interface, SolverKind};
 use crate::inputs::{ExternalInputs, Naming};
 use crate::isolation;
 use crate::results::{select_variables, Columns, ResultsError};
@@ -134,6 +135,14 @@ pub struct RunSpec {
     pub constant_step: bool,
     /// What a NaN or infinite output passed along a connection does.
     pub non_finite: NonFinite,
+    /// The interface every FMU runs through (`--interface-type`); `None`: Co-Simulation
+    /// where an FMU offers it, else Model Exchange.
+    pub interface: Option<Interface>,
+    /// The solver of the Model Exchange FMUs (`--solver`); `None`: [`SolverKind::default`].
+    pub solver: Option<SolverKind>,
+    /// Rows also just before and after each event of a Model Exchange FMU run alone
+    /// (`--record-events`, FMPy's `record_events`).
+    pub record_events: bool,
 }
 
 impl RunSpec {
@@ -158,6 +167,9 @@ impl RunSpec {
             compat: None,
             constant_step: false,
             non_finite: NonFinite::Stop,
+            interface: None,
+            solver: None,
+            record_events: false,
         }
     }
 }
@@ -259,6 +271,23 @@ impl RunSpec {
                 return Err(SpecError::NotPositive { flag, value });
             }
         }
+        if self.record_events {
+            let with = if self.adaptive.is_some() {
+                Some("--adaptive")
+            } else if self.compat.is_some() {
+                Some("--compat")
+            } else if matches!(self.hosting, Hosting::Isolated { .. }) {
+                Some("--isolate")
+            } else {
+                None
+            };
+            if let Some(flag) = with {
+                return Err(SpecError::Conflict(format!(
+                    "--record-events is not available with {flag}: it records a Model Exchange \
+                     FMU run alone, in this process, at a fixed step"
+                )));
+            }
+        }
         self.call_timeout()?;
         self.assignments()?;
         Ok(())
@@ -292,8 +321,9 @@ impl RunSpec {
         self.check()?;
         let open = OpenOptions {
             lenient: self.lenient,
+            interface: self.interface,
         };
-        let loaded = LoadedSystem::open_with(
+        let mut loaded = LoadedSystem::open_with(
             &self.source,
             self.parameter_set.as_deref(),
             &self.assignments()?,
@@ -322,6 +352,7 @@ impl RunSpec {
             None => return Err(ExperimentError::Stop { start, stop }.into()),
         };
         let mut experiment = Experiment { start, stop, step };
+        self.integrate_model_exchange(&mut loaded, &experiment)?;
         if self.compat.is_some() {
             return self.prepare_compat(loaded, experiment, warnings);
         }
@@ -376,6 +407,7 @@ impl RunSpec {
             output_every,
             constant_step: self.constant_step,
             non_finite: self.non_finite,
+            record_events: self.record_events,
         };
         Ok(Prepared {
             experiment,
@@ -395,6 +427,55 @@ impl RunSpec {
             logging: self.logging.clone(),
             loaded,
         })
+    }
+
+    /// Gives every Model Exchange FMU its solver: the relative tolerance is `--tolerance`,
+    /// else the FMU's DefaultExperiment tolerance, else FMPy's 1e-5; Euler steps at the
+    /// communication step; CVODE's longest step is a 50th of the interval, as FMPy's.
+    fn integrate_model_exchange(
+        &self,
+        loaded: &mut LoadedSystem,
+        experiment: &Experiment,
+    ) -> Result<(), SpecError> {
+        if self.record_events && loaded.fmus.len() > 1 {
+            return Err(SpecError::Conflict(format!(
+                "--record-events records a Model Exchange FMU run alone, and {} has {} \
+                 components",
+                loaded.system.file,
+                loaded.fmus.len()
+            )));
+        }
+        let me: Vec<String> = loaded
+            .system
+            .components
+            .iter()
+            .zip(&loaded.fmus)
+            .filter(|(_, fmu)| fmu.interface() == Interface::ModelExchange)
+            .map(|(c, _)| c.name.clone())
+            .collect();
+        if me.is_empty() {
+            return Ok(());
+        }
+        let refuse = |what: &str| {
+            SpecError::Conflict(format!(
+                "{what} runs Co-Simulation FMUs only, and `{}` runs as Model Exchange \
+                 (--interface-type me, or an FMU without Co-Simulation)",
+                me[0]
+            ))
+        };
+        if self.compat.is_some() {
+            return Err(refuse("--compat"));
+        }
+        let tolerances = loaded.tolerances(self.tolerance);
+        for (fmu, tolerance) in loaded.fmus.iter_mut().zip(tolerances) {
+            fmu.set_integration(Integration {
+                solver: self.solver.unwrap_or_default(),
+                relative_tolerance: tolerance.unwrap_or(DEFAULT_TOLERANCE),
+                euler_step: experiment.step,
+                max_step: Some((experiment.stop - experiment.start) / 50.0),
+            });
+        }
+        Ok(())
     }
 
     /// `--compat fmpy`: fmpy's own grid and columns, the SSD's connectors.
@@ -513,8 +594,9 @@ pub fn ended_note(end: &Ended, stop: f64) -> String {
         None => "; it did not say when, so the last row is at the step's end".into(),
     };
     format!(
-        "{} ended the simulation at t = {}, before the stop time {} (fmi2DoStep returned \
-         fmi2Discard with fmi2Terminated): a normal end, the results are complete{when}",
+        "{} ended the simulation at t = {}, before the stop time {} (the FMU asked to \
+         terminate: fmi2DoStep's fmi2Discard with fmi2Terminated, or terminateSimulation in \
+         FMI 3.0 and in Model Exchange): a normal end, the results are complete{when}",
         end.slave,
         Human(end.time),
         Human(stop),

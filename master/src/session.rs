@@ -8,7 +8,7 @@ use std::time::Duration;
 use thiserror::Error;
 
 pub use crate::importer::is_fmu;
-use crate::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
+use crate::importer::{Fmu, ImportError, InstanceOptions, Interface, LoadOptions};
 use crate::isolation::{IsolationError, RemoteSlave};
 use crate::slave::Slave;
 use crate::ssp::{Ssp, SspError};
@@ -44,6 +44,9 @@ pub struct OpenOptions {
     /// (a model description's lenient-able rules, an input with neither a connection nor a
     /// start value), each reported once in [`LoadedSystem::warnings`].
     pub lenient: bool,
+    /// The interface every FMU is run through; `None`: each FMU's default (Co-Simulation
+    /// where it offers it).
+    pub interface: Option<crate::importer::Interface>,
 }
 
 /// A validated system with the FMUs and files it runs on.
@@ -111,6 +114,7 @@ impl LoadedSystem {
     ) -> Result<LoadedSystem, LoadError> {
         let load = LoadOptions {
             lenient: options.lenient,
+            interface: options.interface,
         };
         if !path.exists() {
             return Err(LoadError::Usage(format!(
@@ -160,6 +164,12 @@ impl LoadedSystem {
         let mut sources: Vec<PathBuf> = Vec::new();
         for c in &ssp.ssd.system.components {
             let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
+            // The SSD's implementation is the component's own choice; --interface-type
+            // decides for those that leave it to the master.
+            let load = LoadOptions {
+                interface: c.implementation.or(load.interface),
+                ..load
+            };
             let shown = ssp.shown_path(&fmu_path);
             let mut fmu = Fmu::load_shown(&fmu_path, &shown, load)?;
             // Components of one source share its library (an FMU stored in the SSP is
@@ -322,9 +332,18 @@ impl LoadedSystem {
             // The unpacked directory: the child loads the very files this process
             // validated, without unpacking the archive again.
             let root = fmu.archive().root();
+            let model_exchange =
+                (fmu.interface() == Interface::ModelExchange).then(|| fmu.integration());
             slaves.push(Box::new(
-                RemoteSlave::spawn(host, root, &component.name, options, call_timeout)?
-                    .speaking(fmu.version()),
+                RemoteSlave::spawn_with(
+                    host,
+                    root,
+                    &component.name,
+                    options,
+                    model_exchange,
+                    call_timeout,
+                )?
+                .speaking(fmu.version()),
             ));
         }
         Ok(slaves)

@@ -173,6 +173,8 @@ pub enum DescriptionError {
     Fmi1DependencyNotAnInput { output: String, input: String },
     #[error("model \"{model}\" has no CoSimulation element (it is not a Co-Simulation FMU)")]
     NoCoSimulation { model: String },
+    #[error("model \"{model}\" has no ModelExchange element (it is not a Model Exchange FMU)")]
+    NoModelExchange { model: String },
     #[error("ModelStructure/{section}: index {index} is outside 1..={count}")]
     IndexOutOfRange {
         section: &'static str,

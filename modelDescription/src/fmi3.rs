@@ -195,6 +195,14 @@ pub struct InterfaceType {
         skip_serializing_if = "Option::is_none"
     )]
     pub can_get_and_set_fmu_state: Option<bool>,
+    /// Read for a Model Exchange master, never written.
+    #[serde(
+        rename = "@canBeInstantiatedOnlyOncePerProcess",
+        default,
+        deserialize_with = "de_opt_bool",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub can_be_instantiated_only_once_per_process: Option<bool>,
     #[serde(
         rename = "@canSerializeFMUState",
         default,
@@ -772,6 +780,7 @@ impl ModelDescription3 {
                 can_get_and_set_fmu_state: Some(caps.can_get_and_set_fmu_state),
                 can_serialize_fmu_state: Some(caps.can_serialize_fmu_state),
                 provides_directional_derivatives: Some(false),
+                can_be_instantiated_only_once_per_process: None,
             }),
             co_simulation: Some(CoSimulation3 {
                 model_identifier: table.model_identifier.to_owned(),

@@ -66,6 +66,12 @@ def _names(value, what):
         raise Error(f"{what}: expected a list of names") from None
 
 
+def _choice(value, what):
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(f"{what} must be a string or None, not {type(value).__name__}")
+
+
 def _slave_host():
     """The `cosim-slave-host` script installed with this module (its `[project.scripts]`),
     which `isolate=True` starts once per FMU, as the command line starts itself."""
@@ -113,7 +119,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         algorithm="gauss-seidel", variables=None, input=None, output_interval=None,
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
-        compat=None, constant_step=False, nan="stop"):
+        compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
+        record_events=False):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -131,6 +138,10 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     reproduces fmpy's `simulate_ssp` (as `--compat fmpy`); `constant_step=True` passes the
     nominal step to every doStep (as `--constant-step`); `nan="continue"` records a NaN
     output and goes on (as `--nan continue`).
+    `interface_type` is "cs" or "me" (as `--interface-type`: default, Co-Simulation where an
+    FMU offers it, else Model Exchange) and `solver` "cvode" or "euler", the solver of the
+    Model Exchange FMUs (as `--solver`, default "cvode"); `record_events=True` adds the rows
+    just before and after each event (as `--record-events`).
 
     A run that fails raises `cosim.Error` with the command line's message; when it failed
     after some rows, the exception's `partial` attribute holds them.
@@ -170,6 +181,9 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         compat,
         bool(constant_step),
         str(nan),
+        _choice(interface_type, "interface_type"),
+        _choice(solver, "solver"),
+        bool(record_events),
     )
     wall = time.perf_counter() - began
     for note in notes:

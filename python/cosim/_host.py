@@ -1,6 +1,7 @@
 """`cosim-slave-host`: the child process of `cosim.run(..., isolate=True)`, serving one FMU
 instance to the master as `cosim slave-host` does for the command line. Its arguments are
-the command line's: `slave-host FMU NAME [--logging-on] [--verbose]`."""
+the command line's: `slave-host FMU NAME [--logging-on] [--verbose] [--model-exchange
+INTEGRATION]`."""
 
 import signal
 import sys
@@ -14,7 +15,17 @@ def main():
     if len(args) < 3 or args[0] != "slave-host":
         sys.stderr.write("usage: cosim-slave-host slave-host FMU NAME [--logging-on] [--verbose]\n")
         return 2
-    fmu, name, flags = args[1], args[2], set(args[3:])
+    fmu, name, rest = args[1], args[2], args[3:]
+    # The integration a Model Exchange FMU runs with, as the master chose it.
+    model_exchange = None
+    if "--model-exchange" in rest:
+        at = rest.index("--model-exchange")
+        if at + 1 >= len(rest):
+            sys.stderr.write("cosim-slave-host: --model-exchange needs its value\n")
+            return 2
+        model_exchange = rest[at + 1]
+        rest = rest[:at] + rest[at + 2:]
+    flags = set(rest)
     unknown = flags - {"--logging-on", "--verbose"}
     if unknown:
         sys.stderr.write(f"cosim-slave-host: unknown flags {sorted(unknown)}\n")
@@ -22,7 +33,8 @@ def main():
     from . import _cosim
 
     try:
-        _cosim.slave_host(fmu, name, "--logging-on" in flags, "--verbose" in flags)
+        _cosim.slave_host(fmu, name, "--logging-on" in flags, "--verbose" in flags,
+                          model_exchange)
     except _cosim.Error as e:
         sys.stderr.write(f"error: {e}\n")
         return 1

@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use master::algorithm::adaptive::Stats;
 use master::algorithm::{self, Algorithm, NonFinite, Values};
-use master::importer::{Fmu, InstanceOptions, LoadOptions};
+use master::importer::{Fmu, InstanceOptions, Integration, Interface, LoadOptions, SolverKind};
 use master::results::Columns;
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
@@ -162,7 +162,7 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
 #[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
-                    compat, constant_step, nan))]
+                    compat, constant_step, nan, interface_type, solver, record_events))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -189,7 +189,16 @@ fn run<'py>(
     compat: Option<&str>,
     constant_step: bool,
     nan: &str,
+    interface_type: Option<String>,
+    solver: Option<String>,
+    record_events: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let interface = interface_type
+        .map(|name| name.parse::<Interface>().map_err(error))
+        .transpose()?;
+    let solver = solver
+        .map(|name| name.parse::<SolverKind>().map_err(error))
+        .transpose()?;
     let input = match (input_path, input_text) {
         (Some(path), _) => InputSource::File(path),
         (None, Some((label, text))) => InputSource::Text { label, text },
@@ -232,6 +241,9 @@ fn run<'py>(
                 )))
             }
         },
+        interface,
+        solver,
+        record_events,
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec)).map_err(error)?;
@@ -335,7 +347,10 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     }
     // Leniently, as the command line: a description is worth reading even where a run
     // would need --lenient.
-    let lenient = LoadOptions { lenient: true };
+    let lenient = LoadOptions {
+        lenient: true,
+        ..LoadOptions::default()
+    };
     let out = PyDict::new(py);
     out.set_item("path", system.display().to_string())?;
     let components = PyList::empty(py);
@@ -553,18 +568,24 @@ impl Sweep {
 /// command line's `slave-host` runs, serving one instance to the master over the pipes and
 /// shared memory it inherited, until the master closes its stdin.
 #[pyfunction]
+#[pyo3(signature = (fmu, name, logging_on, verbose, model_exchange=None))]
 fn slave_host(
     py: Python<'_>,
     fmu: PathBuf,
     name: String,
     logging_on: bool,
     verbose: bool,
+    model_exchange: Option<String>,
 ) -> PyResult<()> {
     let options = InstanceOptions {
         logging_on,
         verbose,
     };
-    py.detach(|| master::isolation::host(&fmu, &name, &options))
+    let model_exchange = model_exchange
+        .map(|text| Integration::from_arg(&text))
+        .transpose()
+        .map_err(error)?;
+    py.detach(|| master::isolation::host_with(&fmu, &name, &options, model_exchange))
         .map_err(|message| error(format!("slave-host `{name}`: {message}")))
 }
 

@@ -15,7 +15,9 @@ mod sweep;
 
 use master::algorithm::{self, Algorithm, NonFinite};
 use master::human::Human;
-use master::importer::{Fmu, ImportError, InstanceOptions, LoadOptions};
+use master::importer::{
+    Fmu, ImportError, InstanceOptions, Integration, Interface, LoadOptions, SolverKind,
+};
 use master::interrupt;
 use master::isolation;
 
@@ -61,6 +63,10 @@ enum Command {
         logging_on: bool,
         #[arg(long)]
         verbose: bool,
+        /// Run the FMU as Model Exchange, integrated as SOLVER,RTOL,EULER_STEP,MAX_STEP say
+        /// (what the master chose for it).
+        #[arg(long, value_name = "INTEGRATION")]
+        model_exchange: Option<String>,
     },
 }
 
@@ -130,9 +136,36 @@ struct RunArgs {
     #[arg(long, value_name = "DT")]
     output_interval: Option<f64>,
     /// The relative tolerance passed to every FMU's fmi2SetupExperiment. Default: each
-    /// FMU's DefaultExperiment tolerance, else none (toleranceDefined false).
+    /// FMU's DefaultExperiment tolerance, else none (toleranceDefined false). A Model
+    /// Exchange FMU's solver integrates with it (default there: the DefaultExperiment
+    /// tolerance, else 1e-5, as FMPy), each state's absolute tolerance being this times
+    /// the state's nominal value.
     #[arg(long, value_name = "TOL")]
     tolerance: Option<f64>,
+    /// The FMI interface to run every FMU through: cs (Co-Simulation: the FMU integrates
+    /// itself between communication points) or me (Model Exchange: cosim integrates the
+    /// FMU's equations with --solver, handling its time, state and step events). Default:
+    /// cs where the FMU offers it, else me. An FMU without the interface asked for is
+    /// refused.
+    #[arg(long, value_name = "TYPE",
+          value_parser = PossibleValuesParser::new(Interface::NAMES).try_map(|s| s.parse::<Interface>()))]
+    interface_type: Option<Interface>,
+    /// The solver of Model Exchange FMUs: cvode (SUNDIALS' CVODE, variable step and order
+    /// BDF with root finding that locates each state event, its longest step a 50th of the
+    /// interval, as FMPy's default) or euler (forward Euler with --step as its fixed step; a
+    /// state event is seen at the end of the step in which an indicator changed sign). Time
+    /// events shorten a step to land on them. Default: cvode. No effect on Co-Simulation
+    /// FMUs.
+    #[arg(long, value_name = "SOLVER",
+          value_parser = PossibleValuesParser::new(SolverKind::NAMES).try_map(|s| s.parse::<SolverKind>()))]
+    solver: Option<SolverKind>,
+    /// Also a row just before and one just after each event of a Model Exchange FMU (time,
+    /// state or step event) inside a communication step, both stamped with the event's
+    /// time, as FMPy's record_events; an event on a communication point gets the row before
+    /// it, the point's own row being the one after. For an FMU run alone; not with
+    /// --adaptive, --isolate or --compat.
+    #[arg(long)]
+    record_events: bool,
     /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
     /// from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
@@ -287,14 +320,23 @@ fn main() -> ExitCode {
             name,
             logging_on,
             verbose,
+            model_exchange,
         } => {
             let options = InstanceOptions {
                 logging_on,
                 verbose,
             };
-            isolation::host(&fmu, &name, &options).map_err(|message| CliError::Run {
-                message: format!("slave-host `{name}`: {message}"),
-            })
+            model_exchange
+                .map(|text| Integration::from_arg(&text))
+                .transpose()
+                .map_err(CliError::Usage)
+                .and_then(|model_exchange| {
+                    isolation::host_with(&fmu, &name, &options, model_exchange).map_err(|message| {
+                        CliError::Run {
+                            message: format!("slave-host `{name}`: {message}"),
+                        }
+                    })
+                })
         }
         Command::Sweep(args) => {
             let earlier = output::earlier_note(&args.out);
@@ -456,6 +498,9 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
             NanArg::Stop => NonFinite::Stop,
             NanArg::Continue => NonFinite::Continue,
         },
+        interface: args.interface_type,
+        solver: args.solver,
+        record_events: args.record_events,
     })
 }
 
@@ -705,7 +750,10 @@ fn info(path: &Path) -> Result<(), CliError> {
     }
     // Leniently, saying what is wrong: a description is worth reading even where the
     // run would need --lenient.
-    let lenient = LoadOptions { lenient: true };
+    let lenient = LoadOptions {
+        lenient: true,
+        ..LoadOptions::default()
+    };
     if is_fmu(path) {
         let fmu = Fmu::load_with(path, lenient)?;
         print_fmu(w, &fmu, "")?;
@@ -847,6 +895,16 @@ fn print_fmu(w: &mut dyn Write, fmu: &Fmu, indent: &str) -> std::io::Result<()> 
             cs.can_serialize_fmu_state,
             cs.can_interpolate_inputs,
             cs.max_output_derivative_order
+        )?;
+    }
+    if let Some(me) = md.model_exchange() {
+        writeln!(
+            w,
+            "{indent}model exchange: {} continuous states, {} event indicators, completedIntegratorStep {}, get/set FMU state {}",
+            md.model_structure.derivatives.len(),
+            md.number_of_event_indicators.unwrap_or(0),
+            if me.completed_integrator_step_not_needed { "not needed" } else { "needed" },
+            me.can_get_and_set_fmu_state,
         )?;
     }
     if let Some(e) = &md.default_experiment {

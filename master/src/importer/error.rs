@@ -47,6 +47,11 @@ pub enum ImportError {
     },
     #[error("FMU {} does not support Co-Simulation (no <CoSimulation> element)", .path.display())]
     NotCoSimulation { path: PathBuf },
+    #[error("FMU {} does not support Model Exchange (no <ModelExchange> element)", .path.display())]
+    NotModelExchange { path: PathBuf },
+    /// A description a Model Exchange run cannot integrate: a derivative without its state.
+    #[error("{}: {message}", .path.display())]
+    ModelExchangeDescription { path: PathBuf, message: String },
     #[error("FMU binary {} is missing; binaries/ contains: {}", .expected.display(), list(.found))]
     MissingBinary {
         expected: PathBuf,
@@ -84,10 +89,11 @@ pub enum ImportError {
     /// without a size, a value reference used twice, ...
     #[error("invalid model description {}: {message}", .path.display())]
     Fmi3Layout { path: PathBuf, message: String },
-    #[error("FMU {} offers only {offers}; cosim runs FMI 3.0 Co-Simulation (no <CoSimulation> element)", .path.display())]
+    #[error("FMU {} offers only {offers}, not Co-Simulation (no <CoSimulation> element)", .path.display())]
     Fmi3NotCoSimulation { path: PathBuf, offers: String },
-    #[error("fmi3InstantiateCoSimulation of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
+    #[error("{function} of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
     Fmi3InstantiateFailed {
+        function: &'static str,
         instance: String,
         path: PathBuf,
         log: Vec<String>,
@@ -105,6 +111,8 @@ pub enum ImportError {
     Fmi1MissingSymbol { path: PathBuf, symbol: String },
     #[error("FMU {} offers only FMI 1.0 Model Exchange (its description has no Implementation element); FMI 1.0 Model Exchange is not supported yet", .path.display())]
     Fmi1ModelExchange { path: PathBuf },
+    #[error("FMU {} is an FMI 1.0 FMU, run through Co-Simulation: FMI 1.0 Model Exchange is not supported yet (--interface-type me)", .path.display())]
+    Fmi1ModelExchangeAsked { path: PathBuf },
     #[error("fmiInstantiateSlave of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
     Fmi1InstantiateFailed {
         instance: String,
@@ -130,6 +138,8 @@ impl ImportError {
             | ImportError::ReadModelDescription { path, .. }
             | ImportError::ModelDescription { path, .. }
             | ImportError::NotCoSimulation { path }
+            | ImportError::NotModelExchange { path }
+            | ImportError::ModelExchangeDescription { path, .. }
             | ImportError::LoadLibrary { path, .. }
             | ImportError::MissingSymbol { path, .. }
             | ImportError::IncompatibleBinary { path, .. }
@@ -141,6 +151,7 @@ impl ImportError {
             | ImportError::WrongVersion { path, .. }
             | ImportError::Fmi1MissingSymbol { path, .. }
             | ImportError::Fmi1ModelExchange { path }
+            | ImportError::Fmi1ModelExchangeAsked { path }
             | ImportError::Fmi1InstantiateFailed { path, .. } => vec![path],
             ImportError::MissingModelDescription { path, expected } => vec![path, expected],
             ImportError::MissingBinary { expected, .. } => vec![expected],

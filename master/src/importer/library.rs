@@ -17,6 +17,7 @@ pub const PLATFORM: &str = "linux64";
 macro_rules! functions {
     (
         required { $($rfield:ident: $rty:ty = $rname:literal,)* }
+        co_simulation { $($cfield:ident: $cty:ty = $cname:literal => $absent:ident,)* }
         optional { $($ofield:ident: $oty:ty = $oname:literal,)* }
     ) => {
         /// Every FMI 2.0 Co-Simulation function of one library. Fields are public so that
@@ -30,16 +31,24 @@ macro_rules! functions {
         #[derive(Clone, Copy, Debug)]
         pub struct Fmi2Functions {
             $(pub $rfield: $rty,)*
+            $(pub $cfield: $cty,)*
             $(pub $ofield: Option<$oty>,)*
         }
 
         impl Fmi2Functions {
             /// The C names of every function in the table, required first.
-            pub const NAMES: &'static [&'static str] = &[$($rname,)* $($oname,)*];
+            pub const NAMES: &'static [&'static str] = &[$($rname,)* $($cname,)* $($oname,)*];
 
             /// # Safety
             /// `library` must be an FMI 2.0 binary whose exports have the standard signatures.
-            unsafe fn resolve(library: &Library, path: &Path) -> Result<Self, ImportError> {
+            /// `model_exchange`: the binary is loaded for Model Exchange, and a Co-Simulation
+            /// function it lacks gets a placeholder answering `fmi2Error` (the master never
+            /// calls one on a Model Exchange instance).
+            unsafe fn resolve(
+                library: &Library,
+                path: &Path,
+                model_exchange: bool,
+            ) -> Result<Self, ImportError> {
                 Ok(Fmi2Functions {
                     $($rfield: {
                         let symbol = library
@@ -49,6 +58,16 @@ macro_rules! functions {
                                 symbol: $rname,
                             })?;
                         *symbol
+                    },)*
+                    $($cfield: match library.get::<$cty>(concat!($cname, "\0").as_bytes()) {
+                        Ok(symbol) => *symbol,
+                        Err(_) if model_exchange => $absent,
+                        Err(_) => {
+                            return Err(ImportError::MissingSymbol {
+                                path: path.to_owned(),
+                                symbol: $cname,
+                            })
+                        }
                     },)*
                     $($ofield: library
                         .get::<$oty>(concat!($oname, "\0").as_bytes())
@@ -80,12 +99,14 @@ functions! {
         set_integer: Fmi2SetIntegerFn = "fmi2SetInteger",
         set_boolean: Fmi2SetBooleanFn = "fmi2SetBoolean",
         set_string: Fmi2SetStringFn = "fmi2SetString",
-        do_step: Fmi2DoStepFn = "fmi2DoStep",
-        get_status: Fmi2GetStatusFn = "fmi2GetStatus",
-        get_real_status: Fmi2GetRealStatusFn = "fmi2GetRealStatus",
-        get_integer_status: Fmi2GetIntegerStatusFn = "fmi2GetIntegerStatus",
-        get_boolean_status: Fmi2GetBooleanStatusFn = "fmi2GetBooleanStatus",
-        get_string_status: Fmi2GetStringStatusFn = "fmi2GetStringStatus",
+    }
+    co_simulation {
+        do_step: Fmi2DoStepFn = "fmi2DoStep" => absent_do_step,
+        get_status: Fmi2GetStatusFn = "fmi2GetStatus" => absent_get_status,
+        get_real_status: Fmi2GetRealStatusFn = "fmi2GetRealStatus" => absent_get_real_status,
+        get_integer_status: Fmi2GetIntegerStatusFn = "fmi2GetIntegerStatus" => absent_get_integer_status,
+        get_boolean_status: Fmi2GetBooleanStatusFn = "fmi2GetBooleanStatus" => absent_get_integer_status,
+        get_string_status: Fmi2GetStringStatusFn = "fmi2GetStringStatus" => absent_get_string_status,
     }
     optional {
         get_fmu_state: Fmi2GetFmuStateFn = "fmi2GetFMUstate",
@@ -101,12 +122,137 @@ functions! {
     }
 }
 
+// The placeholders of the Co-Simulation functions a Model Exchange binary need not export.
+unsafe extern "C" fn absent_do_step(
+    _: Fmi2Component,
+    _: Fmi2Real,
+    _: Fmi2Real,
+    _: Fmi2Boolean,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+unsafe extern "C" fn absent_get_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2Status,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+unsafe extern "C" fn absent_get_real_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2Real,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+/// Also `fmi2GetBooleanStatus`'s: an `fmi2Boolean` is an int.
+unsafe extern "C" fn absent_get_integer_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2Integer,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+unsafe extern "C" fn absent_get_string_status(
+    _: Fmi2Component,
+    _: Fmi2StatusKind,
+    _: *mut Fmi2String,
+) -> Fmi2Status {
+    FMI2_ERROR
+}
+
+/// `fmi2EventInfo`, which `fmi2NewDiscreteStates` fills.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Fmi2EventInfo {
+    pub new_discrete_states_needed: Fmi2Boolean,
+    pub terminate_simulation: Fmi2Boolean,
+    pub nominals_of_continuous_states_changed: Fmi2Boolean,
+    pub values_of_continuous_states_changed: Fmi2Boolean,
+    pub next_event_time_defined: Fmi2Boolean,
+    pub next_event_time: Fmi2Real,
+}
+
+pub type Fmi2SetTimeFn = unsafe extern "C" fn(Fmi2Component, Fmi2Real) -> Fmi2Status;
+pub type Fmi2SetContinuousStatesFn =
+    unsafe extern "C" fn(Fmi2Component, *const Fmi2Real, usize) -> Fmi2Status;
+/// `fmi2GetDerivatives`, `fmi2GetEventIndicators`, `fmi2GetContinuousStates` and
+/// `fmi2GetNominalsOfContinuousStates`: a vector of `n` reals.
+pub type Fmi2GetVectorFn = unsafe extern "C" fn(Fmi2Component, *mut Fmi2Real, usize) -> Fmi2Status;
+pub type Fmi2NewDiscreteStatesFn =
+    unsafe extern "C" fn(Fmi2Component, *mut Fmi2EventInfo) -> Fmi2Status;
+pub type Fmi2CompletedIntegratorStepFn = unsafe extern "C" fn(
+    Fmi2Component,
+    Fmi2Boolean,
+    *mut Fmi2Boolean,
+    *mut Fmi2Boolean,
+) -> Fmi2Status;
+
+/// The FMI 2.0 Model Exchange functions, apart from the Co-Simulation table because a
+/// Co-Simulation-only binary has none of them.
+#[derive(Clone, Copy, Debug)]
+pub struct Fmi2MeFunctions {
+    pub enter_event_mode: Fmi2ComponentFn,
+    pub new_discrete_states: Fmi2NewDiscreteStatesFn,
+    pub enter_continuous_time_mode: Fmi2ComponentFn,
+    pub completed_integrator_step: Fmi2CompletedIntegratorStepFn,
+    pub set_time: Fmi2SetTimeFn,
+    pub set_continuous_states: Fmi2SetContinuousStatesFn,
+    pub get_derivatives: Fmi2GetVectorFn,
+    pub get_event_indicators: Fmi2GetVectorFn,
+    pub get_continuous_states: Fmi2GetVectorFn,
+    pub get_nominals_of_continuous_states: Fmi2GetVectorFn,
+}
+
+impl Fmi2MeFunctions {
+    pub const NAMES: [&'static str; 10] = [
+        "fmi2EnterEventMode",
+        "fmi2NewDiscreteStates",
+        "fmi2EnterContinuousTimeMode",
+        "fmi2CompletedIntegratorStep",
+        "fmi2SetTime",
+        "fmi2SetContinuousStates",
+        "fmi2GetDerivatives",
+        "fmi2GetEventIndicators",
+        "fmi2GetContinuousStates",
+        "fmi2GetNominalsOfContinuousStates",
+    ];
+
+    /// The table, or the first name the binary does not export.
+    ///
+    /// # Safety
+    /// `library` must be an FMI 2.0 binary whose exports have the standard signatures.
+    unsafe fn resolve(library: &Library) -> Result<Self, &'static str> {
+        macro_rules! get {
+            ($name:literal) => {
+                *library
+                    .get(concat!($name, "\0").as_bytes())
+                    .map_err(|_| $name)?
+            };
+        }
+        Ok(Fmi2MeFunctions {
+            enter_event_mode: get!("fmi2EnterEventMode"),
+            new_discrete_states: get!("fmi2NewDiscreteStates"),
+            enter_continuous_time_mode: get!("fmi2EnterContinuousTimeMode"),
+            completed_integrator_step: get!("fmi2CompletedIntegratorStep"),
+            set_time: get!("fmi2SetTime"),
+            set_continuous_states: get!("fmi2SetContinuousStates"),
+            get_derivatives: get!("fmi2GetDerivatives"),
+            get_event_indicators: get!("fmi2GetEventIndicators"),
+            get_continuous_states: get!("fmi2GetContinuousStates"),
+            get_nominals_of_continuous_states: get!("fmi2GetNominalsOfContinuousStates"),
+        })
+    }
+}
+
 /// A loaded FMU binary. Shared (`Arc`) by every instance made from it, so the code stays
 /// mapped while any instance exists.
 #[derive(Debug)]
 pub struct FmuLibrary {
     path: PathBuf,
     functions: Fmi2Functions,
+    /// The Model Exchange functions, or the first of them the binary lacks.
+    model_exchange: Result<Fmi2MeFunctions, &'static str>,
     /// Set when any instance got `fmi2Fatal`, which the standard defines as corrupting every
     /// instance of the FMU: from then on no instance calls into the library again.
     fatal: AtomicBool,
@@ -121,16 +267,32 @@ impl FmuLibrary {
         Self::load(&binary_path(fmu_root, PLATFORM, model_identifier)?)
     }
 
+    /// As [`FmuLibrary::load_from_fmu`], for Model Exchange: the Co-Simulation functions
+    /// need not be there.
+    pub fn load_from_fmu_for_model_exchange(
+        fmu_root: &Path,
+        model_identifier: &str,
+    ) -> Result<Self, ImportError> {
+        Self::load_as(&binary_path(fmu_root, PLATFORM, model_identifier)?, true)
+    }
+
     /// Loads the FMI 2.0 binary at `path` and resolves its functions.
     ///
     /// A path without a slash is looked up by the dynamic loader's search rules.
     pub fn load(path: &Path) -> Result<Self, ImportError> {
+        Self::load_as(path, false)
+    }
+
+    fn load_as(path: &Path, model_exchange: bool) -> Result<Self, ImportError> {
         let library = load_library(path)?;
         // SAFETY: the symbols are FMI 2.0 functions with the standard's signatures.
-        let functions = unsafe { Fmi2Functions::resolve(&library, path) }?;
+        let functions = unsafe { Fmi2Functions::resolve(&library, path, model_exchange) }?;
+        // SAFETY: as above.
+        let model_exchange = unsafe { Fmi2MeFunctions::resolve(&library) };
         let loaded = FmuLibrary {
             path: path.to_owned(),
             functions,
+            model_exchange,
             fatal: AtomicBool::new(false),
             _library: Some(library),
         };
@@ -168,6 +330,7 @@ impl FmuLibrary {
         FmuLibrary {
             path: path.to_owned(),
             functions,
+            model_exchange: Err("fmi2EnterEventMode"),
             fatal: AtomicBool::new(false),
             _library: None,
         }
@@ -179,6 +342,16 @@ impl FmuLibrary {
 
     pub fn functions(&self) -> &Fmi2Functions {
         &self.functions
+    }
+
+    /// The Model Exchange functions, or the error naming the first one missing.
+    pub fn model_exchange_functions(&self) -> Result<&Fmi2MeFunctions, ImportError> {
+        self.model_exchange
+            .as_ref()
+            .map_err(|symbol| ImportError::MissingSymbol {
+                path: self.path.clone(),
+                symbol,
+            })
     }
 
     pub fn is_fatal(&self) -> bool {
