@@ -161,32 +161,11 @@ unsafe extern "C" fn absent_get_string_status(
     FMI2_ERROR
 }
 
-/// `fmi2EventInfo`, which `fmi2NewDiscreteStates` fills.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Fmi2EventInfo {
-    pub new_discrete_states_needed: Fmi2Boolean,
-    pub terminate_simulation: Fmi2Boolean,
-    pub nominals_of_continuous_states_changed: Fmi2Boolean,
-    pub values_of_continuous_states_changed: Fmi2Boolean,
-    pub next_event_time_defined: Fmi2Boolean,
-    pub next_event_time: Fmi2Real,
-}
-
-pub type Fmi2SetTimeFn = unsafe extern "C" fn(Fmi2Component, Fmi2Real) -> Fmi2Status;
-pub type Fmi2SetContinuousStatesFn =
-    unsafe extern "C" fn(Fmi2Component, *const Fmi2Real, usize) -> Fmi2Status;
-/// `fmi2GetDerivatives`, `fmi2GetEventIndicators`, `fmi2GetContinuousStates` and
-/// `fmi2GetNominalsOfContinuousStates`: a vector of `n` reals.
-pub type Fmi2GetVectorFn = unsafe extern "C" fn(Fmi2Component, *mut Fmi2Real, usize) -> Fmi2Status;
-pub type Fmi2NewDiscreteStatesFn =
-    unsafe extern "C" fn(Fmi2Component, *mut Fmi2EventInfo) -> Fmi2Status;
-pub type Fmi2CompletedIntegratorStepFn = unsafe extern "C" fn(
-    Fmi2Component,
-    Fmi2Boolean,
-    *mut Fmi2Boolean,
-    *mut Fmi2Boolean,
-) -> Fmi2Status;
+// The Model Exchange C types are the fmi2 crate's, declared once for both sides.
+pub use fmi2::abi::{
+    Fmi2CompletedIntegratorStepFn, Fmi2EventInfo, Fmi2GetRealVectorFn as Fmi2GetVectorFn,
+    Fmi2NewDiscreteStatesFn, Fmi2SetContinuousStatesFn, Fmi2SetTimeFn,
+};
 
 /// The FMI 2.0 Model Exchange functions, apart from the Co-Simulation table because a
 /// Co-Simulation-only binary has none of them.
@@ -205,18 +184,7 @@ pub struct Fmi2MeFunctions {
 }
 
 impl Fmi2MeFunctions {
-    pub const NAMES: [&'static str; 10] = [
-        "fmi2EnterEventMode",
-        "fmi2NewDiscreteStates",
-        "fmi2EnterContinuousTimeMode",
-        "fmi2CompletedIntegratorStep",
-        "fmi2SetTime",
-        "fmi2SetContinuousStates",
-        "fmi2GetDerivatives",
-        "fmi2GetEventIndicators",
-        "fmi2GetContinuousStates",
-        "fmi2GetNominalsOfContinuousStates",
-    ];
+    pub const NAMES: [&'static str; 10] = fmi2::abi::MODEL_EXCHANGE_FUNCTIONS;
 
     /// The table, or the first name the binary does not export.
     ///
