@@ -294,17 +294,28 @@ fn write_system(dir: &Path) -> TaskResult {
     let set_refs: Vec<(&str, &ParameterSet)> = sets.iter().map(|(f, s)| (f.as_str(), s)).collect();
     let plant_fmu = dir.join("TwoLinkArm.fmu");
     let controller_fmu = dir.join("BacksteppingSMC.fmu");
-    let out = dir.join("ArmControl.ssp");
-    master::ssp::write_ssp(
-        &out,
-        &ssd,
-        &set_refs,
-        &[
-            ("TwoLinkArm.fmu", plant_fmu.as_path()),
-            ("BacksteppingSMC.fmu", controller_fmu.as_path()),
-        ],
-    )
-    .map_err(|e| e.to_string())?;
-    eprintln!("xtask: wrote {}", out.display());
+    // The same system with the plant integrated by the master (its Model Exchange
+    // interface), for comparing the two ways of running it (docs/semantics.md, "Model
+    // Exchange").
+    let mut with_me_plant = ssd.clone();
+    with_me_plant.system.components[0].implementation =
+        Some(master::importer::Interface::ModelExchange);
+    for (name, ssd) in [
+        ("ArmControl.ssp", &ssd),
+        ("ArmControlME.ssp", &with_me_plant),
+    ] {
+        let out = dir.join(name);
+        master::ssp::write_ssp(
+            &out,
+            ssd,
+            &set_refs,
+            &[
+                ("TwoLinkArm.fmu", plant_fmu.as_path()),
+                ("BacksteppingSMC.fmu", controller_fmu.as_path()),
+            ],
+        )
+        .map_err(|e| e.to_string())?;
+        eprintln!("xtask: wrote {}", out.display());
+    }
     Ok(())
 }
