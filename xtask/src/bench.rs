@@ -354,6 +354,151 @@ mod measuring {
         Ok(seconds)
     }
 
+    /// fmpy's `simulate_fmu` of an ME run as cosim makes it (the same output interval and
+    /// relative tolerance, an input file if given), as a whole process: interpreter, imports,
+    /// unpacking and run, as `cosim run`'s process has its start-up and unpacking.
+    const FMPY_ME: &str = r#"
+import sys
+import numpy as np
+from fmpy import simulate_fmu
+fmu, stop, interval, rtol = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
+signals = np.genfromtxt(sys.argv[5], delimiter=",", names=True) if len(sys.argv) > 5 else None
+simulate_fmu(fmu, fmi_type="ModelExchange", solver="CVode", stop_time=stop,
+             output_interval=interval, relative_tolerance=rtol, input=signals)
+"#;
+
+    /// One Model Exchange case of the bench.
+    struct MeCase {
+        name: String,
+        fmu: PathBuf,
+        stop: f64,
+        interval: f64,
+        input: Option<PathBuf>,
+    }
+
+    /// The Model Exchange cases. The
+    /// Reference FMUs come from the corpus beside the checkout (`COSIM_CORPUS` overrides),
+    /// as the Python checks find it; the arm is driven by the torques of the paper's closed
+    /// loop, written as an input file from a `cosim run` of `ArmControl.ssp`.
+    fn model_exchange_cases(scratch: &Path) -> Result<Vec<MeCase>, String> {
+        let corpus = std::env::var_os("COSIM_CORPUS")
+            .map(PathBuf::from)
+            .unwrap_or_else(|| root().join("..").join("shared").join("fmus"));
+        let reference = corpus.join("reference-fmus").join("2.0");
+        let mut cases = Vec::new();
+        for (model, stop, interval) in [("VanDerPol", 20.0, 0.1), ("BouncingBall", 3.0, 0.01)] {
+            let fmu = reference.join(format!("{model}.fmu"));
+            if !fmu.is_file() {
+                return Err(format!(
+                    "{} is missing (the FMU corpus beside the checkout)",
+                    fmu.display()
+                ));
+            }
+            cases.push(MeCase {
+                name: format!("{model} (Reference FMU 2.0)"),
+                fmu,
+                stop,
+                interval,
+                input: None,
+            });
+        }
+        let closed = scratch.join("closed_loop.csv");
+        let done = Command::new(cosim_binary()?)
+            .arg("run")
+            .arg(ssp())
+            .args([
+                "--parameter-set",
+                "fig6",
+                "--variables",
+                "controller.tau1,controller.tau2",
+            ])
+            .arg("--out")
+            .arg(&closed)
+            .output()
+            .map_err(|e| format!("cosim run for the arm's torques: {e}"))?;
+        if !done.status.success() {
+            return Err(format!(
+                "cosim run for the arm's torques: {}",
+                String::from_utf8_lossy(&done.stderr).trim()
+            ));
+        }
+        let text = std::fs::read_to_string(&closed).map_err(|e| e.to_string())?;
+        let torques: String = text
+            .lines()
+            .enumerate()
+            .map(|(i, l)| {
+                if i == 0 {
+                    "time,tau1,tau2\n".to_string()
+                } else {
+                    format!("{l}\n")
+                }
+            })
+            .collect();
+        let input = scratch.join("torques.csv");
+        std::fs::write(&input, torques).map_err(|e| e.to_string())?;
+        cases.push(MeCase {
+            name: "TwoLinkArm under fig6's torques".into(),
+            fmu: root().join("target").join("fmu").join("TwoLinkArm.fmu"),
+            stop: STOP,
+            interval: 0.01,
+            input: Some(input),
+        });
+        Ok(cases)
+    }
+
+    /// Per case: cosim's whole process and fmpy's simulate_fmu, alternated, at rtol 1e-6.
+    #[allow(clippy::type_complexity)]
+    fn measure_model_exchange(scratch: &Path) -> Result<Vec<(String, Vec<f64>, Vec<f64>)>, String> {
+        const RTOL: f64 = 1e-6;
+        let mut found = Vec::new();
+        for MeCase {
+            name,
+            fmu,
+            stop,
+            interval,
+            input,
+        } in model_exchange_cases(scratch)?
+        {
+            let (mut cosim, mut fmpy) = (Vec::new(), Vec::new());
+            for i in 0..1 + PYTHON_REPS {
+                let mut command = Command::new(cosim_binary()?);
+                command
+                    .arg("run")
+                    .arg(&fmu)
+                    .args(["--interface-type", "me", "--solver", "cvode"])
+                    .args([
+                        "--stop",
+                        &format!("{stop:?}"),
+                        "--step",
+                        &format!("{interval:?}"),
+                    ])
+                    .args(["--tolerance", &format!("{RTOL:?}")])
+                    .arg("--out")
+                    .arg(scratch.join("me.csv"));
+                if let Some(input) = &input {
+                    command.arg("--input").arg(input);
+                }
+                let t = time_command(&mut command)?;
+                let mut python = Command::new(python::venv_python());
+                python.arg("-c").arg(FMPY_ME).arg(&fmu).args([
+                    format!("{stop:?}"),
+                    format!("{interval:?}"),
+                    format!("{RTOL:?}"),
+                ]);
+                if let Some(input) = &input {
+                    python.arg(input);
+                }
+                let f = time_command(&mut python)?;
+                if i > 0 {
+                    cosim.push(t);
+                    fmpy.push(f);
+                }
+            }
+            found.push((name, cosim, fmpy));
+        }
+        Ok(found)
+    }
+
     /// Times measured inside a Python process, one line per repetition (fields separated by
     /// spaces), after its own warm-up.
     const PYTHON_TIMER: &str = r#"
@@ -1065,6 +1210,32 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             "start to exit; process start-up weighs more than over 1000 s",
         ));
         missing.extend(isolate_note);
+
+        eprintln!("bench: Model Exchange, cosim (CVODE) against fmpy's simulate_fmu (CVode)");
+        match measure_model_exchange(&scratch) {
+            Ok(found) => {
+                for (name, cosim, fmpy) in found {
+                    figures.push(figure(
+                        format!("fmpy ME / cosim ME, {name}"),
+                        ratio(&fmpy, &cosim),
+                        Target::AtLeast(10.0),
+                        "CVODE BDF in both, rtol 1e-6, same output interval; both whole \
+                         processes, start to exit (fmpy: interpreter, imports, unpacking, run)",
+                    ));
+                    samples.push(Sample {
+                        name: format!("`cosim run --interface-type me`, {name}"),
+                        seconds: cosim,
+                        note: "subprocess, start to exit".into(),
+                    });
+                    samples.push(Sample {
+                        name: format!("fmpy `simulate_fmu(fmi_type='ModelExchange')`, {name}"),
+                        seconds: fmpy,
+                        note: "a Python process, start to exit".into(),
+                    });
+                }
+            }
+            Err(e) => missing.push(format!("Model Exchange against fmpy: {e}")),
+        }
 
         let mut libcosim_failure = None;
         let mut fmpy_cap = None;
