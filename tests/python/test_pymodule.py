@@ -277,7 +277,7 @@ def test_info_describes_the_system(ssp):
 def test_the_gil_is_released_while_simulations_run(ssp):
     """Two simulations run in two threads while this thread ticks: with the GIL held by a
     run, no tick could happen while it runs (a gap as long as a whole run)."""
-    kwargs = [dict(stop=300.0, parameter_set=f, output_interval=1.0) for f in ("fig4", "fig7")]
+    kwargs = [dict(stop=1000.0, parameter_set=f, output_interval=1.0) for f in ("fig4", "fig7")]
     alone = [cosim.run(ssp, **k) for k in kwargs]
     spans, results = [None, None], [None, None]
     go = threading.Barrier(3)

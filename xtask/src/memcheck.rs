@@ -1,7 +1,8 @@
 //! The memcheck step of `cargo xtask test`: valgrind over a full lifecycle of each FMU, FMI 2.0
 //! and FMI 3.0, Co-Simulation and the arm's Model Exchange (`fmu_lifecycle 2` and
 //! `fmu_lifecycle 3`, tests crate) and over a short
-//! `cosim run`, all release builds. Fails on any invalid access or anything "definitely lost"
+//! `cosim run`, of the all-Co-Simulation system and of the one with the plant through Model
+//! Exchange (CVODE in the master), all release builds. Fails on any invalid access or anything "definitely lost"
 //! beyond the documented suppressions of `xtask/memcheck.supp`.
 
 use std::process::Command;
@@ -114,20 +115,21 @@ pub fn check() -> TaskResult {
     let out = scratch_dir()?;
     let csv = out.join("memcheck.csv");
     let csv = csv.to_string_lossy();
-    let result = memcheck(
-        "cosim run (1 s at 1e-3)",
-        "cosim",
-        &[
-            "run",
-            "target/fmu/ArmControl.ssp",
-            "--stop",
-            "1",
-            "--step",
-            "1e-3",
-            "--out",
-            &csv,
-        ],
-    );
+    let run = |what: &str, ssp: &str| {
+        memcheck(
+            what,
+            "cosim",
+            &["run", ssp, "--stop", "1", "--step", "1e-3", "--out", &csv],
+        )
+    };
+    // The second with the plant through Model Exchange: the master's own CVODE, restarted
+    // at every point, and the ME calls of the importer.
+    let result = run("cosim run (1 s at 1e-3)", "target/fmu/ArmControl.ssp").and_then(|()| {
+        run(
+            "cosim run, the plant as Model Exchange (1 s at 1e-3)",
+            "target/fmu/ArmControlME.ssp",
+        )
+    });
     let _ = std::fs::remove_dir_all(&out);
     result
 }
