@@ -88,6 +88,7 @@ def simulate(plant, fmi_type, **kw):
 
 def test_cvode_agrees_with_co_simulation_and_an_independent_integration(plant):
     me = simulate(plant, "ModelExchange", solver="CVode", relative_tolerance=1e-10)
+    loose = simulate(plant, "ModelExchange", solver="CVode", relative_tolerance=1e-7)
     cs = simulate(plant, "CoSimulation")
     assert len(me) == len(cs) == round(STOP / INTERVAL) + 1
     assert np.array_equal(me["time"], cs["time"])
@@ -105,15 +106,18 @@ def test_cvode_agrees_with_co_simulation_and_an_independent_integration(plant):
         # solution over seconds (plant-fmu's own accuracy tests); 1e-9 leaves room.
         cs_error = np.max(np.abs(cs[name] - fine[:, i]))
         assert cs_error < 1e-9, (name, cs_error)
-        # CVode with rtol = 1e-10 (and fmpy's atol = rtol times the nominals, which are 1):
-        # that bounds each step's local error, and over 2 s the global error grows with
-        # the number of steps and the flow's sensitivity (the arm swings ~2 rad and
-        # ~6 rad/s). 3.4e-8 was measured (dq2); 1e-6 bounds it with a factor 30 to spare,
-        # while a wrong right-hand side (the 10 N.m disturbance missing, say) is off by
-        # ~0.1 here.
+        # CVode with rtol = 1e-10 (and fmpy's atol = rtol times the nominals, which are 1)
+        # bounds each step's local error; over 2 s the global error is at most about their
+        # sum, rtol times the steps CVode takes (of the order of 10^3 at this tolerance):
+        # 1e-7. A wrong right-hand side (the 10 N.m disturbance missing, say) is off by ~0.1.
         for other, what in ((cs[name], "co-simulation"), (fine[:, i], "reference")):
             error = np.max(np.abs(me[name] - other))
-            assert error < 1e-6, (name, what, error)
+            assert error < 1e-7, (name, what, error)
+        # And the agreement is CVode's, following its tolerance: 1000 times looser, at
+        # least 100 times further from the reference.
+        loose_error = np.max(np.abs(loose[name] - fine[:, i]))
+        tight_error = np.max(np.abs(me[name] - fine[:, i]))
+        assert loose_error > 100 * tight_error, (name, loose_error, tight_error)
     # The run went somewhere: the torque moved the arm far from its start.
     assert abs(me["q1"][-1] - x0[0]) > 1.0
 
