@@ -16,7 +16,7 @@ mod sweep;
 use master::algorithm::{self, Algorithm, NonFinite};
 use master::human::Human;
 use master::importer::{
-    Fmu, ImportError, InstanceOptions, Integration, Interface, LoadOptions, SolverKind,
+    Described, Fmu, ImportError, InstanceOptions, Integration, Interface, SolverKind,
 };
 use master::interrupt;
 use master::isolation;
@@ -47,7 +47,9 @@ enum Command {
     /// Run many independent simulations of a system over a parameter grid or a seeded random
     /// sample, on all cores, and write one CSV row of parameters and metrics per run.
     Sweep(sweep::SweepArgs),
-    /// Describe an FMU or an SSP: variables, capabilities, connections, parameter sets.
+    /// Describe an FMU or an SSP: variables, capabilities, connections, parameter sets, from
+    /// the archives alone (no library is loaded): the platforms present and the library this
+    /// machine would load, or why there is none.
     Info {
         /// An `.fmu`, an `.ssp` archive, or a directory holding SystemStructure.ssd.
         path: PathBuf,
@@ -748,14 +750,10 @@ fn info(path: &Path) -> Result<(), CliError> {
             path.display()
         )));
     }
-    // Leniently, saying what is wrong: a description is worth reading even where the
-    // run would need --lenient.
-    let lenient = LoadOptions {
-        lenient: true,
-        ..LoadOptions::default()
-    };
+    // From the archive alone, leniently, saying what is wrong: a description is worth
+    // reading where the run would need --lenient, and where no binary here would load.
     if is_fmu(path) {
-        let fmu = Fmu::load_with(path, lenient)?;
+        let fmu = Fmu::describe(path, path)?;
         print_fmu(w, &fmu, "")?;
         w.flush()?;
         return Ok(());
@@ -775,7 +773,7 @@ fn info(path: &Path) -> Result<(), CliError> {
     for c in &ssd.system.components {
         writeln!(w, "  {} <- {}", c.name, c.source)?;
         let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
-        let fmu = Fmu::load_shown(&fmu_path, &ssp.shown_path(&fmu_path), lenient)?;
+        let fmu = Fmu::describe(&fmu_path, &ssp.shown_path(&fmu_path))?;
         print_fmu(w, &fmu, "    ")?;
     }
     writeln!(w, "connections:")?;
@@ -876,7 +874,7 @@ fn print_table(
     Ok(())
 }
 
-fn print_fmu(w: &mut dyn Write, fmu: &Fmu, indent: &str) -> std::io::Result<()> {
+fn print_fmu(w: &mut dyn Write, fmu: &Described, indent: &str) -> std::io::Result<()> {
     let md = fmu.description();
     writeln!(
         w,
@@ -916,6 +914,19 @@ fn print_fmu(w: &mut dyn Write, fmu: &Fmu, indent: &str) -> std::io::Result<()> 
             e.step_size.map_or("-".into(), |t| t.to_string()),
             e.tolerance.map_or("-".into(), |t| t.to_string())
         )?;
+    }
+    writeln!(
+        w,
+        "{indent}platforms: {}",
+        if fmu.platforms.is_empty() {
+            "none (no binaries/)".to_owned()
+        } else {
+            fmu.platforms.join(", ")
+        }
+    )?;
+    match &fmu.binary {
+        Ok(binary) => writeln!(w, "{indent}binary for this machine: {}", binary.display())?,
+        Err(why) => writeln!(w, "{indent}binary for this machine: none: {why}")?,
     }
     for warning in fmu.warnings() {
         writeln!(w, "{indent}warning: {warning}")?;

@@ -1,7 +1,7 @@
 //! FMUs that cannot run on this machine (binaries for another platform only, an empty
 //! `binaries/linux64`, a library the binary needs that is not installed) are refused by
 //! `cosim run` with one `error:` line that names the `.fmu` (not the directory it was
-//! unpacked into) and says why, and no results file.
+//! unpacked into) and says why, and no results file; `cosim info` still describes them.
 //!
 //! The binary of the last case is tests/c/no_libm.c, compiled with the C compiler (`$CC`,
 //! else `cc`) against a library that is then removed.
@@ -161,4 +161,49 @@ fn a_library_that_is_not_installed_is_named() {
              open shared object file: No such file or directory"
         )
     );
+}
+
+#[test]
+fn info_describes_an_fmu_whose_binary_cannot_load_here() {
+    // `cosim info` reads the archive only: a Windows-only FMU and one whose Linux library is
+    // no ELF file are described, with the platforms there and why nothing would load.
+    let dir = tempfile::tempdir().unwrap();
+    let windows = package(
+        dir.path(),
+        "WindowsOnly",
+        &[("binaries/win64/no_libm.dll", b"MZ".to_vec())],
+    );
+    let corrupt = package(
+        dir.path(),
+        "Corrupt",
+        &[("binaries/linux64/no_libm.so", b"not a library".to_vec())],
+    );
+    for (fmu, platforms, binary) in [
+        (
+            &windows,
+            "platforms: win64",
+            "binary for this machine: none: FMU binary ",
+        ),
+        (&corrupt, "platforms: linux64", "binary for this machine: "),
+    ] {
+        let done = Command::new(env!("CARGO_BIN_EXE_cosim"))
+            .arg("info")
+            .arg(fmu)
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&done.stdout);
+        assert!(
+            done.status.success(),
+            "{}",
+            String::from_utf8_lossy(&done.stderr)
+        );
+        assert!(
+            stdout.starts_with("model no_libm (FMI 2.0, modelIdentifier no_libm"),
+            "{stdout}"
+        );
+        assert!(stdout.lines().any(|l| l == platforms), "{stdout}");
+        assert!(stdout.lines().any(|l| l.starts_with(binary)), "{stdout}");
+        assert!(stdout.lines().any(|l| l.starts_with("  y ")), "{stdout}");
+        assert!(!stdout.contains("cosim-fmu-"), "{stdout}");
+    }
 }

@@ -53,6 +53,34 @@ enum Binary {
     },
 }
 
+/// An FMU as its archive describes it, read without loading its binary (`cosim info`): so a
+/// Windows-only FMU, one whose library does not load or an ME-only one is still described.
+#[derive(Debug)]
+pub struct Described {
+    description: ModelDescription,
+    warnings: Vec<String>,
+    model_identifier: String,
+    /// The folders under `binaries/`, sorted.
+    pub platforms: Vec<String>,
+    /// The library this host would load, or why there is none for it.
+    pub binary: Result<std::path::PathBuf, String>,
+}
+
+impl Described {
+    /// The description, in FMI 2.0's types whatever the version (as [`Fmu::description`]).
+    pub fn description(&self) -> &ModelDescription {
+        &self.description
+    }
+    /// The rules of the standard it breaks that a lenient run accepts, one line each.
+    pub fn warnings(&self) -> &[String] {
+        &self.warnings
+    }
+    /// The model identifier of the interface a run would use (Co-Simulation where offered).
+    pub fn model_identifier(&self) -> &str {
+        &self.model_identifier
+    }
+}
+
 /// How strictly to read an FMU, and as what.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LoadOptions {
@@ -141,6 +169,86 @@ impl Fmu {
         let archive = FmuArchive::open(path)?;
         let root = archive.root().to_path_buf();
         Fmu::from_archive(archive, options).map_err(|e| name_the_source(e, &root, path))
+    }
+
+    /// Reads the archive at `path` (a `.fmu` or an unpacked folder) and its model description
+    /// of any version, leniently, without loading a library; errors name `shown`.
+    pub fn describe(path: &Path, shown: &Path) -> Result<Described, ImportError> {
+        Fmu::describe_archive(path, shown).map_err(|e| e.shown_from(path, shown))
+    }
+
+    fn describe_archive(path: &Path, shown_as: &Path) -> Result<Described, ImportError> {
+        let archive = FmuArchive::open(path)?;
+        let root = archive.root().to_path_buf();
+        let described = (|| {
+            let description_path = archive.model_description_path();
+            let invalid =
+                |source: model_description::DescriptionError| ImportError::ModelDescription {
+                    path: description_path.clone(),
+                    source: Box::new(source),
+                };
+            let xml = archive.read_model_description()?;
+            let (description, issues, platform, identifier) =
+                if model_description::fmi3::is_fmi3(&xml) {
+                    let md = model_description::fmi3::ModelDescription3::from_xml(&xml)
+                        .map_err(invalid)?;
+                    let layout = Layout::new(&md).map_err(|message| ImportError::Fmi3Layout {
+                        path: description_path.clone(),
+                        message,
+                    })?;
+                    (layout.view, Vec::new(), "x86_64-linux", None)
+                } else if model_description::fmi1::is_fmi1(&xml) {
+                    let md = model_description::fmi1::ModelDescription1::from_xml(&xml)
+                        .map_err(invalid)?;
+                    // FMI 1.0 names the identifier once, for both interfaces.
+                    let identifier = Some(md.model_identifier.clone());
+                    (md.view, Vec::new(), "linux64", identifier)
+                } else {
+                    let mut md = ModelDescription::from_xml(&xml).map_err(invalid)?;
+                    let issues = if md.co_simulation.is_none() && md.model_exchange.is_some() {
+                        md.validate_lenient_model_exchange()
+                    } else {
+                        md.validate_lenient()
+                    }
+                    .map_err(invalid)?;
+                    (md, issues, "linux64", None)
+                };
+            let model_identifier = identifier
+                .or_else(|| {
+                    description
+                        .co_simulation()
+                        .map(|cs| cs.model_identifier.clone())
+                })
+                .or_else(|| {
+                    description
+                        .model_exchange()
+                        .map(|me| me.model_identifier.clone())
+                })
+                .unwrap_or_default();
+            let binaries = archive.root().join("binaries");
+            let mut platforms: Vec<String> = std::fs::read_dir(&binaries)
+                .map(|entries| {
+                    entries
+                        .flatten()
+                        .filter(|e| e.path().is_dir())
+                        .map(|e| e.file_name().to_string_lossy().into_owned())
+                        .collect()
+                })
+                .unwrap_or_default();
+            platforms.sort();
+            let binary = super::library::binary_path(archive.root(), platform, &model_identifier)
+                .map(|p| shown_as.join(p.strip_prefix(archive.root()).unwrap_or(&p)))
+                .map_err(|e| e.shown_from(archive.root(), shown_as).to_string());
+            let shown = shown_as.join("modelDescription.xml");
+            Ok(Described {
+                warnings: lenient_warnings(&shown, &issues),
+                description,
+                model_identifier,
+                platforms,
+                binary,
+            })
+        })();
+        described.map_err(|e| name_the_source(e, &root, path))
     }
 
     /// As [`Fmu::load_with`], with the errors naming `shown` where they would name `path`:

@@ -32,7 +32,7 @@ pub mod status;
 
 pub use archive::{is_fmu, FmuArchive};
 pub use error::ImportError;
-pub use fmu::{Fmu, Interface, LoadOptions, VariableInfo};
+pub use fmu::{Described, Fmu, Interface, LoadOptions, VariableInfo};
 pub use instance::{FmuState, Instance, InstanceOptions, MASTER_CATEGORY};
 pub use library::{Fmi2Functions, FmuLibrary};
 pub use logger::{LogMessage, LogSink};
