@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use master::algorithm::adaptive::Stats;
 use master::algorithm::{self, Algorithm, NonFinite, Values};
-use master::importer::{Fmu, InstanceOptions, Integration, Interface, LoadOptions, SolverKind};
+use master::importer::{Described, Fmu, InstanceOptions, Integration, Interface, SolverKind};
 use master::results::Columns;
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
@@ -297,7 +297,7 @@ fn component<'py>(
     py: Python<'py>,
     name: &str,
     source: &str,
-    fmu: &Fmu,
+    fmu: &Described,
 ) -> PyResult<Bound<'py, PyDict>> {
     let md = fmu.description();
     let d = PyDict::new(py);
@@ -315,6 +315,14 @@ fn component<'py>(
     e.set_item("tolerance", experiment.and_then(|e| e.tolerance))?;
     d.set_item("default_experiment", e)?;
     d.set_item("warnings", fmu.warnings().to_vec())?;
+    d.set_item("platforms", fmu.platforms.clone())?;
+    match &fmu.binary {
+        Ok(binary) => d.set_item("binary", binary.display().to_string())?,
+        Err(why) => {
+            d.set_item("binary", py.None())?;
+            d.set_item("binary_problem", why)?;
+        }
+    }
     let model = ComponentModel::from_model_description(md);
     let variables = PyList::empty(py);
     for (v, raw) in model.variables.iter().zip(&md.model_variables) {
@@ -345,12 +353,8 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
             system.display()
         )));
     }
-    // Leniently, as the command line: a description is worth reading even where a run
-    // would need --lenient.
-    let lenient = LoadOptions {
-        lenient: true,
-        ..LoadOptions::default()
-    };
+    // From the archives alone and leniently, as the command line: a description is worth
+    // reading where a run would need --lenient or no library would load here.
     let out = PyDict::new(py);
     out.set_item("path", system.display().to_string())?;
     let components = PyList::empty(py);
@@ -359,7 +363,7 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     if is_fmu(&system) {
         let path = system.clone();
         let fmu = py
-            .detach(move || Fmu::load_with(&path, lenient))
+            .detach(move || Fmu::describe(&path, &path))
             .map_err(error)?;
         let name = fmu.description().model_name.clone();
         out.set_item("system", &name)?;
@@ -375,7 +379,10 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
                     let fmu_path = ssp
                         .resource_path(&c.source, &format!("component `{}`", c.name))
                         .map_err(|e| e.to_string())?;
-                    fmus.push(Fmu::load_with(&fmu_path, lenient).map_err(|e| e.to_string())?);
+                    fmus.push(
+                        Fmu::describe(&fmu_path, &ssp.shown_path(&fmu_path))
+                            .map_err(|e| e.to_string())?,
+                    );
                 }
                 Ok((ssp, fmus))
             })
