@@ -524,6 +524,14 @@ pub struct Plan {
 }
 
 impl Plan {
+    /// How many Real outputs the exchange reads at each point: what `--adaptive` compares.
+    pub fn exchanged_reals(&self) -> usize {
+        self.slots
+            .iter()
+            .filter(|(_, s)| s.carrier == Carrier::Real)
+            .count()
+    }
+
     pub fn new(system: &System) -> Plan {
         const CARRIERS: [Carrier; 3] = [Carrier::Real, Carrier::Integer, Carrier::Boolean];
         let ci = |c: Carrier| match c {

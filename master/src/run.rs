@@ -293,6 +293,47 @@ impl RunSpec {
         Ok(())
     }
 
+    /// A warning for each flag given that cannot act on this system, said once before the
+    /// run rather than left to look as if it had.
+    fn idle_flags(&self, loaded: &LoadedSystem, plan: &Plan) -> Vec<String> {
+        let mut idle = Vec::new();
+        let interpolates = loaded.fmus.iter().any(|fmu| {
+            fmu.interface() == crate::importer::Interface::CoSimulation
+                && fmu
+                    .description()
+                    .co_simulation()
+                    .is_some_and(|cs| cs.can_interpolate_inputs)
+        });
+        if self.extrapolation > 0 && !interpolates {
+            idle.push(format!(
+                "--extrapolation {}: no FMU of {} can interpolate its inputs \
+                 (canInterpolateInputs), so every input is held over each step as without it",
+                self.extrapolation,
+                self.source.display()
+            ));
+        }
+        // Only where --adaptive will run: a system it refuses gets that one error instead.
+        let saves_state = loaded.fmus.iter().all(|fmu| {
+            let md = fmu.description();
+            match fmu.interface() {
+                crate::importer::Interface::CoSimulation => md
+                    .co_simulation()
+                    .is_some_and(|cs| cs.can_get_and_set_fmu_state),
+                crate::importer::Interface::ModelExchange => md
+                    .model_exchange()
+                    .is_some_and(|me| me.can_get_and_set_fmu_state),
+            }
+        });
+        if self.adaptive.is_some() && saves_state && plan.exchanged_reals() == 0 {
+            idle.push(format!(
+                "--adaptive: {} exchanges no Real output, so there is no error to estimate: \
+                 every step is accepted and grows to --max-step",
+                self.source.display()
+            ));
+        }
+        idle
+    }
+
     /// The parsed `params`.
     fn assignments(&self) -> Result<Vec<ParameterAssignment>, SpecError> {
         self.params
@@ -400,6 +441,7 @@ impl RunSpec {
         let columns = Columns::for_variables(system, &mut plan, &recorded)?;
         warnings.extend(system.warnings.iter().cloned());
         warnings.extend(inputs.warnings().iter().cloned());
+        warnings.extend(self.idle_flags(&loaded, &plan));
         let options = RunOptions {
             algorithm: self.algorithm,
             inputs,

@@ -1,6 +1,7 @@
 //! Defaults an FMPy user expects of `cosim run`: with no `--step` and no DefaultExperiment
 //! stepSize, FMPy's choice of step for the interval, said in a warning; `--param` on an
-//! input sets its start value (docs/semantics.md, "Communication points", "Initialization").
+//! input sets its start value; a flag that cannot act on the FMUs says so (docs/semantics.md,
+//! "Communication points", "Initialization", "Input extrapolation").
 
 use fmu_tests::fmu_path;
 use fmu_tests::systems::{column, cosim, results, rewrite_zip, Edit};
@@ -66,4 +67,44 @@ fn param_sets_an_unconnected_inputs_start_value() {
     assert_eq!(outcome.code, Some(0), "{outcome:?}");
     let y = column(&results(&out), "Feedthrough.y");
     assert_eq!(y, [3.0, 3.0, 3.0]);
+}
+
+#[test]
+fn extrapolation_warns_once_where_no_fmu_can_use_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let run = |fmu: &str| {
+        let system = fmu_path(fmu);
+        cosim(&[
+            "run",
+            system.to_str().unwrap(),
+            "--stop",
+            "0.1",
+            "--step",
+            "0.01",
+            "--extrapolation",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    // Feedthrough does not declare canInterpolateInputs: its inputs are held as without it.
+    let outcome = run("test/Feedthrough.fmu");
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    let lines = outcome.stderr_lines();
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert!(
+        lines[0].starts_with("warning: --extrapolation 1: no FMU of ")
+            && lines[0].contains("canInterpolateInputs"),
+        "{}",
+        lines[0]
+    );
+    // The arm declares it: nothing to say.
+    let outcome = run("ArmControl.ssp");
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    assert!(
+        !outcome.stderr.contains("--extrapolation"),
+        "{}",
+        outcome.stderr
+    );
 }
