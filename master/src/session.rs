@@ -157,6 +157,11 @@ impl LoadedSystem {
             });
         }
         let ssp = Ssp::open(path)?;
+        if let (Some(first), false) = (ssp.unknown_elements.first(), options.lenient) {
+            return Err(LoadError::Usage(format!(
+                "{first}, which SSP 1.0 does not define (--lenient accepts it, as a warning)"
+            )));
+        }
         let mut assignments = ssp_assignments(&ssp, parameter_set).map_err(LoadError::Usage)?;
         assignments.extend(params.iter().cloned());
         let mut specs = Vec::new();
@@ -222,9 +227,11 @@ impl LoadedSystem {
                 }
             }
         };
-        let warnings = fmus
+        let warnings = ssp
+            .unknown_elements
             .iter()
-            .flat_map(|f| f.warnings().iter().cloned())
+            .map(|e| format!("{e}: ignored with --lenient"))
+            .chain(fmus.iter().flat_map(|f| f.warnings().iter().cloned()))
             .collect();
         Ok(LoadedSystem {
             system,

@@ -239,3 +239,49 @@ fn a_stop_time_before_the_start_is_refused() {
         &["stop time -1", "start time 0"],
     );
 }
+
+#[test]
+fn a_misspelled_ssd_element_is_refused_and_with_lenient_a_warning() {
+    // Read as absent, a misspelled <ssd:Connection> would leave b.u on its start value and
+    // the run would succeed on the wrong system.
+    let s = Scratch::new();
+    let ssp = SspBuilder::new()
+        .component("a", "test/Feedthrough.fmu")
+        .component("b", "test/Feedthrough.fmu")
+        .connect("a.y", "b.u")
+        .write(&s.path("ssp"));
+    let ssd = ssp.join("SystemStructure.ssd");
+    let text = std::fs::read_to_string(&ssd).unwrap();
+    let misspelled = text.replace("<ssd:Connection ", "<ssd:Conection ");
+    assert_ne!(misspelled, text);
+    std::fs::write(&ssd, misspelled).unwrap();
+    s.refuses(
+        &ssp,
+        &STEP,
+        &[
+            "SystemStructure.ssd",
+            "unknown element <Conection> in <Connections>",
+            "--lenient",
+        ],
+    );
+    let out = s.path("lenient.csv");
+    let outcome = cosim(&[
+        "run",
+        ssp.to_str().unwrap(),
+        "--stop",
+        "1",
+        "--step",
+        "0.5",
+        "--lenient",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    let warnings: Vec<&str> = outcome
+        .stderr_lines()
+        .into_iter()
+        .filter(|l| l.contains("unknown element <Conection>"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{outcome:?}");
+    assert!(warnings[0].starts_with("warning: "), "{}", warnings[0]);
+}

@@ -171,7 +171,8 @@ struct RunArgs {
     /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
     /// from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
-    /// neither a connection nor a start value), printing one warning per rule broken.
+    /// neither a connection nor a start value; an SSD element SSP 1.0 does not define),
+    /// printing one warning per rule broken.
     #[arg(long)]
     lenient: bool,
     /// Print the FMUs' log messages, the exchange order and a summary to stderr.

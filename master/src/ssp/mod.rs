@@ -229,6 +229,9 @@ pub struct Ssp {
     /// In document order: system bindings first, then each component's.
     pub bindings: Vec<ResolvedBinding>,
     pub parameter_sets: Vec<NamedParameterSet>,
+    /// Elements of the SSD's namespace that SSP 1.0 does not define, each as "`<X>` in
+    /// `<Parent>`" (a misspelling the reader would take for an absent element).
+    pub unknown_elements: Vec<String>,
     _extracted: Option<tempfile::TempDir>,
 }
 
@@ -270,12 +273,17 @@ impl Ssp {
             source,
         })?;
         let ssd = read::ssd_from_xml(&text, &ssd_label)?;
+        let unknown_elements = read::unknown_ssd_elements(&text)
+            .into_iter()
+            .map(|e| format!("{ssd_label}: unknown element {e}"))
+            .collect();
         let mut ssp = Ssp {
             origin: path.to_path_buf(),
             root,
             ssd,
             bindings: Vec::new(),
             parameter_sets: Vec::new(),
+            unknown_elements,
             _extracted: extracted,
         };
         ssp.bindings = ssp.resolve_bindings(&ssd_label)?;

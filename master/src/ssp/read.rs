@@ -374,3 +374,58 @@ pub(crate) fn parse_boolean(text: &str) -> Option<bool> {
         _ => None,
     }
 }
+
+/// The elements SSP 1.0's SystemStructureDescription.xsd defines in the SSD namespace (and a
+/// few that tools put there from the common namespace's vocabulary).
+const SSD_ELEMENTS: [&str; 27] = [
+    "SystemStructureDescription",
+    "System",
+    "Elements",
+    "Component",
+    "SignalDictionaryReference",
+    "Connectors",
+    "Connector",
+    "ConnectorGeometry",
+    "ElementGeometry",
+    "ParameterBindings",
+    "ParameterBinding",
+    "ParameterValues",
+    "ParameterMapping",
+    "Connections",
+    "Connection",
+    "ConnectionGeometry",
+    "SignalDictionaries",
+    "SignalDictionary",
+    "SystemGeometry",
+    "GraphicalElements",
+    "Note",
+    "DefaultExperiment",
+    "Annotations",
+    "Annotation",
+    "Enumerations",
+    "Units",
+    "MappingEntry",
+];
+
+/// Every element in the SSD namespace that the standard does not define, as "`<Conection>` in
+/// `<Connections>`": a misspelled element is otherwise read as absent (a system with no
+/// connections runs on start values). Foreign namespaces (annotations) are not looked into.
+pub(super) fn unknown_ssd_elements(text: &str) -> Vec<String> {
+    fn walk(e: &Element, parent: &str, out: &mut Vec<String>) {
+        if e.namespace.as_deref() != Some(SSD_NAMESPACE) {
+            return;
+        }
+        if !SSD_ELEMENTS.contains(&e.name.as_str()) {
+            out.push(format!("<{}> in <{parent}>", e.name));
+            return;
+        }
+        for child in &e.children {
+            walk(child, &e.name, out);
+        }
+    }
+    let mut out = Vec::new();
+    if let Ok(root) = xml::parse(text) {
+        walk(&root, "the document", &mut out);
+    }
+    out
+}
