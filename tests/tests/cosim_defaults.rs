@@ -108,3 +108,48 @@ fn extrapolation_warns_once_where_no_fmu_can_use_it() {
         outcome.stderr
     );
 }
+
+#[test]
+fn adaptive_warns_once_where_there_is_nothing_to_compare() {
+    // Dahlquist with its output made a local: it still saves its state, but no Real output
+    // is exchanged, so step doubling has nothing to estimate an error from.
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = dir.path().join("NoOutput.fmu");
+    rewrite_zip(&fmu_path("test/Dahlquist.fmu"), &fmu, |name, bytes| {
+        if name != "modelDescription.xml" {
+            return Edit::Keep;
+        }
+        let text = String::from_utf8(bytes.to_vec()).unwrap();
+        let local = text.replace("causality=\"output\"", "causality=\"local\"");
+        let cut = |text: &str, element: &str| -> String {
+            let (open, close) = (format!("<{element}>"), format!("</{element}>"));
+            match (text.find(&open), text.find(&close)) {
+                (Some(a), Some(b)) => format!("{}{}", &text[..a], &text[b + close.len()..]),
+                _ => panic!("the test FMU has no <{element}>"),
+            }
+        };
+        let edited = cut(&cut(&local, "Outputs"), "InitialUnknowns");
+        Edit::Replace(edited.into_bytes())
+    });
+    let out = dir.path().join("r.csv");
+    let outcome = cosim(&[
+        "run",
+        fmu.to_str().unwrap(),
+        "--stop",
+        "1",
+        "--step",
+        "0.1",
+        "--adaptive",
+        "1e-3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+    let lines = outcome.stderr_lines();
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    assert!(
+        lines[0].starts_with("warning: --adaptive: ") && lines[0].contains("no Real output"),
+        "{}",
+        lines[0]
+    );
+}
