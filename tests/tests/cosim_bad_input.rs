@@ -285,3 +285,20 @@ fn a_misspelled_ssd_element_is_refused_and_with_lenient_a_warning() {
     assert_eq!(warnings.len(), 1, "{outcome:?}");
     assert!(warnings[0].starts_with("warning: "), "{}", warnings[0]);
 }
+
+#[test]
+fn a_broken_fmu_inside_an_ssp_archive_is_named_by_the_archive_not_a_temporary_folder() {
+    let s = Scratch::new();
+    let ssp = s.broken_fmu("ArmControl.ssp", "Broken.ssp", |name, _| {
+        if name == "resources/TwoLinkArm.fmu" {
+            Edit::Replace(b"not a zip".to_vec())
+        } else {
+            Edit::Keep
+        }
+    });
+    let shown = format!("{}/resources/TwoLinkArm.fmu", ssp.display());
+    s.refuses(&ssp, &STEP, &[&shown, "not a zip"]);
+    let outcome = cosim(&["info", ssp.to_str().unwrap()]);
+    assert!(!outcome.stderr.contains("cosim-ssp-"), "{}", outcome.stderr);
+    assert!(outcome.stderr.contains(&shown), "{}", outcome.stderr);
+}
