@@ -31,26 +31,7 @@ use crate::system::{Carrier, Causality, System, Value, VarRef, VarType};
 #[error("{0}")]
 pub struct InputError(pub String);
 
-/// How the columns name the inputs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Naming {
-    /// A single FMU run alone: the variable's own name.
-    Variable,
-    /// A system: `instance.variable`.
-    Qualified,
-}
-
-impl Naming {
-    /// How an input file names the inputs of what `source` holds: bare names for a single
-    /// FMU, `instance.variable` for a system.
-    pub fn for_source(source: &Path) -> Naming {
-        if crate::importer::is_fmu(source) {
-            Naming::Variable
-        } else {
-            Naming::Qualified
-        }
-    }
-}
+pub use crate::system::Naming;
 
 /// One driven input's values, one per row of the file.
 #[derive(Clone, Debug, PartialEq)]

@@ -19,7 +19,7 @@ use crate::compat::{run_fmpy, FmpyLayout};
 use crate::human::Human;
 use crate::importer::model_exchange::{Integration, DEFAULT_TOLERANCE};
 use crate::importer::{InstanceOptions, Interface, SolverKind};
-use crate::inputs::{ExternalInputs, Naming};
+use crate::inputs::ExternalInputs;
 use crate::isolation;
 use crate::results::{select_variables, Columns, ResultsError};
 use crate::session::{auto_interval, is_fmu, LoadError, LoadedSystem, OpenOptions};

@@ -132,19 +132,15 @@ impl LoadedSystem {
             let fmu = Fmu::load_with(path, load)?;
             let model = ComponentModel::from_model_description(fmu.description());
             let experiment = fmu.description().default_experiment.clone();
+            // Named as FMPy and fmusim name it: the instance is the modelIdentifier.
             let spec = ComponentSpec {
-                name: model.model_name.clone(),
+                name: fmu.model_identifier().to_string(),
                 source: path.display().to_string(),
                 model,
                 connectors: Vec::new(),
             };
-            let system = System::resolve_with(
-                &path.display().to_string(),
-                vec![spec],
-                &[],
-                params,
-                options.lenient,
-            )?;
+            let system =
+                System::resolve_single(&path.display().to_string(), spec, params, options.lenient)?;
             return Ok(LoadedSystem {
                 system,
                 warnings: fmu.warnings().to_vec(),

@@ -268,6 +268,17 @@ pub struct System {
     pub schedule: Vec<Exchange>,
     /// Problems that do not stop a run (units that differ across a connection).
     pub warnings: Vec<String>,
+    /// How results, `--variables`, `--param` and input files name a variable.
+    pub naming: Naming,
+}
+
+/// How a user names a variable of what they run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Naming {
+    /// A single FMU run alone: the variable's own name, as FMPy and fmusim write it.
+    Variable,
+    /// A system: `instance.variable`.
+    Qualified,
 }
 
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -319,29 +330,26 @@ pub enum SystemError {
         first: String,
         second: String,
     },
-    #[error("{file}: input {component}.{variable} is not connected and has no start value")]
-    Unconnected {
-        file: String,
-        component: String,
-        variable: String,
-    },
+    #[error("{file}: input {input} is not connected and has no start value")]
+    Unconnected { file: String, input: String },
     #[error("{file}: {context}: not supported by this master: {what}")]
     Unsupported {
         file: String,
         context: String,
         what: String,
     },
+    #[error("{origin}: parameter `{name}`: in a system the name must be instance.variable")]
+    UnqualifiedParameter { origin: String, name: String },
     #[error("{origin}: parameter `{name}`: no component of the system is called `{component}`")]
     UnknownParameterComponent {
         origin: String,
         name: String,
         component: String,
     },
-    #[error("{origin}: parameter {component}.{variable}: {message}")]
+    #[error("{origin}: parameter {name}: {message}")]
     BadParameter {
         origin: String,
-        component: String,
-        variable: String,
+        name: String,
         message: String,
     },
     #[error("{file}: algebraic loop: {}", .variables.join(" -> "))]
@@ -375,6 +383,49 @@ impl System {
         parameters: &[ParameterAssignment],
         lenient: bool,
     ) -> Result<System, SystemError> {
+        System::resolve_named(
+            file,
+            components,
+            connections,
+            parameters,
+            lenient,
+            Naming::Qualified,
+        )
+    }
+
+    /// A single FMU run alone, named as FMPy and fmusim name it: its variables bare, the
+    /// `parameters` too (`instance.variable` is accepted as well).
+    pub fn resolve_single(
+        file: &str,
+        component: ComponentSpec,
+        parameters: &[ParameterAssignment],
+        lenient: bool,
+    ) -> Result<System, SystemError> {
+        let scoped: Vec<ParameterAssignment> = parameters
+            .iter()
+            .map(|p| ParameterAssignment {
+                scope: p.scope.clone().or_else(|| Some(component.name.clone())),
+                ..p.clone()
+            })
+            .collect();
+        System::resolve_named(
+            file,
+            vec![component],
+            &[],
+            &scoped,
+            lenient,
+            Naming::Variable,
+        )
+    }
+
+    fn resolve_named(
+        file: &str,
+        components: Vec<ComponentSpec>,
+        connections: &[ssp::Connection],
+        parameters: &[ParameterAssignment],
+        lenient: bool,
+        naming: Naming,
+    ) -> Result<System, SystemError> {
         let file = file.to_string();
         for (i, c) in components.iter().enumerate() {
             if components[..i].iter().any(|d| d.name == c.name) {
@@ -401,7 +452,7 @@ impl System {
                 }
             }
         }
-        let settings = resolve_parameters(&components, parameters, &links)?;
+        let settings = resolve_parameters(&components, parameters, &links, naming)?;
         for (ci, c) in components.iter().enumerate() {
             for (vi, v) in c.model.variables.iter().enumerate() {
                 let driven = links.iter().any(|l| {
@@ -414,8 +465,7 @@ impl System {
                 if v.causality == Causality::Input && !driven && !given && v.start.is_none() {
                     let error = SystemError::Unconnected {
                         file: file.clone(),
-                        component: c.name.clone(),
-                        variable: v.name.clone(),
+                        input: shown_name(naming, &c.name, &v.name),
                     };
                     if !lenient {
                         return Err(error);
@@ -443,6 +493,7 @@ impl System {
             links,
             schedule,
             warnings,
+            naming,
         })
     }
 
@@ -450,7 +501,16 @@ impl System {
         &self.components[r.component].model.variables[r.variable]
     }
 
-    /// `instance.variable`.
+    /// The name results, `--variables`, `--param` and input files use: the bare variable
+    /// name for a single FMU, `instance.variable` in a system.
+    pub fn column_name(&self, r: VarRef) -> String {
+        match self.naming {
+            Naming::Variable => self.variable(r).name.clone(),
+            Naming::Qualified => self.qualified_name(r),
+        }
+    }
+
+    /// `instance.variable`, whatever the naming (for messages about connections).
     pub fn qualified_name(&self, r: VarRef) -> String {
         format!(
             "{}.{}",
@@ -459,16 +519,37 @@ impl System {
         )
     }
 
-    /// Finds `instance.variable`; instance names are matched whole, so variable names may
-    /// themselves contain dots.
-    pub fn find(&self, qualified: &str) -> Option<VarRef> {
+    /// Finds a variable by the name [`System::column_name`] gives it. A single FMU's
+    /// variable may also be written `instance.variable`, as before bare names, when no
+    /// variable has that whole name. Instance names are matched whole, so variable names
+    /// may themselves contain dots.
+    pub fn find(&self, name: &str) -> Option<VarRef> {
+        if self.naming == Naming::Variable {
+            let bare = self.components.first().and_then(|c| {
+                c.model.variable_index(name).map(|variable| VarRef {
+                    component: 0,
+                    variable,
+                })
+            });
+            if bare.is_some() {
+                return bare;
+            }
+        }
         self.components.iter().enumerate().find_map(|(ci, c)| {
-            let rest = qualified.strip_prefix(c.name.as_str())?.strip_prefix('.')?;
+            let rest = name.strip_prefix(c.name.as_str())?.strip_prefix('.')?;
             c.model.variable_index(rest).map(|variable| VarRef {
                 component: ci,
                 variable,
             })
         })
+    }
+}
+
+/// A variable's name as a user writes it under `naming`.
+fn shown_name(naming: Naming, component: &str, variable: &str) -> String {
+    match naming {
+        Naming::Variable => variable.to_string(),
+        Naming::Qualified => format!("{component}.{variable}"),
     }
 }
 
@@ -641,6 +722,7 @@ fn resolve_parameters(
     components: &[ComponentSpec],
     parameters: &[ParameterAssignment],
     links: &[Link],
+    naming: Naming,
 ) -> Result<Vec<Vec<(usize, Value)>>, SystemError> {
     let mut settings: Vec<Vec<(usize, Value)>> = vec![Vec::new(); components.len()];
     for p in parameters {
@@ -648,8 +730,7 @@ fn resolve_parameters(
         let c = &components[ci];
         let bad = |message: String| SystemError::BadParameter {
             origin: p.origin.clone(),
-            component: c.name.clone(),
-            variable: variable_name.to_string(),
+            name: shown_name(naming, &c.name, variable_name),
             message,
         };
         let vi = c
@@ -712,6 +793,12 @@ fn locate_parameter<'a>(
             _ => p.name.as_str(),
         };
         return Ok((ci, name));
+    }
+    if !p.name.contains('.') {
+        return Err(SystemError::UnqualifiedParameter {
+            origin: p.origin.clone(),
+            name: p.name.clone(),
+        });
     }
     let best = components
         .iter()
@@ -839,16 +926,15 @@ fn push_set(
     }
 }
 
-/// Parses `--param instance.variable=value`.
+/// Parses `--param NAME=value`: a bare variable name for a single FMU (whose loader scopes
+/// it), `instance.variable` in a system.
 pub fn parse_param_argument(text: &str) -> Result<ParameterAssignment, String> {
     let (name, value) = text
         .split_once('=')
-        .ok_or_else(|| format!("--param `{text}`: expected instance.variable=value"))?;
+        .ok_or_else(|| format!("--param `{text}`: expected NAME=value"))?;
     let name = name.trim();
-    if !name.contains('.') {
-        return Err(format!(
-            "--param `{text}`: the name must be instance.variable"
-        ));
+    if name.is_empty() {
+        return Err(format!("--param `{text}`: the name is empty"));
     }
     Ok(ParameterAssignment {
         scope: None,

@@ -524,7 +524,8 @@ class Outcome:
 
     @property
     def prefix(self) -> str:
-        return self.case.model_name + "."
+        # A single FMU's columns are its bare variable names, as fmpy writes them.
+        return ""
 
 
 def work_dir(case: Case) -> Path:

@@ -76,8 +76,9 @@ def bits(values) -> list[str]:
     return [float(v).hex() for v in values]
 
 
-def column(ours: np.ndarray, model_name: str, name: str) -> np.ndarray:
-    return ours[f"{model_name}.{name}"]
+def column(ours: np.ndarray, name: str) -> np.ndarray:
+    # A single FMU's columns are its bare variable names, as fmpy's.
+    return ours[name]
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -90,11 +91,10 @@ def test_runs_bit_for_bit_as_fmpy_at_fmpys_interval(model, tmp_path):
     ours = table(tmp_path / "cosim.csv")
     theirs = simulate_fmu(str(path), start_time=start, stop_time=stop)
     assert bits(ours["time"]) == bits(theirs["time"])
-    model_name = read_model_description(str(path)).modelName
     compared = [n for n in theirs.dtype.names if n != "time"]
     assert compared, f"{model}: fmpy recorded nothing to compare"
     for name in compared:
-        assert bits(column(ours, model_name, name)) == bits(theirs[name].astype(float)), name
+        assert bits(column(ours, name)) == bits(theirs[name].astype(float)), name
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -106,10 +106,9 @@ def test_agrees_with_the_reference_results(model, tmp_path):
     done = cosim(path, tmp_path / "cosim.csv", start, stop, grid, "--verbose")
     assert done.returncode == 0, done.stderr
     ours = table(tmp_path / "cosim.csv")
-    model_name = read_model_description(str(path)).modelName
     rows = len(reference["time"])
     assert bits(ours["time"][:rows]) == bits(reference["time"])
-    names = [n for n in reference.dtype.names if f"{model_name}.{n}" in ours.dtype.names]
+    names = [n for n in reference.dtype.names if n in ours.dtype.names]
     assert names, f"{model}: no column in common with the reference"
     for name in names:
         expected = reference[name]
@@ -117,13 +116,13 @@ def test_agrees_with_the_reference_results(model, tmp_path):
             continue  # String and Binary outputs: cosim records no strings
         if expected.dtype.kind == "b":
             expected = expected.astype(float)
-        assert bits(column(ours, model_name, name)[:rows]) == bits(expected.astype(float)), name
+        assert bits(column(ours, name)[:rows]) == bits(expected.astype(float)), name
     if model == "Stair":
         # The FMI 2.0 and 3.0 Stair end the run at 9 s, where the reference ends; the FMI
         # 1.0 one cannot, steps on to the stop time and counts once more at 10 s.
         assert reference["time"][-1] == 9.0 and stop == 10.0
         after = ours["time"] > 9.0
-        counter = column(ours, model_name, "counter")
+        counter = column(ours, "counter")
         assert ours["time"][-1] == stop
         assert list(counter[after][:-1]) == [10] * (int(after.sum()) - 1)
         assert counter[-1] == 11
@@ -164,7 +163,7 @@ def test_feedthrough_with_an_input_file_echoes_what_fmpy_sets(tmp_path):
                           input=signals, output=[f"{c}_output" for c in columns])
     assert bits(ours["time"]) == bits(theirs["time"])
     for name, discrete in columns.items():
-        echoed = column(ours, "Feedthrough", f"{name}_output")
+        echoed = column(ours, f"{name}_output")
         expected = fmpy_applied(signals, f"{name}_input", discrete, ours["time"])
         if name != "Float64_continuous" and name != "Float64_discrete":
             expected = [float(int(v)) for v in expected]  # fmpy casts to the setter's type
@@ -172,7 +171,7 @@ def test_feedthrough_with_an_input_file_echoes_what_fmpy_sets(tmp_path):
         # fmpy's row t_(k+1) holds what it set at t_k; its first row is the start values'.
         assert bits(echoed[:-1]) == bits(theirs[f"{name}_output"][1:].astype(float)), name
     # The file changes every type at least once, so the comparison is not of constants.
-    assert all(len(set(column(ours, "Feedthrough", f"{c}_output"))) > 1 for c in columns)
+    assert all(len(set(column(ours, f"{c}_output"))) > 1 for c in columns)
 
 
 def test_isolated_run_writes_the_in_process_bytes(tmp_path):

@@ -141,8 +141,7 @@ def test_run_equals_the_command_line_with_jacobi_and_explicit_times(ssp, tmp_pat
 
 def test_run_equals_the_command_line_on_a_single_fmu(plant_fmu, tmp_path):
     result = cosim.run(plant_fmu, stop=3.0)
-    assert result.dtype.names == ("time", "TwoLinkArm.q1", "TwoLinkArm.q2", "TwoLinkArm.dq1",
-                                  "TwoLinkArm.dq2", "TwoLinkArm.x", "TwoLinkArm.y")
+    assert result.dtype.names == ("time", "q1", "q2", "dq1", "dq2", "x", "y")
     assert_same_as_csv(result, cli_run(tmp_path, plant_fmu, "--stop", "3"))
 
 
@@ -159,12 +158,12 @@ def test_run_equals_the_command_line_as_model_exchange(plant_fmu, tmp_path, solv
 def test_integer_columns_keep_their_type(controller_fmu, tmp_path):
     variables = ["variant", "tau1", "k1"]
     result = cosim.run(controller_fmu, stop=0.5, variables=variables,
-                       params={"BacksteppingSMC.variant": 3})
-    assert result.dtype["BacksteppingSMC.variant"] == np.int32
-    assert set(result["BacksteppingSMC.variant"]) == {3}
+                       params={"variant": 3})
+    assert result.dtype["variant"] == np.int32
+    assert set(result["variant"]) == {3}
     assert_same_as_csv(result, cli_run(tmp_path, controller_fmu, "--stop", "0.5",
                                        "--variables", ",".join(variables),
-                                       "--param", "BacksteppingSMC.variant=3"))
+                                       "--param", "variant=3"))
 
 
 REFERENCE = ROOT.parent / "shared" / "fmus" / "reference-fmus" / "2.0" / "Feedthrough.fmu"
@@ -258,8 +257,8 @@ def test_input_acts_as_the_input_flag_as_a_file_and_as_an_array(plant_fmu, tmp_p
     assert_same_as_csv(from_file, cli_out)
     assert_same_as_csv(from_array, cli_out)
     # The input drives the plant: without it the run is another.
-    assert not np.array_equal(cosim.run(plant_fmu, stop=2.0, step=0.01)["TwoLinkArm.q1"],
-                              from_file["TwoLinkArm.q1"])
+    assert not np.array_equal(cosim.run(plant_fmu, stop=2.0, step=0.01)["q1"],
+                              from_file["q1"])
 
 
 def test_info_describes_the_system(ssp):

@@ -60,12 +60,12 @@ fn param_sets_an_unconnected_inputs_start_value() {
         "--step",
         "0.5",
         "--param",
-        "Feedthrough.u=3",
+        "u=3",
         "--out",
         out.to_str().unwrap(),
     ]);
     assert_eq!(outcome.code, Some(0), "{outcome:?}");
-    let y = column(&results(&out), "Feedthrough.y");
+    let y = column(&results(&out), "y");
     assert_eq!(y, [3.0, 3.0, 3.0]);
 }
 

@@ -137,15 +137,15 @@ fn an_input_file_drives_a_single_fmu_at_every_grid_point_to_the_bit() {
         &[
             &GRID[..],
             &["--input", input.to_str().unwrap()],
-            &["--variables", "Feedthrough.u,Feedthrough.y"],
+            &["--variables", "u,y"],
         ]
         .concat(),
     );
     let table = results(&out);
     assert_eq!(column(&table, "time"), grid());
     // The input as the FMU holds it, and the output computed from it.
-    let u = column(&table, "Feedthrough.u");
-    let y = column(&table, "Feedthrough.y");
+    let u = column(&table, "u");
+    let y = column(&table, "y");
     for ((t, u), y) in grid().into_iter().zip(u).zip(y) {
         assert_eq!(u.to_bits(), expected(&ROWS, t).to_bits(), "t = {t}: {u}");
         assert_eq!(y.to_bits(), u.to_bits(), "t = {t}: y = {y}");
@@ -153,7 +153,7 @@ fn an_input_file_drives_a_single_fmu_at_every_grid_point_to_the_bit() {
     // The cases the file was written for, spelled out: the first row before it (at t = 0
     // too, so the value was set before the first row was recorded), the later row at the
     // event, the last row after the end.
-    let y = column(&table, "Feedthrough.y");
+    let y = column(&table, "y");
     assert_eq!(y[0], 1.5);
     assert_eq!(y[1], 1.5);
     assert_eq!(y[5], 10.0);
@@ -418,11 +418,11 @@ fn a_sweep_drives_every_run_from_the_file() {
             "sweep",
             fmu.to_str().unwrap(),
             "--grid",
-            "Feedthrough.k=1,2,4",
+            "k=1,2,4",
             "--torque",
-            "Feedthrough.y",
+            "y",
             "--error",
-            "Feedthrough.y",
+            "y",
             "--rms-from",
             "0",
             "--stop",
@@ -450,8 +450,8 @@ fn a_sweep_drives_every_run_from_the_file() {
         rows.iter().map(|r| r[i].parse().unwrap()).collect()
     };
     // y = k u; the largest |u| of the file is 10, at the event.
-    assert_eq!(metric("Feedthrough.y.peak_abs"), [10.0, 20.0, 40.0]);
-    let rms = metric("Feedthrough.y.rms_from_0");
+    assert_eq!(metric("y.peak_abs"), [10.0, 20.0, 40.0]);
+    let rms = metric("y.rms_from_0");
     assert!(rms[0] > 1.0, "{rms:?}");
     assert_eq!([rms[1], rms[2]], [2.0 * rms[0], 4.0 * rms[0]]);
     std::fs::remove_file(&out).unwrap();

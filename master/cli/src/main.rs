@@ -75,7 +75,7 @@ enum Command {
 #[derive(clap::Args, Debug)]
 struct RunArgs {
     /// An `.ssp` archive, a directory holding SystemStructure.ssd, or a single `.fmu`
-    /// (run alone, its instance named after its model).
+    /// (run alone: its instance is its modelIdentifier, its columns bare variable names).
     system: PathBuf,
     /// Stop time [s]; default: the DefaultExperiment's stopTime.
     #[arg(long, allow_negative_numbers = true, value_name = "T")]
@@ -114,16 +114,17 @@ struct RunArgs {
     #[arg(long, value_name = "NAME")]
     parameter_set: Option<String>,
     /// Set a parameter, or the start value of an input no connection drives, after any
-    /// parameter set; repeatable.
-    #[arg(long = "param", value_name = "INSTANCE.NAME=VALUE")]
+    /// parameter set; repeatable. `instance.variable=value` in a system, `variable=value`
+    /// for a single FMU.
+    #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,
     /// The coupling algorithm: gauss-seidel passes direct-feedthrough outputs on within
     /// the communication point; jacobi reads every output before setting any input.
     #[arg(long, default_value = Algorithm::GaussSeidel.name(),
           value_parser = PossibleValuesParser::new(Algorithm::NAMES).try_map(|s| s.parse::<Algorithm>()))]
     algorithm: Algorithm,
-    /// Comma-separated variables to record, by name (`instance.variable`; for a single FMU
-    /// the bare name too) or glob (`*` any characters, `?` one: `plant.*`, `*.q?`, `*`),
+    /// Comma-separated variables to record, by name (`instance.variable` in a system; for
+    /// a single FMU the bare name, or `instance.variable`) or glob (`*` any characters, `?` one: `plant.*`, `*.q?`, `*`),
     /// over every variable of every component whatever its causality (outputs, inputs,
     /// parameters, locals). Variables that are not outputs are read at each recorded point
     /// right after the exchange, so a row's values belong to one instant. A glob skips
@@ -251,9 +252,18 @@ enum CompatArg {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
-enum NanArg {
+pub(crate) enum NanArg {
     Stop,
     Continue,
+}
+
+impl From<NanArg> for NonFinite {
+    fn from(arg: NanArg) -> NonFinite {
+        match arg {
+            NanArg::Stop => NonFinite::Stop,
+            NanArg::Continue => NonFinite::Continue,
+        }
+    }
 }
 
 #[derive(Debug, Error)]
@@ -497,10 +507,7 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         },
         compat: args.compat.map(|CompatArg::Fmpy| Compat::Fmpy),
         constant_step: args.constant_step,
-        non_finite: match args.nan {
-            NanArg::Stop => NonFinite::Stop,
-            NanArg::Continue => NonFinite::Continue,
-        },
+        non_finite: args.nan.into(),
         interface: args.interface_type,
         solver: args.solver,
         record_events: args.record_events,

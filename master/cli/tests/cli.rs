@@ -89,7 +89,7 @@ fn a_malformed_param_is_refused() {
             "--param",
             "k1",
         ],
-        "instance.variable",
+        "NAME=value",
     );
 }
 

@@ -94,7 +94,7 @@ fn run(param: &str) -> Run {
 
 #[test]
 fn parameters_and_start_inputs_come_before_fmi_initialize_slave() {
-    let run = run("Trace.p=2");
+    let run = run("p=2");
     assert_eq!(run.code, 0, "{}", run.stderr);
     // Up to the first step, exactly the documented sequence: instantiation (the folder's URI
     // without a trailing slash, the shared-library MIME type, timeout 0, invisible, not
@@ -140,7 +140,7 @@ fn parameters_and_start_inputs_come_before_fmi_initialize_slave() {
     assert_eq!(end, ["fmiTerminateSlave", "fmiFreeSlaveInstance"]);
     // y = p u, u interpolated from the file: 1, 2, 3, 4.
     assert_eq!(
-        run.csv, "time,Trace.y\n0.0,2.0\n0.1,4.0\n0.2,6.0\n0.3,8.0\n",
+        run.csv, "time,y\n0.0,2.0\n0.1,4.0\n0.2,6.0\n0.3,8.0\n",
         "{}",
         run.stderr
     );
@@ -148,7 +148,7 @@ fn parameters_and_start_inputs_come_before_fmi_initialize_slave() {
 
 #[test]
 fn a_step_discarded_half_way_ends_the_run_at_the_last_successful_time() {
-    let run = run("Trace.p=13");
+    let run = run("p=13");
     assert_eq!(run.code, 0, "{}", run.stderr);
     let last = run.csv.lines().last().unwrap();
     assert!(last.starts_with("0.05,"), "{}", run.csv);
@@ -161,7 +161,7 @@ fn a_step_discarded_half_way_ends_the_run_at_the_last_successful_time() {
 
 #[test]
 fn a_discard_whose_last_successful_time_is_outside_the_step_fails_it() {
-    let run = run("Trace.p=14");
+    let run = run("p=14");
     assert_eq!(run.code, 1, "{}", run.stderr);
     let errors: Vec<&str> = run
         .stderr

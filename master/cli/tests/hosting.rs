@@ -137,7 +137,7 @@ fn every_step_lands_on_the_grid_point_to_the_bit() {
     );
     let t = times(&table);
     assert_eq!(t.len(), 1001);
-    assert_eq!(bits(&column(&table, "Rogue.clock")), bits(&t));
+    assert_eq!(bits(&column(&table, "clock")), bits(&t));
     for (k, &time) in t.iter().enumerate().take(1000) {
         assert_eq!(time.to_bits(), (0.1 + k as f64 * 0.1).to_bits(), "t_{k}");
     }
@@ -152,14 +152,14 @@ fn a_step_that_does_not_divide_the_interval_ends_with_a_shorter_one() {
         let (table, _) = ok(&rogue(), &args);
         let t = times(&table);
         assert_eq!(t, [0.0, 0.3, 0.6, 3.0 * 0.3, 1.0], "{extra:?}");
-        assert_eq!(bits(&column(&table, "Rogue.clock")), bits(&t), "{extra:?}");
+        assert_eq!(bits(&column(&table, "clock")), bits(&t), "{extra:?}");
     }
 }
 
 /// Rogue in one of its end modes, 0..1 at 0.1, ending from `at` on.
 fn ending(mode: i32, at: &str, extra: &[&str]) -> Run {
-    let mode = format!("Rogue.mode={mode}");
-    let at = format!("Rogue.fault_time={at}");
+    let mode = format!("mode={mode}");
+    let at = format!("fault_time={at}");
     let mut args = vec![
         "--stop", "1", "--step", "0.1", "--param", &mode, "--param", &at,
     ];
@@ -191,7 +191,7 @@ fn an_fmu_that_ends_the_simulation_ends_the_run_normally_at_its_time() {
         let t = times(&table);
         assert_eq!(t.len(), 6);
         assert_eq!(t[5], 0.45, "the last row is at the time the FMU reached");
-        assert_eq!(column(&table, "Rogue.clock")[5], 0.45);
+        assert_eq!(column(&table, "clock")[5], 0.45);
         tables.push(table);
     }
     assert_eq!(tables[0], tables[1], "isolated, the same rows");
@@ -204,7 +204,7 @@ fn without_a_reported_time_the_last_row_is_at_the_end_of_the_step() {
     assert!(r.stderr.contains("did not say when"), "{}", r.stderr);
     let table = r.table.unwrap();
     assert_eq!(*times(&table).last().unwrap(), 0.5);
-    assert_eq!(*column(&table, "Rogue.clock").last().unwrap(), 0.5);
+    assert_eq!(*column(&table, "clock").last().unwrap(), 0.5);
 }
 
 #[test]
@@ -234,7 +234,7 @@ fn the_reference_fmu_stair_ends_at_9_as_its_reference_result() {
         "{stderr}"
     );
     let expected = read_csv(&reference).unwrap();
-    assert_eq!(table.names, ["Stair.counter"]);
+    assert_eq!(table.names, ["counter"]);
     assert_eq!(expected.names, ["counter"]);
     let flat = |t: &Table| t.rows.iter().flatten().copied().collect::<Vec<f64>>();
     assert_eq!(
@@ -256,7 +256,7 @@ fn rows_every_output_interval_and_at_the_stop_time() {
     assert_eq!(bits(&t[..4]), bits(&[0.0, 0.1 * 3.0, 0.1 * 6.0, 0.1 * 9.0]));
     assert_eq!(t[4], 1.0);
     // The steps were all taken: the clock is on the grid at every row.
-    assert_eq!(bits(&column(&table, "Rogue.clock")), bits(&t));
+    assert_eq!(bits(&column(&table, "clock")), bits(&t));
 }
 
 #[test]
@@ -289,7 +289,7 @@ fn variables_by_glob_over_every_causality() {
             "--step",
             "0.1",
             "--param",
-            "Rogue.fault_time=0.75",
+            "fault_time=0.75",
             "--variables",
             "*",
         ],
@@ -297,48 +297,27 @@ fn variables_by_glob_over_every_causality() {
     // Model order: output, input, parameters, output; each read at every row.
     assert_eq!(
         table.names,
-        [
-            "Rogue.y",
-            "Rogue.u",
-            "Rogue.fault_time",
-            "Rogue.mode",
-            "Rogue.clock",
-            "Rogue.tolerance"
-        ]
+        ["y", "u", "fault_time", "mode", "clock", "tolerance"]
     );
-    assert!(column(&table, "Rogue.fault_time")
-        .iter()
-        .all(|&v| v == 0.75));
-    assert!(column(&table, "Rogue.mode").iter().all(|&v| v == 0.0));
-    assert!(column(&table, "Rogue.u").iter().all(|&v| v == 0.0));
+    assert!(column(&table, "fault_time").iter().all(|&v| v == 0.75));
+    assert!(column(&table, "mode").iter().all(|&v| v == 0.0));
+    assert!(column(&table, "u").iter().all(|&v| v == 0.0));
     // In the order asked, each once, a single FMU's bare names too.
     let (table, _) = ok(
         &rogue(),
-        &[
-            "--variables",
-            "clock,Rogue.?,*_time,Rogue.clock",
-            "--stop",
-            "0.1",
-        ],
+        &["--variables", "clock,Rogue.?,*_time,clock", "--stop", "0.1"],
     );
-    assert_eq!(
-        table.names,
-        ["Rogue.clock", "Rogue.y", "Rogue.u", "Rogue.fault_time"]
-    );
+    assert_eq!(table.names, ["clock", "y", "u", "fault_time"]);
 }
 
 #[test]
 fn a_pattern_that_matches_nothing_is_refused_naming_it() {
     refused(
         &rogue(),
-        &["--variables", "y,Rogue.z*"],
-        &["`Rogue.z*`", "matches no variable"],
+        &["--variables", "y,z*"],
+        &["`z*`", "matches no variable"],
     );
-    refused(
-        &rogue(),
-        &["--variables", "Rogue.nothing"],
-        &["Rogue.nothing"],
-    );
+    refused(&rogue(), &["--variables", "nothing"], &["nothing"]);
 }
 
 /// The FMU `fmu` unpacked into `dir`, its model description passed through `edit`.
@@ -405,7 +384,7 @@ fn lenient_accepts_a_description_that_breaks_a_rule_with_one_warning_per_rule() 
             && warnings[0].contains("(and 2 more like it)"),
         "{stderr}"
     );
-    assert_eq!(table.names, ["Rogue.y", "Rogue.clock", "Rogue.tolerance"]);
+    assert_eq!(table.names, ["y", "clock", "tolerance"]);
 }
 
 #[test]
@@ -429,11 +408,7 @@ fn without_outputs_the_states_are_recorded_else_the_locals() {
     };
     let locals = unpacked(&rogue(), &dir.path().join("a"), as_locals);
     let (table, _) = ok(&locals, &["--stop", "0.1"]);
-    assert_eq!(
-        table.names,
-        ["Rogue.y", "Rogue.clock", "Rogue.tolerance"],
-        "its locals"
-    );
+    assert_eq!(table.names, ["y", "clock", "tolerance"], "its locals");
     // A derivative of y declared (index 7, a new local whose vr is never read): y is the
     // state, and only it is recorded.
     let with_state = |text: String| {
@@ -449,7 +424,7 @@ fn without_outputs_the_states_are_recorded_else_the_locals() {
     };
     let states = unpacked(&rogue(), &dir.path().join("b"), with_state);
     let (table, _) = ok(&states, &["--stop", "0.1"]);
-    assert_eq!(table.names, ["Rogue.y"], "its continuous state");
+    assert_eq!(table.names, ["y"], "its continuous state");
 }
 
 #[test]
@@ -606,11 +581,11 @@ fn swept_tolerance(fmu: &Path, extra: &[&str]) -> Vec<f64> {
             "--step",
             "0.1",
             "--grid",
-            "Rogue.fault_time=0.5,0.6",
+            "fault_time=0.5,0.6",
             "--torque",
-            "Rogue.tolerance",
+            "tolerance",
             "--error",
-            "Rogue.y",
+            "y",
             "--threads",
             "1",
             "--quiet",
@@ -630,7 +605,7 @@ fn swept_tolerance(fmu: &Path, extra: &[&str]) -> Vec<f64> {
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let at = header
         .iter()
-        .position(|&h| h == "Rogue.tolerance.peak_abs")
+        .position(|&h| h == "tolerance.peak_abs")
         .unwrap_or_else(|| panic!("no tolerance column in {header:?}"));
     lines
         .map(|line| line.split(',').nth(at).unwrap().parse().unwrap())
@@ -656,6 +631,43 @@ fn a_sweep_passes_the_fmus_tolerance_as_a_run_does() {
     // Without either, none is defined (Rogue reports 0).
     assert_eq!(swept_tolerance(&rogue(), &[]), [0.0, 0.0]);
     // The run reports the same for the same FMU.
-    let (table, _) = ok(&with, &["--stop", "0.2", "--variables", "Rogue.tolerance"]);
-    assert!(column(&table, "Rogue.tolerance").iter().all(|&t| t == 1e-7));
+    let (table, _) = ok(&with, &["--stop", "0.2", "--variables", "tolerance"]);
+    assert!(column(&table, "tolerance").iter().all(|&t| t == 1e-7));
+}
+
+/// A single FMU is named as FMPy names it: its columns are the bare variable names, its
+/// instance the modelIdentifier; `--param` and `--variables` take the bare names, and the
+/// `instance.variable` form written before bare names still means the same variable.
+#[test]
+fn a_single_fmus_names_are_bare_and_the_qualified_form_still_works() {
+    let fmu = rogue();
+    let bare = run(
+        &fmu,
+        &[
+            "--param",
+            "fault_time=0.3",
+            "--variables",
+            "clock,fault_time",
+        ],
+    );
+    assert_eq!(bare.code, 0, "{}", bare.stderr);
+    let table = bare.table.as_ref().unwrap();
+    assert_eq!(table.names, ["clock", "fault_time"]);
+    assert!(column(table, "fault_time").iter().all(|&v| v == 0.3));
+    let qualified = run(
+        &fmu,
+        &[
+            "--param",
+            "Rogue.fault_time=0.3",
+            "--variables",
+            "Rogue.clock,Rogue.fault_time",
+        ],
+    );
+    assert_eq!(qualified.code, 0, "{}", qualified.stderr);
+    assert_eq!(qualified.table, bare.table);
+    refused(
+        &fmu,
+        &["--param", "nothing=1"],
+        &["parameter nothing:", "no such variable"],
+    );
 }

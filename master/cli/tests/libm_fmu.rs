@@ -160,7 +160,7 @@ mod glibc {
         );
         let text = std::fs::read_to_string(out).unwrap();
         let mut lines = text.lines();
-        assert_eq!(lines.next(), Some("time,no_libm.y,no_libm.r"));
+        assert_eq!(lines.next(), Some("time,y,r"));
         let rows: Vec<Vec<f64>> = lines
             .map(|line| line.split(',').map(|x| x.parse().unwrap()).collect())
             .collect();

@@ -114,7 +114,7 @@ fn dahlquist_with_euler_is_the_euler_recurrence_bit_for_bit() {
         };
         let table = ok(&fmu, &["--solver", "euler", "--step", "0.1"]);
         let t = times(&table);
-        let x = column(&table, "Dahlquist.x");
+        let x = column(&table, "x");
         assert_eq!(t.len(), 101);
         // x' = -k x with k = 1: one Euler step per communication step, whose length is the
         // difference of the grid points (what the master passes).
@@ -138,7 +138,7 @@ fn dahlquist_with_cvode_follows_exp_minus_t_within_the_tolerance() {
         let error = |tolerance: &str| {
             let table = ok(&fmu, &["--tolerance", tolerance, "--step", "0.1"]);
             let exact: Vec<f64> = times(&table).iter().map(|t| (-t).exp()).collect();
-            max_difference(&column(&table, "Dahlquist.x"), &exact)
+            max_difference(&column(&table, "x"), &exact)
         };
         // CVODE keeps each step's local error within rtol |x| + atol, atol = rtol times
         // the nominal (1): over ten time constants the global error stays within a few
@@ -171,7 +171,7 @@ fn bounces() -> (Vec<f64>, Vec<f64>) {
 
 /// The rows at which the velocity turns upwards: the first row after each bounce.
 fn bounce_rows(table: &Table) -> Vec<usize> {
-    let v = column(table, "BouncingBall.v");
+    let v = column(table, "v");
     (1..v.len())
         .filter(|&i| v[i] > 0.0 && v[i - 1] <= 0.0)
         .collect()
@@ -186,7 +186,7 @@ fn bouncing_ball_with_cvode_bounces_at_the_right_times() {
         };
         let table = ok(&fmu, &["--step", "0.01"]);
         let t = times(&table);
-        let h = column(&table, "BouncingBall.h");
+        let h = column(&table, "h");
         let rows = bounce_rows(&table);
         assert!(rows.len() >= exact.len(), "FMI {version}: {rows:?}");
         // Each bounce shows in the first row after it: CVODE's root finding puts the event
@@ -228,8 +228,8 @@ fn bouncing_ball_with_euler_bounces_at_the_end_of_the_step_that_crossed() {
         };
         let table = ok(&fmu, &["--solver", "euler", "--step", "0.01"]);
         let t = times(&table);
-        let h = column(&table, "BouncingBall.h");
-        let v = column(&table, "BouncingBall.v");
+        let h = column(&table, "h");
+        let v = column(&table, "v");
         let rows = bounce_rows(&table);
         assert!(rows.len() >= 5, "FMI {version}: {rows:?}");
         for &i in &rows {
@@ -277,7 +277,7 @@ fn stair_steps_at_each_second_and_ends_at_9_with_either_solver() {
             );
             let table = r.table.unwrap();
             let t = times(&table);
-            let counter = column(&table, "Stair.counter");
+            let counter = column(&table, "counter");
             assert_eq!(*t.last().unwrap(), 9.0, "FMI {version} {args:?}");
             for (ti, c) in t.iter().zip(&counter) {
                 // A row at a whole second holds the value after that second's event.
@@ -353,7 +353,7 @@ fn feedthrough_with_an_input_file_gives_the_co_simulation_rows_bit_for_bit() {
         );
         assert_eq!(me.names, cs.names);
         assert_eq!(me.rows, cs.rows, "FMI {version}");
-        let int = column(&me, "Feedthrough.Int32_output");
+        let int = column(&me, "Int32_output");
         let t = times(&me);
         let at = |x: f64| t.iter().position(|ti| (ti - x).abs() < 1e-9).unwrap();
         assert_eq!((int[at(0.4)], int[at(0.5)], int[at(1.3)]), (0.0, 7.0, -4.0));
@@ -457,14 +457,7 @@ fn a_failing_solver_or_a_non_finite_derivative_ends_the_run_in_one_line_keeping_
         };
         failed(
             &dahlquist,
-            &[
-                "--solver",
-                "euler",
-                "--step",
-                "0.1",
-                "--param",
-                "Dahlquist.k=1e308",
-            ],
+            &["--solver", "euler", "--step", "0.1", "--param", "k=1e308"],
             &[
                 "at t = 0.1",
                 "Dahlquist",
@@ -474,11 +467,8 @@ fn a_failing_solver_or_a_non_finite_derivative_ends_the_run_in_one_line_keeping_
             2,
         );
         // One step of 50000 s over a period of about 7 s is more than 500 CVODE steps.
-        let name = if version == "2.0" {
-            "Van der Pol oscillator"
-        } else {
-            "van der Pol oscillator"
-        };
+        // The instance is the modelIdentifier in both versions (the 3.0 modelName differs).
+        let name = "VanDerPol";
         failed(
             &van_der_pol,
             &["--stop", "100000", "--step", "50000"],
@@ -555,23 +545,11 @@ fn an_ssp_component_with_implementation_model_exchange_runs_as_the_single_fmu_do
         let alone_me = ok(&fmu, &grid);
         let alone_cs = ok(&fmu, &[&grid[..], &["--interface-type", "cs"]].concat());
         let x = |t: &Table, name: &str| column(t, name);
-        assert_eq!(
-            x(&system, "me.x"),
-            x(&alone_me, "Dahlquist.x"),
-            "FMI {version}"
-        );
-        assert_eq!(
-            x(&system, "cs.x"),
-            x(&alone_cs, "Dahlquist.x"),
-            "FMI {version}"
-        );
+        assert_eq!(x(&system, "me.x"), x(&alone_me, "x"), "FMI {version}");
+        assert_eq!(x(&system, "cs.x"), x(&alone_cs, "x"), "FMI {version}");
         // `any` follows --interface-type.
-        assert_eq!(
-            x(&system, "any.x"),
-            x(&alone_cs, "Dahlquist.x"),
-            "FMI {version}"
-        );
-        assert_ne!(x(&alone_me, "Dahlquist.x"), x(&alone_cs, "Dahlquist.x"));
+        assert_eq!(x(&system, "any.x"), x(&alone_cs, "x"), "FMI {version}");
+        assert_ne!(x(&alone_me, "x"), x(&alone_cs, "x"));
     }
 }
 
@@ -580,8 +558,8 @@ fn a_sweep_reuses_a_reset_model_exchange_instance_and_gets_the_single_runs_resul
     let Some(fmu) = reference("2.0/VanDerPol.fmu") else {
         return;
     };
-    let single = ok(&fmu, &["--param", "Van der Pol oscillator.mu=2"]);
-    let peak = column(&single, "Van der Pol oscillator.x0")
+    let single = ok(&fmu, &["--param", "mu=2"]);
+    let peak = column(&single, "x0")
         .iter()
         .fold(0.0f64, |m, x| m.max(x.abs()));
     let dir = tempfile::tempdir().unwrap();
@@ -592,15 +570,15 @@ fn a_sweep_reuses_a_reset_model_exchange_instance_and_gets_the_single_runs_resul
         .arg(&fmu)
         .args([
             "--grid",
-            "Van der Pol oscillator.mu=2,2",
+            "mu=2,2",
             "--interface-type",
             "me",
             "--threads",
             "1",
             "--torque",
-            "Van der Pol oscillator.x0",
+            "x0",
             "--error",
-            "Van der Pol oscillator.x1",
+            "x1",
             "--out",
         ])
         .arg(&out)
@@ -680,8 +658,8 @@ fn record_events_adds_the_rows_just_before_and_after_each_bounce() {
         let plain = ok(&fmu, &["--step", "0.01"]);
         let table = ok(&fmu, &["--step", "0.01", "--record-events"]);
         let t = times(&table);
-        let h = column(&table, "BouncingBall.h");
-        let v = column(&table, "BouncingBall.v");
+        let h = column(&table, "h");
+        let v = column(&table, "v");
         // Pairs of rows at one time: before the bounce falling, after it rising.
         let pairs: Vec<usize> = (1..t.len()).filter(|&i| t[i] == t[i - 1]).collect();
         assert!(pairs.len() >= exact.len(), "FMI {version}: {pairs:?}");

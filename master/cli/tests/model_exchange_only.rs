@@ -69,7 +69,7 @@ fn a_model_exchange_only_binary_runs_with_its_time_event() {
         String::from_utf8_lossy(&done.stderr)
     );
     let table = read_csv(&out).unwrap();
-    assert_eq!(table.names, ["MeOnly.y"]);
+    assert_eq!(table.names, ["y"]);
     // x' = -x by Euler at 0.1, halved by the time event at 0.5, which the row at 0.5 shows.
     let mut x = 1.0f64;
     for (i, row) in table.rows.iter().enumerate() {

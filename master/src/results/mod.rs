@@ -67,7 +67,7 @@ impl Columns {
         let (names, slots) = plan
             .outputs()
             .into_iter()
-            .map(|(r, slot)| (system.qualified_name(r), slot))
+            .map(|(r, slot)| (system.column_name(r), slot))
             .unzip();
         Columns { names, slots }
     }
@@ -107,13 +107,10 @@ impl Columns {
         let slots =
             plan.add_reads(system, variables)
                 .map_err(|r| ResultsError::StringVariable {
-                    name: system.qualified_name(r),
+                    name: system.column_name(r),
                 })?;
         Ok(Columns {
-            names: variables
-                .iter()
-                .map(|&r| system.qualified_name(r))
-                .collect(),
+            names: variables.iter().map(|&r| system.column_name(r)).collect(),
             slots,
         })
     }
@@ -130,8 +127,8 @@ impl Columns {
 
 /// The variables `patterns` name, for `--variables`: each pattern is a name or a glob (`*`
 /// any run of characters, dots included; `?` one character) matched against every
-/// variable's `instance.variable`, whatever its causality; in a system of one component
-/// also against the bare variable name. A plain name must name a variable; a glob must
+/// variable's column name (bare for a single FMU, `instance.variable` in a system),
+/// whatever its causality; with one component, against both the bare and the qualified name. A plain name must name a variable; a glob must
 /// match one. A glob leaves out String variables (which are not recorded) and the
 /// independent variable (the `time` column is the time), unless it matches nothing else;
 /// naming either outright is allowed for the independent variable and refused for a String.
@@ -154,8 +151,10 @@ pub fn select_variables(system: &System, patterns: &[String]) -> Result<Vec<VarR
             })
         });
         let matches = |r: &VarRef| {
-            glob_match(pattern, &system.qualified_name(*r))
-                || (single && glob_match(pattern, &system.variable(*r).name))
+            glob_match(pattern, &system.column_name(*r))
+                || (single
+                    && (glob_match(pattern, &system.variable(*r).name)
+                        || glob_match(pattern, &system.qualified_name(*r))))
         };
         if !pattern.contains(['*', '?']) {
             let r = every
@@ -166,7 +165,7 @@ pub fn select_variables(system: &System, patterns: &[String]) -> Result<Vec<VarR
                 })?;
             if system.variable(r).var_type == VarType::String {
                 return Err(ResultsError::StringVariable {
-                    name: system.qualified_name(r),
+                    name: system.column_name(r),
                 });
             }
             push(r);
@@ -196,7 +195,7 @@ pub fn select_variables(system: &System, patterns: &[String]) -> Result<Vec<VarR
         if readable.is_empty() {
             return Err(ResultsError::OnlyStrings {
                 pattern: pattern.to_string(),
-                first: system.qualified_name(*first),
+                first: system.column_name(*first),
             });
         }
         // Only the independent variable: what was asked for, then.

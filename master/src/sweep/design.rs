@@ -43,12 +43,12 @@ impl Default for Design {
 fn split_assignment<'a>(flag: &str, text: &'a str) -> Result<(&'a str, &'a str), String> {
     let (name, values) = text
         .split_once('=')
-        .ok_or_else(|| format!("{flag} `{text}`: expected instance.variable=..."))?;
+        .ok_or_else(|| format!("{flag} `{text}`: expected NAME=..."))?;
+    // The name is looked up in the system once it is loaded: bare for a single FMU,
+    // instance.variable in a system.
     let name = name.trim();
-    if !name.contains('.') {
-        return Err(format!(
-            "{flag} `{text}`: the name must be instance.variable"
-        ));
+    if name.is_empty() {
+        return Err(format!("{flag} `{text}`: the name is empty"));
     }
     Ok((name, values.trim()))
 }
