@@ -259,7 +259,8 @@ def _random(random):
 
 def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, parameter_set,
                      start, params, algorithm, threads, input, extrapolation=0, adaptive=None,
-                     atol=None, min_step=None, max_step=None, tolerance=None):
+                     atol=None, min_step=None, max_step=None, tolerance=None,
+                     constant_step=False, nan="stop", interface_type=None, solver=None):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
     unknown = set(metrics) - _METRIC_KEYS
@@ -291,6 +292,10 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         _time(min_step, "min_step"),
         _time(max_step, "max_step"),
         _time(tolerance, "tolerance"),
+        bool(constant_step),
+        str(nan),
+        _choice(interface_type, "interface_type"),
+        _choice(solver, "solver"),
     )
 
 
@@ -327,7 +332,7 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
           metrics=None, parameter_set=None, client=None, *, start=None, params=None,
           algorithm="gauss-seidel", threads=None, input=None, batch_size=None,
           extrapolation=0, adaptive=None, atol=None, min_step=None, max_step=None,
-          tolerance=None):
+          tolerance=None, constant_step=False, nan="stop", interface_type=None, solver=None):
     """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
@@ -336,7 +341,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     `error` (lists of columns), `settling_band` and `rms_from`, as the command line's flags
     of those names; `tolerance` is the relative tolerance passed to every FMU, as
     `cosim run --tolerance` (default: each FMU's DefaultExperiment tolerance); `extrapolation` is `--extrapolation`, and
-    `adaptive`, `atol`, `min_step` and `max_step` are `--adaptive` and its companions. The rows are `cosim sweep`'s: `run`, the swept
+    `adaptive`, `atol`, `min_step` and `max_step` are `--adaptive` and its companions;
+    `constant_step`, `nan`, `interface_type` and `solver` are as for `run`. The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
     Without `client` the runs go to `threads` threads here (default: every core), in chunks
@@ -348,7 +354,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     """
     arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
                                  parameter_set, start, params, algorithm, threads, input,
-                                 extrapolation, adaptive, atol, min_step, max_step, tolerance)
+                                 extrapolation, adaptive, atol, min_step, max_step, tolerance,
+                                 constant_step, nan, interface_type, solver)
     # Loaded here too, so a bad sweep is refused here with the command line's message.
     local = _open_sweep(arguments)
     count = len(local.runs)

@@ -150,6 +150,17 @@ fn extrapolation_order(text: &str) -> PyResult<u8> {
         .map_err(|why| error(format!("invalid value '{text}' for extrapolation: {why}")))
 }
 
+/// `nan=` as `--nan` takes it.
+fn non_finite_named(nan: &str) -> PyResult<NonFinite> {
+    match nan {
+        "stop" => Ok(NonFinite::Stop),
+        "continue" => Ok(NonFinite::Continue),
+        other => Err(error(format!(
+            "invalid value '{other}' for nan: expected stop or continue"
+        ))),
+    }
+}
+
 fn algorithm_named(name: &str) -> PyResult<Algorithm> {
     name.parse::<Algorithm>().map_err(error)
 }
@@ -232,15 +243,7 @@ fn run<'py>(
             }
         },
         constant_step,
-        non_finite: match nan {
-            "stop" => NonFinite::Stop,
-            "continue" => NonFinite::Continue,
-            other => {
-                return Err(error(format!(
-                    "invalid value '{other}' for nan: expected stop or continue"
-                )))
-            }
-        },
+        non_finite: non_finite_named(nan)?,
         interface,
         solver,
         record_events,
@@ -439,7 +442,7 @@ impl Sweep {
     #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
                         parameter_set, params, algorithm, threads, torque, error_columns,
                         settling_band, rms_from, input, extrapolation, adaptive, atol, min_step,
-                        max_step, tolerance))]
+                        max_step, tolerance, constant_step, nan, interface_type, solver))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -466,9 +469,20 @@ impl Sweep {
         min_step: Option<f64>,
         max_step: Option<f64>,
         tolerance: Option<f64>,
+        constant_step: bool,
+        nan: &str,
+        interface_type: Option<String>,
+        solver: Option<String>,
     ) -> PyResult<Sweep> {
         let algorithm = algorithm_named(&algorithm)?;
         let extrapolation = extrapolation_order(extrapolation)?;
+        let non_finite = non_finite_named(nan)?;
+        let interface = interface_type
+            .map(|name| name.parse::<Interface>().map_err(error))
+            .transpose()?;
+        let solver = solver
+            .map(|name| name.parse::<SolverKind>().map_err(error))
+            .transpose()?;
         py.detach(move || -> Result<Sweep, String> {
             let design = Design {
                 grid: grid
@@ -494,6 +508,10 @@ impl Sweep {
                     extrapolation,
                     adaptive: AdaptiveSpec::given(adaptive, atol, min_step, max_step),
                     input: input.into(),
+                    constant_step,
+                    non_finite,
+                    interface,
+                    solver,
                     ..RunSpec::new(system)
                 },
                 design,

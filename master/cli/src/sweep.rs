@@ -9,6 +9,7 @@ use std::time::Instant;
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 
+use crate::NanArg;
 use master::algorithm::Algorithm;
 use master::human::{self, Human};
 use master::importer::{Interface, SolverKind};
@@ -100,6 +101,14 @@ pub struct SweepArgs {
     /// With --adaptive: the largest communication step [s] [default: half the step].
     #[arg(long, requires = "adaptive", value_name = "H")]
     pub max_step: Option<f64>,
+    /// Pass h itself to every doStep instead of t_{k+1} - t_k, as for `cosim run` (for
+    /// FMUs that refuse a step that is not exactly h). Not with --adaptive.
+    #[arg(long)]
+    pub constant_step: bool,
+    /// What a NaN or infinite Real output does in a run, as for `cosim run`: `stop` fails
+    /// that run (its row says why), `continue` records it and passes it on.
+    #[arg(long, value_enum, value_name = "WHAT", default_value = "stop")]
+    pub nan: NanArg,
     /// Worker threads; default: every available core.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -283,6 +292,14 @@ fn settings_text(args: &SweepArgs) -> String {
         args.solver.map_or("default", SolverKind::name).to_string(),
     );
     line("extrapolation", args.extrapolation.to_string());
+    // Written only when given, so that the journal of a sweep begun before these flags
+    // existed still matches the same command on --resume.
+    if args.constant_step {
+        line("constant-step", "yes".into());
+    }
+    if let NanArg::Continue = args.nan {
+        line("nan", "continue".into());
+    }
     line("adaptive", number(args.adaptive));
     line("atol", number(args.atol));
     line("min-step", number(args.min_step));
@@ -531,6 +548,8 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
         input: args.input.clone().into(),
         interface: args.interface_type,
         solver: args.solver,
+        constant_step: args.constant_step,
+        non_finite: args.nan.into(),
         ..RunSpec::new(&args.system)
     };
     Ok(SweepSpec {
