@@ -397,9 +397,13 @@ impl RunSpec {
         if self.compat.is_some() {
             return self.prepare_compat(loaded, experiment, warnings);
         }
+        let mut output_every = match (self.output_interval, &self.adaptive) {
+            (Some(interval), None) => experiment.output_every(interval)?,
+            _ => 1,
+        };
         let adaptive = match &self.adaptive {
             Some(given) => {
-                // An adaptive run's grid is its rows': the steps it takes are its own.
+                // The output grid, whose step is the output interval.
                 let grid = Experiment {
                     step: self.output_interval.unwrap_or(step),
                     ..experiment
@@ -414,18 +418,24 @@ impl RunSpec {
                     &grid,
                 )
                 .map_err(SpecError::Adaptive)?;
-                experiment = grid;
+                // An adaptive run's rows are at the same times as a fixed-step run's, t0 + k h
+                // for every m-th k, where the output interval is m steps; an interval that
+                // is no multiple of the step (allowed here, not there) has rows at t0 + j DT.
+                match self
+                    .output_interval
+                    .map(|interval| experiment.output_every(interval))
+                {
+                    Some(Ok(every)) => output_every = every,
+                    Some(Err(_)) => experiment = grid,
+                    None => {}
+                }
                 Some(settings)
             }
             None => None,
         };
         let steps = experiment.steps()?;
-        let output_every = match (self.output_interval, &adaptive) {
-            (Some(interval), None) => experiment.output_every(interval)?,
-            _ => 1,
-        };
         let system = &loaded.system;
-        let naming = Naming::for_source(&self.source);
+        let naming = system.naming;
         let inputs = match &self.input {
             InputSource::None => Ok(ExternalInputs::none()),
             InputSource::File(file) => ExternalInputs::read(file, system, naming),

@@ -159,8 +159,11 @@ fn a_tight_tolerance_rejects_and_shrinks_and_still_lands_on_every_row() {
         .skip(1)
         .map(|l| l.split(',').next().unwrap_or_default().to_string())
         .collect();
-    let expected: Vec<String> = (0..=10).map(|j| format!("{:?}", j as f64 * 0.1)).collect();
-    assert_eq!(times, expected, "a row at t0 + j DT exactly");
+    // DT is 10 steps: the rows are at t0 + k h for every tenth k, as a fixed-step run's.
+    let expected: Vec<String> = (0..=10)
+        .map(|j| format!("{:?}", f64::from(10 * j) * 1e-2))
+        .collect();
+    assert_eq!(times, expected, "a row at t0 + 10 j h exactly");
 }
 
 /// A copy of the packaged Dahlquist FMU that says it cannot get and set its state.
@@ -381,4 +384,44 @@ fn isolated_adaptive_and_extrapolated_runs_are_the_in_process_ones_byte_for_byte
             );
         }
     }
+}
+
+/// A row on the output grid is at the same time whatever chooses the steps: t0 + k h for
+/// every m-th k, where the output interval is m steps. With h = 1 ms and DT = 70 ms the
+/// fourth row is at 210 * 0.001 = 0.21, not at 3 * 0.07 = 0.21000000000000002.
+#[test]
+fn adaptive_rows_on_an_output_grid_are_at_the_fixed_step_runs_times() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = arm();
+    let times = |extra: &[&str], name: &str| -> Vec<f64> {
+        let out = dir.path().join(name).display().to_string();
+        let mut args = vec![
+            arm.as_str(),
+            "--parameter-set",
+            "fig6",
+            "--stop",
+            "0.49",
+            "--step",
+            "0.001",
+            "--output-interval",
+            "0.07",
+            "--variables",
+            "plant.q1",
+            "--out",
+            &out,
+        ];
+        args.extend_from_slice(extra);
+        let outcome = run(&args);
+        assert_eq!(outcome.code, Some(0), "{outcome:?}");
+        text(Path::new(&out))
+            .lines()
+            .skip(1)
+            .map(|line| line.split(',').next().unwrap().parse().unwrap())
+            .collect()
+    };
+    let expected: Vec<f64> = (0..=7u32).map(|j| f64::from(70 * j) * 0.001).collect();
+    assert_eq!(expected[3], 0.21);
+    assert_ne!(expected[3], 3.0 * 0.07);
+    assert_eq!(times(&[], "fixed.csv"), expected);
+    assert_eq!(times(&["--adaptive", "1e-3"], "adaptive.csv"), expected);
 }

@@ -301,9 +301,9 @@ fn scaled_difference(a: f64, b: f64, tolerances: Tolerances) -> f64 {
     (a - b).abs() / (tolerances.atol + tolerances.rtol * a.abs().max(b.abs()))
 }
 
-/// Runs `experiment` with the communication step chosen by `control`, a row at each point
-/// `start + j step` of the experiment's grid (its `step` is the output interval) and at the
-/// stop time, which the steps land on exactly. The order of calls at each point is
+/// Runs `experiment` with the communication step chosen by `control`, a row at every
+/// `options.output_every`-th point `start + k step` of the experiment's grid and at the stop
+/// time, which the steps land on exactly. The order of calls at each point is
 /// [`super::run_with`]'s. Every slave must be able to save its state ([`check_states`]).
 ///
 /// Returns what [`super::run_with`] returns, with the [`Stats`].
@@ -318,7 +318,13 @@ pub fn run_adaptive(
     control: &mut dyn StepControl,
     observer: &mut dyn Observer,
 ) -> Result<(Completed, Stats), RunError> {
-    let grid = experiment.steps()?;
+    let steps = experiment.steps()?;
+    let every = options.output_every.max(1);
+    let rows = Rows {
+        steps,
+        every,
+        count: steps.div_ceil(every),
+    };
     if slaves.len() != system.components.len() {
         return Err(RunError::SlaveCount {
             file: system.file.clone(),
@@ -362,7 +368,7 @@ pub fn run_adaptive(
         system,
         slaves,
         experiment,
-        grid,
+        rows,
         options,
         tolerances,
         control,
@@ -393,6 +399,15 @@ enum Round {
     Ended(Ended),
 }
 
+/// The points an adaptive run lands on and records: every `every`-th of the `steps`
+/// points of the grid, and its end; `count` of them after the start.
+#[derive(Clone, Copy, Debug)]
+struct Rows {
+    steps: u64,
+    every: u64,
+    count: u64,
+}
+
 impl Adaptive<'_> {
     #[allow(clippy::too_many_arguments)]
     fn go(
@@ -400,7 +415,7 @@ impl Adaptive<'_> {
         system: &System,
         slaves: &mut [Box<dyn Slave>],
         experiment: &Experiment,
-        grid: u64,
+        rows: Rows,
         options: &RunOptions,
         tolerances: Tolerances,
         control: &mut dyn StepControl,
@@ -417,8 +432,8 @@ impl Adaptive<'_> {
         let mut t = t0;
         let mut j = 1u64;
         let mut h = control.initial();
-        while j <= grid {
-            let target = experiment.time(j, grid);
+        while j <= rows.count {
+            let target = experiment.time((j * rows.every).min(rows.steps), rows.steps);
             // A pair of steps of h, shortened to land on the grid point without leaving a
             // sliver of a step before it.
             let remaining = target - t;
@@ -496,7 +511,14 @@ impl Adaptive<'_> {
             }
             self.stats.took(middle - t);
             self.stats.took(end - middle);
-            self.point_after_exchange(slaves, values, end, lands, lands && j == grid, observer)?;
+            self.point_after_exchange(
+                slaves,
+                values,
+                end,
+                lands,
+                lands && j == rows.count,
+                observer,
+            )?;
             t = end;
             if lands {
                 j += 1;
