@@ -116,6 +116,8 @@ impl LoadedSystem {
             lenient: options.lenient,
             interface: options.interface,
         };
+        // Every front loads through here: the place to tidy what dead runs left behind.
+        crate::scratch::remove_stale();
         if !path.exists() {
             return Err(LoadError::Usage(format!(
                 "{}: no such file or directory",

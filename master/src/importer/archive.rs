@@ -5,7 +5,7 @@ use std::fs;
 use std::io;
 use std::path::{Component, Path, PathBuf};
 
-use tempfile::TempDir;
+use crate::scratch::ScratchDir;
 
 use super::error::ImportError;
 
@@ -18,7 +18,7 @@ pub struct FmuArchive {
     source: PathBuf,
     root: PathBuf,
     // Declared last: dropped (and deleted) after everything that refers to `root`.
-    _temp: Option<TempDir>,
+    _temp: Option<ScratchDir>,
 }
 
 impl FmuArchive {
@@ -35,10 +35,7 @@ impl FmuArchive {
         let (root, temp) = if metadata.is_dir() {
             (fs::canonicalize(path).map_err(open_error)?, None)
         } else {
-            let temp = tempfile::Builder::new()
-                .prefix("cosim-fmu-")
-                .tempdir()
-                .map_err(open_error)?;
+            let temp = ScratchDir::new("cosim-fmu-").map_err(open_error)?;
             unpack(path, temp.path())?;
             // Canonical, so the resource URI is absolute and free of symlinked components.
             (
@@ -72,10 +69,7 @@ impl FmuArchive {
             path: path.to_owned(),
             source,
         };
-        let temp = tempfile::Builder::new()
-            .prefix("cosim-fmu-")
-            .tempdir()
-            .map_err(open_error)?;
+        let temp = ScratchDir::new("cosim-fmu-").map_err(open_error)?;
         copy_tree(path, temp.path()).map_err(open_error)?;
         let root = fs::canonicalize(temp.path()).map_err(open_error)?;
         Ok(FmuArchive {

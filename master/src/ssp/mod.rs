@@ -232,7 +232,7 @@ pub struct Ssp {
     /// Elements of the SSD's namespace that SSP 1.0 does not define, each as "`<X>` in
     /// `<Parent>`" (a misspelling the reader would take for an absent element).
     pub unknown_elements: Vec<String>,
-    _extracted: Option<tempfile::TempDir>,
+    _extracted: Option<crate::scratch::ScratchDir>,
 }
 
 impl Ssp {
@@ -432,7 +432,7 @@ pub fn parse_ssv(text: &str, label: &str) -> Result<ParameterSet, SspError> {
 /// hold them, ours included) is not copied out: it is unpacked from where it lies in the SSP
 /// into a directory of its name (`resources/A.fmu/`), which the importer opens as an
 /// unpacked FMU, with the same checks on its entries as a `.fmu` file gets.
-fn extract(path: &Path) -> Result<tempfile::TempDir, SspError> {
+fn extract(path: &Path) -> Result<crate::scratch::ScratchDir, SspError> {
     let shown = path.display().to_string();
     let zip_error = |source| SspError::Zip {
         path: shown.clone(),
@@ -447,13 +447,10 @@ fn extract(path: &Path) -> Result<tempfile::TempDir, SspError> {
         source,
     })?;
     let mut archive = zip::ZipArchive::new(std::io::BufReader::new(&file)).map_err(zip_error)?;
-    let dir = tempfile::Builder::new()
-        .prefix("cosim-ssp-")
-        .tempdir()
-        .map_err(|source| SspError::Io {
-            path: "a temporary directory".into(),
-            source,
-        })?;
+    let dir = crate::scratch::ScratchDir::new("cosim-ssp-").map_err(|source| SspError::Io {
+        path: "a temporary directory".into(),
+        source,
+    })?;
     for index in 0..archive.len() {
         let entry = archive.by_index_raw(index).map_err(zip_error)?;
         // As zip's own `extract`: no name that would land outside the directory.
