@@ -671,3 +671,73 @@ fn a_single_fmus_names_are_bare_and_the_qualified_form_still_works() {
         &["parameter nothing:", "no such variable"],
     );
 }
+
+/// A run that dies in process (a segfault inside the FMU) cannot keep its own rows; the
+/// next run that writes into the same directory keeps them for it as NAME.incomplete.csv,
+/// with a note, and removes the temporary folder the dead run unpacked the FMU into.
+#[test]
+fn the_next_run_keeps_what_a_crashed_run_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let scratch = dir.path().join("tmp");
+    std::fs::create_dir(&scratch).unwrap();
+    let fmu = rogue();
+    let crash = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .env("TMPDIR", &scratch)
+        .arg("run")
+        .arg(&fmu)
+        .args([
+            "--stop", "1", "--step", "0.1", "--param", "mode=5", "--param",
+        ])
+        .arg("fault_time=0.55")
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        crash.status.code().is_none(),
+        "killed by its signal: {crash:?}"
+    );
+    let names = |d: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    let left = names(dir.path());
+    let partial = left
+        .iter()
+        .find(|n| n.starts_with(".cosim-r.csv.") && n.ends_with(".partial.csv"))
+        .unwrap_or_else(|| panic!("the dead run's temporary file: {left:?}"));
+    let partial = dir.path().join(partial);
+    assert_eq!(names(&scratch).len(), 1, "its unpacked FMU");
+    // A temporary file is taken for a dead run's only when it is a few seconds old.
+    let past = std::time::SystemTime::now() - std::time::Duration::from_secs(60);
+    std::fs::File::options()
+        .write(true)
+        .open(&partial)
+        .unwrap()
+        .set_modified(past)
+        .unwrap();
+    let rows = std::fs::read_to_string(&partial).unwrap();
+    let next = Command::new(env!("CARGO_BIN_EXE_cosim"))
+        .env("TMPDIR", &scratch)
+        .arg("run")
+        .arg(&fmu)
+        .args(["--stop", "1", "--step", "0.1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(next.status.success(), "{next:?}");
+    assert_eq!(
+        names(dir.path()),
+        ["r.csv", "r.incomplete.csv", "r.incomplete.txt", "tmp"]
+    );
+    let kept = std::fs::read_to_string(dir.path().join("r.incomplete.csv")).unwrap();
+    assert_eq!(kept, rows);
+    let note = std::fs::read_to_string(dir.path().join("r.incomplete.txt")).unwrap();
+    assert!(note.starts_with("incomplete run: "), "{note}");
+    assert!(names(&scratch).is_empty(), "the dead run's folder is gone");
+}

@@ -12,6 +12,11 @@
 //! that stops early keeps its rows as `NAME.incomplete.csv` with the reason in
 //! `NAME.incomplete.txt`; where an earlier run left files of those names, they stay and
 //! this run's go to the first free `NAME.incomplete-2.csv`, `-3`, ... .
+//!
+//! A run that dies outright (a crash inside an FMU, SIGKILL) cannot do that: its temporary
+//! file `.cosim-NAME.XXXXXX.partial.csv` stays. The temporary file is locked while its run
+//! lives, so the next run that writes into the same directory finds the unlocked ones and
+//! keeps their rows as that run would have, as `NAME.incomplete.csv` with a note.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, Write};
@@ -164,12 +169,23 @@ impl Output {
                     .map(|m| m.permissions().mode() & 0o7777)
                     .unwrap_or(0o644);
                 let dir = directory_of(&target);
+                keep_what_dead_runs_left(&dir);
+                // The target's name is in the temporary one, so that rows a dead run left
+                // can be kept under the name it was writing.
+                let name = target
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default();
                 let temp = tempfile::Builder::new()
-                    .prefix(".cosim-")
-                    .suffix(".partial.csv")
+                    .prefix(&format!("{PARTIAL_PREFIX}{name}."))
+                    .suffix(PARTIAL_SUFFIX)
                     .permissions(fs::Permissions::from_mode(mode))
                     .tempfile_in(&dir)
                     .map_err(|e| refuse(path, format!("cannot write in {}: {e}", dir.display())))?;
+                // Held until the file is renamed or this process ends, however it ends.
+                temp.as_file().lock().map_err(|e| {
+                    refuse(path, format!("cannot lock {}: {e}", temp.path().display()))
+                })?;
                 Sink::File {
                     target,
                     temp: Some(temp),
@@ -296,6 +312,98 @@ impl Kept {
             Kept::Streamed(p) => format!("{rows} rows written to {}", p.display()),
         }
     }
+}
+
+const PARTIAL_PREFIX: &str = ".cosim-";
+const PARTIAL_SUFFIX: &str = ".partial.csv";
+
+/// A dead run's temporary file is older than this; a live one is locked within
+/// microseconds of being made, and this margin covers that instant.
+const PARTIAL_GRACE: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// Keeps the rows of every run that died while writing into `dir` as `NAME.incomplete.csv`
+/// (or the next free numbered name) with a note, as that run would have done had it lived;
+/// returns where they went. A temporary file is a dead run's when its name says which
+/// result it was for, it is older than [`PARTIAL_GRACE`] and no process holds its lock.
+/// Anything unexpected (an unreadable directory, a name taken meanwhile) leaves the file
+/// where it is: this is a courtesy to an earlier run, never a reason for this one to fail.
+pub fn keep_what_dead_runs_left(dir: &Path) -> Vec<PathBuf> {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return Vec::new();
+    };
+    let mut kept = Vec::new();
+    for entry in entries.flatten() {
+        let file_name = entry.file_name();
+        let Some(name) = file_name.to_str() else {
+            continue;
+        };
+        // `.cosim-r.csv.XXXXXX.partial.csv` was writing `r.csv`; the older unnamed
+        // `.cosim-XXXXXX.partial.csv` is left alone.
+        let Some(target) = name
+            .strip_prefix(PARTIAL_PREFIX)
+            .and_then(|n| n.strip_suffix(PARTIAL_SUFFIX))
+            .and_then(|n| n.rsplit_once('.'))
+            .map(|(target, _random)| target)
+            .filter(|t| !t.is_empty())
+        else {
+            continue;
+        };
+        let partial = entry.path();
+        let Ok(metadata) = fs::symlink_metadata(&partial) else {
+            continue;
+        };
+        let old = metadata
+            .modified()
+            .ok()
+            .and_then(|m| m.elapsed().ok())
+            .is_some_and(|age| age > PARTIAL_GRACE);
+        if !metadata.is_file() || !old {
+            continue;
+        }
+        let Ok(file) = File::open(&partial) else {
+            continue;
+        };
+        if file.try_lock().is_err() {
+            continue;
+        }
+        if let Some(csv) = keep_as_incomplete(&partial, &dir.join(target)) {
+            kept.push(csv);
+        }
+    }
+    kept
+}
+
+/// Moves a dead run's `partial` to the first free incomplete name of `target`, with a note.
+fn keep_as_incomplete(partial: &Path, target: &Path) -> Option<PathBuf> {
+    for n in 1u32..1000 {
+        let (csv, note) = incomplete_paths_numbered(target, n);
+        if csv.exists() || note.exists() {
+            continue;
+        }
+        let mut file = match OpenOptions::new().write(true).create_new(true).open(&note) {
+            Ok(file) => file,
+            Err(e) if e.kind() == io::ErrorKind::AlreadyExists => continue,
+            Err(_) => return None,
+        };
+        let written = writeln!(
+            file,
+            "incomplete run: the cosim run writing {} ended without finishing it (killed,              or crashed inside an FMU); a later run found its rows in {} and kept them here",
+            target.display(),
+            partial.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())
+        );
+        // A hard link never replaces an existing name; the temporary name goes only once
+        // the rows have their own.
+        if written.is_ok() && fs::hard_link(partial, &csv).is_ok() {
+            let _ = fs::remove_file(partial);
+            return Some(csv);
+        }
+        // Our own note, just made: it goes with the name it was made for.
+        let _ = fs::remove_file(&note);
+        if !csv.exists() {
+            return None;
+        }
+    }
+    None
 }
 
 /// `r.csv` -> (`r.incomplete.csv`, `r.incomplete.txt`).
