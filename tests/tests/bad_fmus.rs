@@ -629,3 +629,51 @@ fn sigint_during_a_hang_stops_the_wait() {
     assert!(!alive(pid_in(line)), "{line}");
     assert_kept(&dir, "r", line, 6, 0.1);
 }
+
+/// `cosim sweep --constant-step` passes the nominal step as `cosim run --constant-step`
+/// does: without it every run of a sweep over the strict FMU fails at t = 0.2, with it
+/// every run completes.
+#[test]
+fn a_sweep_takes_constant_step_as_a_run_does() {
+    let sweep = |name: &str, extra: &[&str]| -> (ExitStatus, String, PathBuf) {
+        let dir = scratch(name);
+        let out = dir.join("s.csv");
+        let mut args = strings(&["sweep"]);
+        args.push(packaged("test/Rogue.fmu").display().to_string());
+        args.extend(strings(&[
+            "--stop",
+            "1",
+            "--step",
+            "0.1",
+            "--param",
+            &format!("mode={STRICT_STEP}"),
+            "--grid",
+            "fault_time=0.5,0.6",
+            "--torque",
+            "y",
+            "--error",
+            "y",
+            "--threads",
+            "1",
+            "--quiet",
+            "--out",
+        ]));
+        args.push(out.display().to_string());
+        args.extend(strings(extra));
+        let (status, stderr) = cosim(&args);
+        (status, stderr, out)
+    };
+    let (status, stderr, out) = sweep("sweep-exact", &[]);
+    assert!(!status.success(), "{stderr}");
+    assert!(stderr.contains("every run failed"), "{stderr}");
+    assert!(!out.exists());
+    let (status, stderr, out) = sweep("sweep-constant", &["--constant-step"]);
+    assert!(status.success(), "{stderr}");
+    let text = fs::read_to_string(&out).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    assert!(
+        rows.iter().all(|r| r.ends_with(',')),
+        "no run failed: {text}"
+    );
+}
