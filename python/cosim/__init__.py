@@ -124,7 +124,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
-    one field per recorded variable named `instance.variable` (float64 for a Real, int32 for
+    one field per recorded variable named as `cosim run`'s CSV columns (`instance.variable`
+    in a system, the bare variable name for a single FMU) (float64 for a Real, int32 for
     an Integer or Enumeration, bool for a Boolean), each value exactly the one `cosim run`
     writes to its CSV. `params` is a dict `{"controller.k1": 20.0}` (as `--param`),
     `variables` a list of names or globs (as `--variables`), `input` the path of an input

@@ -82,12 +82,12 @@ def test_continuous_input_values_are_fmpys(tmp_path):
     times = ours["time"]
     assert len(times) == 21
     signals = read_csv(input_file)
-    assert bits(ours["Feedthrough.y"]) == bits(fmpy_applied(signals, "u", False, times))
+    assert bits(ours["y"]) == bits(fmpy_applied(signals, "u", False, times))
     # A real fmpy run reads back what it set at t_k in its row t_(k+1).
     run = simulate_fmu(str(fmu), start_time=0.0, stop_time=STOP, step_size=STEP,
                        output_interval=STEP, input=signals, output=["u"])
     assert bits(run["time"]) == bits(times)
-    assert bits(ours["Feedthrough.y"][:-1]) == bits(run["u"][1:])
+    assert bits(ours["y"][:-1]) == bits(run["u"][1:])
     # The interpolation is not trivial here: some values need fmpy's formula to the bit.
     textbook = []
     t_rows, v_rows = signals["time"], signals["u"]
@@ -96,7 +96,7 @@ def test_continuous_input_values_are_fmpys(tmp_path):
         if 0 <= i < len(t_rows) - 1 and t_rows[i] < t < t_rows[i + 1]:
             t0, t1, v0, v1 = t_rows[i], t_rows[i + 1], v_rows[i], v_rows[i + 1]
             textbook.append(float(v0 + (v1 - v0) * (t - t0) / (t1 - t0)) !=
-                            float(ours["Feedthrough.y"][list(times).index(t)]))
+                            float(ours["y"][list(times).index(t)]))
     assert any(textbook)
 
 
@@ -123,7 +123,7 @@ def test_every_input_type_of_the_reference_feedthrough_is_fmpys(tmp_path):
                        output=[f"{c}_input" for c in columns])
     assert bits(run["time"]) == bits(times)
     for column, discrete in columns.items():
-        echoed = ours[f"Feedthrough.{column}_output"]
+        echoed = ours[f"{column}_output"]
         expected = fmpy_applied(signals, f"{column}_input", discrete, times)
         if column in ("Int32", "Boolean", "Enumeration"):
             # fmpy casts the table to the setter's C type.

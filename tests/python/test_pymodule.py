@@ -188,11 +188,11 @@ def test_every_column_type_and_an_input_array_of_every_type(tmp_path):
                     "0.0,0.25,-3,0,1\n0.5,1.0,4,1,2\n0.5,-2.5,4,0,2\n1.2,3.0,7,1,1\n"
                     "2.0,0.0,0,1,2\n")
     result = cosim.run(REFERENCE, stop=2.0, step=0.1, input=array)
-    assert result.dtype["Feedthrough.Int32_output"] == np.int32
-    assert result.dtype["Feedthrough.Boolean_output"] == np.bool_
-    assert result.dtype["Feedthrough.Enumeration_output"] == np.int32
-    assert result["Feedthrough.Boolean_output"].any() and not result[
-        "Feedthrough.Boolean_output"].all()
+    assert result.dtype["Int32_output"] == np.int32
+    assert result.dtype["Boolean_output"] == np.bool_
+    assert result.dtype["Enumeration_output"] == np.int32
+    assert result["Boolean_output"].any() and not result[
+        "Boolean_output"].all()
     assert_same_as_csv(result, cli_run(tmp_path, REFERENCE, "--stop", "2", "--step", "0.1",
                                        "--input", path))
 
@@ -353,7 +353,8 @@ def test_adaptive_acts_as_the_flag_in_run_and_sweep(ssp, tmp_path):
     csv = cli_run(tmp_path, ssp, *flags, "--adaptive", "1e-6", "--atol", "1e-7",
                   "--extrapolation", "1", "--stats", cli_stats)
     assert_same_as_csv(result, csv)
-    assert result["time"].tolist() == [j * 0.05 for j in range(21)]
+    # Rows at t0 + k h for every fifth k, as a fixed-step run writes them.
+    assert result["time"].tolist() == [5 * j * 0.01 for j in range(21)]
     ours, theirs = (json.loads(p.read_text()) for p in (tmp_path / "py.json", cli_stats))
     assert list(ours) == ["steps", "rejected", "do_step_calls", "min_step", "max_step",
                           "wall_s"]
@@ -391,10 +392,10 @@ def test_isolate_compat_constant_step_and_nan_act_as_the_flags(ssp, rogue, tmp_p
     isolated = cosim.run(ssp, stop=0.5, step=0.001, parameter_set="fig6", isolate=True)
     assert alone.tobytes() == isolated.tobytes()
     # Rogue mode 2 leaves y = NaN from its fault time 0.5 on.
-    kept = cosim.run(rogue, params={"Rogue.mode": 2}, nan="continue")
-    assert_same_as_csv(kept, cli_run(tmp_path, rogue, "--param", "Rogue.mode=2", "--nan",
+    kept = cosim.run(rogue, params={"mode": 2}, nan="continue")
+    assert_same_as_csv(kept, cli_run(tmp_path, rogue, "--param", "mode=2", "--nan",
                                      "continue"))
-    assert np.isnan(kept["Rogue.y"][-1]) and not np.isnan(kept["Rogue.y"][0])
+    assert np.isnan(kept["y"][-1]) and not np.isnan(kept["y"][0])
     for keywords, match in [
         ({"compat": "libcosim"}, "invalid value 'libcosim' for compat"),
         ({"nan": "ignore"}, "invalid value 'ignore' for nan"),
@@ -438,19 +439,19 @@ def test_a_sweeps_tolerance_reaches_the_fmus_as_the_flag_does(rogue, tmp_path):
     """`tolerance` is the FMUs' relative tolerance in `cosim.sweep` as in `cosim.run` (Rogue
     reports the tolerance fmi2SetupExperiment got, 0 for none); the settling band is
     `metrics["settling_band"]`."""
-    metrics = {"torque": ["Rogue.tolerance"], "error": ["Rogue.y"], "settling_band": 0.5}
-    grid = {"Rogue.fault_time": [0.5, 0.6]}
+    metrics = {"torque": ["tolerance"], "error": ["y"], "settling_band": 0.5}
+    grid = {"fault_time": [0.5, 0.6]}
     kept = cosim.sweep(rogue, stop=0.2, step=0.1, grid=grid, metrics=metrics, threads=1)
-    assert kept["Rogue.tolerance.peak_abs"].tolist() == [0.0, 0.0]
+    assert kept["tolerance.peak_abs"].tolist() == [0.0, 0.0]
     given = cosim.sweep(rogue, stop=0.2, step=0.1, grid=grid, metrics=metrics, threads=1,
                         tolerance=1e-4)
-    assert given["Rogue.tolerance.peak_abs"].tolist() == [1e-4, 1e-4]
+    assert given["tolerance.peak_abs"].tolist() == [1e-4, 1e-4]
     assert_frame_is_csv(given, cli_sweep(tmp_path, rogue, [
-        "--stop", "0.2", "--step", "0.1", "--grid", "Rogue.fault_time=0.5,0.6",
-        "--torque", "Rogue.tolerance", "--error", "Rogue.y", "--settling-band", "0.5",
+        "--stop", "0.2", "--step", "0.1", "--grid", "fault_time=0.5,0.6",
+        "--torque", "tolerance", "--error", "y", "--settling-band", "0.5",
         "--tolerance", "1e-4"]))
-    run = cosim.run(rogue, stop=0.2, step=0.1, variables=["Rogue.tolerance"], tolerance=1e-4)
-    assert run["Rogue.tolerance"].tolist() == [1e-4] * 3
+    run = cosim.run(rogue, stop=0.2, step=0.1, variables=["tolerance"], tolerance=1e-4)
+    assert run["tolerance"].tolist() == [1e-4] * 3
 
 
 def test_sweep_in_process_equals_cosim_sweep(ssp, faulty, tmp_path):
@@ -620,7 +621,7 @@ ERRORS_SCRIPT = textwrap.dedent("""
     case("panicking", lambda: cosim.run(faulty, params={"Faulty.mode": 2}))
     # Rogue's ways to fail in fmi2DoStep or after it (mode 4 hangs, 5 crashes the process).
     for mode in (1, 2, 3, 6, 9):
-        case(f"rogue{mode}", lambda: cosim.run(rogue, params={"Rogue.mode": mode}))
+        case(f"rogue{mode}", lambda: cosim.run(rogue, params={"mode": mode}))
     case("info", lambda: cosim.info(missing))
     case("sweep_missing", lambda: cosim.sweep(missing, grid={"plant.m2": [1.0]}))
     case("sweep_parameter", lambda: cosim.sweep(ssp, stop=1.0, grid={"plant.q1": [1.0]}))
@@ -674,7 +675,7 @@ def test_failures_raise_cosim_error_with_the_command_lines_message(ssp, faulty, 
     # A run that fails midway: the command line's message, less where it kept the rows, and
     # those rows in `partial`.
     midway = [("failing", faulty, []), ("panicking", faulty, ["--param", "Faulty.mode=2"])]
-    midway += [(f"rogue{m}", rogue, ["--param", f"Rogue.mode={m}"]) for m in (1, 2, 3, 6, 9)]
+    midway += [(f"rogue{m}", rogue, ["--param", f"mode={m}"]) for m in (1, 2, 3, 6, 9)]
     for name, fmu, flags in midway:
         failed = tmp_path / f"{name}.csv"
         text = cli_error("run", fmu, *flags, "--out", failed)
@@ -703,9 +704,9 @@ def test_an_fmu_that_ends_the_run_warns_as_the_command_line_does(rogue, tmp_path
     """Rogue ends the simulation at its fault_time (7), or at the step's end without saying
     when (8): the rows so far, complete, and the command line's note as a warning."""
     with pytest.warns(UserWarning) as caught:
-        result = cosim.run(rogue, params={"Rogue.mode": mode})
+        result = cosim.run(rogue, params={"mode": mode})
     out = tmp_path / "ended.csv"
-    done = cli("run", rogue, "--param", f"Rogue.mode={mode}", "--out", out)
+    done = cli("run", rogue, "--param", f"mode={mode}", "--out", out)
     assert [str(w.message) for w in caught] == done.stderr.strip().splitlines()
     assert "ended the simulation at t = 0.5" in str(caught[0].message)
     assert_same_as_csv(result, out)
