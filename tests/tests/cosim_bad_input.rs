@@ -287,6 +287,57 @@ fn a_misspelled_ssd_element_is_refused_and_with_lenient_a_warning() {
 }
 
 #[test]
+fn a_misspelled_ssd_attribute_is_refused_and_a_prefixed_one_is_not_looked_into() {
+    // Read as absent, a misspelled `startConnector` would fail later with a misleading
+    // message; a misspelled optional attribute (`implemention`) would change the run.
+    let s = Scratch::new();
+    let ssp = SspBuilder::new()
+        .component("a", "test/Feedthrough.fmu")
+        .component("b", "test/Feedthrough.fmu")
+        .connect("a.y", "b.u")
+        .write(&s.path("ssp"));
+    let ssd = ssp.join("SystemStructure.ssd");
+    let text = std::fs::read_to_string(&ssd).unwrap();
+    let misspelled = text.replacen(
+        "<ssd:Component ",
+        "<ssd:Component implemention=\"ModelExchange\" ",
+        1,
+    );
+    assert_ne!(misspelled, text);
+    std::fs::write(&ssd, &misspelled).unwrap();
+    s.refuses(
+        &ssp,
+        &STEP,
+        &[
+            "SystemStructure.ssd",
+            "unknown attribute `implemention` of <Component> `a`",
+            "--lenient",
+        ],
+    );
+    // An attribute of another vocabulary, prefixed, is the tool's business.
+    let foreign = text
+        .replacen(
+            "<ssd:SystemStructureDescription ",
+            "<ssd:SystemStructureDescription xmlns:tool=\"urn:tool\" ",
+            1,
+        )
+        .replacen("<ssd:Component ", "<ssd:Component tool:colour=\"red\" ", 1);
+    std::fs::write(&ssd, foreign).unwrap();
+    let out = s.path("foreign.csv");
+    let outcome = cosim(&[
+        "run",
+        ssp.to_str().unwrap(),
+        "--stop",
+        "1",
+        "--step",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(outcome.code, Some(0), "{outcome:?}");
+}
+
+#[test]
 fn a_broken_fmu_inside_an_ssp_archive_is_named_by_the_archive_not_a_temporary_folder() {
     let s = Scratch::new();
     let ssp = s.broken_fmu("ArmControl.ssp", "Broken.ssp", |name, _| {

@@ -275,7 +275,7 @@ impl Ssp {
         let ssd = read::ssd_from_xml(&text, &ssd_label)?;
         let unknown_elements = read::unknown_ssd_elements(&text)
             .into_iter()
-            .map(|e| format!("{ssd_label}: unknown element {e}"))
+            .map(|e| format!("{ssd_label}: unknown {e}"))
             .collect();
         let mut ssp = Ssp {
             origin: path.to_path_buf(),

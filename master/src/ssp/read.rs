@@ -407,17 +407,82 @@ const SSD_ELEMENTS: [&str; 27] = [
     "MappingEntry",
 ];
 
+/// The attributes SSP 1.0's schemas give each element of the SSD namespace, besides the
+/// `id` and `description` every one of them may carry.
+fn ssd_attributes(element: &str) -> &'static [&'static str] {
+    const GEOMETRY: &[&str] = &["x1", "y1", "x2", "y2"];
+    match element {
+        "SystemStructureDescription" => &[
+            "version",
+            "name",
+            "author",
+            "fileversion",
+            "copyright",
+            "license",
+            "generationTool",
+            "generationDateAndTime",
+        ],
+        "System" => &["name"],
+        "Component" => &["name", "type", "source", "implementation"],
+        "SignalDictionaryReference" => &["name", "dictionary"],
+        "Connector" => &["name", "kind"],
+        "ConnectorGeometry" => &["x", "y"],
+        "ElementGeometry" => &[
+            "x1",
+            "y1",
+            "x2",
+            "y2",
+            "rotation",
+            "iconSource",
+            "iconRotation",
+            "iconFlip",
+            "iconFixedAspectRatio",
+        ],
+        "ParameterBinding" => &["type", "source", "sourceBase", "prefix"],
+        "ParameterMapping" => &["type", "source", "sourceBase"],
+        "Connection" => &[
+            "startElement",
+            "startConnector",
+            "endElement",
+            "endConnector",
+            "suppressUnitConversion",
+        ],
+        "ConnectionGeometry" => &["pointsX", "pointsY"],
+        "SignalDictionary" => &["name", "type", "source"],
+        "SystemGeometry" => GEOMETRY,
+        "Note" => &["x1", "y1", "x2", "y2", "text"],
+        "DefaultExperiment" => &["startTime", "stopTime"],
+        "Annotation" => &["type"],
+        "MappingEntry" => &["source", "target", "suppressUnitConversion"],
+        _ => &[],
+    }
+}
+
 /// Every element in the SSD namespace that the standard does not define, as "`<Conection>` in
-/// `<Connections>`": a misspelled element is otherwise read as absent (a system with no
-/// connections runs on start values). Foreign namespaces (annotations) are not looked into.
+/// `<Connections>`", and every unprefixed attribute of such an element that its schema does
+/// not give it, as "attribute `implemention` of <Component>": a misspelled element or
+/// attribute is otherwise read as absent (a system with no connections runs on start
+/// values; a component meant for Model Exchange runs as Co-Simulation). Foreign namespaces
+/// (annotations, prefixed attributes) are not looked into.
 pub(super) fn unknown_ssd_elements(text: &str) -> Vec<String> {
     fn walk(e: &Element, parent: &str, out: &mut Vec<String>) {
         if e.namespace.as_deref() != Some(SSD_NAMESPACE) {
             return;
         }
         if !SSD_ELEMENTS.contains(&e.name.as_str()) {
-            out.push(format!("<{}> in <{parent}>", e.name));
+            out.push(format!("element <{}> in <{parent}>", e.name));
             return;
+        }
+        let known = ssd_attributes(&e.name);
+        for (key, _) in &e.attributes {
+            let common = key == "id" || key == "description";
+            if !common && !known.contains(&key.as_str()) && !e.prefixed.contains(key) {
+                let named = e
+                    .attribute("name")
+                    .map(|n| format!(" `{n}`"))
+                    .unwrap_or_default();
+                out.push(format!("attribute `{key}` of <{}>{named}", e.name));
+            }
         }
         for child in &e.children {
             walk(child, &e.name, out);

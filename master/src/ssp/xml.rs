@@ -13,6 +13,9 @@ pub(crate) struct Element {
     pub name: String,
     /// Attributes by local name; namespace declarations are left out.
     pub attributes: Vec<(String, String)>,
+    /// The local names of the attributes that had a namespace prefix (`xml:lang`, a
+    /// tool's own), which belong to vocabularies other than the element's.
+    pub prefixed: Vec<String>,
     pub children: Vec<Element>,
 }
 
@@ -83,6 +86,7 @@ pub(crate) fn parse(text: &str) -> Result<Element, String> {
 fn element(namespace: Option<String>, start: &BytesStart) -> Result<Element, String> {
     let name = String::from_utf8_lossy(start.local_name().as_ref()).into_owned();
     let mut attributes = Vec::new();
+    let mut prefixed = Vec::new();
     for attribute in start.attributes() {
         let attribute = attribute.map_err(|e| format!("element <{name}>: {e}"))?;
         if attribute.key.as_namespace_binding().is_some() {
@@ -95,12 +99,16 @@ fn element(namespace: Option<String>, start: &BytesStart) -> Result<Element, Str
             .unescape_value()
             .map_err(|e| format!("element <{name}>, attribute {key}: {e}"))?
             .into_owned();
+        if attribute.key.prefix().is_some() {
+            prefixed.push(key.clone());
+        }
         attributes.push((key, value));
     }
     Ok(Element {
         namespace,
         name,
         attributes,
+        prefixed,
         children: Vec::new(),
     })
 }
