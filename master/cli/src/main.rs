@@ -22,7 +22,7 @@ use master::interrupt;
 use master::isolation;
 
 use master::results::ResultsError;
-use master::results::{self as output, CsvWriter, Output};
+use master::results::{self as output, Output, ResultWriter};
 use master::run::{AdaptiveSpec, Compat, Hosting, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};
@@ -102,8 +102,10 @@ struct RunArgs {
     /// it along its connections, as FMPy does, leaving it to the FMUs it reaches.
     #[arg(long, value_enum, value_name = "WHAT", default_value = "stop")]
     nan: NanArg,
-    /// The results CSV. Written under a temporary name and renamed when complete; a run
-    /// that fails midway leaves NAME.incomplete.csv and NAME.incomplete.txt instead.
+    /// The results file: CSV, or with a name ending in .mat the Modelica/Dymola trajectory
+    /// format (MAT v4, as OpenModelica and Dymola write; to a regular file only). Written
+    /// under a temporary name and renamed when complete; a run that fails midway leaves
+    /// NAME.incomplete.csv (.mat) and NAME.incomplete.txt instead.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
     /// Start time t0 [s]; default: the DefaultExperiment's startTime, else 0.
@@ -522,6 +524,7 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     }
     // The destination is checked, and a regular file's temporary file made beside it,
     // before anything is loaded: a run must not end on a directory it cannot write.
+    ResultWriter::check(&args.out)?;
     let output = Output::open(&args.out)?;
     let stats_file = args
         .stats
@@ -547,7 +550,7 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         }
     }
     let started = std::time::Instant::now();
-    let mut writer = CsvWriter::new(output, prepared.columns.clone())?;
+    let mut writer = ResultWriter::new(output, prepared.columns.clone(), prepared.system())?;
     let result = if spec.compat.is_some() {
         // The same ending as the default coupling: Ctrl-C keeps the rows so far.
         let mut observer = progress::Interruptible { inner: &mut writer };
@@ -675,7 +678,7 @@ struct Written {
 /// an incomplete one (with the error saying where). A closed pipe on the output ends the
 /// command quietly.
 fn conclude(
-    writer: CsvWriter,
+    writer: ResultWriter,
     result: Result<u64, algorithm::RunError>,
 ) -> Result<Written, CliError> {
     let e = match result {

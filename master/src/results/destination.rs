@@ -166,7 +166,10 @@ impl Output {
                 let dir = directory_of(&target);
                 let temp = tempfile::Builder::new()
                     .prefix(".cosim-")
-                    .suffix(".partial.csv")
+                    .suffix(match Format::of(path) {
+                        Format::Csv => ".partial.csv",
+                        Format::Mat => ".partial.mat",
+                    })
                     .permissions(fs::Permissions::from_mode(mode))
                     .tempfile_in(&dir)
                     .map_err(|e| refuse(path, format!("cannot write in {}: {e}", dir.display())))?;
@@ -208,6 +211,23 @@ impl Output {
         }
     }
 
+    /// Overwrites bytes written before, at `offset` from the file's start: for a format
+    /// whose header holds what is known only at the end. A stream cannot.
+    pub(super) fn write_at(&mut self, offset: u64, bytes: &[u8]) -> io::Result<()> {
+        use std::os::unix::fs::FileExt;
+        match &mut self.sink {
+            Sink::File {
+                temp: Some(temp), ..
+            } => temp.as_file().write_all_at(bytes, offset),
+            Sink::File { temp: None, .. } => {
+                Err(io::Error::other("the results file is already closed"))
+            }
+            Sink::Stdout(_) | Sink::Stream(_) => Err(io::Error::other(
+                "a stream cannot be rewritten where it was written before",
+            )),
+        }
+    }
+
     /// Makes the result complete: renames the temporary file over the target (the
     /// symlink, if one was named, stays and now points at the new result).
     pub(super) fn commit_in_place(&mut self) -> Result<(), ResultsError> {
@@ -242,7 +262,7 @@ impl Output {
         };
         t.as_file().sync_all().map_err(|e| io_error(&shown, e))?;
         for n in 1u32.. {
-            let (csv, note) = incomplete_paths_numbered(target, n);
+            let (csv, note) = incomplete_paths_numbered(target, n, Format::of(target));
             if csv.exists() || note.exists() {
                 continue;
             }
@@ -298,13 +318,44 @@ impl Kept {
     }
 }
 
-/// `r.csv` -> (`r.incomplete.csv`, `r.incomplete.txt`).
+/// `r.csv` -> (`r.incomplete.csv`, `r.incomplete.txt`), whatever the extension (a sweep's
+/// journal is CSV).
 pub fn incomplete_paths(destination: &Path) -> (PathBuf, PathBuf) {
-    incomplete_paths_numbered(destination, 1)
+    incomplete_paths_numbered(destination, 1, Format::Csv)
+}
+
+/// What a run's incomplete result is kept as: `r.mat` -> (`r.incomplete.mat`,
+/// `r.incomplete.txt`), any other name as [`incomplete_paths`].
+pub fn incomplete_result_paths(destination: &Path) -> (PathBuf, PathBuf) {
+    incomplete_paths_numbered(destination, 1, Format::of(destination))
+}
+
+/// The format of a results file, by its name: `.mat` (any case) is a MAT file, anything
+/// else (`.csv`, no extension, `-`) CSV.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Mat,
+}
+
+impl Format {
+    pub fn of(path: &Path) -> Format {
+        match path.extension() {
+            Some(e) if e.eq_ignore_ascii_case("mat") => Format::Mat,
+            _ => Format::Csv,
+        }
+    }
+
+    fn extension(self) -> &'static str {
+        match self {
+            Format::Csv => "csv",
+            Format::Mat => "mat",
+        }
+    }
 }
 
 /// The `n`-th choice: 1 is `r.incomplete.csv`, 2 is `r.incomplete-2.csv`, ...
-fn incomplete_paths_numbered(destination: &Path, n: u32) -> (PathBuf, PathBuf) {
+fn incomplete_paths_numbered(destination: &Path, n: u32, format: Format) -> (PathBuf, PathBuf) {
     let stem = destination
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -315,7 +366,7 @@ fn incomplete_paths_numbered(destination: &Path, n: u32) -> (PathBuf, PathBuf) {
         format!("-{n}")
     };
     (
-        destination.with_file_name(format!("{stem}.incomplete{tag}.csv")),
+        destination.with_file_name(format!("{stem}.incomplete{tag}.{}", format.extension())),
         destination.with_file_name(format!("{stem}.incomplete{tag}.txt")),
     )
 }

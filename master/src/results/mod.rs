@@ -5,12 +5,18 @@
 //! How a file gets to its destination (a temporary name renamed into place when the run
 //! completes, streams written directly, incomplete runs kept as `NAME.incomplete.csv`) is
 //! [`destination`]'s; the writer that formats rows on a thread of its own is [`csv`]'s.
+//! A destination named `.mat` gets the Modelica/Dymola trajectory format instead, [`mat`]'s,
+//! with the same names and values and the same way to its destination.
 
 pub mod csv;
 pub mod destination;
+pub mod mat;
 
 pub use csv::CsvWriter;
-pub use destination::{classify, earlier_note, incomplete_paths, Kept, Kind, Output};
+pub use destination::{
+    classify, earlier_note, incomplete_paths, incomplete_result_paths, Format, Kept, Kind, Output,
+};
+pub use mat::{MatColumn, MatWriter};
 
 use std::path::Path;
 
@@ -338,6 +344,72 @@ impl Observer for FlatRecorder {
     }
 }
 
+/// The writer of a run's result, in the format its destination's name asks for
+/// ([`Format::of`]).
+pub enum ResultWriter {
+    Csv(CsvWriter),
+    Mat(MatWriter),
+}
+
+impl ResultWriter {
+    /// The writer for `output`; `system` describes the columns for a MAT file (units,
+    /// which are parameters).
+    pub fn new(
+        output: Output,
+        columns: Columns,
+        system: &System,
+    ) -> Result<ResultWriter, ResultsError> {
+        Ok(match Format::of(output.shown()) {
+            Format::Csv => ResultWriter::Csv(CsvWriter::new(output, columns)?),
+            Format::Mat => {
+                let info = MatColumn::describe(system, &columns);
+                ResultWriter::Mat(MatWriter::new(output, columns, &info)?)
+            }
+        })
+    }
+
+    /// Refuses, before a run and before it is opened, a destination its format cannot be
+    /// written to.
+    pub fn check(path: &Path) -> Result<(), ResultsError> {
+        match Format::of(path) {
+            Format::Csv => Ok(()),
+            Format::Mat => mat::check_destination(path),
+        }
+    }
+
+    pub fn rows(&self) -> u64 {
+        match self {
+            ResultWriter::Csv(w) => w.rows(),
+            ResultWriter::Mat(w) => w.rows(),
+        }
+    }
+
+    /// Completes the result and renames it into place; returns the path as given.
+    pub fn finish(self) -> Result<std::path::PathBuf, ResultsError> {
+        match self {
+            ResultWriter::Csv(w) => w.finish(),
+            ResultWriter::Mat(w) => w.finish(),
+        }
+    }
+
+    /// Keeps the rows so far as an incomplete result with `reason`.
+    pub fn finish_incomplete(self, reason: &str) -> Result<Kept, ResultsError> {
+        match self {
+            ResultWriter::Csv(w) => w.finish_incomplete(reason),
+            ResultWriter::Mat(w) => w.finish_incomplete(reason),
+        }
+    }
+}
+
+impl Observer for ResultWriter {
+    fn record(&mut self, time: f64, values: &Values) -> std::io::Result<()> {
+        match self {
+            ResultWriter::Csv(w) => w.record(time, values),
+            ResultWriter::Mat(w) => w.record(time, values),
+        }
+    }
+}
+
 /// A results file read back: column names (after `time`) and rows, `time` first.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table {
@@ -350,6 +422,90 @@ impl Table {
         let i = self.names.iter().position(|n| n == name)?;
         Some(self.rows.iter().map(|r| r[i + 1]).collect())
     }
+}
+
+/// A results file read back with what it says of its columns' units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Recorded {
+    pub table: Table,
+    /// Per column: the unit a MAT file's description gives as `[unit]`; CSV has none.
+    pub units: Vec<Option<String>>,
+    pub format: Format,
+}
+
+/// Reads a CSV or MAT result (told apart by their first bytes, not by the name); a file
+/// that is neither, or one without rows, is an error naming it.
+pub fn read_result(path: &Path) -> Result<Recorded, ResultsError> {
+    let shown = path.display().to_string();
+    let mut start = [0u8; 32];
+    let n = {
+        use std::io::Read;
+        let mut file = std::fs::File::open(path).map_err(|source| ResultsError::Io {
+            path: shown.clone(),
+            source,
+        })?;
+        let mut n = 0;
+        while n < start.len() {
+            match file.read(&mut start[n..]) {
+                Ok(0) => break,
+                Ok(k) => n += k,
+                Err(source) => {
+                    return Err(ResultsError::Io {
+                        path: shown.clone(),
+                        source,
+                    })
+                }
+            }
+        }
+        n
+    };
+    let not_a_result = |message: &str| ResultsError::Parse {
+        path: shown.clone(),
+        line: 1,
+        message: message.into(),
+    };
+    if n == 0 {
+        return Err(not_a_result("empty file"));
+    }
+    let recorded = if mat::looks_like_mat(&start[..n]) {
+        let (table, descriptions) = mat::read_mat(path)?;
+        let units = descriptions.iter().map(|d| unit_of(d)).collect();
+        Recorded {
+            table,
+            units,
+            format: Format::Mat,
+        }
+    } else if start[..n].starts_with(b"time") || start[..n].starts_with(b"\"time\"") {
+        let table = read_csv(path)?;
+        let units = vec![None; table.names.len()];
+        Recorded {
+            table,
+            units,
+            format: Format::Csv,
+        }
+    } else {
+        return Err(not_a_result(
+            "neither a CSV result (a header starting with `time`) nor a MAT trajectory file",
+        ));
+    };
+    if recorded.table.rows.is_empty() {
+        return Err(ResultsError::Parse {
+            path: shown,
+            line: 2,
+            message: "no rows".into(),
+        });
+    }
+    Ok(recorded)
+}
+
+/// `[rad]` at the end of a description, as Dymola writes units: `rad`.
+fn unit_of(description: &str) -> Option<String> {
+    let d = description.trim_end();
+    let open = d.strip_suffix(']')?.rfind('[')?;
+    let unit = &d[open + 1..d.len() - 1];
+    // Dymola may add the display unit after a bar: the unit is before it.
+    let unit = unit.split('|').next().unwrap_or(unit).trim();
+    (!unit.is_empty()).then(|| unit.to_string())
 }
 
 /// Reads a file this module wrote.
