@@ -10,6 +10,7 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
+mod plotting;
 mod progress;
 mod sweep;
 
@@ -42,11 +43,13 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Simulate a system (or one FMU) and write its results as CSV.
+    /// Simulate a system (or one FMU) and write its results as CSV, or as MAT for --out NAME.mat.
     Run(RunArgs),
     /// Run many independent simulations of a system over a parameter grid or a seeded random
     /// sample, on all cores, and write one CSV row of parameters and metrics per run.
     Sweep(sweep::SweepArgs),
+    /// Draw a result's variables against time as SVG, PNG or a self-contained HTML page.
+    Plot(plotting::PlotArgs),
     /// Describe an FMU or an SSP: variables, capabilities, connections, parameter sets, from
     /// the archives alone (no library is loaded): the platforms present and the library this
     /// machine would load, or why there is none.
@@ -108,6 +111,11 @@ struct RunArgs {
     /// NAME.incomplete.csv (.mat) and NAME.incomplete.txt instead.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
+    /// At the end of a complete run, draw every recorded column of the result just written
+    /// into FILE.svg, FILE.png or FILE.html, as `cosim plot RESULT --out FILE` does (see
+    /// `cosim plot --help`). Needs --out to be a regular file.
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
     /// Start time t0 [s]; default: the DefaultExperiment's startTime, else 0.
     #[arg(long, allow_negative_numbers = true, value_name = "T0")]
     start: Option<f64>,
@@ -320,6 +328,9 @@ fn main() -> ExitCode {
             })
         }
         Command::Info { path } => info(&path),
+        Command::Plot(args) => {
+            plotting::plot(&args.file, &args.variables, &args.out).map_err(CliError::Usage)
+        }
         Command::SlaveHost {
             fmu,
             name,
@@ -525,6 +536,24 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     // The destination is checked, and a regular file's temporary file made beside it,
     // before anything is loaded: a run must not end on a directory it cannot write.
     ResultWriter::check(&args.out)?;
+    if let Some(plot) = &args.plot {
+        plotting::check_destination(plot).map_err(CliError::Usage)?;
+        if plot == &args.out {
+            return Err(CliError::Usage(format!(
+                "--plot {} is also the --out file",
+                plot.display()
+            )));
+        }
+        match output::classify(&args.out)? {
+            (output::Kind::New | output::Kind::Earlier, _) => {}
+            _ => {
+                return Err(CliError::Usage(format!(
+                    "--plot draws from the result file, and --out {} is a stream",
+                    args.out.display()
+                )))
+            }
+        }
+    }
     let output = Output::open(&args.out)?;
     let stats_file = args
         .stats
@@ -570,6 +599,9 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         Err(e) => (None, Err(e)),
     };
     let done = conclude(writer, result)?;
+    if let Some(plot) = &args.plot {
+        plotting::plot(&done.path, &[], plot).map_err(CliError::Usage)?;
+    }
     if spec.compat.is_some() {
         return Ok(());
     }
