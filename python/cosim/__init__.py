@@ -120,7 +120,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
         compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
-        record_events=False):
+        record_events=False, out=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -141,7 +141,10 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     `interface_type` is "cs" or "me" (as `--interface-type`: default, Co-Simulation where an
     FMU offers it, else Model Exchange) and `solver` "cvode" or "euler", the solver of the
     Model Exchange FMUs (as `--solver`, default "cvode"); `record_events=True` adds the rows
-    just before and after each event (as `--record-events`).
+    just before and after each event (as `--record-events`). `out` also writes the rows to
+    a results file as `--out` does: CSV, or the Modelica/Dymola MAT format for a name
+    ending in .mat, renamed into place when the run completes, the rows of a run that fails
+    kept as NAME.incomplete.csv (.mat).
 
     A run that fails raises `cosim.Error` with the command line's message; when it failed
     after some rows, the exception's `partial` attribute holds them.
@@ -184,6 +187,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _choice(interface_type, "interface_type"),
         _choice(solver, "solver"),
         bool(record_events),
+        None if out is None else _path(out, "out"),
     )
     wall = time.perf_counter() - began
     for note in notes:

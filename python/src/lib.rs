@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use master::algorithm::adaptive::Stats;
 use master::algorithm::{self, Algorithm, NonFinite, Values};
 use master::importer::{Described, Fmu, InstanceOptions, Integration, Interface, SolverKind};
-use master::results::Columns;
+use master::results::{Columns, Output, ResultWriter};
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
@@ -121,20 +121,68 @@ struct RunOutcome {
     stats: Option<Stats>,
 }
 
-/// `cosim run` without the results file: the same spec, so the same checks and messages.
-fn run_spec(spec: RunSpec) -> Result<RunOutcome, String> {
+/// Both observers see every row, the first first.
+struct Both<'a, A, B>(&'a mut A, &'a mut B);
+
+impl<A: algorithm::Observer, B: algorithm::Observer> algorithm::Observer for Both<'_, A, B> {
+    fn record(&mut self, time: f64, values: &Values) -> std::io::Result<()> {
+        self.0.record(time, values)?;
+        self.1.record(time, values)
+    }
+}
+
+/// `cosim run`: the same spec, so the same checks and messages; with `out`, the results
+/// file too (CSV, or MAT for a name ending in .mat), under the command line's rules: judged
+/// and opened before anything is loaded, renamed into place when the run completes, the
+/// rows of a run that fails kept as NAME.incomplete.csv (.mat).
+fn run_spec(spec: RunSpec, out: Option<PathBuf>) -> Result<RunOutcome, String> {
+    let output = match &out {
+        Some(path) => {
+            spec.check().map_err(|e| e.to_string())?;
+            ResultWriter::check(path).map_err(|e| e.to_string())?;
+            Some(Output::open(path).map_err(|e| e.to_string())?)
+        }
+        None => None,
+    };
     let mut prepared = spec.prepare().map_err(|e| e.to_string())?;
     let warnings = prepared.warnings.clone();
     let mut slaves = prepared.instantiate().map_err(|e| e.to_string())?;
     let mut packed = Packed::new(prepared.columns.clone(), prepared.rows());
-    let result = prepared.run(&mut slaves, &mut packed);
+    let mut writer = output
+        .map(|o| ResultWriter::new(o, prepared.columns.clone(), prepared.system()))
+        .transpose()
+        .map_err(|e| e.to_string())?;
+    let result = match &mut writer {
+        Some(w) => prepared.run(&mut slaves, &mut Both(&mut packed, w)),
+        None => prepared.run(&mut slaves, &mut packed),
+    };
     // The instances go before the system they were made from.
     drop(slaves);
     let stop = prepared.experiment.stop;
-    let (failure, ended, stats) = match result {
+    let (mut failure, ended, stats) = match result {
         Ok(report) => (None, report.ended_note(stop), report.stats),
         Err(e) => (Some(e.to_string()), None, None),
     };
+    if let Some(writer) = writer {
+        match &failure {
+            None => {
+                if let Err(e) = writer.finish() {
+                    failure = Some(e.to_string());
+                }
+            }
+            // Nothing recorded: dropping the writer removes its temporary file.
+            Some(_) if writer.rows() == 0 => drop(writer),
+            Some(reason) => {
+                let rows = writer.rows();
+                failure = Some(match writer.finish_incomplete(reason) {
+                    Ok(kept) => {
+                        format!("{reason} (the run is incomplete: {})", kept.describe(rows))
+                    }
+                    Err(e) => format!("{reason} (the rows so far could not be kept: {e})"),
+                });
+            }
+        }
+    }
     Ok(RunOutcome {
         packed,
         warnings,
@@ -162,7 +210,8 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
 #[pyo3(signature = (system, stop, step, start, parameter_set, params, algorithm,
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
-                    compat, constant_step, nan, interface_type, solver, record_events))]
+                    compat, constant_step, nan, interface_type, solver, record_events,
+                    out))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -192,6 +241,7 @@ fn run<'py>(
     interface_type: Option<String>,
     solver: Option<String>,
     record_events: bool,
+    out: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let interface = interface_type
         .map(|name| name.parse::<Interface>().map_err(error))
@@ -246,7 +296,7 @@ fn run<'py>(
         record_events,
         ..RunSpec::new(system)
     };
-    let mut outcome = py.detach(move || run_spec(spec)).map_err(error)?;
+    let mut outcome = py.detach(move || run_spec(spec, out)).map_err(error)?;
     if let Some(e) = outcome.packed.interrupted.take() {
         return Err(e);
     }

@@ -86,3 +86,35 @@ def test_dymat_reads_every_variable_with_its_unit_and_the_csv_values(tmp_path):
     assert d.description("plant.q1") == "[rad]"
     assert d.description("controller.tau1") == "[N.m]"
     assert d.description("plant.m1") == "[kg]"
+
+
+def test_python_run_out_writes_the_command_lines_files_byte_for_byte(tmp_path):
+    import cosim
+
+    for name in ("r.csv", "r.mat"):
+        run(tmp_path / f"cli-{name}")
+        rows = cosim.run(fmu_path("ArmControl.ssp"), parameter_set="fig6", stop=0.2,
+                         step=0.001, variables=VARIABLES.split(","), out=tmp_path / f"py-{name}")
+        assert (tmp_path / f"py-{name}").read_bytes() == (tmp_path / f"cli-{name}").read_bytes()
+    # The rows returned are those written.
+    d = DyMat.DyMatFile(str(tmp_path / "py-r.mat"))
+    assert same_bits(d.data("plant.q1"), rows["plant.q1"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "cli-r.csv", "cli-r.mat", "py-r.csv", "py-r.mat"]
+
+
+def test_python_run_out_keeps_a_failed_runs_rows_as_name_incomplete_mat(tmp_path):
+    import cosim
+
+    out = tmp_path / "f.mat"
+    try:
+        cosim.run(fmu_path("test/Rogue.fmu"), stop=1.0, step=0.1, out=out,
+                  params={"Rogue.mode": 1, "Rogue.fault_time": 0.5})
+    except cosim.Error as e:
+        message, partial = str(e), e.partial
+    else:
+        raise AssertionError("the Rogue FMU's fault did not end the run")
+    assert "f.incomplete.mat" in message, message
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f.incomplete.mat", "f.incomplete.txt"]
+    m = scipy.io.loadmat(tmp_path / "f.incomplete.mat")
+    assert same_bits(m["data_2"][0], partial["time"])
