@@ -294,6 +294,23 @@ fn bad_input_is_one_line_and_leaves_no_file() {
         );
         assert_eq!(names_in(dir.path()), before, "{needle}");
     }
+    // --plot draws from the result file: a stream for --out is refused before the run.
+    let (code, stderr) = cosim(&[
+        "run".as_ref(),
+        packaged("ArmControl.ssp").as_os_str(),
+        "--stop".as_ref(),
+        "0.01".as_ref(),
+        "--step".as_ref(),
+        "0.001".as_ref(),
+        "--out".as_ref(),
+        "-".as_ref(),
+        "--plot".as_ref(),
+        dir.path().join("p.svg").as_os_str(),
+    ]);
+    assert_ne!(code, 0, "{stderr}");
+    assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("--out - is a stream"), "{stderr}");
+    assert_eq!(names_in(dir.path()), before);
     // --plot with a bad name is refused before the run: no result either.
     let (code, stderr) = cosim(&[
         "run".as_ref(),

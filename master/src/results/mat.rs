@@ -758,6 +758,37 @@ mod tests {
         }
     }
 
+    /// The rescue after a signal keeps every row recorded as a whole MAT file, and says
+    /// how many.
+    #[test]
+    fn a_rescue_keeps_every_row_recorded_as_an_incomplete_mat_file() {
+        use crate::interrupt::Rescue;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("r.mat");
+        let (columns, info) = columns();
+        let mut w = MatWriter::new(Output::open(&path).unwrap(), columns, &info).unwrap();
+        let rows = 20_000u64;
+        for k in 0..rows {
+            w.record(k as f64 * 0.01, &values(k)).unwrap();
+        }
+        let message = RescueRows(Arc::clone(&w.state)).rescue("interrupted by SIGINT");
+        drop(w);
+        assert!(
+            message.contains(&format!("(the run is incomplete: {rows} rows kept in ")),
+            "{message}"
+        );
+        let (kept, note) = super::super::incomplete_result_paths(&path);
+        assert!(kept.to_string_lossy().ends_with("r.incomplete.mat"));
+        let (table, _) = read_mat(&kept).unwrap();
+        assert_eq!(table.rows.len(), rows as usize);
+        let last = table.rows.last().unwrap();
+        assert_eq!(last[0].to_bits(), ((rows - 1) as f64 * 0.01).to_bits());
+        assert!(std::fs::read_to_string(note)
+            .unwrap()
+            .contains("interrupted by SIGINT"));
+        assert!(!path.exists());
+    }
+
     #[test]
     fn a_stream_is_refused_before_anything_is_written() {
         let e = check_destination(Path::new("-")).unwrap_err();
