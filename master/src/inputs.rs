@@ -641,6 +641,7 @@ mod tests {
             variability,
             unit: None,
             start: Some("0".into()),
+            description: None,
         }
     }
 

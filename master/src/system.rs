@@ -98,6 +98,8 @@ pub struct ModelVariable {
     pub unit: Option<String>,
     /// The start value as written in the model description.
     pub start: Option<String>,
+    /// The model description's `description`, for results that carry one (MAT).
+    pub description: Option<String>,
 }
 
 /// What the master needs of one model description.
@@ -152,6 +154,7 @@ impl ComponentModel {
                         .map(str::to_string)
                         .or_else(|| type_unit(v.scalar_type.declared_type())),
                     start,
+                    description: v.description.clone(),
                 }
             })
             .collect();

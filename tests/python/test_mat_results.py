@@ -83,9 +83,9 @@ def test_dymat_reads_every_variable_with_its_unit_and_the_csv_values(tmp_path):
         else:
             assert same_bits(values, rows[:, j]), name
             assert same_bits(time, rows[:, 0])
-    assert d.description("plant.q1") == "[rad]"
-    assert d.description("controller.tau1") == "[N.m]"
-    assert d.description("plant.m1") == "[kg]"
+    assert d.description("plant.q1") == "Joint angle of link 1 [rad]"
+    assert d.description("controller.tau1").endswith(" [N.m]")
+    assert d.description("plant.m1") == "Mass of link 1 [kg]"
 
 
 def test_python_run_out_writes_the_command_lines_files_byte_for_byte(tmp_path):

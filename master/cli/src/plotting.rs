@@ -21,8 +21,8 @@ pub struct PlotArgs {
     /// The drawing: FILE.svg, FILE.png or FILE.html (one self-contained page: the SVG
     /// inline, with a few lines of script of its own to read values under the pointer,
     /// zoom and pan; nothing is fetched from the network). Variables of one unit (a MAT
-    /// file's `[unit]` descriptions) share a panel; a variable without a unit, as every
-    /// column of a CSV, gets a panel of its own. Rows written twice at one time (the rows
+    /// file's descriptions ending in `[unit]`) share a panel; a variable without a unit,
+    /// as every column of a CSV, gets a panel of its own. Rows written twice at one time (the rows
     /// of --record-events around an event) are marked as events.
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,

@@ -204,9 +204,11 @@ fn a_mat_result_is_the_trajectory_format_with_the_csv_values_bit_for_bit() {
     assert_eq!(description.columns, names.len());
     let descriptions = description.column_strings();
     let unit_of = |n: &str| descriptions[names.iter().position(|x| x == n).unwrap()].clone();
-    assert_eq!(unit_of("plant.q1"), "[rad]");
-    assert_eq!(unit_of("plant.m1"), "[kg]");
-    assert_eq!(unit_of("controller.tau1"), "[N.m]");
+    // The model description's text, then the unit as Dymola writes it.
+    assert_eq!(unit_of("plant.q1"), "Joint angle of link 1 [rad]");
+    assert_eq!(unit_of("plant.m1"), "Mass of link 1 [kg]");
+    assert!(unit_of("controller.tau1").ends_with(" [N.m]"));
+    assert_eq!(unit_of("time"), "Time in [s]");
 
     // dataInfo: 4 x n int32, a column per variable: time the abscissa, the parameters
     // (m1, l2) in data_1 and the rest in data_2, in the header's order.

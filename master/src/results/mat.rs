@@ -5,7 +5,8 @@
 //!   `binTrans` (every matrix below is stored transposed: one variable, or one time point,
 //!   per column, so that rows can be appended as the run produces them);
 //! - `name`, `description`: one column of characters per variable (`time` first), padded
-//!   with NUL bytes to the longest; a description is the variable's `[unit]` when it has one;
+//!   with NUL bytes to the longest; a description is the model description's, followed by
+//!   the variable's `[unit]` when it has one;
 //! - `dataInfo`: one column of four int32 per variable: the data matrix it is in (0 for
 //!   `time`, the abscissa of both), its 1-based row there (`time` is row 1 of each), the
 //!   interpolation (0, linear) and the extrapolation (-1, none outside the recorded interval;
@@ -45,7 +46,8 @@ const TEXT: i32 = 51;
 /// What a MAT file says of a column beside its name.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MatColumn {
-    /// `[unit]`, or empty.
+    /// The variable's description and `[unit]`, as Dymola writes them, either alone, or
+    /// empty.
     pub description: String,
     /// A constant or a parameter: stored in `data_1`.
     pub constant: bool,
@@ -62,7 +64,12 @@ impl MatColumn {
                 Some(r) => {
                     let v = system.variable(r);
                     MatColumn {
-                        description: v.unit.as_ref().map_or(String::new(), |u| format!("[{u}]")),
+                        description: match (v.description.as_deref().map(str::trim), &v.unit) {
+                            (Some(d), Some(u)) if !d.is_empty() => format!("{d} [{u}]"),
+                            (_, Some(u)) => format!("[{u}]"),
+                            (Some(d), None) => d.to_string(),
+                            (None, None) => String::new(),
+                        },
                         constant: matches!(
                             v.variability,
                             Variability::Constant | Variability::Fixed | Variability::Tunable

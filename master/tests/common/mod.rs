@@ -21,6 +21,7 @@ pub fn real(name: &str, vr: u32, causality: Causality, start: Option<f64>) -> Mo
         variability: model_description::table::Variability::Continuous,
         unit: None,
         start: start.map(|s| format!("{s:?}")),
+        description: None,
     }
 }
 
