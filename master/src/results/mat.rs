@@ -660,7 +660,9 @@ pub fn read_mat(path: &Path) -> Result<(Table, Vec<String>), ResultsError> {
                 if row >= n1 {
                     return Err(bad(format!("{name}: row {} of data_1 of {n1}", row + 1)));
                 }
-                vec![sign * m.number(row); times]
+                // The value at the first time: element (row, 0) stored, or (0, row).
+                let first = if transposed { row } else { row * m.rows };
+                vec![sign * m.number(first); times]
             }
             _ => {
                 return Err(bad(format!(
@@ -794,6 +796,53 @@ mod tests {
             .unwrap()
             .contains("interrupted by SIGINT"));
         assert!(!path.exists());
+    }
+
+    /// A `binNormal` file (as Dymola's "save as" writes): one row per time, one column per
+    /// variable, a negated alias; read as the same table.
+    #[test]
+    fn a_bin_normal_file_with_an_alias_reads_as_its_variables() {
+        let mut out = Vec::new();
+        text_matrix(
+            &mut out,
+            "Aclass",
+            &["Atrajectory", "1.1", "", "binNormal"],
+            true,
+        );
+        let names = ["time", "p", "x", "minus_x"];
+        text_matrix(&mut out, "name", &names, true);
+        text_matrix(&mut out, "description", &["", "[kg]", "[m]", "[m]"], true);
+        // 4 rows (variables) x 4 columns, column-major: each column one field of all.
+        let info: [[i32; 4]; 4] = [[0, 1, 0, -1], [1, 2, 0, 0], [2, 2, 0, -1], [2, -2, 0, -1]];
+        header(&mut out, "dataInfo", INT32, 4, 4);
+        for field in 0..4 {
+            for quad in &info {
+                out.extend_from_slice(&quad[field].to_le_bytes());
+            }
+        }
+        // data_1: 2 times x (time, p); data_2: 3 times x (time, x), column-major.
+        header(&mut out, "data_1", DOUBLE, 2, 2);
+        for x in [0.0f64, 2.0, 7.5, 7.5] {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+        header(&mut out, "data_2", DOUBLE, 3, 2);
+        for x in [0.0f64, 1.0, 2.0, 0.5, -0.25, 4.0] {
+            out.extend_from_slice(&x.to_le_bytes());
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("normal.mat");
+        std::fs::write(&path, out).unwrap();
+        let (table, descriptions) = read_mat(&path).unwrap();
+        assert_eq!(table.names, ["p", "x", "minus_x"]);
+        assert_eq!(descriptions, ["[kg]", "[m]", "[m]"]);
+        assert_eq!(
+            table.rows,
+            [
+                vec![0.0, 7.5, 0.5, -0.5],
+                vec![1.0, 7.5, -0.25, 0.25],
+                vec![2.0, 7.5, 4.0, -4.0]
+            ]
+        );
     }
 
     #[test]
