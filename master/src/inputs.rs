@@ -622,6 +622,7 @@ mod tests {
             variability,
             unit: None,
             start: Some("0".into()),
+            description: None,
         }
     }
 

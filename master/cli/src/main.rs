@@ -10,6 +10,7 @@ use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Parser, Subcommand, ValueEnum};
 use thiserror::Error;
 
+mod plotting;
 mod progress;
 mod sweep;
 
@@ -22,7 +23,7 @@ use master::interrupt;
 use master::isolation;
 
 use master::results::ResultsError;
-use master::results::{self as output, CsvWriter, Output};
+use master::results::{self as output, Output, ResultWriter};
 use master::run::{AdaptiveSpec, Compat, Hosting, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};
@@ -42,11 +43,13 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// Simulate a system (or one FMU) and write its results as CSV.
+    /// Simulate a system (or one FMU) and write its results as CSV, or as MAT for --out NAME.mat.
     Run(RunArgs),
     /// Run many independent simulations of a system over a parameter grid or a seeded random
     /// sample, on all cores, and write one CSV row of parameters and metrics per run.
     Sweep(sweep::SweepArgs),
+    /// Draw a result's variables against time as SVG, PNG or a self-contained HTML page.
+    Plot(plotting::PlotArgs),
     /// Describe an FMU or an SSP: variables, capabilities, connections, parameter sets, from
     /// the archives alone (no library is loaded): the platforms present and the library this
     /// machine would load, or why there is none.
@@ -102,10 +105,17 @@ struct RunArgs {
     /// it along its connections, as FMPy does, leaving it to the FMUs it reaches.
     #[arg(long, value_enum, value_name = "WHAT", default_value = "stop")]
     nan: NanArg,
-    /// The results CSV. Written under a temporary name and renamed when complete; a run
-    /// that fails midway leaves NAME.incomplete.csv and NAME.incomplete.txt instead.
+    /// The results file: CSV, or with a name ending in .mat the Modelica/Dymola trajectory
+    /// format (MAT v4, as OpenModelica and Dymola write; to a regular file only). Written
+    /// under a temporary name and renamed when complete; a run that fails midway leaves
+    /// NAME.incomplete.csv (.mat) and NAME.incomplete.txt instead.
     #[arg(long, value_name = "FILE")]
     out: PathBuf,
+    /// At the end of a complete run, draw every recorded column of the result just written
+    /// into FILE.svg, FILE.png or FILE.html, as `cosim plot RESULT --out FILE` does (see
+    /// `cosim plot --help`). Needs --out to be a regular file.
+    #[arg(long, value_name = "FILE")]
+    plot: Option<PathBuf>,
     /// Start time t0 [s]; default: the DefaultExperiment's startTime, else 0.
     #[arg(long, allow_negative_numbers = true, value_name = "T0")]
     start: Option<f64>,
@@ -328,6 +338,9 @@ fn main() -> ExitCode {
             })
         }
         Command::Info { path } => info(&path),
+        Command::Plot(args) => {
+            plotting::plot(&args.file, &args.variables, &args.out).map_err(CliError::Usage)
+        }
         Command::SlaveHost {
             fmu,
             name,
@@ -529,6 +542,25 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     }
     // The destination is checked, and a regular file's temporary file made beside it,
     // before anything is loaded: a run must not end on a directory it cannot write.
+    ResultWriter::check(&args.out)?;
+    if let Some(plot) = &args.plot {
+        plotting::check_destination(plot).map_err(CliError::Usage)?;
+        if plot == &args.out {
+            return Err(CliError::Usage(format!(
+                "--plot {} is also the --out file",
+                plot.display()
+            )));
+        }
+        match output::classify(&args.out)? {
+            (output::Kind::New | output::Kind::Earlier, _) => {}
+            _ => {
+                return Err(CliError::Usage(format!(
+                    "--plot draws from the result file, and --out {} is a stream",
+                    args.out.display()
+                )))
+            }
+        }
+    }
     let output = Output::open(&args.out)?;
     let stats_file = args
         .stats
@@ -554,7 +586,7 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         }
     }
     let started = std::time::Instant::now();
-    let mut writer = CsvWriter::new(output, prepared.columns.clone())?;
+    let mut writer = ResultWriter::new(output, prepared.columns.clone(), prepared.system())?;
     let result = if spec.compat.is_some() {
         // The same ending as the default coupling: Ctrl-C keeps the rows so far.
         let mut observer = progress::Interruptible { inner: &mut writer };
@@ -574,6 +606,9 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         Err(e) => (None, Err(e)),
     };
     let done = conclude(writer, result)?;
+    if let Some(plot) = &args.plot {
+        plotting::plot(&done.path, &[], plot).map_err(CliError::Usage)?;
+    }
     if spec.compat.is_some() {
         return Ok(());
     }
@@ -682,7 +717,7 @@ struct Written {
 /// an incomplete one (with the error saying where). A closed pipe on the output ends the
 /// command quietly.
 fn conclude(
-    writer: CsvWriter,
+    writer: ResultWriter,
     result: Result<u64, algorithm::RunError>,
 ) -> Result<Written, CliError> {
     let e = match result {

@@ -178,7 +178,7 @@ impl Output {
                     .unwrap_or_default();
                 let temp = tempfile::Builder::new()
                     .prefix(&format!("{PARTIAL_PREFIX}{name}."))
-                    .suffix(PARTIAL_SUFFIX)
+                    .suffix(partial_suffix(Format::of(path)))
                     .permissions(fs::Permissions::from_mode(mode))
                     .tempfile_in(&dir)
                     .map_err(|e| refuse(path, format!("cannot write in {}: {e}", dir.display())))?;
@@ -224,6 +224,23 @@ impl Output {
         }
     }
 
+    /// Overwrites bytes written before, at `offset` from the file's start: for a format
+    /// whose header holds what is known only at the end. A stream cannot.
+    pub(super) fn write_at(&mut self, offset: u64, bytes: &[u8]) -> io::Result<()> {
+        use std::os::unix::fs::FileExt;
+        match &mut self.sink {
+            Sink::File {
+                temp: Some(temp), ..
+            } => temp.as_file().write_all_at(bytes, offset),
+            Sink::File { temp: None, .. } => {
+                Err(io::Error::other("the results file is already closed"))
+            }
+            Sink::Stdout(_) | Sink::Stream(_) => Err(io::Error::other(
+                "a stream cannot be rewritten where it was written before",
+            )),
+        }
+    }
+
     /// Makes the result complete: renames the temporary file over the target (the
     /// symlink, if one was named, stays and now points at the new result).
     pub(super) fn commit_in_place(&mut self) -> Result<(), ResultsError> {
@@ -258,7 +275,7 @@ impl Output {
         };
         t.as_file().sync_all().map_err(|e| io_error(&shown, e))?;
         for n in 1u32.. {
-            let (csv, note) = incomplete_paths_numbered(target, n);
+            let (csv, note) = incomplete_paths_numbered(target, n, Format::of(target));
             if csv.exists() || note.exists() {
                 continue;
             }
@@ -315,7 +332,14 @@ impl Kept {
 }
 
 const PARTIAL_PREFIX: &str = ".cosim-";
-const PARTIAL_SUFFIX: &str = ".partial.csv";
+const PARTIAL_SUFFIXES: [&str; 2] = [".partial.csv", ".partial.mat"];
+
+fn partial_suffix(format: Format) -> &'static str {
+    match format {
+        Format::Csv => PARTIAL_SUFFIXES[0],
+        Format::Mat => PARTIAL_SUFFIXES[1],
+    }
+}
 
 /// A dead run's temporary file is older than this; a live one is locked within
 /// microseconds of being made, and this margin covers that instant.
@@ -341,7 +365,7 @@ pub fn keep_what_dead_runs_left(dir: &Path) -> Vec<PathBuf> {
         // `.cosim-XXXXXX.partial.csv` is left alone.
         let Some(target) = name
             .strip_prefix(PARTIAL_PREFIX)
-            .and_then(|n| n.strip_suffix(PARTIAL_SUFFIX))
+            .and_then(|n| PARTIAL_SUFFIXES.iter().find_map(|s| n.strip_suffix(s)))
             .and_then(|n| n.rsplit_once('.'))
             .map(|(target, _random)| target)
             .filter(|t| !t.is_empty())
@@ -376,7 +400,7 @@ pub fn keep_what_dead_runs_left(dir: &Path) -> Vec<PathBuf> {
 /// Moves a dead run's `partial` to the first free incomplete name of `target`, with a note.
 fn keep_as_incomplete(partial: &Path, target: &Path) -> Option<PathBuf> {
     for n in 1u32..1000 {
-        let (csv, note) = incomplete_paths_numbered(target, n);
+        let (csv, note) = incomplete_paths_numbered(target, n, Format::of(target));
         if csv.exists() || note.exists() {
             continue;
         }
@@ -390,7 +414,16 @@ fn keep_as_incomplete(partial: &Path, target: &Path) -> Option<PathBuf> {
             "incomplete run: the cosim run writing {} ended without finishing it (killed,              or crashed inside an FMU); a later run found its rows in {} and kept them here",
             target.display(),
             partial.file_name().map_or_else(String::new, |n| n.to_string_lossy().into_owned())
-        );
+        )
+        .and_then(|()| match Format::of(target) {
+            // A MAT file's sizes are written when it is complete.
+            Format::Mat => writeln!(
+                file,
+                "its matrix sizes were never written, so MAT readers may refuse it; the rows \
+                 are there as written"
+            ),
+            Format::Csv => Ok(()),
+        });
         // A hard link never replaces an existing name; the temporary name goes only once
         // the rows have their own.
         if written.is_ok() && fs::hard_link(partial, &csv).is_ok() {
@@ -406,13 +439,44 @@ fn keep_as_incomplete(partial: &Path, target: &Path) -> Option<PathBuf> {
     None
 }
 
-/// `r.csv` -> (`r.incomplete.csv`, `r.incomplete.txt`).
+/// `r.csv` -> (`r.incomplete.csv`, `r.incomplete.txt`), whatever the extension (a sweep's
+/// journal is CSV).
 pub fn incomplete_paths(destination: &Path) -> (PathBuf, PathBuf) {
-    incomplete_paths_numbered(destination, 1)
+    incomplete_paths_numbered(destination, 1, Format::Csv)
+}
+
+/// What a run's incomplete result is kept as: `r.mat` -> (`r.incomplete.mat`,
+/// `r.incomplete.txt`), any other name as [`incomplete_paths`].
+pub fn incomplete_result_paths(destination: &Path) -> (PathBuf, PathBuf) {
+    incomplete_paths_numbered(destination, 1, Format::of(destination))
+}
+
+/// The format of a results file, by its name: `.mat` (any case) is a MAT file, anything
+/// else (`.csv`, no extension, `-`) CSV.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Mat,
+}
+
+impl Format {
+    pub fn of(path: &Path) -> Format {
+        match path.extension() {
+            Some(e) if e.eq_ignore_ascii_case("mat") => Format::Mat,
+            _ => Format::Csv,
+        }
+    }
+
+    fn extension(self) -> &'static str {
+        match self {
+            Format::Csv => "csv",
+            Format::Mat => "mat",
+        }
+    }
 }
 
 /// The `n`-th choice: 1 is `r.incomplete.csv`, 2 is `r.incomplete-2.csv`, ...
-fn incomplete_paths_numbered(destination: &Path, n: u32) -> (PathBuf, PathBuf) {
+fn incomplete_paths_numbered(destination: &Path, n: u32, format: Format) -> (PathBuf, PathBuf) {
     let stem = destination
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -423,7 +487,7 @@ fn incomplete_paths_numbered(destination: &Path, n: u32) -> (PathBuf, PathBuf) {
         format!("-{n}")
     };
     (
-        destination.with_file_name(format!("{stem}.incomplete{tag}.csv")),
+        destination.with_file_name(format!("{stem}.incomplete{tag}.{}", format.extension())),
         destination.with_file_name(format!("{stem}.incomplete{tag}.txt")),
     )
 }
