@@ -10,10 +10,10 @@
 // Test helpers outside #[test] functions may fail loudly too.
 #![allow(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use master::importer::fmi1::Fmi1Instance;
-use master::importer::{Fmu, InstanceOptions};
+use master::importer::{Fmu, InstanceOptions, Interface, LoadOptions};
 use master::slave::{Slave, StepOutcome};
 use model_description::Causality;
 
@@ -191,7 +191,7 @@ fn stair_goes_on_past_its_last_stair_and_its_message_reaches_the_instance() {
 }
 
 #[test]
-fn every_co_simulation_fmu_loads_and_a_model_exchange_one_is_refused_in_one_line() {
+fn every_fmu_loads_through_the_interface_its_description_names_and_the_other_is_refused() {
     let Some(cs) = corpus("cs") else {
         return;
     };
@@ -206,15 +206,38 @@ fn every_co_simulation_fmu_loads_and_a_model_exchange_one_is_refused_in_one_line
         let fmu = Fmu::load(&cs.join(format!("{model}.fmu"))).unwrap();
         assert_eq!(fmu.fmi_version(), "1.0", "{model}");
         assert!(fmu.description().co_simulation().is_some(), "{model}");
+        assert_eq!(fmu.interface(), Interface::CoSimulation, "{model}");
     }
     let Some(me) = corpus("me/Dahlquist.fmu") else {
         return;
     };
-    let error = Fmu::load(&me).unwrap_err().to_string();
+    let fmu = Fmu::load(&me).unwrap();
+    assert_eq!(fmu.interface(), Interface::ModelExchange);
+    assert!(fmu.description().co_simulation().is_none());
+    assert_eq!(
+        fmu.description()
+            .model_exchange()
+            .map(|me| me.model_identifier.as_str()),
+        Some("Dahlquist")
+    );
+    let refused = |path: &Path, interface| {
+        let options = LoadOptions {
+            lenient: false,
+            interface: Some(interface),
+        };
+        Fmu::load_with(path, options).unwrap_err().to_string()
+    };
+    let error = refused(&me, Interface::CoSimulation);
     assert!(
-        error.ends_with("FMI 1.0 Model Exchange is not supported yet"),
+        error.ends_with("so it does not support Co-Simulation"),
         "{error}"
     );
     assert!(error.contains("Dahlquist.fmu"), "{error}");
+    assert_eq!(error.lines().count(), 1, "{error}");
+    let error = refused(&cs.join("Dahlquist.fmu"), Interface::ModelExchange);
+    assert!(
+        error.ends_with("so it does not support Model Exchange"),
+        "{error}"
+    );
     assert_eq!(error.lines().count(), 1, "{error}");
 }

@@ -5,7 +5,10 @@
 //!
 //! - `modelIdentifier` is an attribute of the root; the interface is told by the
 //!   `Implementation` element: with `CoSimulation_StandAlone` or `CoSimulation_Tool` it is a
-//!   Co-Simulation FMU, without `Implementation` a Model Exchange one. The view gets a
+//!   Co-Simulation FMU, without `Implementation` a Model Exchange one (the view gets a
+//!   `ModelExchange` element with the modelIdentifier and every flag false; the number of
+//!   states is [`ModelDescription1::number_of_continuous_states`], as FMI 1.0 marks no
+//!   derivatives for ModelStructure). The view gets a
 //!   `CoSimulation` element with the same modelIdentifier and the capabilities FMI 2.0 has
 //!   (`canHandleEvents`, `canRejectSteps`, `canSignalEvents` have no FMI 2.0 counterpart
 //!   and stay in [`Capabilities`]); `needsExecutionTool` is true for `CoSimulation_Tool`.
@@ -43,7 +46,8 @@ use crate::enums::BaseType;
 use crate::error::DescriptionError;
 use crate::schema::{
     CoSimulation, DefaultExperiment, DisplayUnit, EnumerationType, IntegerType, Item,
-    ModelDescription, ModelStructure, RealType, SimpleType, SimpleTypeKind, Unit, Unknown,
+    ModelDescription, ModelExchange, ModelStructure, RealType, SimpleType, SimpleTypeKind, Unit,
+    Unknown,
 };
 use crate::table::{Causality, Initial, Variability};
 use crate::variable::{
@@ -665,7 +669,18 @@ impl ModelDescription1 {
             generation_date_and_time: raw.generation_date_and_time,
             variable_naming_convention,
             number_of_event_indicators,
-            model_exchange: None,
+            // FMI 1.0 Model Exchange has none of FMI 2.0's capability flags: it needs
+            // fmiCompletedIntegratorStep always and cannot save its state.
+            model_exchange: co_simulation.is_none().then(|| ModelExchange {
+                model_identifier: model_identifier.clone(),
+                needs_execution_tool: false,
+                completed_integrator_step_not_needed: false,
+                can_be_instantiated_only_once_per_process: false,
+                can_not_use_memory_management_functions: false,
+                can_get_and_set_fmu_state: false,
+                can_serialize_fmu_state: false,
+                provides_directional_derivative: false,
+            }),
             co_simulation: co_simulation.as_ref().map(|cs| CoSimulation {
                 model_identifier: model_identifier.clone(),
                 needs_execution_tool: matches!(cs.implementation, Implementation::Tool { .. }),

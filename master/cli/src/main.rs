@@ -900,7 +900,7 @@ fn print_fmu(w: &mut dyn Write, fmu: &Described, indent: &str) -> std::io::Resul
         writeln!(
             w,
             "{indent}model exchange: {} continuous states, {} event indicators, completedIntegratorStep {}, get/set FMU state {}",
-            md.model_structure.derivatives.len(),
+            fmu.continuous_states(),
             md.number_of_event_indicators.unwrap_or(0),
             if me.completed_integrator_step_not_needed { "not needed" } else { "needed" },
             me.can_get_and_set_fmu_state,

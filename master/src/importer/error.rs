@@ -109,12 +109,16 @@ pub enum ImportError {
     /// An FMI 1.0 binary lacks a function every run calls (named with its prefix).
     #[error("FMU binary {} does not export {symbol}", .path.display())]
     Fmi1MissingSymbol { path: PathBuf, symbol: String },
-    #[error("FMU {} offers only FMI 1.0 Model Exchange (its description has no Implementation element); FMI 1.0 Model Exchange is not supported yet", .path.display())]
-    Fmi1ModelExchange { path: PathBuf },
-    #[error("FMU {} is an FMI 1.0 FMU, run through Co-Simulation: FMI 1.0 Model Exchange is not supported yet (--interface-type me)", .path.display())]
-    Fmi1ModelExchangeAsked { path: PathBuf },
-    #[error("fmiInstantiateSlave of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
+    /// FMI 1.0 names the interface by the `Implementation` element: one FMU is one or the
+    /// other.
+    #[error("FMU {} is an FMI 1.0 Model Exchange FMU (its description has no Implementation element), so it does not support Co-Simulation", .path.display())]
+    Fmi1NotCoSimulation { path: PathBuf },
+    #[error("FMU {} is an FMI 1.0 Co-Simulation FMU (its description has an Implementation element), so it does not support Model Exchange", .path.display())]
+    Fmi1NotModelExchange { path: PathBuf },
+    #[error("{call} of {instance:?} from {} returned NULL{}", .path.display(), messages(.log))]
     Fmi1InstantiateFailed {
+        /// `fmiInstantiateSlave` or `fmiInstantiateModel`.
+        call: &'static str,
         instance: String,
         path: PathBuf,
         log: Vec<String>,
@@ -150,8 +154,8 @@ impl ImportError {
             | ImportError::Fmi3Logging { path, .. }
             | ImportError::WrongVersion { path, .. }
             | ImportError::Fmi1MissingSymbol { path, .. }
-            | ImportError::Fmi1ModelExchange { path }
-            | ImportError::Fmi1ModelExchangeAsked { path }
+            | ImportError::Fmi1NotCoSimulation { path }
+            | ImportError::Fmi1NotModelExchange { path }
             | ImportError::Fmi1InstantiateFailed { path, .. } => vec![path],
             ImportError::MissingModelDescription { path, expected } => vec![path, expected],
             ImportError::MissingBinary { expected, .. } => vec![expected],

@@ -7,7 +7,9 @@ use model_description::{BaseType, Causality, ModelDescription, ScalarVariable};
 
 use super::archive::FmuArchive;
 use super::error::ImportError;
-use super::fmi1::{Fmi1Instance, Fmi1Library, Fmi1Setup};
+use super::fmi1::{
+    Fmi1Instance, Fmi1Library, Fmi1MeInstance, Fmi1MeLibrary, Fmi1MeSetup, Fmi1Setup,
+};
 use super::fmi3::layout::Layout;
 use super::fmi3::{Fmi3Instance, Fmi3Library};
 use super::instance::{Instance, InstanceOptions};
@@ -45,6 +47,11 @@ enum Binary {
         library: Arc<Fmi1Library>,
         setup: Fmi1Setup,
     },
+    /// An FMI 1.0 Model Exchange FMU (no `Implementation` element).
+    Fmi1Me {
+        library: Arc<Fmi1MeLibrary>,
+        setup: Fmi1MeSetup,
+    },
     /// An FMI 3.0 FMU: its binary and its variables laid out as the scalar elements that
     /// [`Fmu::description`] shows.
     Fmi3 {
@@ -64,6 +71,9 @@ pub struct Described {
     pub platforms: Vec<String>,
     /// The library this host would load, or why there is none for it.
     pub binary: Result<std::path::PathBuf, String>,
+    /// The number of continuous states: FMI 1.0's `numberOfContinuousStates`, else the
+    /// ModelStructure Derivatives.
+    continuous_states: usize,
 }
 
 impl Described {
@@ -78,6 +88,10 @@ impl Described {
     /// The model identifier of the interface a run would use (Co-Simulation where offered).
     pub fn model_identifier(&self) -> &str {
         &self.model_identifier
+    }
+    /// The number of continuous states a Model Exchange run integrates.
+    pub fn continuous_states(&self) -> usize {
+        self.continuous_states
     }
 }
 
@@ -188,7 +202,7 @@ impl Fmu {
                     source: Box::new(source),
                 };
             let xml = archive.read_model_description()?;
-            let (description, issues, platform, identifier) =
+            let (description, issues, platform, identifier, states) =
                 if model_description::fmi3::is_fmi3(&xml) {
                     let md = model_description::fmi3::ModelDescription3::from_xml(&xml)
                         .map_err(invalid)?;
@@ -196,13 +210,15 @@ impl Fmu {
                         path: description_path.clone(),
                         message,
                     })?;
-                    (layout.view, Vec::new(), "x86_64-linux", None)
+                    let states = layout.view.model_structure.derivatives.len();
+                    (layout.view, Vec::new(), "x86_64-linux", None, states)
                 } else if model_description::fmi1::is_fmi1(&xml) {
                     let md = model_description::fmi1::ModelDescription1::from_xml(&xml)
                         .map_err(invalid)?;
                     // FMI 1.0 names the identifier once, for both interfaces.
                     let identifier = Some(md.model_identifier.clone());
-                    (md.view, Vec::new(), "linux64", identifier)
+                    let states = md.number_of_continuous_states as usize;
+                    (md.view, Vec::new(), "linux64", identifier, states)
                 } else {
                     let mut md = ModelDescription::from_xml(&xml).map_err(invalid)?;
                     let issues = if md.co_simulation.is_none() && md.model_exchange.is_some() {
@@ -211,7 +227,8 @@ impl Fmu {
                         md.validate_lenient()
                     }
                     .map_err(invalid)?;
-                    (md, issues, "linux64", None)
+                    let states = md.model_structure.derivatives.len();
+                    (md, issues, "linux64", None, states)
                 };
             let model_identifier = identifier
                 .or_else(|| {
@@ -246,6 +263,7 @@ impl Fmu {
                 model_identifier,
                 platforms,
                 binary,
+                continuous_states: states,
             })
         })();
         described.map_err(|e| name_the_source(e, &root, path))
@@ -434,8 +452,8 @@ impl Fmu {
     }
 
     /// An FMI 1.0 FMU: its description read and shown as the FMI 2.0 types
-    /// (`model_description::fmi1`), its Co-Simulation binary loaded from
-    /// `binaries/linux64/`. A Model Exchange FMU is refused in one line.
+    /// (`model_description::fmi1`), its binary loaded from `binaries/linux64/` with the
+    /// functions of the interface its description names (FMI 1.0 has one per FMU).
     fn from_archive1(
         archive: FmuArchive,
         xml: &str,
@@ -449,12 +467,15 @@ impl Fmu {
             }
         })?;
         let Some(cs) = &md.co_simulation else {
-            return Err(ImportError::Fmi1ModelExchange {
-                path: archive.source().to_owned(),
-            });
+            if interface == Some(Interface::CoSimulation) {
+                return Err(ImportError::Fmi1NotCoSimulation {
+                    path: archive.source().to_owned(),
+                });
+            }
+            return Fmu::from_archive1_me(archive, md);
         };
         if interface == Some(Interface::ModelExchange) {
-            return Err(ImportError::Fmi1ModelExchangeAsked {
+            return Err(ImportError::Fmi1NotModelExchange {
                 path: archive.source().to_owned(),
             });
         }
@@ -484,10 +505,43 @@ impl Fmu {
         })
     }
 
+    /// An FMI 1.0 Model Exchange FMU: its states and indicators are the root's counts,
+    /// and it needs `fmiCompletedIntegratorStep` after every step and cannot save its
+    /// state (FMI 1.0 has neither flag).
+    fn from_archive1_me(
+        archive: FmuArchive,
+        md: model_description::fmi1::ModelDescription1,
+    ) -> Result<Fmu, ImportError> {
+        let library = Arc::new(Fmi1MeLibrary::load_model_exchange(
+            archive.root(),
+            &md.model_identifier,
+        )?);
+        let me_model = MeModel {
+            states: md.number_of_continuous_states as usize,
+            event_indicators: md.view.number_of_event_indicators.unwrap_or(0) as usize,
+            needs_completed_integrator_step: true,
+            can_save_state: false,
+            discrete_real_inputs: discrete_real_inputs(&md.view),
+        };
+        let setup = Fmi1MeSetup {
+            guid: md.view.guid.clone(),
+        };
+        Ok(Fmu {
+            model_identifier: md.model_identifier,
+            description: md.view,
+            warnings: Vec::new(),
+            interface: Interface::ModelExchange,
+            me_model: Some(me_model),
+            integration: Integration::default(),
+            binary: Binary::Fmi1Me { library, setup },
+            archive,
+        })
+    }
+
     /// Whose names messages about its calls use.
     pub fn version(&self) -> FmiVersion {
         match self.binary {
-            Binary::Fmi1 { .. } => FmiVersion::Fmi1,
+            Binary::Fmi1 { .. } | Binary::Fmi1Me { .. } => FmiVersion::Fmi1,
             Binary::Fmi2(_) => FmiVersion::Fmi2,
             Binary::Fmi3 { .. } => FmiVersion::Fmi3,
         }
@@ -496,7 +550,7 @@ impl Fmu {
     /// The FMI version of the FMU: `"1.0"`, `"2.0"` or `"3.0"`.
     pub fn fmi_version(&self) -> &'static str {
         match self.binary {
-            Binary::Fmi1 { .. } => "1.0",
+            Binary::Fmi1 { .. } | Binary::Fmi1Me { .. } => "1.0",
             Binary::Fmi2(_) => "2.0",
             Binary::Fmi3 { .. } => "3.0",
         }
@@ -515,6 +569,10 @@ impl Fmu {
         match &self.binary {
             Binary::Fmi2(_) => Ok(Box::new(self.instantiate(name, options)?)),
             Binary::Fmi1 { .. } => Ok(Box::new(self.instantiate_fmi1(name, options)?)),
+            // `from_archive1_me` gives every one of these an `me_model`.
+            Binary::Fmi1Me { .. } => Err(ImportError::Fmi1NotCoSimulation {
+                path: self.archive.source().to_owned(),
+            }),
             Binary::Fmi3 { library, layout } => Fmi3Instance::instantiate(
                 Arc::clone(library),
                 Arc::clone(layout),
@@ -574,8 +632,18 @@ impl Fmu {
                     self.integration,
                 )))
             }
-            // `from_archive1` makes every FMI 1.0 FMU a Co-Simulation one.
-            Binary::Fmi1 { .. } => Err(ImportError::Fmi1ModelExchangeAsked {
+            Binary::Fmi1Me { library, setup } => {
+                let instance =
+                    Fmi1MeInstance::instantiate(Arc::clone(library), name, setup, options)
+                        .map_err(named)?;
+                Ok(Box::new(MeSlave::new(
+                    instance,
+                    model.clone(),
+                    self.integration,
+                )))
+            }
+            // `from_archive1` gives a Co-Simulation FMU no `me_model`.
+            Binary::Fmi1 { .. } => Err(ImportError::Fmi1NotModelExchange {
                 path: self.archive.source().to_owned(),
             }),
         }
@@ -682,7 +750,7 @@ impl Fmu {
     pub fn library(&self) -> Option<&Arc<FmuLibrary>> {
         match &self.binary {
             Binary::Fmi2(library) => Some(library),
-            Binary::Fmi1 { .. } | Binary::Fmi3 { .. } => None,
+            Binary::Fmi1 { .. } | Binary::Fmi1Me { .. } | Binary::Fmi3 { .. } => None,
         }
     }
 
@@ -760,8 +828,19 @@ fn me_model(md: &ModelDescription, shown: &Path) -> Result<MeModel, ImportError>
             )));
         }
     }
-    let discrete_real_inputs = md
-        .model_variables
+    Ok(MeModel {
+        states: md.model_structure.derivatives.len(),
+        event_indicators: md.number_of_event_indicators.unwrap_or(0) as usize,
+        needs_completed_integrator_step: !me.completed_integrator_step_not_needed,
+        can_save_state: me.can_get_and_set_fmu_state,
+        discrete_real_inputs: discrete_real_inputs(md),
+    })
+}
+
+/// The value references of the Real inputs that are not continuous, which take an event
+/// when they change.
+fn discrete_real_inputs(md: &ModelDescription) -> Vec<u32> {
+    md.model_variables
         .iter()
         .filter(|v| {
             v.causality() == Causality::Input
@@ -769,14 +848,7 @@ fn me_model(md: &ModelDescription, shown: &Path) -> Result<MeModel, ImportError>
                 && v.variability() != model_description::Variability::Continuous
         })
         .map(|v| v.value_reference)
-        .collect();
-    Ok(MeModel {
-        states: md.model_structure.derivatives.len(),
-        event_indicators: md.number_of_event_indicators.unwrap_or(0) as usize,
-        needs_completed_integrator_step: !me.completed_integrator_step_not_needed,
-        can_save_state: me.can_get_and_set_fmu_state,
-        discrete_real_inputs,
-    })
+        .collect()
 }
 
 /// One line per rule broken: the first breach of the rule, how many more there are, and what

@@ -1,10 +1,12 @@
-//! The FMI 1.0 Co-Simulation C types and function signatures (fmiPlatformTypes.h and
-//! fmiFunctions.h of FMI 1.0 for Co-Simulation), declared by hand.
+//! The FMI 1.0 C types and function signatures (fmiPlatformTypes.h and fmiFunctions.h of
+//! FMI 1.0 for Co-Simulation, fmiModelTypes.h and fmiModelFunctions.h of FMI 1.0 for Model
+//! Exchange), declared by hand.
 //!
 //! Where FMI 1.0 differs from 2.0 in a way that changes the ABI: `fmiBoolean` is a `char`,
 //! not an `int`; the callbacks are passed to `fmiInstantiateSlave` by value and have no
 //! environment pointer, so the logger gets the `fmiComponent` instead; every exported name
-//! is prefixed with the model identifier and an underscore.
+//! is prefixed with the model identifier and an underscore. Model Exchange's callback
+//! struct has no `stepFinished`, and its platform function is `fmiGetModelTypesPlatform`.
 
 use std::ffi::{c_char, c_int, c_uint, c_void};
 
@@ -149,3 +151,54 @@ pub type FmiGetBooleanStatusFn =
     unsafe extern "C" fn(c: FmiComponent, kind: FmiStatusKind, value: *mut FmiBoolean) -> FmiStatus;
 pub type FmiGetStringStatusFn =
     unsafe extern "C" fn(c: FmiComponent, kind: FmiStatusKind, value: *mut FmiString) -> FmiStatus;
+
+// ---- Model Exchange (fmiModelFunctions.h) ----
+
+/// `fmiCallbackFunctions` of Model Exchange, passed by value: three members, not four, so
+/// the Co-Simulation struct would be passed with the wrong size.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct FmiMeCallbackFunctions {
+    pub logger: Option<FmiCallbackLogger>,
+    pub allocate_memory: Option<FmiCallbackAllocateMemory>,
+    pub free_memory: Option<FmiCallbackFreeMemory>,
+}
+
+/// `fmiEventInfo`: five `fmiBoolean` (chars) and a real.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FmiEventInfo {
+    pub iteration_converged: FmiBoolean,
+    pub state_value_references_changed: FmiBoolean,
+    pub state_values_changed: FmiBoolean,
+    pub terminate_simulation: FmiBoolean,
+    pub upcoming_time_event: FmiBoolean,
+    pub next_event_time: FmiReal,
+}
+
+pub type FmiInstantiateModelFn = unsafe extern "C" fn(
+    instance_name: FmiString,
+    guid: FmiString,
+    functions: FmiMeCallbackFunctions,
+    logging_on: FmiBoolean,
+) -> FmiComponent;
+pub type FmiSetTimeFn = unsafe extern "C" fn(c: FmiComponent, time: FmiReal) -> FmiStatus;
+pub type FmiSetVectorFn =
+    unsafe extern "C" fn(c: FmiComponent, values: *const FmiReal, n: usize) -> FmiStatus;
+pub type FmiGetVectorFn =
+    unsafe extern "C" fn(c: FmiComponent, values: *mut FmiReal, n: usize) -> FmiStatus;
+pub type FmiCompletedIntegratorStepFn =
+    unsafe extern "C" fn(c: FmiComponent, call_event_update: *mut FmiBoolean) -> FmiStatus;
+pub type FmiInitializeFn = unsafe extern "C" fn(
+    c: FmiComponent,
+    tolerance_controlled: FmiBoolean,
+    relative_tolerance: FmiReal,
+    event_info: *mut FmiEventInfo,
+) -> FmiStatus;
+pub type FmiEventUpdateFn = unsafe extern "C" fn(
+    c: FmiComponent,
+    intermediate_results: FmiBoolean,
+    event_info: *mut FmiEventInfo,
+) -> FmiStatus;
+pub type FmiGetStateValueReferencesFn =
+    unsafe extern "C" fn(c: FmiComponent, vrs: *mut FmiValueReference, n: usize) -> FmiStatus;

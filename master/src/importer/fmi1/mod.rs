@@ -15,13 +15,15 @@
 pub mod abi;
 pub mod library;
 pub(crate) mod logger;
+pub mod model_exchange;
 
 use std::ffi::{c_void, CStr, CString};
 use std::ptr::NonNull;
 use std::sync::Arc;
 
 use self::abi::*;
-pub use self::library::{Fmi1Functions, Fmi1Library};
+pub use self::library::{Fmi1Functions, Fmi1Library, Fmi1MeFunctions, Fmi1MeLibrary};
+pub use self::model_exchange::{Fmi1MeInstance, Fmi1MeSetup};
 use super::error::ImportError;
 use super::instance::{InstanceOptions, MASTER_CATEGORY};
 use super::logger::{LogMessage, LogSink};
@@ -30,8 +32,8 @@ use crate::slave::{FmiVersion, Slave, SlaveError, StepOutcome};
 extern "C" {
     // The C allocator, handed to FMUs as allocateMemory/freeMemory: FMI 1.0 asks for
     // calloc's contract (zeroed memory) and free's.
-    fn calloc(count: usize, size: usize) -> *mut c_void;
-    fn free(pointer: *mut c_void);
+    pub(crate) fn calloc(count: usize, size: usize) -> *mut c_void;
+    pub(crate) fn free(pointer: *mut c_void);
 }
 
 /// At most this many of the FMU's messages are quoted in a [`SlaveError`].
@@ -44,12 +46,60 @@ pub fn status_label(status: FmiStatus) -> String {
         .unwrap_or_else(|| format!("status {status}"))
 }
 
-fn fmi_bool(value: bool) -> FmiBoolean {
+pub(crate) fn fmi_bool(value: bool) -> FmiBoolean {
     if value {
         FMI_TRUE
     } else {
         FMI_FALSE
     }
+}
+
+/// A status other than fmiOK, for either interface: fmiWarning succeeds and is noted in
+/// `sink`; fmiFatal calls `mark_fatal`; every other status is the error of `call`, quoting
+/// what the FMU logged since `logged_before`.
+#[cold]
+#[inline(never)]
+pub(crate) fn status_outcome(
+    sink: &LogSink,
+    name: &str,
+    call: &'static str,
+    status: FmiStatus,
+    logged_before: usize,
+    mark_fatal: impl FnOnce(),
+) -> Result<(), SlaveError> {
+    if status == FMI_WARNING {
+        sink.push(LogMessage {
+            instance: name.to_owned(),
+            version: FmiVersion::Fmi1,
+            status,
+            category: MASTER_CATEGORY.to_owned(),
+            message: format!("{call} returned fmiWarning"),
+        });
+        return Ok(());
+    }
+    if status == FMI_FATAL {
+        mark_fatal();
+    }
+    let logged = sink.messages_since(logged_before);
+    let skip = logged.len().saturating_sub(QUOTED_MESSAGES);
+    Err(SlaveError {
+        slave: name.to_owned(),
+        call,
+        status: status_label(status),
+        message: logged[skip..]
+            .iter()
+            .map(|m| m.message.as_str())
+            .collect::<Vec<_>>()
+            .join("; "),
+    })
+}
+
+pub(crate) fn c_argument(what: &'static str, value: &str) -> Result<CString, ImportError> {
+    CString::new(value).map_err(|_| ImportError::InvalidArgument {
+        what,
+        value: value.to_owned(),
+        reason: "it contains a NUL character",
+    })
 }
 
 /// Where the instance is in FMI 1.0's lifecycle.
@@ -107,14 +157,6 @@ impl std::fmt::Debug for Fmi1Instance {
     }
 }
 
-fn c_argument(what: &'static str, value: &str) -> Result<CString, ImportError> {
-    CString::new(value).map_err(|_| ImportError::InvalidArgument {
-        what,
-        value: value.to_owned(),
-        reason: "it contains a NUL character",
-    })
-}
-
 impl Fmi1Instance {
     /// `fmiInstantiateSlave(name, GUID, fmuLocation, mimeType, timeout = 0, visible =
     /// false, interactive = false, callbacks, loggingOn)`.
@@ -133,6 +175,7 @@ impl Fmi1Instance {
         }
         if library.is_fatal() {
             return Err(ImportError::Fmi1InstantiateFailed {
+                call: "fmiInstantiateSlave",
                 instance: name.to_owned(),
                 path: library.path().to_owned(),
                 log: vec!["not attempted: an instance of this FMU returned fmiFatal".into()],
@@ -171,6 +214,7 @@ impl Fmi1Instance {
         };
         let Some(component) = NonNull::new(component) else {
             return Err(ImportError::Fmi1InstantiateFailed {
+                call: "fmiInstantiateSlave",
                 instance: name.to_owned(),
                 path: library.path().to_owned(),
                 log: sink.messages().iter().map(LogMessage::line).collect(),
@@ -292,30 +336,9 @@ impl Fmi1Instance {
         status: FmiStatus,
         logged_before: usize,
     ) -> Result<(), SlaveError> {
-        if status == FMI_WARNING {
-            self.sink.push(LogMessage {
-                instance: self.name.clone(),
-                version: FmiVersion::Fmi1,
-                status,
-                category: MASTER_CATEGORY.to_owned(),
-                message: format!("{call} returned fmiWarning"),
-            });
-            return Ok(());
-        }
-        if status == FMI_FATAL {
-            self.library.mark_fatal();
-        }
-        let logged = self.sink.messages_since(logged_before);
-        let skip = logged.len().saturating_sub(QUOTED_MESSAGES);
-        Err(self.error(
-            call,
-            &status_label(status),
-            logged[skip..]
-                .iter()
-                .map(|m| m.message.as_str())
-                .collect::<Vec<_>>()
-                .join("; "),
-        ))
+        status_outcome(&self.sink, &self.name, call, status, logged_before, || {
+            self.library.mark_fatal()
+        })
     }
 
     #[inline]
