@@ -274,25 +274,41 @@ impl Stats {
 #[derive(Debug, Error)]
 #[error(
     "--adaptive retries steps from saved FMU states, which {} cannot get and set \
-     (canGetAndSetFMUstate is not true); the fixed-step algorithms run it",
-    names.join(", ")
+     ({}); the fixed-step algorithms run it",
+    names.join(", "),
+    why(*fmi1, names.len())
 )]
 pub struct CannotSaveState {
     pub names: Vec<String>,
+    /// How many of them are FMI 1.0 FMUs, whose standard has no FMU state at all (and no
+    /// canGetAndSetFMUstate to be false).
+    pub fmi1: usize,
+}
+
+fn why(fmi1: usize, all: usize) -> &'static str {
+    if fmi1 == 0 {
+        "canGetAndSetFMUstate is not true"
+    } else if fmi1 == all {
+        "FMI 1.0 has no FMU state to get and set"
+    } else {
+        "canGetAndSetFMUstate is not true, or FMI 1.0, which has no FMU state"
+    }
 }
 
 /// The slaves that cannot save and restore their state, by name: `--adaptive` refuses a
 /// system with any.
 pub fn check_states(slaves: &[Box<dyn Slave>]) -> Result<(), CannotSaveState> {
-    let names: Vec<String> = slaves
-        .iter()
-        .filter(|s| !s.can_save_state())
-        .map(|s| s.name().to_string())
-        .collect();
+    let cannot = || slaves.iter().filter(|s| !s.can_save_state());
+    let names: Vec<String> = cannot().map(|s| s.name().to_string()).collect();
     if names.is_empty() {
         Ok(())
     } else {
-        Err(CannotSaveState { names })
+        Err(CannotSaveState {
+            names,
+            fmi1: cannot()
+                .filter(|s| s.fmi_version() == crate::slave::FmiVersion::Fmi1)
+                .count(),
+        })
     }
 }
 

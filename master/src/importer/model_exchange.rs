@@ -13,7 +13,7 @@ use std::collections::HashMap;
 use ode::{Reached, Settings, Solver, SolverError};
 
 use crate::human::Human;
-use crate::slave::{Slave, SlaveError, StepOutcome};
+use crate::slave::{FmiVersion, Slave, SlaveError, StepOutcome};
 
 /// What `fmi2NewDiscreteStates` / `fmi3UpdateDiscreteStates` said.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -630,6 +630,10 @@ impl<F: ModelExchange> ode::System for FmuSystem<'_, F> {
 impl<F: ModelExchange> Slave for MeSlave<F> {
     fn name(&self) -> &str {
         self.fmu.name()
+    }
+
+    fn fmi_version(&self) -> FmiVersion {
+        self.fmu.fmi_version()
     }
 
     fn setup_experiment(
