@@ -15,8 +15,18 @@ binaries through its own FMI 1.0 importer:
 - Feedthrough with an input file, each input type FMI 1.0 has: cosim's row t_k holds the
   inputs of t_k (it sets them before it reads), fmpy's row t_(k+1) holds them (it records
   right after the step, before it applies the next point's inputs; see test_input_file.py);
-- `--isolate` gives the in-process bytes; `cosim info` shows the description; a Model
-  Exchange only FMU is refused in one line.
+- `--isolate` gives the in-process bytes; `cosim info` shows the description.
+
+FMI 1.0 Model Exchange (`1.0/me`), integrated by cosim's own solvers:
+
+- each model's run is the FMI 2.0 Model Exchange run of the same model by cosim, bit for
+  bit, with CVODE and with Euler (fmpy's CVode and Euler runs of the same FMUs are compared
+  in test_model_exchange_host.py);
+- Feedthrough and Stair, whose values no solver error reaches, are the reference results
+  and fmpy's rows bit for bit (but for the state Stair's terminating event leaves at 9 s,
+  which fmpy does not record);
+- `cosim info` says Model Exchange, with its counts; Co-Simulation of it is refused in one
+  line.
 """
 
 from __future__ import annotations
@@ -202,12 +212,103 @@ def test_info_shows_the_fmi1_description_as_fmi2_notions():
     assert rows["Enumeration_output"] == ["output", "discrete"]
 
 
-def test_model_exchange_only_is_refused_in_one_line(tmp_path):
+ME_MODELS = ["BouncingBall", "Dahlquist", "Feedthrough", "Stair", "VanDerPol"]
+# The FMI 2.0 DefaultExperiment steps, which FMI 1.0 cannot say: both versions run at them.
+FMI2_STEP = {"BouncingBall": 0.01, "Dahlquist": 0.1, "Feedthrough": 0.1, "Stair": 0.2,
+             "VanDerPol": 0.01}
+
+
+def bare(ours: np.ndarray, name: str) -> np.ndarray:
+    """The column of `name`, with or without its `instance.` prefix."""
+    found = [c for c in ours.dtype.names if c == name or c.split(".", 1)[-1] == name]
+    assert len(found) == 1, (name, ours.dtype.names)
+    return ours[found[0]]
+
+
+def bare_names(ours: np.ndarray) -> list[str]:
+    return [c.split(".", 1)[-1] for c in ours.dtype.names if c != "time"]
+
+
+@pytest.mark.parametrize("solver", ["cvode", "euler"])
+@pytest.mark.parametrize("model", ME_MODELS)
+def test_model_exchange_is_the_fmi2_model_exchange_run_bit_for_bit(model, solver, tmp_path):
+    # The same model code behind another version's calls, integrated by the same solver
+    # code: any difference would be the FMI 1.0 calls' (an event info read wrongly, a state
+    # set at the wrong time), so the two must agree to the bit.
+    path = fmu(model, kind="me")
+    start, stop = experiment(path)
+    step = FMI2_STEP[model]
+    args = ("--solver", solver, "--tolerance", "1e-5")
+    runs = []
+    for version, source in (("1.0", path), ("2.0", CORPUS / "reference-fmus" / "2.0" / f"{model}.fmu")):
+        out = tmp_path / f"{version}.csv"
+        done = cosim(source, out, start, stop, step, "--interface-type", "me", *args)
+        assert done.returncode == 0, done.stderr
+        runs.append(table(out))
+    one, two = runs
+    assert bits(one["time"]) == bits(two["time"])
+    names = bare_names(one)
+    assert names, model
+    for name in names:
+        assert bits(bare(one, name)) == bits(bare(two, name)), name
+    if model == "Stair":
+        # Both end the run at 9 s, on the FMU's terminateSimulation.
+        assert one["time"][-1] == 9.0 and bare(one, "counter")[-1] == 10
+
+
+@pytest.mark.parametrize("model", ["Feedthrough", "Stair"])
+def test_model_exchange_is_the_reference_and_fmpys_where_no_solver_error_enters(model, tmp_path):
+    # Feedthrough has no states, Stair only time events: whatever the solver, their values
+    # are exact, so cosim's rows must be the reference results' and fmpy's bit for bit.
+    path = fmu(model, kind="me")
+    reference = table(RESULTS / model / f"{model}_out.csv")
+    start, stop = experiment(path)
+    grid = float(f"{reference['time'][1] - reference['time'][0]:.12g}")
+    done = cosim(path, tmp_path / "cosim.csv", start, stop, grid)
+    assert done.returncode == 0, done.stderr
+    ours = table(tmp_path / "cosim.csv")
+    rows = len(reference["time"])
+    assert bits(ours["time"][:rows]) == bits(reference["time"])
+    names = [n for n in reference.dtype.names if n in bare_names(ours)]
+    assert names, f"{model}: no column in common with the reference"
+    for name in names:
+        expected = reference[name]
+        if expected.dtype.kind == "b":
+            expected = expected.astype(float)
+        assert bits(bare(ours, name)[:rows]) == bits(expected.astype(float)), name
+    theirs = simulate_fmu(str(path), fmi_type="ModelExchange", solver="CVode",
+                          start_time=start, stop_time=stop, output_interval=grid,
+                          relative_tolerance=1e-5, record_events=False)
+    n = len(theirs["time"])
+    if model == "Stair":
+        # fmpy stops at 9 s on terminateSimulation before it records the state the event
+        # left (counter 10); cosim records it, as the reference does.
+        assert len(ours["time"]) == rows == n + 1 and ours["time"][-1] == 9.0
+        assert bare(ours, "counter")[-1] == 10 and theirs["counter"][-1] == 9
+    else:
+        assert len(ours["time"]) == rows == n
+    assert bits(ours["time"][:n]) == bits(theirs["time"])
+    for name in [c for c in theirs.dtype.names if c != "time"]:
+        assert bits(bare(ours, name)[:n]) == bits(theirs[name].astype(float)), name
+
+
+def test_info_says_a_model_exchange_fmu_is_one_with_its_counts():
+    path = fmu("BouncingBall", kind="me")
+    done = subprocess.run([str(cosim_binary()), "info", str(path)], capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    assert "(FMI 1.0, modelIdentifier BouncingBall," in done.stdout
+    assert "model exchange: 2 continuous states, 1 event indicators" in done.stdout
+    # No Co-Simulation capabilities for an FMU that has no Co-Simulation.
+    assert "capabilities:" not in done.stdout
+
+
+def test_co_simulation_of_a_model_exchange_fmu_is_refused_in_one_line(tmp_path):
     path = fmu("Dahlquist", kind="me")
-    done = cosim(path, tmp_path / "me.csv", 0.0, 1.0, 0.1)
+    done = cosim(path, tmp_path / "me.csv", 0.0, 1.0, 0.1, "--interface-type", "cs")
     assert done.returncode == 1
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1, done.stderr
     assert lines[0].startswith("error: ") and "Dahlquist.fmu" in lines[0]
-    assert lines[0].endswith("FMI 1.0 Model Exchange is not supported yet")
+    assert lines[0].endswith("so it does not support Co-Simulation")
     assert not (tmp_path / "me.csv").exists()

@@ -1,5 +1,5 @@
 """Needs the third-party corpus beside the checkout (`../shared/fmus`, or COSIM_CORPUS): the
-Reference FMUs of FMI 2.0 and 3.0 run as Model Exchange by `cosim run --interface-type me`
+Reference FMUs of FMI 1.0 (`1.0/me`), 2.0 and 3.0 run as Model Exchange by `cosim run --interface-type me`
 and by fmpy 0.3.32's `simulate_fmu(fmi_type='ModelExchange')`, at the same tolerance and
 output interval, with both solvers. Skipped where the corpus is absent, failing then under
 CI=true.
@@ -34,14 +34,17 @@ from corpus import CORPUS
 fmpy = pytest.importorskip("fmpy")
 
 REFERENCE = CORPUS / "reference-fmus"
-VERSIONS = ["2.0", "3.0"]
-# Model, output interval (the DefaultExperiment's step).
+# FMI 1.0's Model Exchange FMUs are in a folder of their own (FMI 1.0 has one interface per
+# FMU), and have no DefaultExperiment step: both hosts are given the 2.0 FMUs' interval.
+VERSIONS = ["1.0", "2.0", "3.0"]
+# Model, output interval (the FMI 2.0 DefaultExperiment's step).
 MODELS = [("Dahlquist", 0.1), ("BouncingBall", 0.01), ("Stair", 0.2), ("VanDerPol", 0.01)]
 RTOL = 1e-5
 
 
 def fmu(version: str, model: str) -> Path:
-    path = REFERENCE / version / f"{model}.fmu"
+    folder = REFERENCE / "1.0" / "me" if version == "1.0" else REFERENCE / version
+    path = folder / f"{model}.fmu"
     if not path.exists():
         message = f"the Reference FMUs are not at {path}"
         if os.environ.get("CI") == "true":
