@@ -188,3 +188,50 @@ fn info_says_it_is_model_exchange_with_its_one_state() {
     );
     assert!(!done.stdout.contains("capabilities:"), "{}", done.stdout);
 }
+
+/// The metrics cells of each run of a sweep over `values` of k, on one thread.
+fn sweep(fmu: &Path, dir: &Path, values: &str) -> Vec<String> {
+    let out = dir.join(format!("sweep-{}.csv", values.replace(',', "_")));
+    let done = cosim(&[
+        "sweep".to_string(),
+        fmu.display().to_string(),
+        "--grid".into(),
+        format!("Decay.k={values}"),
+        "--step".into(),
+        "0.1".into(),
+        "--torque".into(),
+        "Decay.x".into(),
+        "--error".into(),
+        "Decay.x".into(),
+        "--rms-from".into(),
+        "0.5".into(),
+        "--threads".into(),
+        "1".into(),
+        "--quiet".into(),
+        "--out".into(),
+        out.display().to_string(),
+    ]);
+    assert_eq!(done.code, Some(0), "{}", done.stderr);
+    std::fs::read_to_string(&out)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|line| line.split_once(',').unwrap().1.to_string())
+        .collect()
+}
+
+#[test]
+fn a_sweep_makes_a_new_instance_for_each_run_and_gets_a_fresh_runs_numbers() {
+    // FMI 1.0 Model Exchange has no reset, and the test FMU refuses a second fmiInitialize:
+    // the third run on the thread must come from a new instance and give what a sweep of
+    // that value alone gives, with no error.
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build(dir.path(), &[]);
+    let three = sweep(&fmu, dir.path(), "1,2,3");
+    let alone = sweep(&fmu, dir.path(), "3");
+    assert_eq!(three.len(), 3);
+    assert!(three.iter().all(|row| row.ends_with(',')), "{three:?}");
+    assert_eq!(three[2], alone[0]);
+    // And the runs differ, so the comparison is not of one run with itself.
+    assert_ne!(three[0], three[2]);
+}
