@@ -22,6 +22,13 @@ step; the relative tolerance from a positive `RelTol`, else the DefaultExperimen
 hosts default to it). fmpy's Co-Simulation loop steps once per output interval, so fmpy runs
 at the step and its rows on our output grid are compared.
 
+An FMU that offers Model Exchange (a `<ModelExchange>` element; in FMI 1.0, no
+`Implementation` element) is a second case, run as Model Exchange by both hosts
+(`cosim run --interface-type me`, fmpy's `simulate_fmu(fmi_type='ModelExchange',
+solver='CVode', record_events=False)`) with the same settings, and the relative tolerance
+of both solvers given explicitly: the one above, else 1e-5 (both hosts' default). An FMI 1.0
+FMU offers one interface only, so an FMI 1.0 Model Exchange FMU has no Co-Simulation case.
+
 Run as a script (`python corpus.py fmpy SPEC.json`) it is the fmpy side, in a child
 process so that an FMU that crashes or hangs takes down only that process.
 """
@@ -38,7 +45,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 import zipfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from binaries import cosim_binary
@@ -57,6 +64,15 @@ TIMEOUT_S = 300
 REF_EXACT = 0.0
 REF_TOOL = 1e-9
 FMPY = 1e-12
+# Model Exchange: both hosts run CVODE at the same relative tolerance, but cosim stops it at
+# every communication point where fmpy steps past and interpolates, so their step sequences
+# differ and each result carries its own global error: a local error within the tolerance at
+# each of some hundreds of steps and restarts at events adds up to about 100 times it,
+# relative to the size of the variable (tests/python/test_model_exchange_host.py checks the
+# same bound against a reference at 1e-10). A missed or late event, or a tolerance that
+# does not reach the solver, is 1e-2 and more.
+ME_TOLERANCE = 1e-5
+ME_FMPY_PER_RTOL = 100.0
 
 
 # ---------------------------------------------------------------------------------------
@@ -280,6 +296,16 @@ class Case:
     options: dict[str, float] = field(default_factory=dict)
     default_experiment: dict[str, float] = field(default_factory=dict)
     can_handle_variable_step: bool = False
+    offers_cs: bool = False
+    offers_me: bool = False
+    # The interface this case runs: "cs" (Co-Simulation) or "me" (Model Exchange).
+    interface: str = "cs"
+
+    @property
+    def key(self) -> str:
+        """The case's name in REASONS and test ids: the path, with ` (me)` for the Model
+        Exchange case of an FMU."""
+        return self.rel if self.interface == "cs" else f"{self.rel} (me)"
 
 
 def discover(corpus: Path = CORPUS, documented: dict[str, dict[str, float]] | None = None) -> list[Case]:
@@ -293,7 +319,12 @@ def discover(corpus: Path = CORPUS, documented: dict[str, dict[str, float]] | No
         case.options.update((documented or {}).get(rel, {}))
         _describe(case)
         _find_files(case, corpus)
-        cases.append(case)
+        # A description that cannot be read offers nothing, and is a Co-Simulation row
+        # saying why.
+        if case.offers_cs or not case.offers_me:
+            cases.append(case)
+        if case.offers_me:
+            cases.append(replace(case, interface="me", options=dict(case.options)))
     return cases
 
 
@@ -323,6 +354,13 @@ def _describe(case: Case) -> None:
     cs = root.find("CoSimulation")
     if cs is not None:
         case.can_handle_variable_step = cs.get("canHandleVariableCommunicationStepSize") == "true"
+    if case.fmi_version.startswith("1."):
+        # FMI 1.0 names the interface by the Implementation element: one or the other.
+        case.offers_cs = root.find("Implementation") is not None
+        case.offers_me = not case.offers_cs
+    else:
+        case.offers_cs = cs is not None
+        case.offers_me = root.find("ModelExchange") is not None
 
 
 def _find_files(case: Case, corpus: Path) -> None:
@@ -421,6 +459,9 @@ def settings(case: Case, reference: Table | None) -> Settings:
     tolerance = opt.get("RelTol") if opt.get("RelTol", 0.0) > 0 else None
     if tolerance is not None:
         sources["tolerance"] = ".opt"
+    elif case.interface == "me":
+        tolerance = pick("tolerance", [("DefaultExperiment", de.get("tolerance")),
+                                       ("both hosts' default", ME_TOLERANCE)])
     return Settings(start, stop, step, interval, tolerance, sources)
 
 
@@ -445,6 +486,8 @@ def run_cosim(case: Case, s: Settings, out: Path, input_file: Path | None,
               extra: tuple[str, ...] = ()) -> Run:
     args = [str(cosim_binary()), "run", str(case.fmu), "--start", repr(s.start),
             "--stop", repr(s.stop), "--step", repr(s.step), "--out", str(out)]
+    if case.interface == "me":
+        args += ["--interface-type", "me"]
     if s.output_interval != s.step:
         args += ["--output-interval", repr(s.output_interval)]
     if s.tolerance is not None:
@@ -467,6 +510,7 @@ def run_fmpy(case: Case, s: Settings, out: Path, input_file: Path | None,
         "fmu": str(case.fmu), "start": s.start, "stop": s.stop, "step": s.step,
         "tolerance": s.tolerance, "input": str(input_file) if input_file else None,
         "outputs": outputs, "validate": validate, "out": str(out),
+        "model_exchange": case.interface == "me",
     }
     spec_path = out.with_suffix(".json")
     spec_path.write_text(json.dumps(spec))
@@ -531,7 +575,7 @@ def work_dir(case: Case) -> Path:
     """Where a case's files go: under target/, kept for a look. Each run writes the same
     names again and reads only what it has just written (a failed run's results are never
     read), so nothing is deleted."""
-    d = ROOT / "target" / "corpus" / re.sub(r"[^A-Za-z0-9_.-]+", "_", case.rel)
+    d = ROOT / "target" / "corpus" / re.sub(r"[^A-Za-z0-9_.-]+", "_", case.key)
     d.mkdir(parents=True, exist_ok=True)
     return d
 
@@ -618,11 +662,17 @@ def _fmpy_main(spec_path: str) -> int:
 
     spec = json.loads(Path(spec_path).read_text())
     signals = read_csv(spec["input"]) if spec["input"] else None
+    me = spec.get("model_exchange", False)
+    # Model Exchange: fmpy's CVode at the output interval, without its extra rows at events
+    # (cosim records them only when asked).
+    extra = {"solver": "CVode", "record_events": False} if me else {}
     try:
         result = simulate_fmu(
-            spec["fmu"], validate=spec["validate"], fmi_type="CoSimulation",
+            spec["fmu"], validate=spec["validate"],
+            fmi_type="ModelExchange" if me else "CoSimulation",
             start_time=spec["start"], stop_time=spec["stop"], output_interval=spec["step"],
             relative_tolerance=spec["tolerance"], input=signals, output=spec["outputs"],
+            **extra,
         )
     except Exception as e:
         print(f"fmpy: {type(e).__name__}: {one_line(str(e))}", file=sys.stderr)

@@ -1,7 +1,8 @@
 """The corpus check: every FMU of the third-party corpus beside the checkout (`../shared/fmus`:
 the FMI cross-check FMUs and the Reference FMUs with their reference results; see
 corpus.py for the layouts and the settings) run by `cosim run`, compared with its reference
-result where it has one and with fmpy's `simulate_fmu` always.
+result where it has one and with fmpy's `simulate_fmu` always; an FMU that offers Model
+Exchange is run that way too, by both hosts, as a case of its own (`<path> (me)`).
 
 Where the hosts or the reference disagree beyond the tolerance, the test fails unless
 REASONS says why, for that FMU and that comparison; a reason that is no longer needed fails
@@ -23,14 +24,43 @@ import pytest
 import corpus
 from corpus import CORPUS, FMPY, REF_EXACT, REF_TOOL, ROOT, Outcome
 
-# Why a comparison of one FMU is beyond its tolerance: {corpus path: {"reference" | "fmpy"
-# | "cosim": reason}}. "cosim": why cosim does not run an FMU that fmpy runs.
+# The Reference FMUs' results are their Co-Simulation runs, which integrate with forward Euler
+# at a fixed step of their own; a Model Exchange run integrates the same equations with
+# CVODE, so it is the exact solution's within the tolerance, and the reference's only where
+# no integration error enters.
+EULER_REFERENCE = (
+    "The reference result is the Reference FMUs' Co-Simulation run, which integrates with "
+    "forward Euler at a fixed step of its own; run as Model Exchange, the FMU is integrated "
+    "by CVODE at a relative tolerance of 1e-5 instead (in cosim and in fmpy alike, which agree "
+    "with each other), so the difference is the Euler method's error, not a host's."
+)
+INT64_INPUT = (
+    "cosim carries FMI 3.0 integers as 32-bit values so far, and Feedthrough's "
+    "input file sets its Int64 input to -2^63 (and UInt32, UInt64 inputs to their largest "
+    "values): cosim refuses the file naming the first such value rather than set another one."
+)
+EARLY_BOUNCING_BALL = (
+    "fmpy 0.3.32 cannot read the model description of this early BouncingBall.fmu: "
+    "`v_min` is a parameter of constant variability, a combination FMI 2.0 rules out (a "
+    "parameter is set from outside, a constant always has its value), and fmpy's "
+    "`read_model_description` raises on it with or without validation (it looks the default "
+    "`initial` up in a table that has no entry for it)."
+)
+STAIR_ME_END = (
+    "Stair ends the simulation at 9 s with terminateSimulation; fmpy's `simulateME` stops "
+    "there without recording the state that event left (counter = 10), which cosim records, "
+    "as the reference result does and as both hosts do in Co-Simulation: every row before it "
+    "agrees."
+)
+
+# Why a comparison of one FMU is beyond its tolerance: {case key (the corpus path, with
+# " (me)" for a Model Exchange case): {"reference" | "fmpy" | "cosim": reason}}. "cosim": why
+# cosim does not run an FMU that fmpy runs.
 REASONS: dict[str, dict[str, str]] = {
-    "reference-fmus/3.0/Feedthrough.fmu": {
-        "cosim": "cosim carries FMI 3.0 integers as 32-bit values so far, and Feedthrough's "
-        "input file sets its Int64 input to -2^63 (and UInt32, UInt64 inputs to their largest "
-        "values): cosim refuses the file naming the first such value rather than set another one.",
-    },
+    **{key: {"cosim": INT64_INPUT} for key in (
+        "reference-fmus/3.0/Feedthrough.fmu",
+        "reference-fmus/3.0/Feedthrough.fmu (me)",
+    )},
     "cross-check/EDALab-HIFSuite-2017.05/uart.fmu": {
         "fmpy": "fmpy 0.3.32 cannot load uart.fmu: its binary exports none of the FMU-state "
         "functions nor fmi2GetDirectionalDerivative (its capability flags say it has none), and "
@@ -39,13 +69,10 @@ REASONS: dict[str, dict[str, str]] = {
         "the first missing one, fmi2DeSerializeFMUstate. cosim binds the functions behind a "
         "capability flag as optional.",
     },
-    "cross-check/Test-FMUs-0.0.1/BouncingBall.fmu": {
-        "fmpy": "fmpy 0.3.32 cannot read the model description of this early BouncingBall.fmu: "
-        "`v_min` is a parameter of constant variability, a combination FMI 2.0 rules out (a "
-        "parameter is set from outside, a constant always has its value), and fmpy's `read_model_description` raises "
-        "on it with or without validation (it looks the default `initial` up in a table that "
-        "has no entry for it).",
-    },
+    **{key: {"fmpy": EARLY_BOUNCING_BALL} for key in (
+        "cross-check/Test-FMUs-0.0.1/BouncingBall.fmu",
+        "cross-check/Test-FMUs-0.0.1/BouncingBall.fmu (me)",
+    )},
     "reference-fmus/1.0/cs/Feedthrough.fmu": {
         "fmpy": "fmpy's row lags a direct-feedthrough output by one step, as it does for the "
         "FMI 2.0 Feedthrough: the FMI 1.0 branch of its `simulateCS` also applies a point's "
@@ -54,6 +81,11 @@ REASONS: dict[str, dict[str, str]] = {
         "holds 2147483647, the input file's value at 1 s (tests/python/test_fmi1.py checks "
         "the lag row by row).",
     },
+    **{f"reference-fmus/{v}/{m}.fmu (me)": {"reference": EULER_REFERENCE}
+       for v in ("1.0/me", "2.0", "3.0") for m in ("BouncingBall", "Dahlquist", "VanDerPol")},
+    "reference-fmus/3.0/StateSpace.fmu (me)": {"reference": EULER_REFERENCE},
+    **{f"reference-fmus/{v}/Stair.fmu (me)": {"fmpy": STAIR_ME_END}
+       for v in ("1.0/me", "2.0", "3.0")},
     "reference-fmus/2.0/Feedthrough.fmu": {
         "fmpy": "fmpy's row for a communication point lags a direct-feedthrough output by one "
         "step: at t = 1 s, where the input file's Int32_input jumps to 2147483647, fmpy records "
@@ -93,8 +125,8 @@ CASES = corpus.discover(documented=DOCUMENTED) if CORPUS.is_dir() else []
 
 
 @functools.cache
-def outcome(rel: str) -> Outcome:
-    return corpus.evaluate(next(c for c in CASES if c.rel == rel))
+def outcome(key: str) -> Outcome:
+    return corpus.evaluate(next(c for c in CASES if c.key == key))
 
 
 def reason(rel: str, what: str) -> str | None:
@@ -119,7 +151,13 @@ def assert_one_error_line(rel: str, fmu: Path, stderr: str, *needles: str) -> No
     assert "panicked" not in lines[0], f"{rel}: {lines[0]}"
 
 
-@pytest.mark.parametrize("rel", [c.rel for c in CASES] or [None])
+def fmpy_tolerance(o: Outcome) -> float:
+    if o.case.interface == "me":
+        return corpus.ME_FMPY_PER_RTOL * o.settings.tolerance
+    return FMPY
+
+
+@pytest.mark.parametrize("rel", [c.key for c in CASES] or [None])
 def test_corpus_fmu(rel):
     if rel is None:
         absent()
@@ -165,8 +203,9 @@ def test_corpus_fmu(rel):
         check_within(rel, "fmpy", False, f"fmpy fails where cosim runs: {o.fmpy.error}")
     else:
         c = o.vs_fmpy
-        check_within(rel, "fmpy", c.within(FMPY),
-                     f"{c.summary()} (tolerance {FMPY:g}); worst: {c.worst}")
+        tolerance = fmpy_tolerance(o)
+        check_within(rel, "fmpy", c.within(tolerance),
+                     f"{c.summary()} (tolerance {tolerance:g}); worst: {c.worst}")
 
 
 # ---------------------------------------------------------------------------------------
@@ -177,23 +216,17 @@ def _seconds(x: float) -> str:
     return f"{x:g}"
 
 
-# What cosim says of an FMU whose FMI version or interface it does not run yet.
-FMI1_ME = "FMI 1.0 Model Exchange is not supported yet"
-
-
 def unsupported_version(o: Outcome) -> bool:
     v = o.case.fmi_version
     if o.ours.ok or not v:
         return False
-    return FMI1_ME in o.ours.error or (v != "2.0" and f'"{v}"' in o.ours.error)
+    return v != "2.0" and f'"{v}"' in o.ours.error
 
 
 def result_cell(o: Outcome) -> str:
     if not o.ours.ok:
         if unsupported_version(o):
             v = o.case.fmi_version
-            if FMI1_ME in o.ours.error:
-                return "FMI 1.0 Model Exchange: not supported yet"
             return f"FMI {v}: not supported yet" if v.startswith("3.") else f"FMI {v}: not supported"
         if o.input_used is not None and str(o.input_used) in o.ours.error:
             return "refuses its input file: " + o.ours.error.replace(str(o.input_used), o.input_used.name).removeprefix("error: ")
@@ -224,24 +257,27 @@ def comparison_cell(o: Outcome, what: str, notes: list[str]) -> str:
         cell = "-"
     else:
         cell = c.summary()
-    written = reason(o.case.rel, what)
+    written = reason(o.case.key, what)
     if written is None and what == "fmpy" and not o.ours.ok and o.fmpy.ok:
-        written = reason(o.case.rel, "cosim")
+        written = reason(o.case.key, "cosim")
     if written is not None:
-        notes.append(written)
-        cell += f" (note {len(notes)})"
+        # One note for a reason several FMUs share.
+        if written not in notes:
+            notes.append(written)
+        cell += f" (note {notes.index(written) + 1})"
     return cell
 
 
 def render(outcomes: list[Outcome]) -> str:
     notes: list[str] = []
     lines = [
-        "| FMU | tool | result | vs reference | vs fmpy |",
-        "| --- | --- | --- | --- | --- |",
+        "| FMU | tool | interface | result | vs reference | vs fmpy |",
+        "| --- | --- | --- | --- | --- | --- |",
     ]
     for o in outcomes:
+        interface = "Model Exchange" if o.case.interface == "me" else "Co-Simulation"
         lines.append(
-            f"| {o.case.fmu.name} | {o.case.tool} | {result_cell(o)} | "
+            f"| {o.case.fmu.name} | {o.case.tool} | {interface} | {result_cell(o)} | "
             f"{comparison_cell(o, 'reference', notes)} | {comparison_cell(o, 'fmpy', notes)} |"
         )
     lines += [""] + [f"{i}. {n}" for i, n in enumerate(notes, 1)]
@@ -257,7 +293,7 @@ def readme_table(text: str) -> str:
 def test_corpus_table_is_in_the_readme():
     if not CASES:
         absent()
-    table = render([outcome(c.rel) for c in CASES])
+    table = render([outcome(c.key) for c in CASES])
     TABLE.write_text(table)
     for local in (str(CORPUS), str(ROOT), tempfile.gettempdir() + "/"):
         assert local not in table, f"the table names a path of this machine ({local}):\n{table}"
