@@ -26,7 +26,9 @@ FMI 1.0 Model Exchange (`1.0/me`), integrated by cosim's own solvers:
   and fmpy's rows bit for bit (but for the state Stair's terminating event leaves at 9 s,
   which fmpy does not record);
 - `cosim info` says Model Exchange, with its counts; Co-Simulation of it is refused in one
-  line.
+  line;
+- the Python module's `cosim.run(interface_type="me")` gives the command line's values bit
+  for bit, and refuses `adaptive=` as it does.
 """
 
 from __future__ import annotations
@@ -312,3 +314,23 @@ def test_co_simulation_of_a_model_exchange_fmu_is_refused_in_one_line(tmp_path):
     assert lines[0].startswith("error: ") and "Dahlquist.fmu" in lines[0]
     assert lines[0].endswith("so it does not support Co-Simulation")
     assert not (tmp_path / "me.csv").exists()
+
+
+def test_the_python_module_runs_a_model_exchange_fmu_as_the_command_line_does(tmp_path):
+    # The module's own name is taken here by the command-line helper.
+    import cosim as module
+
+    path = fmu("VanDerPol", kind="me")
+    done = cosim(path, tmp_path / "cli.csv", 0.0, 2.0, 0.01)
+    assert done.returncode == 0, done.stderr
+    ours = table(tmp_path / "cli.csv")
+    result = module.run(str(path), stop=2.0, step=0.01, interface_type="me")
+    assert bits(result["time"]) == bits(ours["time"])
+    names = bare_names(ours)
+    assert names == ["x0", "x1"], names
+    for name in names:
+        found = [c for c in result.dtype.names if c.split(".", 1)[-1] == name]
+        assert len(found) == 1, result.dtype.names
+        assert bits(result[found[0]]) == bits(bare(ours, name)), name
+    with pytest.raises(module.Error, match="FMI 1.0 has no FMU state"):
+        module.run(str(path), stop=2.0, step=0.01, adaptive=1e-3)
