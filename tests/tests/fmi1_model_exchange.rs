@@ -2,8 +2,10 @@
 //! compiled here with `$CC`, else `cc`, a prerequisite of the project): x' = -k x, whose
 //! exact solution the run must follow within what the solver's tolerance allows, and whose
 //! faults (a derivative call that fails at a time, a missing function) must each end in one
-//! clear error line with no result file left behind. `--adaptive` is refused for it, since
-//! FMI 1.0 has no FMU state. Nothing here needs the third-party corpus.
+//! clear error line and no results file (a failure midway keeps the rows so far as the
+//! incomplete file, a refusal before the run writes nothing). `--adaptive` is refused for it,
+//! since FMI 1.0 has no FMU state; a sweep makes a new instance for each run, since it has no
+//! reset; `--isolate` gives the in-process bytes. Nothing here needs the third-party corpus.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -234,4 +236,20 @@ fn a_sweep_makes_a_new_instance_for_each_run_and_gets_a_fresh_runs_numbers() {
     assert_eq!(three[2], alone[0]);
     // And the runs differ, so the comparison is not of one run with itself.
     assert_ne!(three[0], three[2]);
+}
+
+#[test]
+fn an_isolated_run_writes_the_in_process_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = build(dir.path(), &[]);
+    let (inside, isolated) = (dir.path().join("in.csv"), dir.path().join("iso.csv"));
+    let done = run(&fmu, &inside, &["--param", "Decay.k=2"]);
+    assert_eq!(done.code, Some(0), "{}", done.stderr);
+    let done = run(&fmu, &isolated, &["--param", "Decay.k=2", "--isolate"]);
+    assert_eq!(done.code, Some(0), "{}", done.stderr);
+    let inside = std::fs::read(&inside).unwrap();
+    assert_eq!(inside, std::fs::read(&isolated).unwrap());
+    // And the decay ran: the last x is exp(-4), not the start value.
+    let rows = column(std::str::from_utf8(&inside).unwrap(), "x");
+    assert!((rows[20].1 - (-4.0f64).exp()).abs() < 1e-3, "{rows:?}");
 }

@@ -1,6 +1,8 @@
 //! FMI 1.0 Co-Simulation (`CoSimulation_StandAlone` and `CoSimulation_Tool`): the binary's
 //! functions under the model identifier's prefix ([`Fmi1Library`]) and an instance behind
-//! the same [`Slave`] interface as an FMI 2.0 one ([`Fmi1Instance`]).
+//! the same [`Slave`] interface as an FMI 2.0 one ([`Fmi1Instance`]). FMI 1.0 Model
+//! Exchange, whose binary exports another set of functions, is [`model_exchange`]
+//! ([`Fmi1MeLibrary`], [`Fmi1MeInstance`]).
 //!
 //! FMI 1.0 has no `fmi2SetupExperiment` and no initialization mode: one call,
 //! `fmiInitializeSlave(tStart, StopTimeDefined, tStop)`, ends the phase in which parameters
