@@ -52,11 +52,42 @@ fn ensure_bench_requirements() -> TaskResult {
 }
 
 /// The preparation, then the measuring in a release build.
-pub fn bench() -> TaskResult {
+/// The sections `cargo xtask bench SECTION` runs alone, each to `out/bench-SECTION.md`.
+pub const SECTIONS: [&str; 1] = ["model-exchange"];
+
+/// `section`: one of [`SECTIONS`] alone; `None`: the whole bench to `out/bench.md`.
+pub fn bench(section: Option<&str>) -> TaskResult {
+    if let Some(section) = section {
+        if !SECTIONS.contains(&section) {
+            return Err(format!(
+                "unknown bench section `{section}`; the sections are {}",
+                SECTIONS.join(", ")
+            ));
+        }
+    }
     package::fmus()?;
     let mut build = cargo();
     build.args(["build", "--release", "-p", "cosim", "--bin", "cosim"]);
     run(build)?;
+    if let Some(section) = section {
+        // The Model Exchange section needs cosim, fmpy and the arm's FMU, none of the
+        // other hosts.
+        python::ensure_venv()?;
+        let mut measure = cargo();
+        measure.args([
+            "run",
+            "--quiet",
+            "--release",
+            "-p",
+            "xtask",
+            "--features",
+            "bench",
+            "--",
+            "bench-measure",
+            section,
+        ]);
+        return run(measure);
+    }
     let mut build = cargo();
     build.args([
         "build",
@@ -96,7 +127,7 @@ pub fn bench() -> TaskResult {
 }
 
 #[cfg(not(feature = "bench"))]
-pub fn measure() -> TaskResult {
+pub fn measure(_section: Option<&str>) -> TaskResult {
     Err(
         "bench-measure needs the release build with the `bench` feature; run `cargo xtask bench`"
             .into(),
@@ -966,7 +997,77 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         Ok((isolated, in_process))
     }
 
-    pub fn measure() -> TaskResult {
+    /// The Model Exchange cases alone, to `out/bench-model-exchange.md`.
+    fn measure_model_exchange_section() -> TaskResult {
+        let date = utc_now();
+        let load_before = load_average();
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let scratch = tempfile_dir()?;
+        eprintln!("bench: Model Exchange, cosim (CVODE) against fmpy's simulate_fmu (CVode)");
+        let found = measure_model_exchange(&scratch);
+        let _ = std::fs::remove_dir_all(&scratch);
+        let found = found?;
+        let load_after = load_average();
+        let mut md = String::new();
+        let _ = writeln!(
+            md,
+            "# Model Exchange: cosim against fmpy\n\n{date}; {cores} CPUs; load average (1, 5, \
+             15 min) {load_before} before, {load_after} after. Release build of cosim; fmpy \
+             0.3.32. Each case: 1 warm-up, then {PYTHON_REPS} runs of each host in alternation, \
+             whole processes from start to exit, CVODE (BDF) at rtol 1e-6 and the same output \
+             interval in both. The ratio is the median of the ratios of the runs made together.\n"
+        );
+        let _ = writeln!(
+            md,
+            "| case | cosim median [ms] | min | max | fmpy median [ms] | min | max | fmpy / cosim | target |"
+        );
+        let _ = writeln!(
+            md,
+            "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
+        );
+        for (name, cosim, fmpy) in &found {
+            let r = ratio(fmpy, cosim);
+            let (c, f) = (
+                Sample {
+                    name: String::new(),
+                    seconds: cosim.clone(),
+                    note: String::new(),
+                },
+                Sample {
+                    name: String::new(),
+                    seconds: fmpy.clone(),
+                    note: String::new(),
+                },
+            );
+            let verdict = if r.median >= 10.0 { "met" } else { "NOT met" };
+            let _ = writeln!(
+                md,
+                "| {name} | {} | {} | {} | {} | {} | {} | {} | >= 10 {verdict} |",
+                ms(c.median()),
+                ms(c.min()),
+                ms(c.max()),
+                ms(f.median()),
+                ms(f.min()),
+                ms(f.max()),
+                fmt3(r.median)
+            );
+        }
+        print!("{md}");
+        let out = root().join("out");
+        std::fs::create_dir_all(&out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let file = out.join("bench-model-exchange.md");
+        std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        eprintln!("bench: wrote {}", file.display());
+        Ok(())
+    }
+
+    pub fn measure(section: Option<&str>) -> TaskResult {
+        match section {
+            None => {}
+            Some("model-exchange") => return measure_model_exchange_section(),
+            Some(other) => return Err(format!("unknown bench section `{other}`")),
+        }
         let date = utc_now();
         let load_before = load_average();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());

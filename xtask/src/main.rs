@@ -30,7 +30,9 @@ tasks:
           run command, the monolithic simulation, fmpy's FMU2Slave master and simulate_ssp, the
           rust-fmi host, cosim sweep on 1 and all cores, --isolate; chains of 1 to 256 test
           FMUs against libcosim (libcosimpy, from xtask/bench-requirements.txt) and fmpy; peak
-          RSS of 10^4 and 10^6 steps; ratios (medians, min, max) to out/bench.md
+          RSS of 10^4 and 10^6 steps; ratios (medians, min, max) to out/bench.md.
+          `bench model-exchange`: only cosim's Model Exchange runs against fmpy's (VanDerPol,
+          BouncingBall, the arm), to out/bench-model-exchange.md
   tools   check the tools that building the ode crate (SUNDIALS' CVODE) needs, cmake and
           libclang, installing the missing ones with apt-get when run as root (test, memcheck,
           demo and bench do this first)
@@ -41,13 +43,15 @@ pub type TaskResult = Result<(), String>;
 
 fn main() -> ExitCode {
     let task = std::env::args().nth(1).unwrap_or_default();
+    // `bench SECTION`: one section of the bench alone.
+    let section = std::env::args().nth(2);
     let result = match task.as_str() {
         "fmus" => package::fmus(),
         "tools" => build_tools::ensure(),
         "test" => test(),
         "memcheck" => build_tools::ensure().and_then(|()| memcheck::check()),
-        "bench" => build_tools::ensure().and_then(|()| bench::bench()),
-        "bench-measure" => bench::measure(),
+        "bench" => build_tools::ensure().and_then(|()| bench::bench(section.as_deref())),
+        "bench-measure" => bench::measure(section.as_deref()),
         "demo" => build_tools::ensure().and_then(|()| demo::demo()),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
