@@ -89,6 +89,16 @@ impl Causality1 {
             _ => return None,
         })
     }
+
+    /// The attribute value, as FMI 1.0 writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Causality1::Input => "input",
+            Causality1::Output => "output",
+            Causality1::Internal => "internal",
+            Causality1::None => "none",
+        }
+    }
 }
 
 impl Variability1 {
@@ -100,6 +110,16 @@ impl Variability1 {
             "continuous" => Variability1::Continuous,
             _ => return None,
         })
+    }
+
+    /// The attribute value, as FMI 1.0 writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Variability1::Constant => "constant",
+            Variability1::Parameter => "parameter",
+            Variability1::Discrete => "discrete",
+            Variability1::Continuous => "continuous",
+        }
     }
 }
 

@@ -606,6 +606,49 @@ pub enum TypeDefinition {
     ClockType(Attributes),
 }
 
+impl TypeDefinition {
+    pub fn attributes(&self) -> &Attributes {
+        match self {
+            TypeDefinition::Float32Type(a)
+            | TypeDefinition::Float64Type(a)
+            | TypeDefinition::Int8Type(a)
+            | TypeDefinition::UInt8Type(a)
+            | TypeDefinition::Int16Type(a)
+            | TypeDefinition::UInt16Type(a)
+            | TypeDefinition::Int32Type(a)
+            | TypeDefinition::UInt32Type(a)
+            | TypeDefinition::Int64Type(a)
+            | TypeDefinition::UInt64Type(a)
+            | TypeDefinition::BooleanType(a)
+            | TypeDefinition::StringType(a)
+            | TypeDefinition::BinaryType(a)
+            | TypeDefinition::EnumerationType(a)
+            | TypeDefinition::ClockType(a) => a,
+        }
+    }
+
+    /// The variable element this type is for (`Float64` for `Float64Type`).
+    pub fn variable_type_name(&self) -> &'static str {
+        match self {
+            TypeDefinition::Float32Type(_) => "Float32",
+            TypeDefinition::Float64Type(_) => "Float64",
+            TypeDefinition::Int8Type(_) => "Int8",
+            TypeDefinition::UInt8Type(_) => "UInt8",
+            TypeDefinition::Int16Type(_) => "Int16",
+            TypeDefinition::UInt16Type(_) => "UInt16",
+            TypeDefinition::Int32Type(_) => "Int32",
+            TypeDefinition::UInt32Type(_) => "UInt32",
+            TypeDefinition::Int64Type(_) => "Int64",
+            TypeDefinition::UInt64Type(_) => "UInt64",
+            TypeDefinition::BooleanType(_) => "Boolean",
+            TypeDefinition::StringType(_) => "String",
+            TypeDefinition::BinaryType(_) => "Binary",
+            TypeDefinition::EnumerationType(_) => "Enumeration",
+            TypeDefinition::ClockType(_) => "Clock",
+        }
+    }
+}
+
 impl Variable {
     /// The element name, which is the variable's type (`Float64`, `Int32`, ...).
     pub fn type_name(&self) -> &'static str {

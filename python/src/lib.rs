@@ -10,13 +10,14 @@ use std::time::{Duration, Instant};
 
 use master::algorithm::adaptive::Stats;
 use master::algorithm::{self, Algorithm, NonFinite, Values};
+use master::importer::facts::DimensionFacts;
 use master::importer::{Described, Fmu, InstanceOptions, Integration, Interface, SolverKind};
 use master::results::Columns;
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
 use master::sweep::{parse_grid, parse_random, Design, MetricSpec, PreparedSweep, SweepSpec};
-use master::system::{Carrier, ComponentModel};
+use master::system::Carrier;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -323,18 +324,36 @@ fn component<'py>(
             d.set_item("binary_problem", why)?;
         }
     }
-    let model = ComponentModel::from_model_description(md);
+    d.set_item(
+        "interfaces",
+        fmu.interfaces.iter().map(|i| i.kind).collect::<Vec<_>>(),
+    )?;
+    // In the words of the FMU's own FMI version: a 3.0 `Int8` stays `Int8`.
     let variables = PyList::empty(py);
-    for (v, raw) in model.variables.iter().zip(&md.model_variables) {
+    for v in &fmu.variables {
         let var = PyDict::new(py);
         var.set_item("name", &v.name)?;
-        var.set_item("causality", v.causality.as_str())?;
-        var.set_item("variability", raw.variability().as_str())?;
-        var.set_item("type", v.var_type.as_str())?;
-        var.set_item("declared_type", raw.scalar_type.declared_type())?;
+        var.set_item("value_reference", v.value_reference)?;
+        var.set_item("causality", &v.causality)?;
+        var.set_item("variability", &v.variability)?;
+        var.set_item("initial", v.initial.as_deref())?;
+        var.set_item("type", v.type_name)?;
+        var.set_item("declared_type", v.declared_type.as_deref())?;
         var.set_item("unit", v.unit.as_deref())?;
         var.set_item("start", v.start.as_deref())?;
-        var.set_item("description", raw.description.as_deref())?;
+        let dimensions = PyList::empty(py);
+        for dim in &v.dimensions {
+            match dim {
+                DimensionFacts::Fixed(n) => dimensions.append(*n)?,
+                DimensionFacts::Parameter { name: Some(n), .. } => dimensions.append(n)?,
+                DimensionFacts::Parameter {
+                    value_reference, ..
+                } => dimensions.append(*value_reference)?,
+                DimensionFacts::Unspecified => dimensions.append(py.None())?,
+            }
+        }
+        var.set_item("dimensions", dimensions)?;
+        var.set_item("description", v.description.as_deref())?;
         variables.append(var)?;
     }
     d.set_item("variables", variables)?;

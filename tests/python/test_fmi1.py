@@ -187,7 +187,7 @@ def test_isolated_run_writes_the_in_process_bytes(tmp_path):
     assert runs[0] == runs[1]
 
 
-def test_info_shows_the_fmi1_description_as_fmi2_notions():
+def test_info_shows_the_fmi1_description_in_fmi1_words():
     path = fmu("Feedthrough")
     done = subprocess.run([str(cosim_binary()), "info", str(path)], capture_output=True,
                           text=True)
@@ -195,9 +195,9 @@ def test_info_shows_the_fmi1_description_as_fmi2_notions():
     assert "(FMI 1.0, modelIdentifier Feedthrough," in done.stdout
     rows = {line.split()[0]: line.split()[1:3] for line in done.stdout.splitlines()
             if line.startswith("  ") and not line.strip().startswith("name")}
-    # internal -> local; variability parameter -> a fixed parameter; input, output kept.
-    assert rows["time"] == ["local", "continuous"]
-    assert rows["Float64_tunable_parameter"] == ["parameter", "fixed"]
+    # As FMI 1.0 declares them, not as the FMI 2.0 notions a run maps them to.
+    assert rows["time"] == ["internal", "continuous"]
+    assert rows["Float64_tunable_parameter"] == ["internal", "parameter"]
     assert rows["Int32_input"] == ["input", "discrete"]
     assert rows["Enumeration_output"] == ["output", "discrete"]
 

@@ -271,6 +271,24 @@ def test_info_describes_the_system(ssp):
     assert {"from": "controller.tau1", "to": "plant.tau1"} in described["connections"]
 
 
+def test_info_speaks_each_fmi_versions_own_words():
+    """The FMI 3.0 plant's variables are Float64 with 3.0's value references and interfaces;
+    the FMI 2.0 plant's the same variables are Real."""
+    three = cosim.info(fmu_path("fmi3/TwoLinkArm.fmu"))["components"][0]
+    two = cosim.info(fmu_path("TwoLinkArm.fmu"))["components"][0]
+    assert three["fmi_version"] == "3.0" and two["fmi_version"] == "2.0"
+    assert three["interfaces"] == ["CoSimulation", "ModelExchange"]
+    by_name3 = {v["name"]: v for v in three["variables"]}
+    by_name2 = {v["name"]: v for v in two["variables"]}
+    assert by_name3["tau1"]["type"] == "Float64" and by_name2["tau1"]["type"] == "Real"
+    assert by_name3["time"]["causality"] == "independent"
+    assert by_name3["tau1"]["causality"] == "input" and by_name3["tau1"]["dimensions"] == []
+    # Value references are the FMU's own, not positions in a 2.0 view.
+    xml = subprocess.run(["unzip", "-p", str(fmu_path("fmi3/TwoLinkArm.fmu")),
+                          "modelDescription.xml"], capture_output=True, text=True).stdout
+    assert f'name="tau1" valueReference="{by_name3["tau1"]["value_reference"]}"' in xml
+
+
 # ---------------------------------------------------------------------------------- GIL
 
 

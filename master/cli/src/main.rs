@@ -26,14 +26,14 @@ use master::results::{self as output, CsvWriter, Output};
 use master::run::{AdaptiveSpec, Compat, Hosting, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};
-use master::system::{ComponentModel, System};
+use master::system::System;
 
 #[derive(Parser, Debug)]
 #[command(
     name = "cosim",
     version,
     arg_required_else_help = true,
-    about = "An FMI co-simulation master for FMI 2.0 and 3.0 FMUs: runs SSP 1.0 systems and single FMUs, at a fixed or an adaptive communication step"
+    about = "A co-simulation master for FMI 1.0, 2.0 and 3.0 FMUs, Co-Simulation and Model Exchange: runs single FMUs and SSP 1.0 systems at a fixed or an adaptive communication step, sweeps their parameters, and describes FMUs and SSPs"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -168,8 +168,8 @@ struct RunArgs {
     /// --adaptive, --isolate or --compat.
     #[arg(long)]
     record_events: bool,
-    /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
-    /// from running (an output missing from ModelStructure/Outputs, an entry there that is
+    /// Accept a model description that breaks a rule of the FMI standard which does not keep
+    /// the FMU from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
     /// neither a connection nor a start value; an SSD element SSP 1.0 does not define),
     /// printing one warning per rule broken.
@@ -877,33 +877,59 @@ fn print_table(
 
 fn print_fmu(w: &mut dyn Write, fmu: &Described, indent: &str) -> std::io::Result<()> {
     let md = fmu.description();
+    // FMI 3.0 renamed the guid its instantiation token.
+    let token = if md.fmi_version.trim().starts_with("3.") {
+        "instantiationToken"
+    } else {
+        "guid"
+    };
     writeln!(
         w,
-        "{indent}model {} (FMI {}, modelIdentifier {}, guid {})",
+        "{indent}model {} (FMI {}, modelIdentifier {}, {token} {})",
         md.model_name,
         md.fmi_version,
         fmu.model_identifier(),
         md.guid
     )?;
+    let fmi3 = md.fmi_version.trim().starts_with("3.");
     if let Some(cs) = md.co_simulation() {
+        // FMI 3.0 has no canInterpolateInputs: its intermediate inputs are another matter.
+        let interpolate = if fmi3 {
+            String::new()
+        } else {
+            format!(", interpolate inputs {}", cs.can_interpolate_inputs)
+        };
         writeln!(
-        w,
-            "{indent}capabilities: variable step size {}, get/set FMU state {}, serialize FMU state {}, interpolate inputs {}, max output derivative order {}",
+            w,
+            "{indent}capabilities: variable step size {}, get/set FMU state {}, serialize FMU state {}{interpolate}, max output derivative order {}",
             cs.can_handle_variable_communication_step_size,
             cs.can_get_and_set_fmu_state,
             cs.can_serialize_fmu_state,
-            cs.can_interpolate_inputs,
             cs.max_output_derivative_order
         )?;
     }
     if let Some(me) = md.model_exchange() {
+        let completed = match (fmi3, me.completed_integrator_step_not_needed) {
+            (true, needed_not) => format!("needsCompletedIntegratorStep {}", !needed_not),
+            (false, true) => "completedIntegratorStep not needed".to_owned(),
+            (false, false) => "completedIntegratorStep needed".to_owned(),
+        };
         writeln!(
             w,
-            "{indent}model exchange: {} continuous states, {} event indicators, completedIntegratorStep {}, get/set FMU state {}",
+            "{indent}model exchange: {} continuous states, {} event indicators, {completed}, get/set FMU state {}",
             md.model_structure.derivatives.len(),
             md.number_of_event_indicators.unwrap_or(0),
-            if me.completed_integrator_step_not_needed { "not needed" } else { "needed" },
             me.can_get_and_set_fmu_state,
+        )?;
+    }
+    if fmu
+        .interfaces
+        .iter()
+        .any(|i| i.kind == "ScheduledExecution")
+    {
+        writeln!(
+            w,
+            "{indent}scheduled execution: declared (cosim does not run it)"
         )?;
     }
     if let Some(e) = &md.default_experiment {
@@ -932,25 +958,23 @@ fn print_fmu(w: &mut dyn Write, fmu: &Described, indent: &str) -> std::io::Resul
     for warning in fmu.warnings() {
         writeln!(w, "{indent}warning: {warning}")?;
     }
-    let model = ComponentModel::from_model_description(md);
     writeln!(w, "{indent}variables:")?;
-    let rows = model
+    let rows = fmu
         .variables
         .iter()
-        .zip(&md.model_variables)
-        .map(|(v, raw)| {
-            let kind = match raw.scalar_type.declared_type() {
-                Some(declared) => format!("{} ({declared})", v.var_type.as_str()),
-                None => v.var_type.as_str().to_string(),
+        .map(|v| {
+            let kind = match &v.declared_type {
+                Some(declared) => format!("{} ({declared})", v.type_text()),
+                None => v.type_text(),
             };
             vec![
                 v.name.clone(),
-                v.causality.as_str().to_string(),
-                raw.variability().as_str().to_string(),
+                v.causality.clone(),
+                v.variability.clone(),
                 kind,
                 v.unit.clone().unwrap_or_else(|| "-".into()),
                 v.start.clone().unwrap_or_else(|| "-".into()),
-                raw.description.clone().unwrap_or_default(),
+                v.description.clone().unwrap_or_default(),
             ]
         })
         .collect();

@@ -7,6 +7,7 @@ use model_description::{BaseType, Causality, ModelDescription, ScalarVariable};
 
 use super::archive::FmuArchive;
 use super::error::ImportError;
+use super::facts::{self, InterfaceFacts, VariableFacts};
 use super::fmi1::{Fmi1Instance, Fmi1Library, Fmi1Setup};
 use super::fmi3::layout::Layout;
 use super::fmi3::{Fmi3Instance, Fmi3Library};
@@ -64,6 +65,10 @@ pub struct Described {
     pub platforms: Vec<String>,
     /// The library this host would load, or why there is none for it.
     pub binary: Result<std::path::PathBuf, String>,
+    /// The variables in the words of the FMU's own FMI version.
+    pub variables: Vec<VariableFacts>,
+    /// The interfaces the description declares (FMI 3.0's ScheduledExecution included).
+    pub interfaces: Vec<InterfaceFacts>,
 }
 
 impl Described {
@@ -188,7 +193,7 @@ impl Fmu {
                     source: Box::new(source),
                 };
             let xml = archive.read_model_description()?;
-            let (description, issues, platform, identifier) =
+            let (description, issues, platform, identifier, variables, interfaces) =
                 if model_description::fmi3::is_fmi3(&xml) {
                     let md = model_description::fmi3::ModelDescription3::from_xml(&xml)
                         .map_err(invalid)?;
@@ -196,13 +201,40 @@ impl Fmu {
                         path: description_path.clone(),
                         message,
                     })?;
-                    (layout.view, Vec::new(), "x86_64-linux", None)
+                    let variables = facts::fmi3_variables(&md);
+                    let interfaces = facts::fmi3_interfaces(&md);
+                    (
+                        layout.view,
+                        Vec::new(),
+                        "x86_64-linux",
+                        None,
+                        variables,
+                        interfaces,
+                    )
                 } else if model_description::fmi1::is_fmi1(&xml) {
                     let md = model_description::fmi1::ModelDescription1::from_xml(&xml)
                         .map_err(invalid)?;
                     // FMI 1.0 names the identifier once, for both interfaces.
                     let identifier = Some(md.model_identifier.clone());
-                    (md.view, Vec::new(), "linux64", identifier)
+                    let variables = facts::fmi1_variables(&md);
+                    // FMI 1.0 says Model Exchange by the absence of `Implementation`, which
+                    // the view shows as no CoSimulation element.
+                    let interfaces = vec![InterfaceFacts {
+                        kind: if md.co_simulation.is_some() {
+                            "CoSimulation"
+                        } else {
+                            "ModelExchange"
+                        },
+                        model_identifier: md.model_identifier.clone(),
+                    }];
+                    (
+                        md.view,
+                        Vec::new(),
+                        "linux64",
+                        identifier,
+                        variables,
+                        interfaces,
+                    )
                 } else {
                     let mut md = ModelDescription::from_xml(&xml).map_err(invalid)?;
                     let issues = if md.co_simulation.is_none() && md.model_exchange.is_some() {
@@ -211,7 +243,9 @@ impl Fmu {
                         md.validate_lenient()
                     }
                     .map_err(invalid)?;
-                    (md, issues, "linux64", None)
+                    let variables = facts::fmi2_variables(&md);
+                    let interfaces = facts::fmi2_interfaces(&md);
+                    (md, issues, "linux64", None, variables, interfaces)
                 };
             let model_identifier = identifier
                 .or_else(|| {
@@ -246,6 +280,8 @@ impl Fmu {
                 model_identifier,
                 platforms,
                 binary,
+                variables,
+                interfaces,
             })
         })();
         described.map_err(|e| name_the_source(e, &root, path))

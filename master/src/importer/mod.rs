@@ -21,6 +21,7 @@
 
 pub mod archive;
 mod error;
+pub mod facts;
 pub mod fmi1;
 pub mod fmi3;
 mod fmu;
