@@ -53,6 +53,10 @@ enum Command {
     Info {
         /// An `.fmu`, an `.ssp` archive, or a directory holding SystemStructure.ssd.
         path: PathBuf,
+        /// The same facts as one JSON document on stdout (field names in docs/semantics.md,
+        /// "Describing an FMU or a system"), written only once all of it is read.
+        #[arg(long)]
+        json: bool,
     },
     /// Internal (`run --isolate`): serve one FMU instance to the master over stdin/stdout.
     #[command(name = "slave-host", hide = true)]
@@ -317,7 +321,7 @@ fn main() -> ExitCode {
                 (e, _) => e,
             })
         }
-        Command::Info { path } => info(&path),
+        Command::Info { path, json } => info(&path, json),
         Command::SlaveHost {
             fmu,
             name,
@@ -741,7 +745,7 @@ fn describe_exchange(system: &System, exchange: &master::system::Exchange) -> St
     format!("{verb} {}", names.join(", "))
 }
 
-fn info(path: &Path) -> Result<(), CliError> {
+fn info(path: &Path, json: bool) -> Result<(), CliError> {
     let stdout = std::io::stdout();
     let mut w = stdout.lock();
     let w = &mut w;
@@ -750,6 +754,15 @@ fn info(path: &Path) -> Result<(), CliError> {
             "{}: no such file or directory",
             path.display()
         )));
+    }
+    if json {
+        let document = info_json(path)?;
+        let text = serde_json::to_string_pretty(&document).map_err(|e| CliError::Run {
+            message: format!("info --json: {e}"),
+        })?;
+        writeln!(w, "{text}")?;
+        w.flush()?;
+        return Ok(());
     }
     // From the archive alone, leniently, saying what is wrong: a description is worth
     // reading where the run would need --lenient, and where no binary here would load.
@@ -812,6 +825,200 @@ fn info(path: &Path) -> Result<(), CliError> {
     }
     w.flush()?;
     Ok(())
+}
+
+/// `cosim info --json`: the whole document, built before anything is written.
+fn info_json(path: &Path) -> Result<serde_json::Value, CliError> {
+    use serde_json::json;
+    if is_fmu(path) {
+        let fmu = Fmu::describe(path, path)?;
+        let mut document = fmu_json(&fmu);
+        document["kind"] = json!("fmu");
+        document["path"] = json!(path.display().to_string());
+        return Ok(document);
+    }
+    let ssp = Ssp::open(path)?;
+    let ssd = &ssp.ssd;
+    let mut components = Vec::new();
+    for c in &ssd.system.components {
+        let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
+        let fmu = Fmu::describe(&fmu_path, &ssp.shown_path(&fmu_path))?;
+        components.push(json!({
+            "name": c.name,
+            "source": c.source,
+            "fmu": fmu_json(&fmu),
+        }));
+    }
+    let end = |element: &Option<String>, connector: &str| match element {
+        Some(e) => format!("{e}.{connector}"),
+        None => connector.to_owned(),
+    };
+    let connections: Vec<serde_json::Value> = ssd
+        .system
+        .connections
+        .iter()
+        .map(|c| {
+            json!({
+                "from": end(&c.start_element, &c.start_connector),
+                "to": end(&c.end_element, &c.end_connector),
+            })
+        })
+        .collect();
+    let bindings: Vec<serde_json::Value> = ssp
+        .bindings
+        .iter()
+        .map(|b| {
+            json!({
+                "component": b.component,
+                "file": b.file,
+                "parameters": parameters_json(&b.set),
+            })
+        })
+        .collect();
+    let sets: Vec<serde_json::Value> = ssp
+        .parameter_sets
+        .iter()
+        .map(|s| {
+            json!({
+                "name": s.set.name,
+                "file": s.file,
+                "parameters": parameters_json(&s.set),
+            })
+        })
+        .collect();
+    Ok(json!({
+        "kind": "ssp",
+        "path": path.display().to_string(),
+        "system": ssd.system.name,
+        "default_experiment": ssd.default_experiment.map(|e| json!({
+            "start": e.start_time,
+            "stop": e.stop_time,
+        })),
+        "components": components,
+        "connections": connections,
+        "parameter_bindings": bindings,
+        "parameter_sets": sets,
+    }))
+}
+
+fn parameters_json(set: &master::ssp::ParameterSet) -> Vec<serde_json::Value> {
+    use master::ssp::ParameterValue;
+    use serde_json::json;
+    set.parameters
+        .iter()
+        .map(|p| {
+            let (value, unit) = match &p.value {
+                ParameterValue::Real { value, unit } => (json!(value), unit.clone()),
+                ParameterValue::Integer(v) => (json!(v), None),
+                ParameterValue::Boolean(v) => (json!(v), None),
+                ParameterValue::String(v) => (json!(v), None),
+            };
+            json!({
+                "name": p.name,
+                "type": p.value.type_name(),
+                "value": value,
+                "unit": unit,
+            })
+        })
+        .collect()
+}
+
+/// One FMU's facts as `info --json` gives them, in its own FMI version's words.
+fn fmu_json(fmu: &Described) -> serde_json::Value {
+    use master::importer::facts::DimensionFacts;
+    use serde_json::json;
+    let md = fmu.description();
+    let interfaces: Vec<serde_json::Value> = fmu
+        .interfaces
+        .iter()
+        .map(|i| {
+            let mut interface = json!({
+                "type": i.kind,
+                "model_identifier": i.model_identifier,
+            });
+            // The capabilities a master acts on, from the description a run reads.
+            match i.kind {
+                "CoSimulation" => {
+                    if let Some(cs) = md.co_simulation() {
+                        interface["can_handle_variable_communication_step_size"] =
+                            json!(cs.can_handle_variable_communication_step_size);
+                        interface["can_get_and_set_fmu_state"] =
+                            json!(cs.can_get_and_set_fmu_state);
+                        interface["can_serialize_fmu_state"] = json!(cs.can_serialize_fmu_state);
+                        interface["max_output_derivative_order"] =
+                            json!(cs.max_output_derivative_order);
+                    }
+                }
+                "ModelExchange" => {
+                    if let Some(me) = md.model_exchange() {
+                        interface["continuous_states"] =
+                            json!(md.model_structure.derivatives.len());
+                        interface["event_indicators"] =
+                            json!(md.number_of_event_indicators.unwrap_or(0));
+                        interface["can_get_and_set_fmu_state"] =
+                            json!(me.can_get_and_set_fmu_state);
+                    }
+                }
+                _ => {}
+            }
+            interface
+        })
+        .collect();
+    let variables: Vec<serde_json::Value> = fmu
+        .variables
+        .iter()
+        .map(|v| {
+            let dimensions: Vec<serde_json::Value> = v
+                .dimensions
+                .iter()
+                .map(|d| match d {
+                    DimensionFacts::Fixed(n) => json!(n),
+                    DimensionFacts::Parameter {
+                        value_reference,
+                        name,
+                    } => json!({"value_reference": value_reference, "name": name}),
+                    DimensionFacts::Unspecified => serde_json::Value::Null,
+                })
+                .collect();
+            json!({
+                "name": v.name,
+                "value_reference": v.value_reference,
+                "type": v.type_name,
+                "declared_type": v.declared_type,
+                "causality": v.causality,
+                "variability": v.variability,
+                "initial": v.initial,
+                "unit": v.unit,
+                "start": v.start,
+                "dimensions": dimensions,
+                "description": v.description,
+            })
+        })
+        .collect();
+    let (binary, binary_problem) = match &fmu.binary {
+        Ok(path) => (Some(path.display().to_string()), None),
+        Err(why) => (None, Some(why.clone())),
+    };
+    json!({
+        "model_name": md.model_name,
+        "fmi_version": md.fmi_version,
+        "model_identifier": fmu.model_identifier(),
+        "guid": md.guid,
+        "description": md.description,
+        "generation_tool": md.generation_tool,
+        "interfaces": interfaces,
+        "default_experiment": md.default_experiment.as_ref().map(|e| json!({
+            "start": e.start_time,
+            "stop": e.stop_time,
+            "step": e.step_size,
+            "tolerance": e.tolerance,
+        })),
+        "platforms": fmu.platforms,
+        "binary": binary,
+        "binary_problem": binary_problem,
+        "warnings": fmu.warnings(),
+        "variables": variables,
+    })
 }
 
 /// A parameter set's values, one per line: name, value, type (and unit).

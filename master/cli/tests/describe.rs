@@ -207,3 +207,195 @@ fn fmi1_is_shown_in_fmi1_words() {
     );
     assert_eq!(cell(&table, "Int32_input", "type"), "Integer");
 }
+
+fn info_json(path: &Path) -> serde_json::Value {
+    let (code, stdout, stderr) = cosim(&["info", "--json", &path.display().to_string()]);
+    assert_eq!(code, 0, "cosim info --json {}: {stderr}", path.display());
+    serde_json::from_str(&stdout).unwrap_or_else(|e| panic!("not JSON ({e}): {stdout}"))
+}
+
+/// A file of a zip archive, as text.
+fn zip_text(archive: &Path, name: &str) -> String {
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(archive).unwrap()).unwrap();
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut zip.by_name(name).unwrap(), &mut text).unwrap();
+    text
+}
+
+/// The platform folders under `binaries/` of a `.fmu`, sorted.
+fn zip_platforms(archive: &Path) -> Vec<String> {
+    let zip = zip::ZipArchive::new(std::fs::File::open(archive).unwrap()).unwrap();
+    let mut platforms: Vec<String> = zip
+        .file_names()
+        .filter_map(|n| n.strip_prefix("binaries/")?.split_once('/'))
+        .map(|(platform, _)| platform.to_owned())
+        .collect();
+    platforms.sort();
+    platforms.dedup();
+    platforms
+}
+
+/// `(name, value reference, type)` of every variable, and the interfaces, read from the
+/// archive's model description by the model-description crate's reader of its version.
+fn declared(archive: &Path) -> (Vec<(String, u32, String)>, Vec<String>) {
+    let xml = zip_text(archive, "modelDescription.xml");
+    if model_description::fmi3::is_fmi3(&xml) {
+        let md = model_description::fmi3::ModelDescription3::from_xml(&xml).unwrap();
+        let variables = md
+            .model_variables
+            .iter()
+            .map(|v| {
+                let vr = v.value_reference().unwrap();
+                (v.name().to_owned(), vr, v.type_name().to_owned())
+            })
+            .collect();
+        let mut interfaces = Vec::new();
+        if md.co_simulation.is_some() {
+            interfaces.push("CoSimulation".to_owned());
+        }
+        if md.model_exchange.is_some() {
+            interfaces.push("ModelExchange".to_owned());
+        }
+        if md.scheduled_execution.is_some() {
+            interfaces.push("ScheduledExecution".to_owned());
+        }
+        return (variables, interfaces);
+    }
+    let md = model_description::ModelDescription::from_xml(&xml).unwrap();
+    let variables = md
+        .model_variables
+        .iter()
+        .map(|v| {
+            (
+                v.name.clone(),
+                v.value_reference,
+                v.base_type().as_str().to_owned(),
+            )
+        })
+        .collect();
+    let mut interfaces = Vec::new();
+    if md.co_simulation.is_some() {
+        interfaces.push("CoSimulation".to_owned());
+    }
+    if md.model_exchange.is_some() {
+        interfaces.push("ModelExchange".to_owned());
+    }
+    (variables, interfaces)
+}
+
+/// An FMU's part of `info --json` against its archive.
+fn check_fmu_json(fmu: &serde_json::Value, archive: &Path) {
+    let (variables, interfaces) = declared(archive);
+    let listed = fmu["variables"].as_array().unwrap();
+    assert_eq!(listed.len(), variables.len(), "{}", archive.display());
+    for (v, (name, vr, type_name)) in listed.iter().zip(&variables) {
+        assert_eq!(v["name"], name.as_str());
+        assert_eq!(v["value_reference"], *vr, "{name}");
+        assert_eq!(v["type"], type_name.as_str(), "{name}");
+    }
+    let kinds: Vec<&str> = fmu["interfaces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|i| i["type"].as_str().unwrap())
+        .collect();
+    assert_eq!(kinds, interfaces, "{}", archive.display());
+    let platforms: Vec<&str> = fmu["platforms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert_eq!(platforms, zip_platforms(archive), "{}", archive.display());
+}
+
+#[test]
+fn info_json_of_an_fmu_is_its_model_description() {
+    for relative in [
+        "TwoLinkArm.fmu",
+        "fmi3/TwoLinkArm.fmu",
+        "BacksteppingSMC.fmu",
+    ] {
+        let archive = built(relative);
+        let document = info_json(&archive);
+        assert_eq!(document["kind"], "fmu");
+        check_fmu_json(&document, &archive);
+    }
+    let fmi3 = info_json(&built("fmi3/TwoLinkArm.fmu"));
+    assert_eq!(fmi3["fmi_version"], "3.0");
+    let binary = fmi3["binary"].as_str().unwrap();
+    assert!(
+        binary.ends_with("binaries/x86_64-linux/TwoLinkArm.so"),
+        "{binary}"
+    );
+    assert!(fmi3["binary_problem"].is_null());
+}
+
+#[test]
+fn info_json_gives_arrays_their_dimensions() {
+    let Some(state_space) = corpus("reference-fmus/3.0/StateSpace.fmu") else {
+        return;
+    };
+    let document = info_json(&state_space);
+    check_fmu_json(&document, &state_space);
+    let variables = document["variables"].as_array().unwrap();
+    let named = |name: &str| variables.iter().find(|v| v["name"] == name).unwrap();
+    let n = named("n")["value_reference"].clone();
+    let m = named("m")["value_reference"].clone();
+    assert_eq!(named("n")["causality"], "structuralParameter");
+    let dims = named("B")["dimensions"].as_array().unwrap().clone();
+    assert_eq!(dims.len(), 2);
+    assert_eq!(dims[0]["value_reference"], n);
+    assert_eq!(dims[0]["name"], "n");
+    assert_eq!(dims[1]["value_reference"], m);
+    assert_eq!(named("u")["dimensions"].as_array().unwrap().len(), 1);
+    assert!(named("time")["dimensions"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn info_json_of_an_ssp_is_its_structure() {
+    let ssp = built("ArmControl.ssp");
+    let document = info_json(&ssp);
+    assert_eq!(document["kind"], "ssp");
+    let ssd = zip_text(&ssp, "SystemStructure.ssd");
+    let components = document["components"].as_array().unwrap();
+    assert_eq!(components.len(), ssd.matches("<ssd:Component ").count());
+    let connections = document["connections"].as_array().unwrap();
+    assert_eq!(connections.len(), ssd.matches("<ssd:Connection ").count());
+    assert!(connections
+        .iter()
+        .any(|c| c["from"] == "plant.q1" && c["to"] == "controller.q1"));
+    let dir = tempfile::tempdir().unwrap();
+    for c in components {
+        let source = c["source"].as_str().unwrap();
+        assert!(ssd.contains(&format!("source=\"{source}\"")), "{source}");
+        // The component's FMU, taken out of the SSP, against its own description.
+        let inner = dir.path().join(source.rsplit('/').next().unwrap());
+        let mut zip = zip::ZipArchive::new(std::fs::File::open(&ssp).unwrap()).unwrap();
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut zip.by_name(source).unwrap(), &mut bytes).unwrap();
+        std::fs::write(&inner, bytes).unwrap();
+        check_fmu_json(&c["fmu"], &inner);
+    }
+    let sets = document["parameter_sets"].as_array().unwrap();
+    let names: Vec<&str> = sets.iter().map(|s| s["name"].as_str().unwrap()).collect();
+    for figure in ["fig4", "fig5", "fig6", "fig7"] {
+        assert!(names.contains(&figure), "{names:?}");
+    }
+}
+
+#[test]
+fn info_json_of_a_broken_archive_is_one_error_line_and_no_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let broken = dir.path().join("Broken.fmu");
+    std::fs::write(&broken, b"not a zip archive").unwrap();
+    let (code, stdout, stderr) = cosim(&["info", "--json", &broken.display().to_string()]);
+    assert_ne!(code, 0);
+    assert!(stdout.is_empty(), "{stdout}");
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 1, "{stderr}");
+    assert!(
+        lines[0].starts_with("error: ") && lines[0].contains("Broken.fmu"),
+        "{stderr}"
+    );
+}
