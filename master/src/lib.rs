@@ -18,3 +18,4 @@ pub mod slave;
 pub mod ssp;
 pub mod sweep;
 pub mod system;
+pub mod validate;

@@ -533,6 +533,27 @@ fn check_connectors(file: &str, c: &ComponentSpec) -> Result<(), SystemError> {
     Ok(())
 }
 
+/// What [`System::resolve`] would say of each connection, for `cosim validate`: one error
+/// per connection that breaks a rule (a component or variable that does not exist, the
+/// wrong causality, types that do not match, an input driven twice), judged with the
+/// connections before it that do not.
+pub fn connection_problems(
+    file: &str,
+    components: &[ComponentSpec],
+    connections: &[ssp::Connection],
+) -> Vec<SystemError> {
+    let mut accepted: Vec<ssp::Connection> = Vec::new();
+    let mut problems = Vec::new();
+    for connection in connections {
+        accepted.push(connection.clone());
+        if let Err(e) = resolve_links(file, components, &accepted) {
+            problems.push(e);
+            accepted.pop();
+        }
+    }
+    problems
+}
+
 fn resolve_links(
     file: &str,
     components: &[ComponentSpec],

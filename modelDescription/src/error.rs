@@ -175,6 +175,8 @@ pub enum DescriptionError {
     NoCoSimulation { model: String },
     #[error("model \"{model}\" has no ModelExchange element (it is not a Model Exchange FMU)")]
     NoModelExchange { model: String },
+    #[error("model \"{model}\" has neither a CoSimulation nor a ModelExchange element")]
+    NoInterface { model: String },
     #[error("ModelStructure/{section}: index {index} is outside 1..={count}")]
     IndexOutOfRange {
         section: &'static str,

@@ -46,6 +46,7 @@ mod error;
 pub mod fmi1;
 pub mod fmi3;
 mod generate;
+pub mod problems;
 mod query;
 mod schema;
 pub mod table;

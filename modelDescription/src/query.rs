@@ -125,41 +125,72 @@ impl ModelDescription {
         &self,
         model_exchange: bool,
     ) -> Result<Vec<DescriptionError>, DescriptionError> {
-        if !self.fmi_version.trim().starts_with("2.") {
-            return Err(DescriptionError::UnsupportedFmiVersion {
-                version: self.fmi_version.clone(),
-            });
-        }
-        let model = || self.model_name.clone();
-        let id = if model_exchange {
-            let me = self.model_exchange.as_ref();
-            &me.ok_or_else(|| DescriptionError::NoModelExchange { model: model() })?
-                .model_identifier
+        let needed = if model_exchange {
+            Needed::ModelExchange
         } else {
-            let cs = self.co_simulation.as_ref();
-            &cs.ok_or_else(|| DescriptionError::NoCoSimulation { model: model() })?
-                .model_identifier
+            Needed::CoSimulation
         };
-        // The master looks for binaries/<platform>/<modelIdentifier>.so: it must be a plain
-        // file name.
-        let id = id.as_str();
-        if id.trim().is_empty() || id.contains(['/', '\\']) || id == "." || id == ".." {
-            return Err(DescriptionError::BadModelIdentifier {
-                identifier: id.to_owned(),
-            });
+        if let Some(first) = self.strict_problems(needed).into_iter().next() {
+            return Err(first);
+        }
+        Ok(self.lenient_problems())
+    }
+
+    /// Every breach of a rule the master cannot run an FMU without, in the order the loader
+    /// reports the first: the version, the interface `needed`, its modelIdentifier, a name
+    /// given twice (each one).
+    pub(crate) fn strict_problems(&self, needed: Needed) -> Vec<DescriptionError> {
+        if !self.fmi_version.trim().starts_with("2.") {
+            return vec![DescriptionError::UnsupportedFmiVersion {
+                version: self.fmi_version.clone(),
+            }];
+        }
+        let mut problems = Vec::new();
+        let model = || self.model_name.clone();
+        let cs = self.co_simulation.as_ref().map(|cs| &cs.model_identifier);
+        let me = self.model_exchange.as_ref().map(|me| &me.model_identifier);
+        let identifiers: Vec<&String> = match needed {
+            Needed::CoSimulation => match cs {
+                Some(id) => vec![id],
+                None => return vec![DescriptionError::NoCoSimulation { model: model() }],
+            },
+            Needed::ModelExchange => match me {
+                Some(id) => vec![id],
+                None => return vec![DescriptionError::NoModelExchange { model: model() }],
+            },
+            Needed::Either => {
+                if cs.is_none() && me.is_none() {
+                    problems.push(DescriptionError::NoInterface { model: model() });
+                }
+                cs.into_iter().chain(me).collect()
+            }
+        };
+        for id in identifiers {
+            // The master looks for binaries/<platform>/<modelIdentifier>.so: it must be a
+            // plain file name.
+            if !is_plain_identifier(id) {
+                problems.push(DescriptionError::BadModelIdentifier {
+                    identifier: id.to_owned(),
+                });
+            }
         }
         let mut names = HashSet::new();
         for v in &self.model_variables {
             if !names.insert(v.name.as_str()) {
-                return Err(DescriptionError::DuplicateName {
+                problems.push(DescriptionError::DuplicateName {
                     name: v.name.clone(),
                 });
             }
         }
+        problems
+    }
+
+    /// Every breach a lenient run accepts (see [`ModelDescription::validate_lenient`]).
+    pub(crate) fn lenient_problems(&self) -> Vec<DescriptionError> {
         let mut issues = Vec::new();
         self.validate_types_and_units(&mut issues);
         self.validate_structure(&mut issues);
-        Ok(issues)
+        issues
     }
 
     fn validate_types_and_units(&self, issues: &mut Vec<DescriptionError>) {
@@ -282,6 +313,20 @@ impl ModelDescription {
             }
         }
     }
+}
+
+/// Which interface a description must offer.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Needed {
+    CoSimulation,
+    ModelExchange,
+    /// Either one (`cosim validate`, which runs nothing).
+    Either,
+}
+
+/// A modelIdentifier a master can look a binary up by: a plain file name.
+pub(crate) fn is_plain_identifier(id: &str) -> bool {
+    !(id.trim().is_empty() || id.contains(['/', '\\']) || id == "." || id == "..")
 }
 
 fn check_unknown(

@@ -33,7 +33,7 @@ use master::system::System;
     name = "cosim",
     version,
     arg_required_else_help = true,
-    about = "A co-simulation master for FMI 1.0, 2.0 and 3.0 FMUs, Co-Simulation and Model Exchange: runs single FMUs and SSP 1.0 systems at a fixed or an adaptive communication step, sweeps their parameters, and describes FMUs and SSPs"
+    about = "A co-simulation master for FMI 1.0, 2.0 and 3.0 FMUs, Co-Simulation and Model Exchange: runs single FMUs and SSP 1.0 systems at a fixed or an adaptive communication step, sweeps their parameters, and describes and validates FMUs and SSPs"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -57,6 +57,18 @@ enum Command {
         /// "Describing an FMU or a system"), written only once all of it is read.
         #[arg(long)]
         json: bool,
+    },
+    /// Check an FMU or an SSP against the standards, from the archives alone (no library is
+    /// loaded): the model description (required attributes, unique names and value
+    /// references, causality, variability and initial, start values, ModelStructure, types,
+    /// units, DefaultExperiment), the binaries (one per platform folder, exporting the
+    /// functions its interface needs), and for an SSP its SSD, connections and every
+    /// component's FMU. Lists every problem, one line each, then how many were found; exits 1
+    /// when there is any, 0 otherwise.
+    Validate {
+        /// An `.fmu` (or an unpacked FMU folder), an `.ssp` archive, or a directory holding
+        /// SystemStructure.ssd.
+        path: PathBuf,
     },
     /// Internal (`run --isolate`): serve one FMU instance to the master over stdin/stdout.
     #[command(name = "slave-host", hide = true)]
@@ -285,6 +297,13 @@ enum CliError {
     /// quietly, with the exit status of a process killed by SIGPIPE.
     #[error("the output was closed")]
     ClosedPipe,
+    /// `cosim validate` found problems, which it has listed: exit 1 with nothing more said.
+    #[error("problems were found")]
+    Invalid,
+    /// `cosim validate` was given nothing to judge: exit 2, so that 1 always means the
+    /// listed problems.
+    #[error("{0}")]
+    NothingToValidate(String),
     /// A failed run whose destination holds an earlier result, left as it was.
     #[error("{source}; {note}")]
     Noted { source: Box<CliError>, note: String },
@@ -298,6 +317,7 @@ impl CliError {
             }
             CliError::ClosedPipe => ExitCode::from(128 + 13),
             CliError::Noted { source, .. } => source.exit_code(),
+            CliError::NothingToValidate(_) => ExitCode::from(2),
             _ => ExitCode::FAILURE,
         }
     }
@@ -322,6 +342,7 @@ fn main() -> ExitCode {
             })
         }
         Command::Info { path, json } => info(&path, json),
+        Command::Validate { path } => validate(&path),
         Command::SlaveHost {
             fmu,
             name,
@@ -371,6 +392,8 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(CliError::ClosedPipe) => CliError::ClosedPipe.exit_code(),
+        // The problems and their count are what it has to say.
+        Err(CliError::Invalid) => ExitCode::FAILURE,
         Err(e) => {
             let text = e.to_string().replace('\n', "; ");
             eprintln!("error: {text}");
@@ -825,6 +848,33 @@ fn info(path: &Path, json: bool) -> Result<(), CliError> {
     }
     w.flush()?;
     Ok(())
+}
+
+/// `cosim validate`: the problems, then their count, as `fmpy validate` words it.
+fn validate(path: &Path) -> Result<(), CliError> {
+    if !path.exists() {
+        return Err(CliError::NothingToValidate(format!(
+            "{}: no such file or directory",
+            path.display()
+        )));
+    }
+    let problems = master::validate::validate(path);
+    let stdout = std::io::stdout();
+    let mut w = stdout.lock();
+    for problem in &problems {
+        writeln!(w, "{problem}")?;
+    }
+    match problems.len() {
+        0 => writeln!(w, "No problems found")?,
+        1 => writeln!(w, "1 problem was found")?,
+        n => writeln!(w, "{n} problems were found")?,
+    }
+    w.flush()?;
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::Invalid)
+    }
 }
 
 /// `cosim info --json`: the whole document, built before anything is written.

@@ -3,10 +3,8 @@
 //! would show a 3.0 `Int8` as `Integer` and a 1.0 `internal` variable as `local`.
 
 use model_description::fmi1::ModelDescription1;
-use model_description::fmi3::{Dimension, ModelDescription3, Variable};
-use model_description::{
-    default_initial, Causality, ModelDescription, ScalarType, SimpleTypeKind, Variability,
-};
+use model_description::fmi3::{Dimension, ModelDescription3};
+use model_description::{ModelDescription, ScalarType, SimpleTypeKind};
 
 /// One variable as its version declares it.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -130,33 +128,7 @@ pub fn fmi1_variables(md: &ModelDescription1) -> Vec<VariableFacts> {
     facts
 }
 
-/// The standard's default variability of an FMI 3.0 variable: continuous for the Float
-/// types, discrete for every other.
-pub fn fmi3_default_variability(v: &Variable) -> &'static str {
-    match v {
-        Variable::Float32(_) | Variable::Float64(_) => "continuous",
-        _ => "discrete",
-    }
-}
-
-/// The effective `initial` of an FMI 3.0 variable: as written, else the standard's default,
-/// whose table is FMI 2.0's with a structural parameter defaulting as a parameter does.
-pub fn fmi3_initial(v: &Variable) -> Option<String> {
-    let a = v.attributes();
-    if let Some(initial) = &a.initial {
-        return Some(initial.trim().to_owned());
-    }
-    let causality = match v.causality() {
-        "structuralParameter" => Causality::Parameter,
-        other => Causality::parse(other)?,
-    };
-    let variability = Variability::parse(
-        a.variability
-            .as_deref()
-            .unwrap_or(fmi3_default_variability(v)),
-    )?;
-    default_initial(causality, variability).map(|i| i.as_str().to_owned())
-}
+use model_description::problems::{fmi3_default_variability, fmi3_initial};
 
 /// An FMI 3.0 description's variables, one per variable element (an array is one).
 pub fn fmi3_variables(md: &ModelDescription3) -> Vec<VariableFacts> {

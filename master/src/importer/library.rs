@@ -38,6 +38,10 @@ macro_rules! functions {
         impl Fmi2Functions {
             /// The C names of every function in the table, required first.
             pub const NAMES: &'static [&'static str] = &[$($rname,)* $($cname,)* $($oname,)*];
+            /// The functions every binary must export.
+            pub const REQUIRED: &'static [&'static str] = &[$($rname,)*];
+            /// The functions a Co-Simulation binary must export beyond [`Self::REQUIRED`].
+            pub const CO_SIMULATION: &'static [&'static str] = &[$($cname,)*];
 
             /// # Safety
             /// `library` must be an FMI 2.0 binary whose exports have the standard signatures.

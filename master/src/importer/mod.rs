@@ -20,6 +20,7 @@
 //! ```
 
 pub mod archive;
+pub(crate) mod elf;
 mod error;
 pub mod facts;
 pub mod fmi1;

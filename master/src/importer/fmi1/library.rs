@@ -30,6 +30,8 @@ macro_rules! functions {
         impl Fmi1Functions {
             /// The unprefixed C names, required first.
             pub const NAMES: &'static [&'static str] = &[$($rname,)* $($oname,)*];
+            /// The unprefixed names every Co-Simulation binary must export.
+            pub const REQUIRED: &'static [&'static str] = &[$($rname,)*];
 
             /// # Safety
             /// `library` must be an FMI 1.0 Co-Simulation binary whose exports under

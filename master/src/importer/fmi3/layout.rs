@@ -165,6 +165,14 @@ fn element_names(name: &str, dims: &[u64]) -> Vec<String> {
 
 impl Layout {
     pub fn new(md: &ModelDescription3) -> Result<Layout, String> {
+        // The references `cosim validate` checks too, by the same code; the guards below
+        // only keep the layout from indexing what those checks have ruled out.
+        if let Some(first) = model_description::problems::fmi3_references(md)
+            .into_iter()
+            .next()
+        {
+            return Err(first);
+        }
         let cs = md.co_simulation.as_ref();
         let mut by_vr: HashMap<u32, &Variable> = HashMap::new();
         for v in &md.model_variables {

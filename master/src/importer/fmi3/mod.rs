@@ -4,7 +4,7 @@
 //! positions, translated here to the FMU's own value references and array entries.
 
 pub mod layout;
-mod model_exchange;
+pub(crate) mod model_exchange;
 
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
@@ -144,39 +144,12 @@ pub struct Fmi3Library {
     _library: Library,
 }
 
-impl Fmi3Library {
-    /// Loads `binaries/x86_64-linux/<model_identifier>.so` under `fmu_root`.
-    pub fn load_from_fmu(fmu_root: &Path, model_identifier: &str) -> Result<Self, ImportError> {
-        Self::load(&binary_path(fmu_root, PLATFORM, model_identifier)?)
-    }
-
-    pub fn load(path: &Path) -> Result<Self, ImportError> {
-        let library = load_library(path)?;
-        macro_rules! resolve {
-            ($($field:ident = $name:literal),* $(,)?; optional: $($optional:ident = $oname:literal),* $(,)?) => {
-                Fmi3Functions {
-                    $($field: {
-                        // SAFETY: the symbol is the FMI 3.0 function of that name, whose
-                        // signature the field's type declares.
-                        let symbol = unsafe { library.get(concat!($name, "\0").as_bytes()) }
-                            .map_err(|_| ImportError::MissingSymbol {
-                                path: path.to_owned(),
-                                symbol: $name,
-                            })?;
-                        *symbol
-                    },)*
-                    // An FMU without the capability may leave these out; a call then says
-                    // the function is missing.
-                    $($optional: {
-                        // SAFETY: as above.
-                        unsafe { library.get(concat!($oname, "\0").as_bytes()) }
-                            .ok()
-                            .map(|symbol| *symbol)
-                    },)*
-                }
-            };
-        }
-        let functions = resolve! {
+/// The functions every FMI 3.0 binary is looked up for, handed to `$then`: the required
+/// ones, then (after `optional:`) those an FMU may leave out. One list, so the loader and
+/// `cosim validate` (which reads it as [`REQUIRED`]) cannot disagree.
+macro_rules! fmi3_functions {
+    ($then:ident) => {
+        $then! {
             get_version = "fmi3GetVersion",
             free_instance = "fmi3FreeInstance",
             enter_initialization_mode = "fmi3EnterInitializationMode",
@@ -212,7 +185,55 @@ impl Fmi3Library {
             set_fmu_state = "fmi3SetFMUState",
             free_fmu_state = "fmi3FreeFMUState",
             set_debug_logging = "fmi3SetDebugLogging",
-        };
+        }
+    };
+}
+
+macro_rules! required_names {
+    ($($field:ident = $name:literal),* $(,)?; optional: $($optional:ident = $oname:literal),* $(,)?) => {
+        &[$($name),*]
+    };
+}
+
+/// The functions the loader requires of every FMI 3.0 binary.
+pub const REQUIRED: &[&str] = fmi3_functions!(required_names);
+
+/// What a Co-Simulation instance needs beyond [`REQUIRED`].
+pub const CO_SIMULATION: [&str; 2] = ["fmi3InstantiateCoSimulation", "fmi3DoStep"];
+
+impl Fmi3Library {
+    /// Loads `binaries/x86_64-linux/<model_identifier>.so` under `fmu_root`.
+    pub fn load_from_fmu(fmu_root: &Path, model_identifier: &str) -> Result<Self, ImportError> {
+        Self::load(&binary_path(fmu_root, PLATFORM, model_identifier)?)
+    }
+
+    pub fn load(path: &Path) -> Result<Self, ImportError> {
+        let library = load_library(path)?;
+        macro_rules! resolve {
+            ($($field:ident = $name:literal),* $(,)?; optional: $($optional:ident = $oname:literal),* $(,)?) => {
+                Fmi3Functions {
+                    $($field: {
+                        // SAFETY: the symbol is the FMI 3.0 function of that name, whose
+                        // signature the field's type declares.
+                        let symbol = unsafe { library.get(concat!($name, "\0").as_bytes()) }
+                            .map_err(|_| ImportError::MissingSymbol {
+                                path: path.to_owned(),
+                                symbol: $name,
+                            })?;
+                        *symbol
+                    },)*
+                    // An FMU without the capability may leave these out; a call then says
+                    // the function is missing.
+                    $($optional: {
+                        // SAFETY: as above.
+                        unsafe { library.get(concat!($oname, "\0").as_bytes()) }
+                            .ok()
+                            .map(|symbol| *symbol)
+                    },)*
+                }
+            };
+        }
+        let functions = fmi3_functions!(resolve);
         // A binary of another major version would be called with the wrong layouts.
         // SAFETY: takes no arguments, returns a static string or NULL.
         let version = unsafe { c_text((functions.get_version)()) };
@@ -248,9 +269,9 @@ impl Fmi3Library {
         let missing = if model_exchange {
             self.model_exchange.as_ref().err().copied()
         } else if self.functions.instantiate_co_simulation.is_none() {
-            Some("fmi3InstantiateCoSimulation")
+            Some(CO_SIMULATION[0])
         } else if self.functions.do_step.is_none() {
-            Some("fmi3DoStep")
+            Some(CO_SIMULATION[1])
         } else {
             None
         };

@@ -26,32 +26,49 @@ pub struct Fmi3MeFunctions {
 }
 
 impl Fmi3MeFunctions {
+    /// The functions a Model Exchange instance needs, in the table's order.
+    pub const NAMES: [&'static str; 13] = [
+        "fmi3InstantiateModelExchange",
+        "fmi3EnterEventMode",
+        "fmi3UpdateDiscreteStates",
+        "fmi3EnterContinuousTimeMode",
+        "fmi3CompletedIntegratorStep",
+        "fmi3SetTime",
+        "fmi3SetContinuousStates",
+        "fmi3GetContinuousStateDerivatives",
+        "fmi3GetEventIndicators",
+        "fmi3GetContinuousStates",
+        "fmi3GetNominalsOfContinuousStates",
+        "fmi3GetNumberOfContinuousStates",
+        "fmi3GetNumberOfEventIndicators",
+    ];
+
     /// The table, or the first name the binary does not export.
     ///
     /// # Safety
     /// `library` must be an FMI 3.0 binary whose exports have the standard signatures.
     pub(super) unsafe fn resolve(library: &Library) -> Result<Self, &'static str> {
         macro_rules! get {
-            ($name:literal) => {
+            ($i:literal) => {
                 *library
-                    .get(concat!($name, "\0").as_bytes())
-                    .map_err(|_| $name)?
+                    .get(Self::NAMES[$i].as_bytes())
+                    .map_err(|_| Self::NAMES[$i])?
             };
         }
         Ok(Fmi3MeFunctions {
-            instantiate: get!("fmi3InstantiateModelExchange"),
-            enter_event_mode: get!("fmi3EnterEventMode"),
-            update_discrete_states: get!("fmi3UpdateDiscreteStates"),
-            enter_continuous_time_mode: get!("fmi3EnterContinuousTimeMode"),
-            completed_integrator_step: get!("fmi3CompletedIntegratorStep"),
-            set_time: get!("fmi3SetTime"),
-            set_continuous_states: get!("fmi3SetContinuousStates"),
-            get_continuous_state_derivatives: get!("fmi3GetContinuousStateDerivatives"),
-            get_event_indicators: get!("fmi3GetEventIndicators"),
-            get_continuous_states: get!("fmi3GetContinuousStates"),
-            get_nominals_of_continuous_states: get!("fmi3GetNominalsOfContinuousStates"),
-            get_number_of_continuous_states: get!("fmi3GetNumberOfContinuousStates"),
-            get_number_of_event_indicators: get!("fmi3GetNumberOfEventIndicators"),
+            instantiate: get!(0),
+            enter_event_mode: get!(1),
+            update_discrete_states: get!(2),
+            enter_continuous_time_mode: get!(3),
+            completed_integrator_step: get!(4),
+            set_time: get!(5),
+            set_continuous_states: get!(6),
+            get_continuous_state_derivatives: get!(7),
+            get_event_indicators: get!(8),
+            get_continuous_states: get!(9),
+            get_nominals_of_continuous_states: get!(10),
+            get_number_of_continuous_states: get!(11),
+            get_number_of_event_indicators: get!(12),
         })
     }
 }
