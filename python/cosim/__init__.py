@@ -21,7 +21,7 @@ import numpy as np
 from . import _cosim
 from ._cosim import Error
 
-__all__ = ["Error", "info", "run", "sweep"]
+__all__ = ["Error", "info", "run", "sweep", "validate"]
 # Named where it can be imported from, so an error raised on a Dask worker unpickles here.
 Error.__module__ = "cosim"
 __version__ = _cosim.__version__
@@ -224,6 +224,13 @@ def info(system):
     `connections` (each `{"from": "plant.q1", "to": "controller.q1"}`) and `parameter_sets`
     (name to `{parameter: value}`)."""
     return _cosim.info(_path(system, "system"))
+
+
+def validate(path):
+    """Checks an FMU or an SSP as `cosim validate` does and returns the problems found, one
+    string each (the command line's lines, without the count); an empty list when there is
+    none. A path that does not exist raises `cosim.Error`."""
+    return _cosim.validate(_path(path, "path"))
 
 
 # `tolerance` is the settling band's old name, still taken inside `metrics`, where it cannot

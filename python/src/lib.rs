@@ -439,6 +439,19 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     Ok(out)
 }
 
+/// `cosim validate` as a list: every problem found, one line each, as the command line
+/// writes them (without the count); empty when there is none.
+#[pyfunction]
+fn validate(py: Python<'_>, path: PathBuf) -> PyResult<Vec<String>> {
+    if !path.exists() {
+        return Err(error(format!(
+            "{}: no such file or directory",
+            path.display()
+        )));
+    }
+    Ok(py.detach(move || master::validate::validate(&path)))
+}
+
 /// A run of a sweep as Python gets it: its metrics, or why it failed.
 type Outcome = (Option<Vec<f64>>, Option<String>);
 
@@ -621,6 +634,7 @@ fn _cosim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(info, m)?)?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
     m.add_function(wrap_pyfunction!(slave_host, m)?)?;
     m.add_class::<Sweep>()?;
     Ok(())

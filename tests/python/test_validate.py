@@ -137,3 +137,29 @@ def test_uart_is_counted_per_output():
     code, ours = cosim_validate(uart)
     missing = [line for line in ours if "is missing from ModelStructure/Outputs" in line]
     assert code == 1 and len(missing) == 10, ours
+
+
+def test_the_python_module_gives_the_command_lines_problems(tmp_path):
+    """`cosim.validate` returns exactly the lines `cosim validate` writes before its count,
+    for an FMU with problems (ours, its description broken here) and for one without."""
+    import zipfile
+    cosim = pytest.importorskip("cosim")
+    plant = FMU_DIR / "TwoLinkArm.fmu"
+    assert cosim.validate(plant) == []
+    broken = tmp_path / "Broken.fmu"
+    with zipfile.ZipFile(plant) as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                edited = text.replace('unit="rad"', 'unit="radians"', 1).replace(
+                    'stopTime="10.0"', 'stopTime="-1.0"', 1)
+                assert edited.count("radians") == 1 and "-1.0" in edited
+                data = edited.encode()
+            target.writestr(item, data)
+    problems = cosim.validate(broken)
+    code, lines = cosim_validate(broken)
+    assert code == 1 and problems == lines and len(problems) == 2, problems
+    assert any('uses unit "radians"' in p for p in problems)
+    with pytest.raises(cosim.Error, match="Missing.fmu: no such file or directory"):
+        cosim.validate(tmp_path / "Missing.fmu")
