@@ -399,3 +399,71 @@ fn info_json_of_a_broken_archive_is_one_error_line_and_no_output() {
         "{stderr}"
     );
 }
+
+/// The FMI 3.0 plant with `from` replaced by `to` in its model description, as a `.fmu`
+/// in `dir`.
+fn edited_fmi3_plant(dir: &Path, from: &str, to: &str) -> PathBuf {
+    let source = built("fmi3/TwoLinkArm.fmu");
+    let mut zip = zip::ZipArchive::new(std::fs::File::open(&source).unwrap()).unwrap();
+    let path = dir.join("TwoLinkArm.fmu");
+    let mut out = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+    for i in 0..zip.len() {
+        let mut entry = zip.by_index(i).unwrap();
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(&mut entry, &mut bytes).unwrap();
+        if entry.name() == "modelDescription.xml" {
+            let text = String::from_utf8(bytes).unwrap();
+            assert!(text.contains(from), "{from:?}");
+            bytes = text.replacen(from, to, 1).into_bytes();
+        }
+        out.start_file(entry.name(), zip::write::SimpleFileOptions::default())
+            .unwrap();
+        std::io::Write::write_all(&mut out, &bytes).unwrap();
+    }
+    out.finish().unwrap();
+    path
+}
+
+#[test]
+fn an_fmi3_fmu_that_cannot_save_its_state_is_refused_in_fmi3_words() {
+    for (interface, element) in [("cs", "<CoSimulation "), ("me", "<ModelExchange ")] {
+        let dir = tempfile::tempdir().unwrap();
+        // The flag of that interface's element only.
+        let xml = zip_text(&built("fmi3/TwoLinkArm.fmu"), "modelDescription.xml");
+        let start = xml.find(element).unwrap();
+        let tag = &xml[start..start + xml[start..].find('>').unwrap()];
+        let fmu = edited_fmi3_plant(
+            dir.path(),
+            tag,
+            &tag.replace(
+                "canGetAndSetFMUState=\"true\"",
+                "canGetAndSetFMUState=\"false\"",
+            ),
+        );
+        let out = dir.path().join("r.csv");
+        let (code, _, stderr) = cosim(&[
+            "run",
+            &fmu.display().to_string(),
+            "--interface-type",
+            interface,
+            "--adaptive",
+            "1e-6",
+            "--output-interval",
+            "0.01",
+            "--stop",
+            "0.02",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert_ne!(code, 0, "{interface}: {stderr}");
+        assert!(
+            stderr.contains("(canGetAndSetFMUState is not true)"),
+            "{interface}: {stderr}"
+        );
+        assert!(
+            !stderr.contains("fmi2") && !stderr.contains("FMUstate"),
+            "{interface}: FMI 2.0's words: {stderr}"
+        );
+        assert!(!out.exists());
+    }
+}

@@ -274,25 +274,32 @@ impl Stats {
 #[derive(Debug, Error)]
 #[error(
     "--adaptive retries steps from saved FMU states, which {} cannot get and set \
-     (canGetAndSetFMUstate is not true); the fixed-step algorithms run it",
+     ({flag} is not true); the fixed-step algorithms run it",
     names.join(", ")
 )]
 pub struct CannotSaveState {
     pub names: Vec<String>,
+    /// The call that saves a state, named as the first of them names it (`fmi2GetFMUstate`,
+    /// `fmi3GetFMUState`).
+    pub call: &'static str,
+    /// The capability flag that says it can, as its version spells it.
+    pub flag: &'static str,
 }
 
 /// The slaves that cannot save and restore their state, by name: `--adaptive` refuses a
 /// system with any.
 pub fn check_states(slaves: &[Box<dyn Slave>]) -> Result<(), CannotSaveState> {
-    let names: Vec<String> = slaves
-        .iter()
-        .filter(|s| !s.can_save_state())
-        .map(|s| s.name().to_string())
-        .collect();
-    if names.is_empty() {
-        Ok(())
-    } else {
-        Err(CannotSaveState { names })
+    let unable: Vec<&Box<dyn Slave>> = slaves.iter().filter(|s| !s.can_save_state()).collect();
+    match unable.first() {
+        None => Ok(()),
+        Some(first) => Err(CannotSaveState {
+            names: unable.iter().map(|s| s.name().to_string()).collect(),
+            call: first.fmi_version().call("fmi2GetFMUstate"),
+            flag: match first.fmi_version() {
+                crate::slave::FmiVersion::Fmi3 => "canGetAndSetFMUState",
+                _ => "canGetAndSetFMUstate",
+            },
+        }),
     }
 }
 
@@ -332,7 +339,7 @@ pub fn run_adaptive(
             rows: 0,
             source: SlaveError {
                 slave: e.names.join(", "),
-                call: "fmi2GetFMUstate",
+                call: e.call,
                 status: "not supported".into(),
                 message: e.to_string(),
             },

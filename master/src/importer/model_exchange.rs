@@ -632,6 +632,12 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         self.fmu.name()
     }
 
+    // The instance's version, so that messages about an FMI 3.0 Model Exchange FMU name
+    // FMI 3.0's calls.
+    fn fmi_version(&self) -> crate::slave::FmiVersion {
+        self.fmu.fmi_version()
+    }
+
     fn setup_experiment(
         &mut self,
         tolerance: Option<f64>,
@@ -849,7 +855,7 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
     fn restore_state(&mut self) -> Result<(), SlaveError> {
         let Some(saved) = self.saved.clone() else {
             return Err(self.error(
-                "fmi2SetFMUstate",
+                self.fmu.fmi_version().call("fmi2SetFMUstate"),
                 "no state saved",
                 "restore_state before any save_state".into(),
             ));
