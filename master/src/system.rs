@@ -485,6 +485,16 @@ fn name_of(components: &[ComponentSpec], r: VarRef) -> String {
 }
 
 fn check_connectors(file: &str, c: &ComponentSpec) -> Result<(), SystemError> {
+    match connector_problems(file, c).into_iter().next() {
+        Some(first) => Err(first),
+        None => Ok(()),
+    }
+}
+
+/// Every SSD connector of a component that names no variable of its FMU, or one of another
+/// causality or type, in document order.
+fn connector_problems(file: &str, c: &ComponentSpec) -> Vec<SystemError> {
+    let mut problems = Vec::new();
     for connector in &c.connectors {
         let problem = |message: String| SystemError::Connector {
             file: file.to_string(),
@@ -493,7 +503,8 @@ fn check_connectors(file: &str, c: &ComponentSpec) -> Result<(), SystemError> {
             message,
         };
         let Some(index) = c.model.variable_index(&connector.name) else {
-            return Err(problem(format!("{} has no such variable", c.source)));
+            problems.push(problem(format!("{} has no such variable", c.source)));
+            continue;
         };
         let v = &c.model.variables[index];
         let expected = match connector.kind {
@@ -502,15 +513,17 @@ fn check_connectors(file: &str, c: &ComponentSpec) -> Result<(), SystemError> {
             ssp::ConnectorKind::Parameter => Causality::Parameter,
             ssp::ConnectorKind::CalculatedParameter => Causality::CalculatedParameter,
             ssp::ConnectorKind::Inout => {
-                return Err(problem("inout connectors are not supported".into()))
+                problems.push(problem("inout connectors are not supported".into()));
+                continue;
             }
         };
         if v.causality != expected {
-            return Err(problem(format!(
+            problems.push(problem(format!(
                 "declared {} but the variable is {}",
                 connector.kind.as_str(),
                 v.causality.as_str()
             )));
+            continue;
         }
         if let Some(t) = &connector.connector_type {
             let matches = matches!(
@@ -522,7 +535,7 @@ fn check_connectors(file: &str, c: &ComponentSpec) -> Result<(), SystemError> {
                     | (ssp::ConnectorType::Enumeration { .. }, VarType::Enumeration)
             );
             if !matches {
-                return Err(problem(format!(
+                problems.push(problem(format!(
                     "declared {} but the variable is {}",
                     t.type_name(),
                     v.var_type.as_str()
@@ -530,20 +543,32 @@ fn check_connectors(file: &str, c: &ComponentSpec) -> Result<(), SystemError> {
             }
         }
     }
-    Ok(())
+    problems
 }
 
-/// What [`System::resolve`] would say of each connection, for `cosim validate`: one error
-/// per connection that breaks a rule (a component or variable that does not exist, the
-/// wrong causality, types that do not match, an input driven twice), judged with the
-/// connections before it that do not.
-pub fn connection_problems(
+/// Everything [`System::resolve`] would refuse in a system's structure, for `cosim
+/// validate`, collected instead of the first: components named twice, every connector that
+/// does not match its FMU's variable, and one error per connection that breaks a rule (a
+/// component or variable that does not exist, the wrong causality, types that do not match,
+/// an input driven twice), judged with the connections before it that do not.
+pub fn structure_problems(
     file: &str,
     components: &[ComponentSpec],
     connections: &[ssp::Connection],
 ) -> Vec<SystemError> {
-    let mut accepted: Vec<ssp::Connection> = Vec::new();
     let mut problems = Vec::new();
+    for (i, c) in components.iter().enumerate() {
+        if components[..i].iter().any(|d| d.name == c.name) {
+            problems.push(SystemError::DuplicateComponent {
+                file: file.to_string(),
+                component: c.name.clone(),
+            });
+        }
+    }
+    for c in components {
+        problems.extend(connector_problems(file, c));
+    }
+    let mut accepted: Vec<ssp::Connection> = Vec::new();
     for connection in connections {
         accepted.push(connection.clone());
         if let Err(e) = resolve_links(file, components, &accepted) {

@@ -15,7 +15,7 @@ use crate::importer::fmi3::model_exchange::Fmi3MeFunctions;
 use crate::importer::library::Fmi2MeFunctions;
 use crate::importer::{is_fmu, Fmi2Functions, FmuArchive};
 use crate::ssp::Ssp;
-use crate::system::{connection_problems, ComponentModel, ComponentSpec};
+use crate::system::{structure_problems, ComponentModel, ComponentSpec};
 
 /// The problems of the FMU or SSP at `path`, one line each.
 pub fn validate(path: &Path) -> Vec<String> {
@@ -31,7 +31,6 @@ struct Declared {
     version: Version,
     /// `(element name, modelIdentifier)`.
     interfaces: Vec<(&'static str, String)>,
-    variables: BTreeSet<String>,
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -43,15 +42,14 @@ enum Version {
 
 /// The problems of one FMU, each line starting with `shown` (how the user names it).
 pub fn validate_fmu(path: &Path, shown: &str) -> Vec<String> {
-    let (problems, _) = check_fmu(path);
-    problems
+    check_fmu(path)
         .into_iter()
         .map(|p| format!("{shown}: {p}"))
         .collect()
 }
 
-/// The FMU's problems, and what it declares where its description could be read.
-fn check_fmu(path: &Path) -> (Vec<String>, Option<Declared>) {
+/// The FMU's problems, each line naming the file inside it.
+fn check_fmu(path: &Path) -> Vec<String> {
     let mut out = Vec::new();
     if path.is_file() {
         match zip_names(path) {
@@ -64,7 +62,7 @@ fn check_fmu(path: &Path) -> (Vec<String>, Option<Declared>) {
             }
             Err(why) => {
                 out.push(why);
-                return (out, None);
+                return out;
             }
         }
     }
@@ -72,14 +70,14 @@ fn check_fmu(path: &Path) -> (Vec<String>, Option<Declared>) {
         Ok(archive) => archive,
         Err(e) => {
             out.push(e.shown_from(path, path).to_string());
-            return (out, None);
+            return out;
         }
     };
     let xml = match archive.read_model_description() {
         Ok(xml) => xml,
         Err(e) => {
             out.push(e.shown_from(archive.root(), Path::new("")).to_string());
-            return (out, None);
+            return out;
         }
     };
     let md_problem = |p: String| format!("modelDescription.xml: {p}");
@@ -100,16 +98,11 @@ fn check_fmu(path: &Path) -> (Vec<String>, Option<Declared>) {
                 Declared {
                     version: Version::Fmi3,
                     interfaces,
-                    variables: md
-                        .model_variables
-                        .iter()
-                        .map(|v| v.name().to_owned())
-                        .collect(),
                 }
             }
             Err(e) => {
                 out.push(md_problem(e.to_string()));
-                return (out, None);
+                return out;
             }
         }
     } else if model_description::fmi1::is_fmi1(&xml) {
@@ -124,12 +117,11 @@ fn check_fmu(path: &Path) -> (Vec<String>, Option<Declared>) {
                 Declared {
                     version: Version::Fmi1,
                     interfaces: vec![(kind, md.model_identifier.clone())],
-                    variables: md.variables.iter().map(|v| v.name.clone()).collect(),
                 }
             }
             Err(e) => {
                 out.push(md_problem(e.to_string()));
-                return (out, None);
+                return out;
             }
         }
     } else {
@@ -146,17 +138,16 @@ fn check_fmu(path: &Path) -> (Vec<String>, Option<Declared>) {
                 Declared {
                     version: Version::Fmi2,
                     interfaces,
-                    variables: md.model_variables.iter().map(|v| v.name.clone()).collect(),
                 }
             }
             Err(e) => {
                 out.push(md_problem(e.to_string()));
-                return (out, None);
+                return out;
             }
         }
     };
     out.extend(binary_problems(archive.root(), &declared));
-    (out, Some(declared))
+    out
 }
 
 fn zip_names(path: &Path) -> Result<Vec<String>, String> {
@@ -337,19 +328,13 @@ pub fn validate_ssp(path: &Path) -> Vec<String> {
             .file_name()
             .map_or(c.source.clone(), |n| n.to_string_lossy().into_owned());
         let inner = format!("{file_name} in {shown}");
-        let (problems, declared) = check_fmu(&fmu_path);
-        out.extend(problems.into_iter().map(|p| format!("{inner}: {p}")));
-        if let Some(declared) = &declared {
-            for connector in &c.connectors {
-                if !declared.variables.contains(&connector.name) {
-                    out.push(format!(
-                        "{ssd_file}: {context}: connector `{}` is no variable of {file_name}",
-                        connector.name
-                    ));
-                }
-            }
-        }
-        // The run's own check of the connections, over the FMU as its archive describes it.
+        out.extend(
+            check_fmu(&fmu_path)
+                .into_iter()
+                .map(|p| format!("{inner}: {p}")),
+        );
+        // The run's own checks of connectors and connections, over the FMU as its archive
+        // describes it.
         if let Ok(described) = crate::importer::Fmu::describe(&fmu_path, &ssp.shown_path(&fmu_path))
         {
             specs.push(ComponentSpec {
@@ -409,7 +394,7 @@ pub fn validate_ssp(path: &Path) -> Vec<String> {
         .cloned()
         .collect();
     out.extend(
-        connection_problems(&ssd_file, &specs, &checkable)
+        structure_problems(&ssd_file, &specs, &checkable)
             .into_iter()
             .map(|e| e.to_string()),
     );
