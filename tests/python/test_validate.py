@@ -136,7 +136,8 @@ def test_uart_is_counted_per_output():
     assert len(validate_fmu(str(uart))) == 2
     code, ours = cosim_validate(uart)
     missing = [line for line in ours if "is missing from ModelStructure/Outputs" in line]
-    assert code == 1 and len(missing) == 10, ours
+    # docs/semantics.md ("Validating an FMU or a system") gives these counts: 2 and 11.
+    assert code == 1 and len(missing) == 10 and len(ours) == 11, ours
 
 
 def test_the_python_module_gives_the_command_lines_problems(tmp_path):

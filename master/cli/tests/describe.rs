@@ -467,3 +467,54 @@ fn an_fmi3_fmu_that_cannot_save_its_state_is_refused_in_fmi3_words() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn fmi3_clocks_binaries_and_fixed_arrays_are_shown_as_declared() {
+    let dir = tempfile::tempdir().unwrap();
+    let xml = r#"<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="3.0" modelName="Kinds" instantiationToken="{0b5d9b52-0000-4000-8000-000000000004}">
+  <CoSimulation modelIdentifier="Kinds"/>
+  <ModelVariables>
+    <Float64 name="time" valueReference="0" causality="independent" variability="continuous"/>
+    <Float32 name="v" valueReference="1" causality="output" variability="continuous">
+      <Dimension start="2"/>
+    </Float32>
+    <Clock name="tick" valueReference="2" causality="input" intervalVariability="constant"/>
+    <Binary name="blob" valueReference="3" causality="parameter" variability="fixed">
+      <Start value="cafe"/>
+    </Binary>
+    <Int16 name="k" valueReference="4" causality="parameter"/>
+  </ModelVariables>
+  <ModelStructure>
+    <Output valueReference="1"/>
+  </ModelStructure>
+</fmiModelDescription>
+"#;
+    let fmu = dir.path().join("Kinds.fmu");
+    let mut zip = zip::ZipWriter::new(std::fs::File::create(&fmu).unwrap());
+    zip.start_file(
+        "modelDescription.xml",
+        zip::write::SimpleFileOptions::default(),
+    )
+    .unwrap();
+    std::io::Write::write_all(&mut zip, xml.as_bytes()).unwrap();
+    zip.finish().unwrap();
+    let table = variables(&info(&fmu));
+    assert_eq!(cell(&table, "v", "type"), "Float32[2]");
+    assert_eq!(cell(&table, "tick", "type"), "Clock");
+    assert_eq!(cell(&table, "tick", "variability"), "discrete");
+    assert_eq!(cell(&table, "blob", "type"), "Binary");
+    assert_eq!(cell(&table, "blob", "start"), "cafe");
+    // A parameter without a variability is fixed.
+    assert_eq!(cell(&table, "k", "variability"), "fixed");
+    let document = info_json(&fmu);
+    let v = &document["variables"][1];
+    assert_eq!(v["name"], "v");
+    assert_eq!(v["dimensions"], serde_json::json!([2]));
+    assert_eq!(document["variables"][2]["type"], "Clock");
+    assert!(document["binary"].is_null());
+    assert!(document["binary_problem"]
+        .as_str()
+        .unwrap()
+        .contains("Kinds.so"));
+}
