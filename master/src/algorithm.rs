@@ -990,6 +990,9 @@ pub struct Ended {
     pub time: f64,
     /// What `fmi2LastSuccessfulTime` answered, when it answered at all.
     pub reported: Option<f64>,
+    /// How the slave's FMI version names that answer (`fmi2LastSuccessfulTime`, FMI 3.0's
+    /// `lastSuccessfulTime` of `fmi3DoStep`), for messages.
+    pub reported_as: &'static str,
 }
 
 /// The order of `--extrapolation` (see [`Plan::set_extrapolation`]), as the command line
@@ -1302,6 +1305,11 @@ pub(crate) fn step_all(
                     slave: slave.name().to_string(),
                     time,
                     reported,
+                    reported_as: match slave.fmi_version() {
+                        crate::slave::FmiVersion::Fmi1 => "fmiLastSuccessfulTime",
+                        crate::slave::FmiVersion::Fmi2 => "fmi2LastSuccessfulTime",
+                        crate::slave::FmiVersion::Fmi3 => "fmi3DoStep's lastSuccessfulTime",
+                    },
                 });
             }
         }

@@ -630,7 +630,8 @@ pub fn ended_note(end: &Ended, stop: f64) -> String {
     let when = match end.reported {
         Some(t) if t == end.time => String::new(),
         Some(t) => format!(
-            "; its fmi2LastSuccessfulTime {} is outside the step, so the last row is at the step's end",
+            "; its {} {} is outside the step, so the last row is at the step's end",
+            end.reported_as,
             Human(t)
         ),
         None => "; it did not say when, so the last row is at the step's end".into(),
