@@ -354,6 +354,7 @@ fn component<'py>(
         }
         var.set_item("dimensions", dimensions)?;
         var.set_item("description", v.description.as_deref())?;
+        var.set_item("aliases", v.aliases.clone())?;
         variables.append(var)?;
     }
     d.set_item("variables", variables)?;

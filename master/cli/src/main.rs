@@ -1042,6 +1042,7 @@ fn fmu_json(fmu: &Described) -> serde_json::Value {
                 "start": v.start,
                 "dimensions": dimensions,
                 "description": v.description,
+                "aliases": v.aliases,
             })
         })
         .collect();

@@ -30,6 +30,8 @@ pub struct VariableFacts {
     /// FMI 3.0 arrays: one entry per `<Dimension>`; empty for a scalar.
     pub dimensions: Vec<DimensionFacts>,
     pub description: Option<String>,
+    /// FMI 3.0: the names of its `<Alias>` elements, other names of the same variable.
+    pub aliases: Vec<String>,
 }
 
 /// One dimension of an FMI 3.0 array: a fixed size, or the structural parameter that holds
@@ -108,6 +110,7 @@ pub fn fmi2_variables(md: &ModelDescription) -> Vec<VariableFacts> {
                 start,
                 dimensions: Vec::new(),
                 description: v.description.clone(),
+                aliases: Vec::new(),
             }
         })
         .collect()
@@ -163,6 +166,7 @@ pub fn fmi3_variables(md: &ModelDescription3) -> Vec<VariableFacts> {
                 start,
                 dimensions: a.dimensions.iter().map(|d| dimension(md, d)).collect(),
                 description: a.description.clone(),
+                aliases: a.aliases.iter().map(|alias| alias.name.clone()).collect(),
             }
         })
         .collect()
