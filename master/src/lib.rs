@@ -19,3 +19,4 @@ pub mod slave;
 pub mod ssp;
 pub mod sweep;
 pub mod system;
+pub mod validate;

@@ -10,13 +10,14 @@ use std::time::{Duration, Instant};
 
 use master::algorithm::adaptive::Stats;
 use master::algorithm::{self, Algorithm, NonFinite, Values};
+use master::importer::facts::DimensionFacts;
 use master::importer::{Described, Fmu, InstanceOptions, Integration, Interface, SolverKind};
 use master::results::{Columns, Output, ResultWriter};
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
 use master::sweep::{parse_grid, parse_random, Design, MetricSpec, PreparedSweep, SweepSpec};
-use master::system::{Carrier, ComponentModel};
+use master::system::Carrier;
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -376,18 +377,37 @@ fn component<'py>(
             d.set_item("binary_problem", why)?;
         }
     }
-    let model = ComponentModel::from_model_description(md);
+    d.set_item(
+        "interfaces",
+        fmu.interfaces.iter().map(|i| i.kind).collect::<Vec<_>>(),
+    )?;
+    // In the words of the FMU's own FMI version: a 3.0 `Int8` stays `Int8`.
     let variables = PyList::empty(py);
-    for (v, raw) in model.variables.iter().zip(&md.model_variables) {
+    for v in &fmu.variables {
         let var = PyDict::new(py);
         var.set_item("name", &v.name)?;
-        var.set_item("causality", v.causality.as_str())?;
-        var.set_item("variability", raw.variability().as_str())?;
-        var.set_item("type", v.var_type.as_str())?;
-        var.set_item("declared_type", raw.scalar_type.declared_type())?;
+        var.set_item("value_reference", v.value_reference)?;
+        var.set_item("causality", &v.causality)?;
+        var.set_item("variability", &v.variability)?;
+        var.set_item("initial", v.initial.as_deref())?;
+        var.set_item("type", v.type_name)?;
+        var.set_item("declared_type", v.declared_type.as_deref())?;
         var.set_item("unit", v.unit.as_deref())?;
         var.set_item("start", v.start.as_deref())?;
-        var.set_item("description", raw.description.as_deref())?;
+        let dimensions = PyList::empty(py);
+        for dim in &v.dimensions {
+            match dim {
+                DimensionFacts::Fixed(n) => dimensions.append(*n)?,
+                DimensionFacts::Parameter { name: Some(n), .. } => dimensions.append(n)?,
+                DimensionFacts::Parameter {
+                    value_reference, ..
+                } => dimensions.append(*value_reference)?,
+                DimensionFacts::Unspecified => dimensions.append(py.None())?,
+            }
+        }
+        var.set_item("dimensions", dimensions)?;
+        var.set_item("description", v.description.as_deref())?;
+        var.set_item("aliases", v.aliases.clone())?;
         variables.append(var)?;
     }
     d.set_item("variables", variables)?;
@@ -471,6 +491,19 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     out.set_item("connections", connections)?;
     out.set_item("parameter_sets", sets)?;
     Ok(out)
+}
+
+/// `cosim validate` as a list: every problem found, one line each, as the command line
+/// writes them (without the count); empty when there is none.
+#[pyfunction]
+fn validate(py: Python<'_>, path: PathBuf) -> PyResult<Vec<String>> {
+    if !path.exists() {
+        return Err(error(format!(
+            "{}: no such file or directory",
+            path.display()
+        )));
+    }
+    Ok(py.detach(move || master::validate::validate(&path)))
 }
 
 /// A run of a sweep as Python gets it: its metrics, or why it failed.
@@ -670,6 +703,7 @@ fn _cosim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(info, m)?)?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
     m.add_function(wrap_pyfunction!(slave_host, m)?)?;
     m.add_class::<Sweep>()?;
     Ok(())

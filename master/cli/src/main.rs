@@ -27,14 +27,14 @@ use master::results::{self as output, Output, ResultWriter};
 use master::run::{AdaptiveSpec, Compat, Hosting, RunSpec, SpecError};
 use master::session::{is_fmu, LoadError};
 use master::ssp::{Ssp, SspError};
-use master::system::{ComponentModel, System};
+use master::system::System;
 
 #[derive(Parser, Debug)]
 #[command(
     name = "cosim",
     version,
     arg_required_else_help = true,
-    about = "An FMI co-simulation master for FMI 2.0 and 3.0 FMUs: runs SSP 1.0 systems and single FMUs, at a fixed or an adaptive communication step"
+    about = "A co-simulation master for FMI 1.0, 2.0 and 3.0 FMUs, Co-Simulation and Model Exchange: runs single FMUs and SSP 1.0 systems at a fixed or an adaptive communication step, sweeps their parameters, and describes and validates FMUs and SSPs"
 )]
 struct Cli {
     #[command(subcommand)]
@@ -55,6 +55,22 @@ enum Command {
     /// machine would load, or why there is none.
     Info {
         /// An `.fmu`, an `.ssp` archive, or a directory holding SystemStructure.ssd.
+        path: PathBuf,
+        /// The same facts as one JSON document on stdout (field names in docs/semantics.md,
+        /// "Describing an FMU or a system"), written only once all of it is read.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check an FMU or an SSP against the standards, from the archives alone (no library is
+    /// loaded): the model description (required attributes, unique names and value
+    /// references, causality, variability and initial, start values, ModelStructure, types,
+    /// units, DefaultExperiment), the binaries (one per platform folder, exporting the
+    /// functions its interface needs), and for an SSP its SSD, connections and every
+    /// component's FMU. Lists every problem, one line each, then how many were found; exits 1
+    /// when there is any, 0 otherwise.
+    Validate {
+        /// An `.fmu` (or an unpacked FMU folder), an `.ssp` archive, or a directory holding
+        /// SystemStructure.ssd.
         path: PathBuf,
     },
     /// Internal (`run --isolate`): serve one FMU instance to the master over stdin/stdout.
@@ -179,8 +195,8 @@ struct RunArgs {
     /// --adaptive, --isolate or --compat.
     #[arg(long)]
     record_events: bool,
-    /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
-    /// from running (an output missing from ModelStructure/Outputs, an entry there that is
+    /// Accept a model description that breaks a rule of the FMI standard which does not keep
+    /// the FMU from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
     /// neither a connection nor a start value; an SSD element SSP 1.0 does not define),
     /// printing one warning per rule broken.
@@ -301,6 +317,13 @@ enum CliError {
     /// quietly, with the exit status of a process killed by SIGPIPE.
     #[error("the output was closed")]
     ClosedPipe,
+    /// `cosim validate` found problems, which it has listed: exit 1 with nothing more said.
+    #[error("problems were found")]
+    Invalid,
+    /// `cosim validate` was given nothing to judge: exit 2, so that 1 always means the
+    /// listed problems.
+    #[error("{0}")]
+    NothingToValidate(String),
     /// A failed run whose destination holds an earlier result, left as it was.
     #[error("{source}; {note}")]
     Noted { source: Box<CliError>, note: String },
@@ -314,6 +337,7 @@ impl CliError {
             }
             CliError::ClosedPipe => ExitCode::from(128 + 13),
             CliError::Noted { source, .. } => source.exit_code(),
+            CliError::NothingToValidate(_) => ExitCode::from(2),
             _ => ExitCode::FAILURE,
         }
     }
@@ -337,7 +361,8 @@ fn main() -> ExitCode {
                 (e, _) => e,
             })
         }
-        Command::Info { path } => info(&path),
+        Command::Info { path, json } => info(&path, json),
+        Command::Validate { path } => validate(&path),
         Command::Plot(args) => {
             plotting::plot(&args.file, &args.variables, &args.out).map_err(CliError::Usage)
         }
@@ -390,6 +415,8 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(CliError::ClosedPipe) => CliError::ClosedPipe.exit_code(),
+        // The problems and their count are what it has to say.
+        Err(CliError::Invalid) => ExitCode::FAILURE,
         Err(e) => {
             let text = e.to_string().replace('\n', "; ");
             eprintln!("error: {text}");
@@ -783,7 +810,7 @@ fn describe_exchange(system: &System, exchange: &master::system::Exchange) -> St
     format!("{verb} {}", names.join(", "))
 }
 
-fn info(path: &Path) -> Result<(), CliError> {
+fn info(path: &Path, json: bool) -> Result<(), CliError> {
     let stdout = std::io::stdout();
     let mut w = stdout.lock();
     let w = &mut w;
@@ -792,6 +819,15 @@ fn info(path: &Path) -> Result<(), CliError> {
             "{}: no such file or directory",
             path.display()
         )));
+    }
+    if json {
+        let document = info_json(path)?;
+        let text = serde_json::to_string_pretty(&document).map_err(|e| CliError::Run {
+            message: format!("info --json: {e}"),
+        })?;
+        writeln!(w, "{text}")?;
+        w.flush()?;
+        return Ok(());
     }
     // From the archive alone, leniently, saying what is wrong: a description is worth
     // reading where the run would need --lenient, and where no binary here would load.
@@ -854,6 +890,228 @@ fn info(path: &Path) -> Result<(), CliError> {
     }
     w.flush()?;
     Ok(())
+}
+
+/// `cosim validate`: the problems, then their count, as `fmpy validate` words it.
+fn validate(path: &Path) -> Result<(), CliError> {
+    if !path.exists() {
+        return Err(CliError::NothingToValidate(format!(
+            "{}: no such file or directory",
+            path.display()
+        )));
+    }
+    let problems = master::validate::validate(path);
+    let stdout = std::io::stdout();
+    let mut w = stdout.lock();
+    for problem in &problems {
+        writeln!(w, "{problem}")?;
+    }
+    match problems.len() {
+        0 => writeln!(w, "No problems found")?,
+        1 => writeln!(w, "1 problem was found")?,
+        n => writeln!(w, "{n} problems were found")?,
+    }
+    w.flush()?;
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::Invalid)
+    }
+}
+
+/// `cosim info --json`: the whole document, built before anything is written.
+fn info_json(path: &Path) -> Result<serde_json::Value, CliError> {
+    use serde_json::json;
+    if is_fmu(path) {
+        let fmu = Fmu::describe(path, path)?;
+        let mut document = fmu_json(&fmu);
+        document["kind"] = json!("fmu");
+        document["path"] = json!(path.display().to_string());
+        return Ok(document);
+    }
+    let ssp = Ssp::open(path)?;
+    let ssd = &ssp.ssd;
+    let mut components = Vec::new();
+    for c in &ssd.system.components {
+        let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
+        let fmu = Fmu::describe(&fmu_path, &ssp.shown_path(&fmu_path))?;
+        components.push(json!({
+            "name": c.name,
+            "source": c.source,
+            "fmu": fmu_json(&fmu),
+        }));
+    }
+    let end = |element: &Option<String>, connector: &str| match element {
+        Some(e) => format!("{e}.{connector}"),
+        None => connector.to_owned(),
+    };
+    let connections: Vec<serde_json::Value> = ssd
+        .system
+        .connections
+        .iter()
+        .map(|c| {
+            json!({
+                "from": end(&c.start_element, &c.start_connector),
+                "to": end(&c.end_element, &c.end_connector),
+            })
+        })
+        .collect();
+    let bindings: Vec<serde_json::Value> = ssp
+        .bindings
+        .iter()
+        .map(|b| {
+            json!({
+                "component": b.component,
+                "file": b.file,
+                "parameters": parameters_json(&b.set),
+            })
+        })
+        .collect();
+    let sets: Vec<serde_json::Value> = ssp
+        .parameter_sets
+        .iter()
+        .map(|s| {
+            json!({
+                "name": s.set.name,
+                "file": s.file,
+                "parameters": parameters_json(&s.set),
+            })
+        })
+        .collect();
+    Ok(json!({
+        "kind": "ssp",
+        "path": path.display().to_string(),
+        "system": ssd.system.name,
+        "default_experiment": ssd.default_experiment.map(|e| json!({
+            "start": e.start_time,
+            "stop": e.stop_time,
+        })),
+        "components": components,
+        "connections": connections,
+        "parameter_bindings": bindings,
+        "parameter_sets": sets,
+    }))
+}
+
+fn parameters_json(set: &master::ssp::ParameterSet) -> Vec<serde_json::Value> {
+    use master::ssp::ParameterValue;
+    use serde_json::json;
+    set.parameters
+        .iter()
+        .map(|p| {
+            let (value, unit) = match &p.value {
+                ParameterValue::Real { value, unit } => (json!(value), unit.clone()),
+                ParameterValue::Integer(v) => (json!(v), None),
+                ParameterValue::Boolean(v) => (json!(v), None),
+                ParameterValue::String(v) => (json!(v), None),
+            };
+            json!({
+                "name": p.name,
+                "type": p.value.type_name(),
+                "value": value,
+                "unit": unit,
+            })
+        })
+        .collect()
+}
+
+/// One FMU's facts as `info --json` gives them, in its own FMI version's words.
+fn fmu_json(fmu: &Described) -> serde_json::Value {
+    use master::importer::facts::DimensionFacts;
+    use serde_json::json;
+    let md = fmu.description();
+    let interfaces: Vec<serde_json::Value> = fmu
+        .interfaces
+        .iter()
+        .map(|i| {
+            let mut interface = json!({
+                "type": i.kind,
+                "model_identifier": i.model_identifier,
+            });
+            // The capabilities a master acts on, from the description a run reads.
+            match i.kind {
+                "CoSimulation" => {
+                    if let Some(cs) = md.co_simulation() {
+                        interface["can_handle_variable_communication_step_size"] =
+                            json!(cs.can_handle_variable_communication_step_size);
+                        interface["can_get_and_set_fmu_state"] =
+                            json!(cs.can_get_and_set_fmu_state);
+                        interface["can_serialize_fmu_state"] = json!(cs.can_serialize_fmu_state);
+                        interface["max_output_derivative_order"] =
+                            json!(cs.max_output_derivative_order);
+                    }
+                }
+                "ModelExchange" => {
+                    if let Some(me) = md.model_exchange() {
+                        interface["continuous_states"] =
+                            json!(md.model_structure.derivatives.len());
+                        interface["event_indicators"] =
+                            json!(md.number_of_event_indicators.unwrap_or(0));
+                        interface["can_get_and_set_fmu_state"] =
+                            json!(me.can_get_and_set_fmu_state);
+                    }
+                }
+                _ => {}
+            }
+            interface
+        })
+        .collect();
+    let variables: Vec<serde_json::Value> = fmu
+        .variables
+        .iter()
+        .map(|v| {
+            let dimensions: Vec<serde_json::Value> = v
+                .dimensions
+                .iter()
+                .map(|d| match d {
+                    DimensionFacts::Fixed(n) => json!(n),
+                    DimensionFacts::Parameter {
+                        value_reference,
+                        name,
+                    } => json!({"value_reference": value_reference, "name": name}),
+                    DimensionFacts::Unspecified => serde_json::Value::Null,
+                })
+                .collect();
+            json!({
+                "name": v.name,
+                "value_reference": v.value_reference,
+                "type": v.type_name,
+                "declared_type": v.declared_type,
+                "causality": v.causality,
+                "variability": v.variability,
+                "initial": v.initial,
+                "unit": v.unit,
+                "start": v.start,
+                "dimensions": dimensions,
+                "description": v.description,
+                "aliases": v.aliases,
+            })
+        })
+        .collect();
+    let (binary, binary_problem) = match &fmu.binary {
+        Ok(path) => (Some(path.display().to_string()), None),
+        Err(why) => (None, Some(why.clone())),
+    };
+    json!({
+        "model_name": md.model_name,
+        "fmi_version": md.fmi_version,
+        "model_identifier": fmu.model_identifier(),
+        "guid": md.guid,
+        "description": md.description,
+        "generation_tool": md.generation_tool,
+        "interfaces": interfaces,
+        "default_experiment": md.default_experiment.as_ref().map(|e| json!({
+            "start": e.start_time,
+            "stop": e.stop_time,
+            "step": e.step_size,
+            "tolerance": e.tolerance,
+        })),
+        "platforms": fmu.platforms,
+        "binary": binary,
+        "binary_problem": binary_problem,
+        "warnings": fmu.warnings(),
+        "variables": variables,
+    })
 }
 
 /// A parameter set's values, one per line: name, value, type (and unit).
@@ -919,33 +1177,59 @@ fn print_table(
 
 fn print_fmu(w: &mut dyn Write, fmu: &Described, indent: &str) -> std::io::Result<()> {
     let md = fmu.description();
+    // FMI 3.0 renamed the guid its instantiation token.
+    let token = if md.fmi_version.trim().starts_with("3.") {
+        "instantiationToken"
+    } else {
+        "guid"
+    };
     writeln!(
         w,
-        "{indent}model {} (FMI {}, modelIdentifier {}, guid {})",
+        "{indent}model {} (FMI {}, modelIdentifier {}, {token} {})",
         md.model_name,
         md.fmi_version,
         fmu.model_identifier(),
         md.guid
     )?;
+    let fmi3 = md.fmi_version.trim().starts_with("3.");
     if let Some(cs) = md.co_simulation() {
+        // FMI 3.0 has no canInterpolateInputs: its intermediate inputs are another matter.
+        let interpolate = if fmi3 {
+            String::new()
+        } else {
+            format!(", interpolate inputs {}", cs.can_interpolate_inputs)
+        };
         writeln!(
-        w,
-            "{indent}capabilities: variable step size {}, get/set FMU state {}, serialize FMU state {}, interpolate inputs {}, max output derivative order {}",
+            w,
+            "{indent}capabilities: variable step size {}, get/set FMU state {}, serialize FMU state {}{interpolate}, max output derivative order {}",
             cs.can_handle_variable_communication_step_size,
             cs.can_get_and_set_fmu_state,
             cs.can_serialize_fmu_state,
-            cs.can_interpolate_inputs,
             cs.max_output_derivative_order
         )?;
     }
     if let Some(me) = md.model_exchange() {
+        let completed = match (fmi3, me.completed_integrator_step_not_needed) {
+            (true, needed_not) => format!("needsCompletedIntegratorStep {}", !needed_not),
+            (false, true) => "completedIntegratorStep not needed".to_owned(),
+            (false, false) => "completedIntegratorStep needed".to_owned(),
+        };
         writeln!(
             w,
-            "{indent}model exchange: {} continuous states, {} event indicators, completedIntegratorStep {}, get/set FMU state {}",
+            "{indent}model exchange: {} continuous states, {} event indicators, {completed}, get/set FMU state {}",
             fmu.continuous_states(),
             md.number_of_event_indicators.unwrap_or(0),
-            if me.completed_integrator_step_not_needed { "not needed" } else { "needed" },
             me.can_get_and_set_fmu_state,
+        )?;
+    }
+    if fmu
+        .interfaces
+        .iter()
+        .any(|i| i.kind == "ScheduledExecution")
+    {
+        writeln!(
+            w,
+            "{indent}scheduled execution: declared (cosim does not run it)"
         )?;
     }
     if let Some(e) = &md.default_experiment {
@@ -974,25 +1258,23 @@ fn print_fmu(w: &mut dyn Write, fmu: &Described, indent: &str) -> std::io::Resul
     for warning in fmu.warnings() {
         writeln!(w, "{indent}warning: {warning}")?;
     }
-    let model = ComponentModel::from_model_description(md);
     writeln!(w, "{indent}variables:")?;
-    let rows = model
+    let rows = fmu
         .variables
         .iter()
-        .zip(&md.model_variables)
-        .map(|(v, raw)| {
-            let kind = match raw.scalar_type.declared_type() {
-                Some(declared) => format!("{} ({declared})", v.var_type.as_str()),
-                None => v.var_type.as_str().to_string(),
+        .map(|v| {
+            let kind = match &v.declared_type {
+                Some(declared) => format!("{} ({declared})", v.type_text()),
+                None => v.type_text(),
             };
             vec![
                 v.name.clone(),
-                v.causality.as_str().to_string(),
-                raw.variability().as_str().to_string(),
+                v.causality.clone(),
+                v.variability.clone(),
                 kind,
                 v.unit.clone().unwrap_or_else(|| "-".into()),
                 v.start.clone().unwrap_or_else(|| "-".into()),
-                raw.description.clone().unwrap_or_default(),
+                v.description.clone().unwrap_or_default(),
             ]
         })
         .collect();

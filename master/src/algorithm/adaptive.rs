@@ -276,39 +276,50 @@ impl Stats {
     "--adaptive retries steps from saved FMU states, which {} cannot get and set \
      ({}); the fixed-step algorithms run it",
     names.join(", "),
-    why(*fmi1, names.len())
+    why(*fmi1, names.len(), flag)
 )]
 pub struct CannotSaveState {
     pub names: Vec<String>,
     /// How many of them are FMI 1.0 FMUs, whose standard has no FMU state at all (and no
-    /// canGetAndSetFMUstate to be false).
+    /// capability flag to be false).
     pub fmi1: usize,
+    /// The call that saves a state, named as the first of them names it (`fmi2GetFMUstate`,
+    /// `fmi3GetFMUState`).
+    pub call: &'static str,
+    /// The capability flag that says it can, as the version of the first of them that has
+    /// one spells it.
+    pub flag: &'static str,
 }
 
-fn why(fmi1: usize, all: usize) -> &'static str {
+fn why(fmi1: usize, all: usize, flag: &str) -> String {
     if fmi1 == 0 {
-        "canGetAndSetFMUstate is not true"
+        format!("{flag} is not true")
     } else if fmi1 == all {
-        "FMI 1.0 has no FMU state to get and set"
+        "FMI 1.0 has no FMU state to get and set".into()
     } else {
-        "canGetAndSetFMUstate is not true, or FMI 1.0, which has no FMU state"
+        format!("{flag} is not true, or FMI 1.0, which has no FMU state")
     }
 }
 
 /// The slaves that cannot save and restore their state, by name: `--adaptive` refuses a
 /// system with any.
 pub fn check_states(slaves: &[Box<dyn Slave>]) -> Result<(), CannotSaveState> {
-    let cannot = || slaves.iter().filter(|s| !s.can_save_state());
-    let names: Vec<String> = cannot().map(|s| s.name().to_string()).collect();
-    if names.is_empty() {
-        Ok(())
-    } else {
-        Err(CannotSaveState {
-            names,
-            fmi1: cannot()
-                .filter(|s| s.fmi_version() == crate::slave::FmiVersion::Fmi1)
-                .count(),
-        })
+    let unable: Vec<&Box<dyn Slave>> = slaves.iter().filter(|s| !s.can_save_state()).collect();
+    let fmi1 = |s: &&&Box<dyn Slave>| s.fmi_version() == crate::slave::FmiVersion::Fmi1;
+    match unable.first() {
+        None => Ok(()),
+        Some(first) => {
+            let flagged = unable.iter().find(|s| !fmi1(s)).unwrap_or(first);
+            Err(CannotSaveState {
+                names: unable.iter().map(|s| s.name().to_string()).collect(),
+                fmi1: unable.iter().filter(|s| fmi1(s)).count(),
+                call: first.fmi_version().call("fmi2GetFMUstate"),
+                flag: match flagged.fmi_version() {
+                    crate::slave::FmiVersion::Fmi3 => "canGetAndSetFMUState",
+                    _ => "canGetAndSetFMUstate",
+                },
+            })
+        }
     }
 }
 
@@ -354,7 +365,7 @@ pub fn run_adaptive(
             rows: 0,
             source: SlaveError {
                 slave: e.names.join(", "),
-                call: "fmi2GetFMUstate",
+                call: e.call,
                 status: "not supported".into(),
                 message: e.to_string(),
             },

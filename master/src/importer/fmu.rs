@@ -7,6 +7,7 @@ use model_description::{BaseType, Causality, ModelDescription, ScalarVariable};
 
 use super::archive::FmuArchive;
 use super::error::ImportError;
+use super::facts::{self, InterfaceFacts, VariableFacts};
 use super::fmi1::{
     Fmi1Instance, Fmi1Library, Fmi1MeInstance, Fmi1MeLibrary, Fmi1MeSetup, Fmi1Setup,
 };
@@ -74,6 +75,10 @@ pub struct Described {
     /// The number of continuous states: FMI 1.0's `numberOfContinuousStates`, else the
     /// ModelStructure Derivatives.
     continuous_states: usize,
+    /// The variables in the words of the FMU's own FMI version.
+    pub variables: Vec<VariableFacts>,
+    /// The interfaces the description declares (FMI 3.0's ScheduledExecution included).
+    pub interfaces: Vec<InterfaceFacts>,
 }
 
 impl Described {
@@ -202,7 +207,7 @@ impl Fmu {
                     source: Box::new(source),
                 };
             let xml = archive.read_model_description()?;
-            let (description, issues, platform, identifier, states) =
+            let (description, issues, platform, identifier, states, variables, interfaces) =
                 if model_description::fmi3::is_fmi3(&xml) {
                     let md = model_description::fmi3::ModelDescription3::from_xml(&xml)
                         .map_err(invalid)?;
@@ -211,14 +216,43 @@ impl Fmu {
                         message,
                     })?;
                     let states = layout.view.model_structure.derivatives.len();
-                    (layout.view, Vec::new(), "x86_64-linux", None, states)
+                    let variables = facts::fmi3_variables(&md);
+                    let interfaces = facts::fmi3_interfaces(&md);
+                    (
+                        layout.view,
+                        Vec::new(),
+                        "x86_64-linux",
+                        None,
+                        states,
+                        variables,
+                        interfaces,
+                    )
                 } else if model_description::fmi1::is_fmi1(&xml) {
                     let md = model_description::fmi1::ModelDescription1::from_xml(&xml)
                         .map_err(invalid)?;
                     // FMI 1.0 names the identifier once, for both interfaces.
                     let identifier = Some(md.model_identifier.clone());
                     let states = md.number_of_continuous_states as usize;
-                    (md.view, Vec::new(), "linux64", identifier, states)
+                    let variables = facts::fmi1_variables(&md);
+                    // FMI 1.0 says Model Exchange by the absence of `Implementation`, which
+                    // the view shows as no CoSimulation element.
+                    let interfaces = vec![InterfaceFacts {
+                        kind: if md.co_simulation.is_some() {
+                            "CoSimulation"
+                        } else {
+                            "ModelExchange"
+                        },
+                        model_identifier: md.model_identifier.clone(),
+                    }];
+                    (
+                        md.view,
+                        Vec::new(),
+                        "linux64",
+                        identifier,
+                        states,
+                        variables,
+                        interfaces,
+                    )
                 } else {
                     let mut md = ModelDescription::from_xml(&xml).map_err(invalid)?;
                     let issues = if md.co_simulation.is_none() && md.model_exchange.is_some() {
@@ -228,7 +262,9 @@ impl Fmu {
                     }
                     .map_err(invalid)?;
                     let states = md.model_structure.derivatives.len();
-                    (md, issues, "linux64", None, states)
+                    let variables = facts::fmi2_variables(&md);
+                    let interfaces = facts::fmi2_interfaces(&md);
+                    (md, issues, "linux64", None, states, variables, interfaces)
                 };
             let model_identifier = identifier
                 .or_else(|| {
@@ -264,6 +300,8 @@ impl Fmu {
                 platforms,
                 binary,
                 continuous_states: states,
+                variables,
+                interfaces,
             })
         })();
         described.map_err(|e| name_the_source(e, &root, path))

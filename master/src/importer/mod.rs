@@ -20,7 +20,9 @@
 //! ```
 
 pub mod archive;
+pub(crate) mod elf;
 mod error;
+pub mod facts;
 pub mod fmi1;
 pub mod fmi3;
 mod fmu;

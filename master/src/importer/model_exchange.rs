@@ -632,6 +632,8 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         self.fmu.name()
     }
 
+    // The instance's version, so that messages about an FMI 1.0 or 3.0 Model Exchange FMU
+    // name that version's calls.
     fn fmi_version(&self) -> FmiVersion {
         self.fmu.fmi_version()
     }
@@ -853,7 +855,7 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
     fn restore_state(&mut self) -> Result<(), SlaveError> {
         let Some(saved) = self.saved.clone() else {
             return Err(self.error(
-                "fmi2SetFMUstate",
+                self.fmu.fmi_version().call("fmi2SetFMUstate"),
                 "no state saved",
                 "restore_state before any save_state".into(),
             ));

@@ -30,6 +30,8 @@ macro_rules! functions {
         impl $table {
             /// The unprefixed C names, required first.
             pub const NAMES: &'static [&'static str] = &[$($rname,)* $($oname,)*];
+            /// The unprefixed names every binary of this interface must export.
+            pub const REQUIRED: &'static [&'static str] = &[$($rname,)*];
         }
 
         impl Fmi1Api for $table {
