@@ -241,6 +241,8 @@ def validate(path):
 # `tolerance` is the settling band's old name, still taken inside `metrics`, where it cannot
 # be mistaken for the FMUs' tolerance (the `tolerance` keyword of `sweep`).
 _METRIC_KEYS = {"torque", "error", "settling_band", "tolerance", "rms_from"}
+# The metrics of any variable, as `cosim sweep --metric KIND=NAME,...`.
+_METRIC_KINDS = ("final", "min", "max", "mean", "rms", "peak_abs", "settling_time")
 
 
 def _grid(grid):
@@ -275,10 +277,12 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
                      constant_step=False, nan="stop", interface_type=None, solver=None):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
-    unknown = set(metrics) - _METRIC_KEYS
+    unknown = set(metrics) - _METRIC_KEYS - set(_METRIC_KINDS)
     if unknown:
         raise Error(f"metrics: unknown key {sorted(unknown)[0]!r} (expected torque, error, "
-                    "settling_band or rms_from)")
+                    f"settling_band, rms_from or one of {', '.join(_METRIC_KINDS)})")
+    kinds = tuple(f"{kind}={','.join(_names(metrics[kind], kind))}"
+                  for kind in _METRIC_KINDS if kind in metrics)
     band = metrics.get("settling_band", metrics.get("tolerance", 0.01))
     return (
         _path(system, "system"),
@@ -293,8 +297,10 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         tuple(_params(params)),
         algorithm,
         None if threads is None else int(threads),
-        tuple(_names(metrics.get("torque", ["controller.tau1", "controller.tau2"]), "torque")),
-        tuple(_names(metrics.get("error", ["controller.err1", "controller.err2"]), "error")),
+        # Absent: the library's defaults, this project's columns where the system has them.
+        tuple(_names(metrics["torque"], "torque")) if "torque" in metrics else None,
+        tuple(_names(metrics["error"], "error")) if "error" in metrics else None,
+        kinds,
         float(band),
         float(metrics.get("rms_from", 2.0)),
         None if input is None else _path(input, "input"),
@@ -313,8 +319,9 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
 
 def _open_sweep(arguments):
     a = list(arguments)
-    for i in (1, 2, 9, 12, 13):
-        a[i] = list(a[i])
+    for i in (1, 2, 9, 12, 13, 14):
+        if a[i] is not None:
+            a[i] = list(a[i])
     return _cosim.Sweep(*a)
 
 
@@ -349,7 +356,9 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
     one to a `(LOW, HIGH)` pair, drawn `samples` times (default 16) from `seed` (default 1);
-    with both, every grid point runs with every sample. `metrics` may set `torque` and
+    with both, every grid point runs with every sample. `metrics` may map a metric kind
+    (final, min, max, mean, rms, peak_abs, settling_time) to a list of variables, as
+    `--metric KIND=NAME,...`, and may set `torque` and
     `error` (lists of columns), `settling_band` and `rms_from`, as the command line's flags
     of those names; `tolerance` is the relative tolerance passed to every FMU, as
     `cosim run --tolerance` (default: each FMU's DefaultExperiment tolerance); `extrapolation` is `--extrapolation`, and
@@ -408,7 +417,8 @@ def _absolute(arguments):
     """The arguments with the system's and the input's paths made absolute here: a worker
     resolves a relative path in its own working directory, not in the caller's."""
     a = list(arguments)
-    for i in (0, 16):
+    # The system, and the input file after the metrics (see `_sweep_arguments`).
+    for i in (0, 17):
         if a[i] is not None:
             a[i] = os.path.abspath(a[i])
     return tuple(a)

@@ -523,7 +523,7 @@ impl Sweep {
     /// command line judges them.
     #[new]
     #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
-                        parameter_set, params, algorithm, threads, torque, error_columns,
+                        parameter_set, params, algorithm, threads, torque, error_columns, metrics,
                         settling_band, rms_from, input, extrapolation, adaptive, atol, min_step,
                         max_step, tolerance, constant_step, nan, interface_type, solver))]
     #[allow(clippy::too_many_arguments)]
@@ -541,8 +541,9 @@ impl Sweep {
         params: Vec<String>,
         algorithm: String,
         threads: Option<usize>,
-        torque: Vec<String>,
-        error_columns: Vec<String>,
+        torque: Option<Vec<String>>,
+        error_columns: Option<Vec<String>>,
+        metrics: Vec<String>,
         settling_band: f64,
         rms_from: f64,
         input: Option<PathBuf>,
@@ -598,12 +599,13 @@ impl Sweep {
                     ..RunSpec::new(system)
                 },
                 design,
-                metrics: MetricSpec {
+                metrics: MetricSpec::from_flags(
                     torque,
-                    error: error_columns,
+                    error_columns,
+                    &metrics,
                     settling_band,
                     rms_from,
-                },
+                )?,
                 threads,
             };
             let plan = spec.plan().map_err(|e| e.to_string())?;

@@ -807,3 +807,22 @@ def test_the_readme_example_runs(ssp):
     assert lines[1].split() == ["controller.k1", "controller.err1.settling_time", "error"]
     assert [line.split()[:2] for line in lines[2:]] == [["0", "10.0"], ["1", "20.0"],
                                                         ["2", "30.0"], ["3", "40.0"]]
+
+
+def test_sweep_metrics_of_any_variable_and_defaults_for_a_foreign_fmu(tmp_path):
+    """`metrics={"max": [...]}` is `--metric max=...`; with no metrics, a system without the
+    arm's columns reports each output's final value, as the command line does."""
+    fmu = fmu_path("test/Feedthrough.fmu")
+    grid = {"k": [1.0, 2.0]}
+    flags = ["--stop", "1", "--step", "0.5", "--param", "u=3", "--grid", "k=1,2"]
+    asked = cosim.sweep(fmu, stop=1, step=0.5, params={"u": 3}, grid=grid, threads=2,
+                        metrics={"max": ["y"], "final": "y"})
+    assert list(asked.columns) == ["run", "k", "y.final", "y.max", "error"]
+    assert_frame_is_csv(asked, cli_sweep(tmp_path, fmu, [*flags, "--metric", "final=y",
+                                                         "--metric", "max=y"]))
+    assert asked["y.final"].tolist() == [3.0, 6.0]
+    default = cosim.sweep(fmu, stop=1, step=0.5, params={"u": 3}, grid=grid, threads=2)
+    assert_frame_is_csv(default, cli_sweep(tmp_path, fmu, flags))
+    assert list(default.columns) == ["run", "k", "y.final", "error"]
+    with pytest.raises(cosim.Error, match=r"metrics: unknown key 'median'"):
+        cosim.sweep(fmu, stop=1, step=0.5, grid=grid, metrics={"median": ["y"]})

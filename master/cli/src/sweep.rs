@@ -18,7 +18,7 @@ use master::results::{self as output, Kind, Output};
 use master::run::{AdaptiveSpec, RunSpec};
 use master::sweep::{
     error_field, header_line, parse_grid, parse_random, row_line, stopped, Design, MetricSpec,
-    SweepPlan, SweepSpec,
+    PreparedSweep, SweepPlan, SweepSpec,
 };
 
 /// The command line of `cosim sweep`.
@@ -112,23 +112,23 @@ pub struct SweepArgs {
     /// Worker threads; default: every available core.
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
-    /// Comma-separated columns whose peak |value| is reported.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        value_name = "A.B,C.D",
-        default_value = "controller.tau1,controller.tau2"
-    )]
-    pub torque: Vec<String>,
+    /// Comma-separated columns whose peak |value| is reported [default, with neither
+    /// --error nor --metric given: controller.tau1,controller.tau2, this project's torques].
+    #[arg(long, value_delimiter = ',', value_name = "A.B,C.D")]
+    pub torque: Option<Vec<String>>,
     /// Comma-separated tracking-error columns (q - qd) whose settling time and RMS are
-    /// reported.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        value_name = "A.B,C.D",
-        default_value = "controller.err1,controller.err2"
-    )]
-    pub error: Vec<String>,
+    /// reported [default, with neither --torque nor --metric given:
+    /// controller.err1,controller.err2]. A system without the default columns reports the
+    /// final value of each output instead.
+    #[arg(long, value_delimiter = ',', value_name = "A.B,C.D")]
+    pub error: Option<Vec<String>>,
+    /// A metric of variables, repeatable: KIND=NAME[,NAME...], KIND one of final, min, max,
+    /// mean, rms (over the recorded points), peak_abs, settling_time (the first time after
+    /// which |value| < --settling-band throughout); NAME as for `cosim run --variables`
+    /// (an output or a connected input). Reported as NAME.KIND after the --torque and
+    /// --error columns, which then default to none.
+    #[arg(long = "metric", value_name = "KIND=NAME,...")]
+    pub metrics: Vec<String>,
     /// The settling band of the settling-time metric: settled from the first time after
     /// which |error| < BAND throughout. (Until this version `cosim sweep` called this
     /// --tolerance, which now means what it means for `cosim run`.)
@@ -310,8 +310,14 @@ fn settings_text(args: &SweepArgs) -> String {
             .as_ref()
             .map_or("none".to_string(), |p| p.display().to_string()),
     );
-    line("torque", args.torque.join(","));
-    line("error", args.error.join(","));
+    // As the flags give them, defaults written out, as before --metric existed.
+    if let Ok(metrics) = metric_spec(args) {
+        line("torque", metrics.torque.join(","));
+        line("error", metrics.error.join(","));
+        if !metrics.metrics.is_empty() {
+            line("metric", args.metrics.join(" "));
+        }
+    }
     line("settling-band", format!("{:?}", args.settling_band));
     line("rms-from", format!("{:?}", args.rms_from));
     text
@@ -555,25 +561,34 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
     Ok(SweepSpec {
         base,
         design,
-        metrics: MetricSpec {
-            torque: args.torque.clone(),
-            error: args.error.clone(),
-            settling_band: args.settling_band,
-            rms_from: args.rms_from,
-        },
+        metrics: metric_spec(args)?,
         threads: args.threads,
     })
+}
+
+/// The metrics the flags ask for (see [`MetricSpec::from_flags`]).
+fn metric_spec(args: &SweepArgs) -> Result<MetricSpec, String> {
+    MetricSpec::from_flags(
+        args.torque.clone(),
+        args.error.clone(),
+        &args.metrics,
+        args.settling_band,
+        args.rms_from,
+    )
 }
 
 pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
     let spec = sweep_spec(args)?;
     let plan = spec.plan().map_err(|e| e.to_string())?;
+    // Loaded before the journal is made: the metrics' columns (and so the header) depend on
+    // what the system has. Nothing runs yet.
+    let prepared = spec.prepare(plan).map_err(|e| e.to_string())?;
     let SweepPlan {
         names,
         runs,
         metrics,
         threads,
-    } = plan.clone();
+    } = prepared.plan.clone();
     // From here on Ctrl-C stops the sweep and keeps the finished runs.
     interrupt::install();
     // The destination is judged, and the journal made beside it, before anything runs:
@@ -610,8 +625,7 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
     };
     let result = sweep_into(
         args,
-        &spec,
-        plan,
+        prepared,
         &names,
         &runs,
         &metrics,
@@ -635,8 +649,7 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
 #[allow(clippy::too_many_arguments)]
 fn sweep_into(
     args: &SweepArgs,
-    spec: &SweepSpec,
-    plan: SweepPlan,
+    prepared: PreparedSweep,
     names: &[String],
     runs: &[Vec<f64>],
     metrics: &MetricSpec,
@@ -644,7 +657,6 @@ fn sweep_into(
     header: &str,
     mut journal: Option<&mut Journal>,
 ) -> Result<(), SweepFailure> {
-    let prepared = spec.prepare(plan).map_err(|e| e.to_string())?;
     let width = metrics.names().len();
     let mut memory: Vec<Option<String>> = vec![None; runs.len()];
     let already = journal.as_ref().map_or(0, |j| j.done);
@@ -832,8 +844,10 @@ mod tests {
         let metrics = MetricSpec {
             torque: vec!["c.tau".into()],
             error: vec![],
+            metrics: vec![],
             settling_band: 0.01,
             rms_from: 0.0,
+            defaults: false,
         };
         let header = header_line(&names, &metrics);
         let runs = vec![vec![1.0], vec![2.0], vec![3.0]];

@@ -304,23 +304,25 @@ fn why(fmi1: usize, all: usize, flag: &str) -> String {
 /// The slaves that cannot save and restore their state, by name: `--adaptive` refuses a
 /// system with any.
 pub fn check_states(slaves: &[Box<dyn Slave>]) -> Result<(), CannotSaveState> {
-    let unable: Vec<&Box<dyn Slave>> = slaves.iter().filter(|s| !s.can_save_state()).collect();
-    let fmi1 = |s: &&&Box<dyn Slave>| s.fmi_version() == crate::slave::FmiVersion::Fmi1;
-    match unable.first() {
-        None => Ok(()),
-        Some(first) => {
-            let flagged = unable.iter().find(|s| !fmi1(s)).unwrap_or(first);
-            Err(CannotSaveState {
-                names: unable.iter().map(|s| s.name().to_string()).collect(),
-                fmi1: unable.iter().filter(|s| fmi1(s)).count(),
-                call: first.fmi_version().call("fmi2GetFMUstate"),
-                flag: match flagged.fmi_version() {
-                    crate::slave::FmiVersion::Fmi3 => "canGetAndSetFMUState",
-                    _ => "canGetAndSetFMUstate",
-                },
-            })
-        }
-    }
+    let unable: Vec<&dyn Slave> = slaves
+        .iter()
+        .map(|s| s.as_ref())
+        .filter(|s| !s.can_save_state())
+        .collect();
+    let fmi1 = |s: &dyn Slave| s.fmi_version() == crate::slave::FmiVersion::Fmi1;
+    let Some(&first) = unable.first() else {
+        return Ok(());
+    };
+    let flagged = unable.iter().copied().find(|&s| !fmi1(s)).unwrap_or(first);
+    Err(CannotSaveState {
+        names: unable.iter().map(|s| s.name().to_string()).collect(),
+        fmi1: unable.iter().filter(|&&s| fmi1(s)).count(),
+        call: first.fmi_version().call("fmi2GetFMUstate"),
+        flag: match flagged.fmi_version() {
+            crate::slave::FmiVersion::Fmi3 => "canGetAndSetFMUState",
+            _ => "canGetAndSetFMUstate",
+        },
+    })
 }
 
 /// `|a - b| / (atol + rtol max(|a|, |b|))`.

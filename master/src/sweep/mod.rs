@@ -26,7 +26,7 @@ use crate::slave::Slave;
 use crate::system::{Causality, System, Value, VarRef, VarType};
 
 pub use design::{parse_grid, parse_random, Design, GridAxis, RandomRange, SplitMix64};
-pub use metrics::MetricSpec;
+pub use metrics::{parse_metric, Metric, MetricKind, MetricSpec};
 pub use table::{error_field, header_line, row_line, RunResult};
 
 /// A sweep, as plain data: the base run, the runs made of it, what each reports, and the
@@ -110,8 +110,12 @@ impl SweepSpec {
 
     /// Loads the base run and resolves what every run needs: the swept parameters and the
     /// metric columns.
-    pub fn prepare(&self, plan: SweepPlan) -> Result<PreparedSweep, SweepError> {
+    /// The metrics are final once loaded: the default torque and error columns give way to
+    /// the final values of a system that lacks them ([`MetricSpec::defaults`]), so
+    /// `PreparedSweep::plan.metrics` is what the results' header names.
+    pub fn prepare(&self, mut plan: SweepPlan) -> Result<PreparedSweep, SweepError> {
         let run = self.base.prepare()?;
+        plan.metrics = resolve_defaults(&run, &plan.metrics);
         let (targets, columns) = setup(&run, &plan.names, &plan.metrics)?;
         Ok(PreparedSweep {
             plan,
@@ -200,18 +204,44 @@ fn setup(
     let system = run.system();
     let targets = resolve_targets(system, names).map_err(SweepError::Setup)?;
     let plan = Plan::new(system);
-    let wanted: Vec<String> = metrics
-        .torque
-        .iter()
-        .chain(&metrics.error)
-        .cloned()
-        .collect();
-    let columns = Columns::select(system, &plan, &wanted).map_err(|e| {
+    let columns = Columns::select(system, &plan, &metrics.columns()).map_err(|e| {
         SweepError::Setup(format!(
-            "{e} (choose the metric columns with --torque and --error)"
+            "{e} (choose the metric columns with --metric, --torque and --error)"
         ))
     })?;
     Ok((targets, columns))
+}
+
+/// `metrics` as given, or, where they are the defaults and the system lacks one of their
+/// columns (any system but this project's arm and controller), the final value of every
+/// output a run records by default (the exchange's values: what a sweep records).
+fn resolve_defaults(run: &Prepared, metrics: &MetricSpec) -> MetricSpec {
+    let system = run.system();
+    let plan = Plan::new(system);
+    let all_there = metrics
+        .torque
+        .iter()
+        .chain(&metrics.error)
+        .all(|name| system.find(name).is_some());
+    if !metrics.defaults || all_there {
+        return metrics.clone();
+    }
+    MetricSpec {
+        torque: Vec::new(),
+        error: Vec::new(),
+        metrics: run
+            .loaded
+            .default_variables()
+            .into_iter()
+            .filter(|&r| plan.slot(system, r).is_some())
+            .map(|r| Metric {
+                kind: MetricKind::Final,
+                column: system.column_name(r),
+            })
+            .collect(),
+        defaults: false,
+        ..metrics.clone()
+    }
 }
 
 /// A swept parameter, resolved once: where it goes and how its value is typed.
@@ -497,8 +527,10 @@ mod tests {
         let spec = MetricSpec {
             torque: vec!["c.tau".into()],
             error: vec!["c.err".into()],
+            metrics: Vec::new(),
             settling_band: 0.01,
             rms_from: 2.0,
+            defaults: false,
         };
         let m = spec.compute(&recorded);
         assert_eq!(m[0], 7.0);
@@ -516,6 +548,71 @@ mod tests {
         let mut unsettled = recorded.clone();
         unsettled.values[9] = 0.5;
         assert!(spec.compute(&unsettled)[1].is_nan());
+    }
+
+    #[test]
+    fn metrics_of_any_variable_by_kind() {
+        // One variable read seven times, once per metric, as the columns say.
+        let recorded = FlatRecorder {
+            slots: vec![
+                Slot {
+                    carrier: Carrier::Real,
+                    index: 0,
+                };
+                7
+            ],
+            times: vec![0.0, 1.0, 2.0, 3.0],
+            values: [-3.0, 1.0, 0.5, 0.005]
+                .iter()
+                .flat_map(|&v| [v; 7])
+                .collect(),
+        };
+        let metrics = MetricKind::NAMES
+            .iter()
+            .map(|k| parse_metric(&format!("{k}=c.x")))
+            .collect::<Result<Vec<_>, _>>()
+            .unwrap()
+            .concat();
+        let spec = MetricSpec {
+            torque: Vec::new(),
+            error: Vec::new(),
+            metrics,
+            settling_band: 0.01,
+            rms_from: 2.0,
+            defaults: false,
+        };
+        assert_eq!(spec.columns(), vec!["c.x"; 7]);
+        let values = [-3.0f64, 1.0, 0.5, 0.005];
+        let rms = (values.iter().map(|v| v * v).sum::<f64>() / 4.0).sqrt();
+        assert_eq!(
+            spec.compute(&recorded),
+            vec![
+                0.005,
+                -3.0,
+                1.0,
+                (-3.0 + 1.0 + 0.5 + 0.005) / 4.0,
+                rms,
+                3.0,
+                3.0
+            ]
+        );
+        assert_eq!(
+            spec.names(),
+            [
+                "c.x.final",
+                "c.x.min",
+                "c.x.max",
+                "c.x.mean",
+                "c.x.rms",
+                "c.x.peak_abs",
+                "c.x.settling_time"
+            ]
+        );
+        assert_eq!(parse_metric("max=a.b, c.d").unwrap().len(), 2);
+        for bad in ["max", "median=a.b", "max=", "max=a.b,"] {
+            let e = parse_metric(bad).unwrap_err();
+            assert!(e.starts_with("--metric") && !e.contains('\n'), "{bad}: {e}");
+        }
     }
 
     #[test]
