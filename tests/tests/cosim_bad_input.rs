@@ -240,11 +240,8 @@ fn a_stop_time_before_the_start_is_refused() {
     );
 }
 
-#[test]
-fn a_misspelled_ssd_element_is_refused_and_with_lenient_a_warning() {
-    // Read as absent, a misspelled <ssd:Connection> would leave b.u on its start value and
-    // the run would succeed on the wrong system.
-    let s = Scratch::new();
+/// Two Feedthrough FMUs, `a.y` driving `b.u`, unpacked: the SSP, its SSD and the SSD's text.
+fn feedthrough_pair(s: &Scratch) -> (PathBuf, PathBuf, String) {
     let ssp = SspBuilder::new()
         .component("a", "test/Feedthrough.fmu")
         .component("b", "test/Feedthrough.fmu")
@@ -252,6 +249,15 @@ fn a_misspelled_ssd_element_is_refused_and_with_lenient_a_warning() {
         .write(&s.path("ssp"));
     let ssd = ssp.join("SystemStructure.ssd");
     let text = std::fs::read_to_string(&ssd).unwrap();
+    (ssp, ssd, text)
+}
+
+#[test]
+fn a_misspelled_ssd_element_is_refused_and_with_lenient_a_warning() {
+    // Read as absent, a misspelled <ssd:Connection> would leave b.u on its start value and
+    // the run would succeed on the wrong system.
+    let s = Scratch::new();
+    let (ssp, ssd, text) = feedthrough_pair(&s);
     let misspelled = text.replace("<ssd:Connection ", "<ssd:Conection ");
     assert_ne!(misspelled, text);
     std::fs::write(&ssd, misspelled).unwrap();
@@ -291,13 +297,7 @@ fn a_misspelled_ssd_attribute_is_refused_and_a_prefixed_one_is_not_looked_into()
     // Read as absent, a misspelled `startConnector` would fail later with a misleading
     // message; a misspelled optional attribute (`implemention`) would change the run.
     let s = Scratch::new();
-    let ssp = SspBuilder::new()
-        .component("a", "test/Feedthrough.fmu")
-        .component("b", "test/Feedthrough.fmu")
-        .connect("a.y", "b.u")
-        .write(&s.path("ssp"));
-    let ssd = ssp.join("SystemStructure.ssd");
-    let text = std::fs::read_to_string(&ssd).unwrap();
+    let (ssp, ssd, text) = feedthrough_pair(&s);
     let misspelled = text.replacen(
         "<ssd:Component ",
         "<ssd:Component implemention=\"ModelExchange\" ",
