@@ -417,7 +417,7 @@ fn component<'py>(
 /// `cosim info` as a dict: the system's name and default experiment, its components with
 /// their variables, its connections (`from` and `to` as `instance.variable`) and its
 /// parameter sets (name to `{parameter: value}`). A single FMU is a system of one
-/// component named after its model.
+/// component named as a run names its instance: by its modelIdentifier.
 #[pyfunction]
 fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
     if !system.exists() {
@@ -438,10 +438,16 @@ fn info<'py>(py: Python<'py>, system: PathBuf) -> PyResult<Bound<'py, PyDict>> {
         let fmu = py
             .detach(move || Fmu::describe(&path, &path))
             .map_err(error)?;
-        let name = fmu.description().model_name.clone();
-        out.set_item("system", &name)?;
+        out.set_item("system", &fmu.description().model_name)?;
         out.set_item("kind", "fmu")?;
-        components.append(component(py, &name, &system.display().to_string(), &fmu)?)?;
+        // The component is named as a run names the instance: by its modelIdentifier.
+        let instance = fmu.model_identifier().to_string();
+        components.append(component(
+            py,
+            &instance,
+            &system.display().to_string(),
+            &fmu,
+        )?)?;
     } else {
         let path = system.clone();
         let (ssp, fmus) = py

@@ -826,3 +826,12 @@ def test_sweep_metrics_of_any_variable_and_defaults_for_a_foreign_fmu(tmp_path):
     assert list(default.columns) == ["run", "k", "y.final", "error"]
     with pytest.raises(cosim.Error, match=r"metrics: unknown key 'median'"):
         cosim.sweep(fmu, stop=1, step=0.5, grid=grid, metrics={"median": ["y"]})
+
+
+def test_info_names_a_single_fmus_component_as_a_run_names_its_instance():
+    """The modelIdentifier, never a modelName with spaces; the model name stays the system's."""
+    fmu = REFERENCE.parent / "VanDerPol.fmu"
+    described = cosim.info(fmu)
+    assert described["system"] == "Van der Pol oscillator"
+    assert [c["name"] for c in described["components"]] == ["VanDerPol"]
+    assert "x0" in cosim.run(fmu, stop=0.1, step=0.05).dtype.names
