@@ -160,11 +160,22 @@ impl Experiment {
     /// itself (as FMPy passes it), except a last step shorter than `h` when the interval is
     /// not a whole number of steps (by [`WHOLE_RATIO_TOLERANCE`]).
     pub fn step_size(&self, k: u64, steps: u64, constant: bool) -> f64 {
-        let exact = self.time(k + 1, steps) - self.time(k, steps);
-        if constant && exact >= self.step * (1.0 - WHOLE_RATIO_TOLERANCE) {
-            self.step
+        self.span(k, 1, steps, constant).0
+    }
+
+    /// The step of a component stepping every `factor` base steps, from `t_k` to
+    /// `t_{min(k + factor, N)}` (a last step cut short at the stop time), and that point:
+    /// as [`Experiment::step_size`], the difference of the two points, or with `constant`
+    /// the nominal `factor h` unless the step is cut short.
+    pub fn span(&self, k: u64, factor: u64, steps: u64, constant: bool) -> (f64, f64) {
+        let end = k.saturating_add(factor.max(1)).min(steps);
+        let next = self.time(end, steps);
+        let exact = next - self.time(k, steps);
+        let nominal = (end - k.min(end)) as f64 * self.step;
+        if constant && exact >= nominal * (1.0 - WHOLE_RATIO_TOLERANCE) {
+            (nominal, next)
         } else {
-            exact
+            (exact, next)
         }
     }
 }
@@ -294,6 +305,31 @@ struct SetCall {
     sources: Vec<usize>,
     /// Per input, whether it is a continuous Real (the only inputs given derivatives).
     continuous: Vec<bool>,
+    /// Per input, the component whose output drives it, for [`Plan::set_rates`].
+    source_components: Vec<usize>,
+    /// The call is made at the base points `k` that are multiples of this (and at the
+    /// last): the least common multiple of the step factors of the components at either
+    /// end of its connections, where both have just completed a step. 1: every point.
+    period: u64,
+}
+
+impl SetCall {
+    /// Whether the call is made at base point `k` of `steps`.
+    fn due(&self, (k, steps): (u64, u64)) -> bool {
+        self.period <= 1 || k.is_multiple_of(self.period) || k >= steps
+    }
+}
+
+/// The least common multiple of two positive integers.
+fn lcm(a: u64, b: u64) -> u64 {
+    fn gcd(a: u64, b: u64) -> u64 {
+        if b == 0 {
+            a
+        } else {
+            gcd(b, a % b)
+        }
+    }
+    a / gcd(a, b) * b
 }
 
 /// Input extrapolation ([`Plan::set_extrapolation`]): the continuous Real inputs of a slave
@@ -500,6 +536,16 @@ enum Call {
     Set(SetCall),
 }
 
+impl Call {
+    /// The call, unless it is a get that `keep` refuses.
+    fn filter_get(&self, keep: impl Fn(&GetCall) -> bool) -> Option<&Call> {
+        match self {
+            Call::Get(g) if !keep(g) => None,
+            call => Some(call),
+        }
+    }
+}
+
 /// The exchange laid out as calls over index tables.
 #[derive(Debug)]
 pub struct Plan {
@@ -521,6 +567,11 @@ pub struct Plan {
     holding: bool,
     /// The run's [`NonFinite`] policy, set by [`Plan::start`].
     non_finite: NonFinite,
+    /// The step factors the set calls were split for ([`Plan::set_rates`]); empty: all 1.
+    rates: Vec<u64>,
+    /// The base point being exchanged and the run's last, which decide which set calls
+    /// are due ([`SetCall::due`]); (0, 0), where every call is due, outside a multirate run.
+    point: (u64, u64),
 }
 
 impl Plan {
@@ -584,23 +635,23 @@ impl Plan {
                         let mut vrs = Vec::new();
                         let mut sources = Vec::new();
                         let mut continuous = Vec::new();
+                        let mut source_components = Vec::new();
                         for &i in inputs {
                             let to = VarRef {
                                 component: *component,
                                 variable: i,
                             };
                             let v = system.variable(to);
-                            let source = system
-                                .links
-                                .iter()
-                                .find(|l| l.to == to)
+                            let link = system.links.iter().find(|l| l.to == to);
+                            let source = link
                                 .and_then(|l| slots.iter().find(|(r, _)| *r == l.from))
                                 .map(|(_, s)| s.index);
-                            if let (true, Some(source)) =
-                                (v.var_type.carrier() == Some(carrier), source)
+                            if let (true, Some(source), Some(link)) =
+                                (v.var_type.carrier() == Some(carrier), source, link)
                             {
                                 vrs.push(v.value_reference);
                                 sources.push(source);
+                                source_components.push(link.from.component);
                                 continuous.push(
                                     carrier == Carrier::Real
                                         && v.variability
@@ -616,6 +667,8 @@ impl Plan {
                                 vrs,
                                 sources,
                                 continuous,
+                                source_components,
+                                period: 1,
                             }));
                         }
                     }
@@ -646,6 +699,55 @@ impl Plan {
             extrapolation: Extrapolation::default(),
             holding: false,
             non_finite: NonFinite::Stop,
+            rates: Vec::new(),
+            point: (0, 0),
+        }
+    }
+
+    /// Lays the set calls out for components stepping every `factors[i]` base steps
+    /// (missing: 1): each call is split into one per period, the least common multiple of
+    /// its target's and each source's factor, keeping its place in the exchange order. With
+    /// every factor 1 the calls stay as [`Plan::new`] made them.
+    pub fn set_rates(&mut self, factors: &[u64]) {
+        let factor = |i: usize| factors.get(i).copied().unwrap_or(1).max(1);
+        let trivial = |f: &[u64]| f.iter().all(|&x| x <= 1);
+        if self.rates == factors || (trivial(factors) && trivial(&self.rates)) {
+            return;
+        }
+        self.rates = factors.to_vec();
+        let calls = std::mem::take(&mut self.calls);
+        for call in calls {
+            let set = match call {
+                Call::Set(set) => set,
+                get => {
+                    self.calls.push(get);
+                    continue;
+                }
+            };
+            let periods: Vec<u64> = set
+                .source_components
+                .iter()
+                .map(|&from| lcm(factor(set.component), factor(from)))
+                .collect();
+            let mut distinct: Vec<u64> = Vec::new();
+            for &p in &periods {
+                if !distinct.contains(&p) {
+                    distinct.push(p);
+                }
+            }
+            for period in distinct {
+                let pick = |i: &usize| periods[*i] == period;
+                let members: Vec<usize> = (0..periods.len()).filter(pick).collect();
+                self.calls.push(Call::Set(SetCall {
+                    component: set.component,
+                    carrier: set.carrier,
+                    vrs: members.iter().map(|&i| set.vrs[i]).collect(),
+                    sources: members.iter().map(|&i| set.sources[i]).collect(),
+                    continuous: members.iter().map(|&i| set.continuous[i]).collect(),
+                    source_components: members.iter().map(|&i| set.source_components[i]).collect(),
+                    period,
+                }));
+            }
         }
     }
 
@@ -782,13 +884,23 @@ impl Plan {
             .collect())
     }
 
+    /// Whether `component` has just completed a step at the current point (or the run is
+    /// not multirate): only then are its outputs read, so that a component inside a
+    /// longer step shows the values of its last point rather than those of the step's end,
+    /// which it already holds.
+    fn completed(&self, component: usize) -> bool {
+        let (k, steps) = self.point;
+        let factor = self.rates.get(component).copied().unwrap_or(1);
+        factor <= 1 || k.is_multiple_of(factor) || k >= steps
+    }
+
     /// The extra reads of [`Plan::add_reads`].
     fn read_recorded(
         &self,
         slaves: &mut [Box<dyn Slave>],
         values: &mut Values,
     ) -> Result<(), SlaveError> {
-        for call in &self.reads {
+        for call in self.reads.iter().filter(|c| self.completed(c.component)) {
             if self.holding {
                 flush_others(slaves, call.component)?;
             }
@@ -897,6 +1009,7 @@ impl Plan {
         let result = (|| {
             for call in &self.calls {
                 match call {
+                    Call::Get(g) if !self.completed(g.component) => {}
                     Call::Get(g) => {
                         if self.holding {
                             flush_others(slaves, g.component)?;
@@ -905,6 +1018,7 @@ impl Plan {
                         extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
                     }
                     Call::Set(s) if ended.is_some_and(|e| e[s.component]) => {}
+                    Call::Set(s) if !s.due(self.point) => {}
                     Call::Set(s) => Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?,
                 }
             }
@@ -923,7 +1037,7 @@ impl Plan {
         let mut extrapolation = std::mem::take(&mut self.extrapolation);
         let result = (|| {
             for call in &self.calls {
-                if let Call::Get(g) = call {
+                if let Some(Call::Get(g)) = call.filter_get(|g| self.completed(g.component)) {
                     self.get(g, slaves, values)?;
                     extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
                 }
@@ -943,8 +1057,11 @@ impl Plan {
         let mut extrapolation = std::mem::take(&mut self.extrapolation);
         let result = (|| {
             for call in &self.calls {
-                if let Call::Set(s) = call {
-                    Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?;
+                match call {
+                    Call::Set(s) if s.due(self.point) => {
+                        Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?
+                    }
+                    _ => {}
                 }
             }
             Ok(())
@@ -1026,6 +1143,10 @@ pub struct RunOptions {
     /// pauses at them ([`Slave::pause_at_events`]), as FMPy's `record_events`. For a system
     /// of one component: the others would be at the step's end.
     pub record_events: bool,
+    /// Per component, in the system's order, how many base steps each of its steps spans
+    /// (`--step-of`); missing or 1: every base step. See [`Plan::set_rates`] for when
+    /// values pass between components of different factors.
+    pub step_factors: Vec<u64>,
 }
 
 impl Experiment {
@@ -1033,6 +1154,19 @@ impl Experiment {
     /// which must be a whole multiple of the step (by the same rule as the experiment's
     /// interval, [`is_whole`]); otherwise the error names the nearest multiples.
     pub fn output_every(&self, interval: f64) -> Result<u64, ExperimentError> {
+        let step = self.step;
+        self.multiple(interval)
+            .map_err(|(below, above)| ExperimentError::OutputInterval {
+                interval,
+                step,
+                below,
+                above,
+            })
+    }
+
+    /// How many steps `interval` is, when it is a whole number of them (by [`is_whole`]);
+    /// otherwise the nearest multiples of the step below and above it, in few digits.
+    pub fn multiple(&self, interval: f64) -> Result<u64, (f64, f64)> {
         let step = self.step;
         let ratio = interval / step;
         let nearest = ratio.round();
@@ -1049,12 +1183,7 @@ impl Experiment {
         } else {
             2.0
         };
-        Err(ExperimentError::OutputInterval {
-            interval,
-            step,
-            below: tidy_multiple(below, step),
-            above: tidy_multiple(above, step),
-        })
+        Err((tidy_multiple(below, step), tidy_multiple(above, step)))
     }
 }
 
@@ -1131,6 +1260,12 @@ pub fn run_with(
     // A copy whose buffers the loop fills: `options` is shared (a sweep runs it many times).
     let mut inputs = options.inputs.clone();
     plan.start(slaves, options.non_finite);
+    plan.set_rates(&options.step_factors);
+    let factors: Vec<u64> = (0..slaves.len())
+        .map(|i| options.step_factors.get(i).copied().unwrap_or(1).max(1))
+        .collect();
+    // Per slave, the step it starts at the current point (`None`: it is inside one).
+    let mut spans: Vec<Option<(f64, f64)>> = vec![None; slaves.len()];
     // Every run says it: a slave reused from a run that recorded events must not pause.
     for slave in slaves.iter_mut() {
         slave.pause_at_events(options.record_events);
@@ -1162,6 +1297,7 @@ pub fn run_with(
                 flush_all(slaves).map_err(at(t, rows))?;
             }
             plan.extrapolation.now = Some(t);
+            plan.point = (k, steps);
             match algorithm {
                 Algorithm::GaussSeidel => plan
                     .exchange_sequential(slaves, &mut values, None)
@@ -1174,13 +1310,15 @@ pub fn run_with(
                     .map_err(at(t, rows))?;
             }
             let next = experiment.time(k + 1, steps);
-            let h = experiment.step_size(k, steps, options.constant_step);
+            for (span, &factor) in spans.iter_mut().zip(&factors) {
+                *span = k
+                    .is_multiple_of(factor)
+                    .then(|| experiment.span(k, factor, steps, options.constant_step));
+            }
             // The steps go out before the row is written, each with its slave's held sets,
             // whose outcome the flush gives before the row, as in-process.
             if algorithm == Algorithm::GaussSeidel && k < steps {
-                for slave in slaves.iter_mut() {
-                    slave.start_step(t, h);
-                }
+                start_steps(slaves, t, &spans);
             }
             flush_all(slaves).map_err(at(t, rows))?;
             if recorded {
@@ -1193,13 +1331,11 @@ pub fn run_with(
             }
             if algorithm == Algorithm::Jacobi {
                 plan.set_all(slaves, &values).map_err(at(t, rows))?;
-                for slave in slaves.iter_mut() {
-                    slave.start_step(t, h);
-                }
+                start_steps(slaves, t, &spans);
                 flush_all(slaves).map_err(at(t, rows))?;
             }
             plan.extrapolation.remember(t, &values);
-            let mut ended = step_all(slaves, t, h, next, &mut ended_slaves).map_err(at(t, rows))?;
+            let mut ended = step_some(slaves, t, &spans, &mut ended_slaves).map_err(at(t, rows))?;
             if options.record_events {
                 // The slave came back at an event: its row there, then on to the step's end.
                 while ended.is_none() {
@@ -1226,6 +1362,8 @@ pub fn run_with(
             if let Some(end) = ended {
                 let time = end.time;
                 plan.extrapolation.now = None;
+                // The last row reads every slave, wherever its own step ended.
+                plan.point = (0, 0);
                 match algorithm {
                     Algorithm::GaussSeidel => plan
                         .exchange_sequential(slaves, &mut values, Some(&ended_slaves))
@@ -1258,8 +1396,19 @@ pub fn run_with(
             ended: None,
         })
     })();
+    plan.point = (0, 0);
     wind_up(slaves, &result);
     result
+}
+
+/// [`Slave::start_step`] on every slave that starts a step at `t` (`spans`: its step and
+/// the point it leads to).
+fn start_steps(slaves: &mut [Box<dyn Slave>], t: f64, spans: &[Option<(f64, f64)>]) {
+    for (slave, span) in slaves.iter_mut().zip(spans) {
+        if let Some((h, _)) = span {
+            slave.start_step(t, *h);
+        }
+    }
 }
 
 /// After a run, whatever its end: when a slave failed, the others terminated (they may
@@ -1290,8 +1439,32 @@ pub(crate) fn step_all(
     next: f64,
     ended: &mut [bool],
 ) -> Result<Option<Ended>, SlaveError> {
+    step_each(slaves, t, |_| Some((h, next)), ended)
+}
+
+/// [`step_all`] for slaves whose steps differ (`spans`: per slave, its step and the point
+/// it leads to, or `None` inside a longer step of its own).
+fn step_some(
+    slaves: &mut [Box<dyn Slave>],
+    t: f64,
+    spans: &[Option<(f64, f64)>],
+    ended: &mut [bool],
+) -> Result<Option<Ended>, SlaveError> {
+    step_each(slaves, t, |i| spans.get(i).copied().flatten(), ended)
+}
+
+/// `fmi2DoStep(t, step)` on each slave `span` gives a step and the point it leads to.
+fn step_each(
+    slaves: &mut [Box<dyn Slave>],
+    t: f64,
+    span: impl Fn(usize) -> Option<(f64, f64)>,
+    ended: &mut [bool],
+) -> Result<Option<Ended>, SlaveError> {
     let mut earliest: Option<Ended> = None;
     for (i, slave) in slaves.iter_mut().enumerate() {
+        let Some((h, next)) = span(i) else {
+            continue;
+        };
         if let StepOutcome::Terminated { time: reported } = slave.do_step(t, h)? {
             ended[i] = true;
             let time = reported

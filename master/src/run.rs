@@ -143,6 +143,9 @@ pub struct RunSpec {
     /// Rows also just before and after each event of a Model Exchange FMU run alone
     /// (`--record-events`, FMPy's `record_events`).
     pub record_events: bool,
+    /// `--step-of INSTANCE=H`: that component steps every H, a whole multiple of the step
+    /// (over the SSD's `osp:StepSizeHint` for it).
+    pub step_of: Vec<(String, f64)>,
 }
 
 impl RunSpec {
@@ -170,8 +173,24 @@ impl RunSpec {
             interface: None,
             solver: None,
             record_events: false,
+            step_of: Vec::new(),
         }
     }
+}
+
+/// `INSTANCE=H` as `--step-of` takes it (the step in seconds).
+pub fn parse_step_of(text: &str) -> Result<(String, f64), String> {
+    let (instance, h) = text
+        .rsplit_once('=')
+        .ok_or_else(|| format!("`{text}` is not INSTANCE=H"))?;
+    let h: f64 = h
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{text}`: `{h}` is not a number"))?;
+    if instance.is_empty() {
+        return Err(format!("`{text}` names no instance"));
+    }
+    Ok((instance.to_string(), h))
 }
 
 /// Why a run could not be prepared or started. Each message is the one line `cosim` prints.
@@ -288,9 +307,128 @@ impl RunSpec {
                 )));
             }
         }
+        self.check_step_of()?;
         self.call_timeout()?;
         self.assignments()?;
         Ok(())
+    }
+
+    /// `--step-of`'s values, and the settings it cannot go with.
+    fn check_step_of(&self) -> Result<(), SpecError> {
+        for (i, (instance, h)) in self.step_of.iter().enumerate() {
+            if !(h.is_finite() && *h > 0.0) {
+                return Err(SpecError::Conflict(format!(
+                    "--step-of {instance}={}: the step must be a positive number",
+                    Human(*h)
+                )));
+            }
+            if self.step_of[..i].iter().any(|(other, _)| other == instance) {
+                return Err(SpecError::Conflict(format!(
+                    "--step-of {instance}={}: `{instance}` is given a step twice",
+                    Human(*h)
+                )));
+            }
+        }
+        let Some((instance, h)) = self.step_of.first() else {
+            return Ok(());
+        };
+        let with = if self.adaptive.is_some() {
+            Some("--adaptive, which chooses one step for every component")
+        } else if self.compat.is_some() {
+            Some("--compat: fmpy's simulate_ssp steps every FMU at the one step")
+        } else if self.record_events {
+            Some("--record-events, which records one FMU run alone")
+        } else if self.extrapolation > 0 {
+            Some("--extrapolation, whose polynomials assume every input changes at each step")
+        } else {
+            None
+        };
+        match with {
+            Some(with) => Err(SpecError::Conflict(format!(
+                "--step-of {instance}={} is not available with {with}",
+                Human(*h)
+            ))),
+            None => Ok(()),
+        }
+    }
+
+    /// Per component, how many base steps `step` each of its steps spans: `--step-of`'s,
+    /// else the SSD's `osp:StepSizeHint`, else 1; each must be a whole multiple of `step`.
+    /// The hints are not used where the run steps every component alike (`--adaptive`,
+    /// `--compat`, `--extrapolation`, `--record-events`): a warning says so.
+    fn step_factors(
+        &self,
+        loaded: &LoadedSystem,
+        experiment: &Experiment,
+        warnings: &mut Vec<String>,
+    ) -> Result<Vec<u64>, SpecError> {
+        let system = &loaded.system;
+        for (instance, h) in &self.step_of {
+            if !system.components.iter().any(|c| &c.name == instance) {
+                let names: Vec<&str> = system.components.iter().map(|c| c.name.as_str()).collect();
+                return Err(SpecError::Conflict(format!(
+                    "--step-of {instance}={}: {} has no component `{instance}` (it has {})",
+                    Human(*h),
+                    system.file,
+                    names.join(", ")
+                )));
+            }
+        }
+        let uniform = if self.adaptive.is_some() {
+            Some("--adaptive")
+        } else if self.compat.is_some() {
+            Some("--compat")
+        } else if self.extrapolation > 0 {
+            Some("--extrapolation")
+        } else if self.record_events {
+            Some("--record-events")
+        } else {
+            None
+        };
+        let mut factors = Vec::with_capacity(system.components.len());
+        for (component, hint) in system.components.iter().zip(&loaded.step_hints) {
+            let given = self.step_of.iter().find(|(i, _)| *i == component.name);
+            let (h, from) = match (given, hint) {
+                (Some((_, h)), _) => (*h, format!("--step-of {}={}", component.name, Human(*h))),
+                (None, Some(h)) => {
+                    if let Some(flag) = uniform {
+                        warnings.push(format!(
+                            "{}: the osp:StepSizeHint {} of `{}` is not used with {flag}:                              every component steps at {}",
+                            system.file,
+                            Human(*h),
+                            component.name,
+                            Human(experiment.step)
+                        ));
+                        factors.push(1);
+                        continue;
+                    }
+                    (
+                        *h,
+                        format!(
+                            "{}: the osp:StepSizeHint {} of `{}`",
+                            system.file,
+                            Human(*h),
+                            component.name
+                        ),
+                    )
+                }
+                (None, None) => {
+                    factors.push(1);
+                    continue;
+                }
+            };
+            let factor = experiment.multiple(h).map_err(|(below, above)| {
+                SpecError::Conflict(format!(
+                    "{from} is not a whole multiple of the step {}; the nearest that are: {} \
+                     and {}",
+                    Human(experiment.step),
+                    Human(below),
+                    Human(above)
+                ))
+            })?;
+            factors.push(factor);
+        }
+        Ok(factors)
     }
 
     /// A warning for each flag given that cannot act on this system, said once before the
@@ -395,6 +533,8 @@ impl RunSpec {
         let mut experiment = Experiment { start, stop, step };
         self.integrate_model_exchange(&mut loaded, &experiment)?;
         if self.compat.is_some() {
+            // For its warnings: fmpy steps every component alike.
+            self.step_factors(&loaded, &experiment, &mut warnings)?;
             return self.prepare_compat(loaded, experiment, warnings);
         }
         let mut output_every = match (self.output_interval, &self.adaptive) {
@@ -434,6 +574,7 @@ impl RunSpec {
             None => None,
         };
         let steps = experiment.steps()?;
+        let step_factors = self.step_factors(&loaded, &experiment, &mut warnings)?;
         let system = &loaded.system;
         let naming = system.naming;
         let inputs = match &self.input {
@@ -460,6 +601,7 @@ impl RunSpec {
             constant_step: self.constant_step,
             non_finite: self.non_finite,
             record_events: self.record_events,
+            step_factors,
         };
         Ok(Prepared {
             experiment,

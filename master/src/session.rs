@@ -62,6 +62,9 @@ pub struct LoadedSystem {
     pub default_step: Option<f64>,
     /// Why an SSP has no default step although its components give one: they differ.
     pub step_conflict: Option<String>,
+    /// Per component, the step its SSD's `osp:StepSizeHint` asks for (none for a single
+    /// FMU).
+    pub step_hints: Vec<Option<f64>>,
     /// What `--lenient` accepted, one line per rule broken (the system's own warnings,
     /// such as units that differ across a connection, are in `system.warnings`).
     pub warnings: Vec<String>,
@@ -151,6 +154,7 @@ impl LoadedSystem {
                 default_stop: experiment.as_ref().and_then(|e| e.stop_time),
                 default_step: experiment.as_ref().and_then(|e| e.step_size),
                 step_conflict: None,
+                step_hints: vec![None],
                 _ssp: None,
             });
         }
@@ -231,7 +235,16 @@ impl LoadedSystem {
             .map(|e| format!("{e}: ignored with --lenient"))
             .chain(fmus.iter().flat_map(|f| f.warnings().iter().cloned()))
             .collect();
+        let step_hints = system
+            .components
+            .iter()
+            .map(|c| {
+                let given = ssp.ssd.system.components.iter().find(|s| s.name == c.name);
+                given.and_then(|s| s.step_size_hint)
+            })
+            .collect();
         Ok(LoadedSystem {
+            step_hints,
             system,
             fmus,
             default_start: experiment.and_then(|e| e.start_time),

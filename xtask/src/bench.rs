@@ -727,6 +727,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                     implementation: None,
                     connectors,
                     parameter_bindings: Vec::new(),
+                    step_size_hint: None,
                 }
             })
             .collect();

@@ -246,6 +246,7 @@ fn write_system(dir: &Path) -> TaskResult {
         implementation: None,
         connectors: connectors(name, table),
         parameter_bindings: Vec::new(),
+        step_size_hint: None,
     };
     let plant_table = &plant_fmu::fmu::TABLE;
     let controller_table = &controller::fmu::TABLE;

@@ -179,6 +179,15 @@ struct RunArgs {
     /// --adaptive, --isolate or --compat.
     #[arg(long)]
     record_events: bool,
+    /// That component steps every H [s] instead of every --step, repeatable: H must be a
+    /// whole multiple of the step (else refused, naming the nearest that are). Over the
+    /// SSD's osp:StepSizeHint for it, which is read the same way. A value passes along a
+    /// connection at the points where both its components have just completed a step (the
+    /// multiples of the least common multiple of their factors), as in libcosim; rows stay
+    /// on the --step grid (or --output-interval), a component inside a longer step showing
+    /// its last values. Not with --adaptive, --compat, --extrapolation or --record-events.
+    #[arg(long = "step-of", value_name = "INSTANCE=H", value_parser = master::run::parse_step_of)]
+    step_of: Vec<(String, f64)>,
     /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
     /// from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
@@ -524,6 +533,7 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         interface: args.interface_type,
         solver: args.solver,
         record_events: args.record_events,
+        step_of: args.step_of.clone(),
     })
 }
 

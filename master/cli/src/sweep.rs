@@ -64,6 +64,10 @@ pub struct SweepArgs {
     /// A fixed parameter for every run, after any parameter set; repeatable.
     #[arg(long = "param", value_name = "INSTANCE.NAME=VALUE")]
     pub params: Vec<String>,
+    /// That component steps every H [s], a whole multiple of --step, as for `cosim run`;
+    /// repeatable.
+    #[arg(long = "step-of", value_name = "INSTANCE=H", value_parser = master::run::parse_step_of)]
+    pub step_of: Vec<(String, f64)>,
     /// The coupling algorithm, as for `cosim run`: gauss-seidel or jacobi.
     #[arg(long, value_name = "ALGORITHM", default_value = Algorithm::GaussSeidel.name(),
           value_parser = PossibleValuesParser::new(Algorithm::NAMES).try_map(|s| s.parse::<Algorithm>()))]
@@ -148,8 +152,8 @@ pub struct SweepArgs {
     /// --out file, where finished runs are written as they finish) are not run again, and
     /// the results file is the one an uninterrupted sweep would have written. The other
     /// arguments must be those of the interrupted sweep: NAME.incomplete.txt holds its
-    /// settings (times, step, algorithm, extrapolation, adaptive step, parameters, input,
-    /// metrics), and a resume with others is refused, naming the first that differs.
+    /// settings (times, step, steps of components, algorithm, extrapolation, adaptive
+    /// step, parameters, input, metrics), and a resume with others is refused, naming the first that differs.
     #[arg(long)]
     pub resume: bool,
 }
@@ -299,6 +303,14 @@ fn settings_text(args: &SweepArgs) -> String {
     }
     if let NanArg::Continue = args.nan {
         line("nan", "continue".into());
+    }
+    if !args.step_of.is_empty() {
+        let given: Vec<String> = args
+            .step_of
+            .iter()
+            .map(|(instance, h)| format!("{instance}={h:?}"))
+            .collect();
+        line("step-of", given.join(" "));
     }
     line("adaptive", number(args.adaptive));
     line("atol", number(args.atol));
@@ -550,6 +562,7 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
         solver: args.solver,
         constant_step: args.constant_step,
         non_finite: args.nan.into(),
+        step_of: args.step_of.clone(),
         ..RunSpec::new(&args.system)
     };
     Ok(SweepSpec {

@@ -57,7 +57,16 @@ pub struct Component {
     /// Bindings on a component: parameter names are the variable names, or
     /// `instance.variable` as in the system's parameter sets.
     pub parameter_bindings: Vec<ParameterBinding>,
+    /// The step this component is meant to take, from the Open Simulation Platform's
+    /// annotation (`<ssc:Annotation type="com.opensimulationplatform">` holding
+    /// `<osp:StepSizeHint value="…"/>`), as libcosim reads it.
+    pub step_size_hint: Option<f64>,
 }
+
+/// The annotation type under which the Open Simulation Platform's tools put their own.
+pub const OSP_ANNOTATION: &str = "com.opensimulationplatform";
+/// The namespace of its elements, declared where we write one.
+pub const OSP_NAMESPACE: &str = "http://opensimulationplatform.com/SSP/OSPAnnotations";
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ConnectorKind {

@@ -137,14 +137,43 @@ impl Reader<'_> {
                 ))
             }
         };
+        let step_size_hint = self.step_size_hint(e, &context)?;
         Ok(Component {
             implementation,
+            step_size_hint,
             connectors: self.connectors(e, &context)?,
             parameter_bindings: self.bindings(e, &context)?,
             name,
             source,
             component_type,
         })
+    }
+
+    /// The component's `osp:StepSizeHint`: found, as libcosim finds it, by its local name
+    /// in an annotation of the OSP's type; its value must be a positive number.
+    fn step_size_hint(&self, e: &Element, context: &str) -> Result<Option<f64>, SspError> {
+        let hints = e
+            .children_named("Annotations")
+            .flat_map(|a| a.children_named("Annotation"))
+            .filter(|a| a.attribute("type") == Some(super::OSP_ANNOTATION))
+            .flat_map(|a| a.children_named("StepSizeHint"));
+        let mut found = None;
+        for hint in hints {
+            let text = hint.attribute("value").unwrap_or("");
+            let value = parse_double(text)
+                .filter(|v| v.is_finite() && *v > 0.0)
+                .ok_or_else(|| {
+                    self.invalid(
+                        context,
+                        format!("osp:StepSizeHint value=\"{text}\" is not a positive number"),
+                    )
+                })?;
+            if found.is_some_and(|f| f != value) {
+                return Err(self.invalid(context, "two osp:StepSizeHint that differ"));
+            }
+            found = Some(value);
+        }
+        Ok(found)
     }
 
     fn connectors(&self, e: &Element, context: &str) -> Result<Vec<Connector>, SspError> {

@@ -119,8 +119,44 @@ impl Serialize for Component {
                 &Wrapped("ssd:ParameterBinding", &self.parameter_bindings),
             )?;
         }
+        if let Some(value) = self.step_size_hint {
+            st.serialize_field(
+                "ssd:Annotations",
+                &OspAnnotations {
+                    annotation: OspAnnotation {
+                        kind: super::OSP_ANNOTATION,
+                        hint: StepSizeHint {
+                            namespace: super::OSP_NAMESPACE,
+                            value,
+                        },
+                    },
+                },
+            )?;
+        }
         st.end()
     }
+}
+
+#[derive(serde::Serialize)]
+struct OspAnnotations {
+    #[serde(rename = "ssc:Annotation")]
+    annotation: OspAnnotation,
+}
+
+#[derive(serde::Serialize)]
+struct OspAnnotation {
+    #[serde(rename = "@type")]
+    kind: &'static str,
+    #[serde(rename = "osp:StepSizeHint")]
+    hint: StepSizeHint,
+}
+
+#[derive(serde::Serialize)]
+struct StepSizeHint {
+    #[serde(rename = "@xmlns:osp")]
+    namespace: &'static str,
+    #[serde(rename = "@value")]
+    value: f64,
 }
 
 #[derive(serde::Serialize)]
