@@ -55,6 +55,23 @@ def _params(params):
     return [f"{name}={_number(value)}" for name, value in params.items()]
 
 
+def _step_of(step_of):
+    """`{"instance": H}` as `--step-of INSTANCE=H` pairs."""
+    if step_of is None:
+        return []
+    if not isinstance(step_of, dict):
+        raise Error("step_of: expected a dict {'instance': step}")
+    pairs = []
+    for name, h in step_of.items():
+        if not isinstance(name, str):
+            raise Error(f"step_of: the instance {name!r} is not a string")
+        try:
+            pairs.append((name, float(h)))
+        except (TypeError, ValueError):
+            raise Error(f"step_of: {name}={h!r} is not a number") from None
+    return pairs
+
+
 def _names(value, what):
     if value is None:
         return []
@@ -120,7 +137,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
         compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
-        record_events=False, out=None):
+        record_events=False, out=None, step_of=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -142,7 +159,9 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     `interface_type` is "cs" or "me" (as `--interface-type`: default, Co-Simulation where an
     FMU offers it, else Model Exchange) and `solver` "cvode" or "euler", the solver of the
     Model Exchange FMUs (as `--solver`, default "cvode"); `record_events=True` adds the rows
-    just before and after each event (as `--record-events`). `out` also writes the rows to
+    just before and after each event (as `--record-events`). `step_of` is a dict
+    `{"controller": 0.004}`: that component steps every so many seconds, a whole multiple
+    of `step` (as `--step-of controller=0.004`). `out` also writes the rows to
     a results file as `--out` does: CSV, or the Modelica/Dymola MAT format for a name
     ending in .mat, renamed into place when the run completes, the rows of a run that fails
     kept as NAME.incomplete.csv (.mat).
@@ -189,6 +208,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _choice(solver, "solver"),
         bool(record_events),
         None if out is None else _path(out, "out"),
+        _step_of(step_of),
     )
     wall = time.perf_counter() - began
     for note in notes:
@@ -265,7 +285,8 @@ def _random(random):
 def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, parameter_set,
                      start, params, algorithm, threads, input, extrapolation=0, adaptive=None,
                      atol=None, min_step=None, max_step=None, tolerance=None,
-                     constant_step=False, nan="stop", interface_type=None, solver=None):
+                     constant_step=False, nan="stop", interface_type=None, solver=None,
+                     step_of=None):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
     unknown = set(metrics) - _METRIC_KEYS
@@ -301,12 +322,13 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         str(nan),
         _choice(interface_type, "interface_type"),
         _choice(solver, "solver"),
+        tuple(_step_of(step_of)),
     )
 
 
 def _open_sweep(arguments):
     a = list(arguments)
-    for i in (1, 2, 9, 12, 13):
+    for i in (1, 2, 9, 12, 13, 27):
         a[i] = list(a[i])
     return _cosim.Sweep(*a)
 
@@ -337,7 +359,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
           metrics=None, parameter_set=None, client=None, *, start=None, params=None,
           algorithm="gauss-seidel", threads=None, input=None, batch_size=None,
           extrapolation=0, adaptive=None, atol=None, min_step=None, max_step=None,
-          tolerance=None, constant_step=False, nan="stop", interface_type=None, solver=None):
+          tolerance=None, constant_step=False, nan="stop", interface_type=None, solver=None,
+          step_of=None):
     """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
@@ -347,7 +370,7 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     of those names; `tolerance` is the relative tolerance passed to every FMU, as
     `cosim run --tolerance` (default: each FMU's DefaultExperiment tolerance); `extrapolation` is `--extrapolation`, and
     `adaptive`, `atol`, `min_step` and `max_step` are `--adaptive` and its companions;
-    `constant_step`, `nan`, `interface_type` and `solver` are as for `run`. The rows are `cosim sweep`'s: `run`, the swept
+    `constant_step`, `nan`, `interface_type`, `solver` and `step_of` are as for `run`. The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
     Without `client` the runs go to `threads` threads here (default: every core), in chunks
@@ -360,7 +383,7 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
                                  parameter_set, start, params, algorithm, threads, input,
                                  extrapolation, adaptive, atol, min_step, max_step, tolerance,
-                                 constant_step, nan, interface_type, solver)
+                                 constant_step, nan, interface_type, solver, step_of)
     # Loaded here too, so a bad sweep is refused here with the command line's message.
     local = _open_sweep(arguments)
     count = len(local.runs)

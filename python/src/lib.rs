@@ -222,7 +222,7 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
                     compat, constant_step, nan, interface_type, solver, record_events,
-                    out))]
+                    out, step_of))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -253,6 +253,7 @@ fn run<'py>(
     solver: Option<String>,
     record_events: bool,
     out: Option<PathBuf>,
+    step_of: Vec<(String, f64)>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let interface = interface_type
         .map(|name| name.parse::<Interface>().map_err(error))
@@ -297,6 +298,7 @@ fn run<'py>(
         interface,
         solver,
         record_events,
+        step_of,
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec, out)).map_err(error)?;
@@ -492,7 +494,8 @@ impl Sweep {
     #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
                         parameter_set, params, algorithm, threads, torque, error_columns,
                         settling_band, rms_from, input, extrapolation, adaptive, atol, min_step,
-                        max_step, tolerance, constant_step, nan, interface_type, solver))]
+                        max_step, tolerance, constant_step, nan, interface_type, solver,
+                        step_of))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -523,6 +526,7 @@ impl Sweep {
         nan: &str,
         interface_type: Option<String>,
         solver: Option<String>,
+        step_of: Vec<(String, f64)>,
     ) -> PyResult<Sweep> {
         let algorithm = algorithm_named(&algorithm)?;
         let extrapolation = extrapolation_order(extrapolation)?;
@@ -562,6 +566,7 @@ impl Sweep {
                     non_finite,
                     interface,
                     solver,
+                    step_of,
                     ..RunSpec::new(system)
                 },
                 design,

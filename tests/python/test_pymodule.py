@@ -237,6 +237,38 @@ def test_output_interval_acts_as_the_flag(ssp, tmp_path):
     assert np.array_equal(full[::50], result)
 
 
+def test_step_of_acts_as_the_flag(ssp, tmp_path):
+    """A controller stepping every 4 base steps: the command line's rows bit for bit, its
+    torque held between its own steps, and the refusals the command line makes."""
+    result = cosim.run(ssp, stop=0.2, step=0.001, step_of={"controller": 0.004})
+    assert_same_as_csv(result, cli_run(tmp_path, ssp, "--stop", "0.2", "--step", "0.001",
+                                       "--step-of", "controller=0.004"))
+    tau = result["controller.tau1"]
+    for k in range(len(tau) - 1):
+        assert tau[k] == tau[k - k % 4], f"row {k} is not the value of row {k - k % 4}"
+    assert len(set(tau[::4].tolist())) > 1
+    assert not np.array_equal(result, cosim.run(ssp, stop=0.2, step=0.001))
+    for step_of, flag in (({"controller": 0.0025}, "controller=0.0025"),
+                          ({"nobody": 0.002}, "nobody=0.002")):
+        with pytest.raises(cosim.Error) as e:
+            cosim.run(ssp, stop=0.2, step=0.001, step_of=step_of)
+        assert str(e.value) == cli_error("run", ssp, "--stop", "0.2", "--step", "0.001",
+                                         "--step-of", flag, "--out", tmp_path / "no.csv")
+    assert not (tmp_path / "no.csv").exists()
+    with pytest.raises(cosim.Error, match="step_of: expected a dict"):
+        cosim.run(ssp, stop=0.2, step_of=[("controller", 0.004)])
+
+
+def test_sweep_takes_step_of(ssp, tmp_path):
+    grid = {"controller.k1": [10.0, 20.0]}
+    frame = cosim.sweep(ssp, stop=0.5, step=0.001, grid=grid, threads=1,
+                        step_of={"controller": 0.002})
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, [
+        "--stop", "0.5", "--step", "0.001", "--grid", "controller.k1=10,20",
+        "--step-of", "controller=0.002"]))
+    assert not frame.equals(cosim.sweep(ssp, stop=0.5, step=0.001, grid=grid, threads=1))
+
+
 def plant_input():
     t = np.linspace(0.0, 2.0, 41)
     return np.array(list(zip(t, 30.0 + 5.0 * np.sin(3 * t), 5.0 * np.cos(t), 0.1 * t / 3)),
