@@ -399,3 +399,38 @@ fn components_of_one_fmu_share_its_library_unless_it_allows_one_instance_per_pro
     drop(loaded);
     assert!(!copy.exists(), "{} left behind", copy.display());
 }
+
+/// The Open Simulation Platform's step size hint, as libcosim writes and reads it, and as we
+/// write it back.
+#[test]
+fn an_osp_step_size_hint_reads_and_round_trips() {
+    let hinted = SSD.replacen(
+        "</ssd:Component>",
+        "<ssd:Annotations><ssc:Annotation type=\"com.opensimulationplatform\">\
+         <osp:StepSizeHint xmlns:osp=\"http://opensimulationplatform.com/SSP/OSPAnnotations\" \
+         value=\"0.004\"/></ssc:Annotation></ssd:Annotations></ssd:Component>",
+        1,
+    );
+    assert_ne!(hinted, SSD, "the test SSD has no component to annotate");
+    let ssd = parse_ssd(&hinted, "t.ssd").unwrap();
+    let hints: Vec<Option<f64>> = ssd
+        .system
+        .components
+        .iter()
+        .map(|c| c.step_size_hint)
+        .collect();
+    assert_eq!(hints[0], Some(0.004));
+    assert!(hints[1..].iter().all(Option::is_none), "{hints:?}");
+    let again = parse_ssd(&ssd_to_xml(&ssd).unwrap(), "t.ssd").unwrap();
+    assert_eq!(again, ssd);
+    // Another tool's annotation type is not ours to read.
+    let foreign = hinted.replace("com.opensimulationplatform", "org.example");
+    let ssd = parse_ssd(&foreign, "t.ssd").unwrap();
+    assert_eq!(ssd.system.components[0].step_size_hint, None);
+    let bad = hinted.replace("value=\"0.004\"", "value=\"fast\"");
+    let message = error_for(&bad);
+    assert!(
+        message.contains("osp:StepSizeHint value=\"fast\"") && message.contains("component"),
+        "{message}"
+    );
+}
