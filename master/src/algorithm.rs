@@ -572,6 +572,9 @@ pub struct Plan {
     /// The base point being exchanged and the run's last, which decide which set calls
     /// are due ([`SetCall::due`]); (0, 0), where every call is due, outside a multirate run.
     point: (u64, u64),
+    /// A scenario's actions in force ([`crate::scenario`]), applied to what the exchange
+    /// reads and sets.
+    modifiers: crate::scenario::Modifiers,
 }
 
 impl Plan {
@@ -701,7 +704,44 @@ impl Plan {
             non_finite: NonFinite::Stop,
             rates: Vec::new(),
             point: (0, 0),
+            modifiers: crate::scenario::Modifiers::default(),
         }
+    }
+
+    /// The scenario's actions on the outputs `call` just read, in place in the store.
+    fn modify_outputs(&self, call: &GetCall, values: &mut Values) {
+        for (r, op) in &self.modifiers.outputs {
+            if r.component != call.component {
+                continue;
+            }
+            let Some((_, slot)) = self.slots.iter().find(|(s, _)| s == r) else {
+                continue;
+            };
+            if slot.carrier != call.carrier || !call.slots.contains(&slot.index) {
+                continue;
+            }
+            match slot.carrier {
+                Carrier::Real => values.real[slot.index] = op.real(values.real[slot.index]),
+                Carrier::Integer => {
+                    values.integer[slot.index] = op.integer(values.integer[slot.index])
+                }
+                Carrier::Boolean => {
+                    values.boolean[slot.index] = op.boolean(values.boolean[slot.index])
+                }
+            }
+        }
+    }
+
+    /// The position in `call` of each driven input the scenario acts on, with its action.
+    fn input_ops<'a>(
+        modifiers: &'a crate::scenario::Modifiers,
+        call: &'a SetCall,
+    ) -> impl Iterator<Item = (usize, crate::scenario::Op)> + 'a {
+        modifiers
+            .inputs
+            .iter()
+            .filter(move |(c, _, _)| *c == call.component)
+            .filter_map(move |(_, vr, op)| call.vrs.iter().position(|v| v == vr).map(|i| (i, *op)))
     }
 
     /// Lays the set calls out for components stepping every `factors[i]` base steps
@@ -967,6 +1007,7 @@ impl Plan {
         values: &Values,
         buffers: &mut (Vec<f64>, Vec<i32>, Vec<bool>),
         extrapolation: &mut Extrapolation,
+        modifiers: &crate::scenario::Modifiers,
     ) -> Result<(), SlaveError> {
         let slave = &mut slaves[call.component];
         let n = call.vrs.len();
@@ -976,6 +1017,9 @@ impl Plan {
                 for (b, &s) in buf.iter_mut().zip(&call.sources) {
                     *b = values.real[s];
                 }
+                for (i, op) in Self::input_ops(modifiers, call) {
+                    buf[i] = op.real(buf[i]);
+                }
                 slave.set_real(&call.vrs, buf)?;
                 extrapolation.set_derivatives(call, slave.as_mut(), values)
             }
@@ -984,12 +1028,18 @@ impl Plan {
                 for (b, &s) in buf.iter_mut().zip(&call.sources) {
                     *b = values.integer[s];
                 }
+                for (i, op) in Self::input_ops(modifiers, call) {
+                    buf[i] = op.integer(buf[i]);
+                }
                 slave.set_integer(&call.vrs, buf)
             }
             Carrier::Boolean => {
                 let buf = &mut buffers.2[..n];
                 for (b, &s) in buf.iter_mut().zip(&call.sources) {
                     *b = values.boolean[s];
+                }
+                for (i, op) in Self::input_ops(modifiers, call) {
+                    buf[i] = op.boolean(buf[i]);
                 }
                 slave.set_boolean(&call.vrs, buf)
             }
@@ -1015,11 +1065,19 @@ impl Plan {
                             flush_others(slaves, g.component)?;
                         }
                         self.get(g, slaves, values)?;
+                        self.modify_outputs(g, values);
                         extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
                     }
                     Call::Set(s) if ended.is_some_and(|e| e[s.component]) => {}
                     Call::Set(s) if !s.due(self.point) => {}
-                    Call::Set(s) => Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?,
+                    Call::Set(s) => Self::set(
+                        s,
+                        slaves,
+                        values,
+                        &mut buffers,
+                        &mut extrapolation,
+                        &self.modifiers,
+                    )?,
                 }
             }
             Ok(())
@@ -1039,6 +1097,7 @@ impl Plan {
             for call in &self.calls {
                 if let Some(Call::Get(g)) = call.filter_get(|g| self.completed(g.component)) {
                     self.get(g, slaves, values)?;
+                    self.modify_outputs(g, values);
                     extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
                 }
             }
@@ -1058,9 +1117,14 @@ impl Plan {
         let result = (|| {
             for call in &self.calls {
                 match call {
-                    Call::Set(s) if s.due(self.point) => {
-                        Self::set(s, slaves, values, &mut buffers, &mut extrapolation)?
-                    }
+                    Call::Set(s) if s.due(self.point) => Self::set(
+                        s,
+                        slaves,
+                        values,
+                        &mut buffers,
+                        &mut extrapolation,
+                        &self.modifiers,
+                    )?,
                     _ => {}
                 }
             }
@@ -1147,6 +1211,9 @@ pub struct RunOptions {
     /// (`--step-of`); missing or 1: every base step. See [`Plan::set_rates`] for when
     /// values pass between components of different factors.
     pub step_factors: Vec<u64>,
+    /// Timed actions on the system's variables (`--scenario`), applied at the start of each
+    /// point, after the inputs from a file.
+    pub scenario: crate::scenario::Scenario,
 }
 
 impl Experiment {
@@ -1259,6 +1326,9 @@ pub fn run_with(
     let mut ended_slaves = vec![false; slaves.len()];
     // A copy whose buffers the loop fills: `options` is shared (a sweep runs it many times).
     let mut inputs = options.inputs.clone();
+    let mut scenario = options.scenario.clone();
+    scenario.rewind();
+    plan.modifiers = crate::scenario::Modifiers::default();
     plan.start(slaves, options.non_finite);
     plan.set_rates(&options.step_factors);
     let factors: Vec<u64> = (0..slaves.len())
@@ -1294,6 +1364,11 @@ pub fn run_with(
             // At t0 the inputs were set in initialization mode, to these very values.
             if k > 0 {
                 inputs.apply(t, slaves).map_err(at(t, rows))?;
+            }
+            if k > 0 || !scenario.is_empty() {
+                scenario
+                    .apply(t, experiment.step, slaves, &mut plan.modifiers)
+                    .map_err(at(t, rows))?;
                 flush_all(slaves).map_err(at(t, rows))?;
             }
             plan.extrapolation.now = Some(t);

@@ -13,6 +13,7 @@ pub mod interrupt;
 pub mod isolation;
 pub mod results;
 pub mod run;
+pub mod scenario;
 pub mod scratch;
 pub mod session;
 pub mod slave;

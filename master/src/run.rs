@@ -22,6 +22,7 @@ use crate::importer::{InstanceOptions, Interface, SolverKind};
 use crate::inputs::ExternalInputs;
 use crate::isolation;
 use crate::results::{select_variables, Columns, ResultsError};
+use crate::scenario::Scenario;
 use crate::session::{auto_interval, is_fmu, LoadError, LoadedSystem, OpenOptions};
 use crate::slave::Slave;
 use crate::ssp::{Ssp, SspError};
@@ -146,6 +147,8 @@ pub struct RunSpec {
     /// `--step-of INSTANCE=H`: that component steps every H, a whole multiple of the step
     /// (over the SSD's `osp:StepSizeHint` for it).
     pub step_of: Vec<(String, f64)>,
+    /// `--scenario FILE`: timed actions on the system's variables, in libcosim's format.
+    pub scenario: Option<PathBuf>,
 }
 
 impl RunSpec {
@@ -174,6 +177,7 @@ impl RunSpec {
             solver: None,
             record_events: false,
             step_of: Vec::new(),
+            scenario: None,
         }
     }
 }
@@ -221,6 +225,8 @@ pub enum SpecError {
     Adaptive(String),
     #[error("{0}")]
     Inputs(String),
+    #[error("{0}")]
+    Scenario(String),
     #[error(transparent)]
     Results(#[from] ResultsError),
     #[error(transparent)]
@@ -308,6 +314,21 @@ impl RunSpec {
             }
         }
         self.check_step_of()?;
+        if let Some(file) = &self.scenario {
+            let with = if self.adaptive.is_some() {
+                Some("--adaptive, whose retried steps would act twice")
+            } else if self.compat.is_some() {
+                Some("--compat: fmpy's simulate_ssp has no scenarios")
+            } else {
+                None
+            };
+            if let Some(with) = with {
+                return Err(SpecError::Conflict(format!(
+                    "--scenario {} is not available with {with}",
+                    file.display()
+                )));
+            }
+        }
         self.call_timeout()?;
         self.assignments()?;
         Ok(())
@@ -576,6 +597,16 @@ impl RunSpec {
         let steps = experiment.steps()?;
         let step_factors = self.step_factors(&loaded, &experiment, &mut warnings)?;
         let system = &loaded.system;
+        let scenario = match &self.scenario {
+            None => Scenario::none(),
+            Some(file) => {
+                let scenario = Scenario::read(file, system).map_err(SpecError::Scenario)?;
+                scenario
+                    .check_times(experiment.start, experiment.stop)
+                    .map_err(SpecError::Scenario)?;
+                scenario
+            }
+        };
         let naming = system.naming;
         let inputs = match &self.input {
             InputSource::None => Ok(ExternalInputs::none()),
@@ -602,6 +633,7 @@ impl RunSpec {
             non_finite: self.non_finite,
             record_events: self.record_events,
             step_factors,
+            scenario,
         };
         Ok(Prepared {
             experiment,

@@ -217,7 +217,7 @@ pub enum AssignedValue {
     Text(String),
 }
 
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Value {
     Real(f64),
     Integer(i32),

@@ -137,7 +137,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
         compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
-        record_events=False, out=None, step_of=None):
+        record_events=False, out=None, step_of=None, scenario=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -161,7 +161,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     Model Exchange FMUs (as `--solver`, default "cvode"); `record_events=True` adds the rows
     just before and after each event (as `--record-events`). `step_of` is a dict
     `{"controller": 0.004}`: that component steps every so many seconds, a whole multiple
-    of `step` (as `--step-of controller=0.004`). `out` also writes the rows to
+    of `step` (as `--step-of controller=0.004`); `scenario` the path of a scenario file
+    in libcosim's format, YAML or JSON (as `--scenario`). `out` also writes the rows to
     a results file as `--out` does: CSV, or the Modelica/Dymola MAT format for a name
     ending in .mat, renamed into place when the run completes, the rows of a run that fails
     kept as NAME.incomplete.csv (.mat).
@@ -209,6 +210,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         bool(record_events),
         None if out is None else _path(out, "out"),
         _step_of(step_of),
+        None if scenario is None else _path(scenario, "scenario"),
     )
     wall = time.perf_counter() - began
     for note in notes:

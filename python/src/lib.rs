@@ -222,7 +222,7 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
                     compat, constant_step, nan, interface_type, solver, record_events,
-                    out, step_of))]
+                    out, step_of, scenario))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -254,6 +254,7 @@ fn run<'py>(
     record_events: bool,
     out: Option<PathBuf>,
     step_of: Vec<(String, f64)>,
+    scenario: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let interface = interface_type
         .map(|name| name.parse::<Interface>().map_err(error))
@@ -299,6 +300,7 @@ fn run<'py>(
         solver,
         record_events,
         step_of,
+        scenario,
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec, out)).map_err(error)?;

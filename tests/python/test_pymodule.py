@@ -269,6 +269,29 @@ def test_sweep_takes_step_of(ssp, tmp_path):
     assert not frame.equals(cosim.sweep(ssp, stop=0.5, step=0.001, grid=grid, threads=1))
 
 
+def test_scenario_acts_as_the_flag(ssp, tmp_path):
+    """A disturbance stepped at 0.1 s: the command line's rows bit for bit, the step from
+    its row on and not before, and a bad file refused with the command line's message."""
+    scenario = tmp_path / "step.yml"
+    scenario.write_text("events:\n  - {time: 0.1, model: plant, variable: tau_d1, "
+                        "action: override, value: 50}\n")
+    flags = ("--stop", "0.2", "--step", "0.001", "--variables", "plant.q1,plant.tau_d1")
+    result = cosim.run(ssp, stop=0.2, step=0.001, variables=["plant.q1", "plant.tau_d1"],
+                       scenario=scenario)
+    assert_same_as_csv(result, cli_run(tmp_path, ssp, *flags, "--scenario", scenario))
+    plain = cosim.run(ssp, stop=0.2, step=0.001, variables=["plant.q1", "plant.tau_d1"])
+    assert np.array_equal(result[:100], plain[:100])
+    assert (result["plant.tau_d1"][100:] == 50.0).all()
+    assert result["plant.q1"][101] != plain["plant.q1"][101]
+    scenario.write_text("events:\n  - {time: 0.1, model: plant, variable: nope, "
+                        "action: reset}\n")
+    with pytest.raises(cosim.Error) as e:
+        cosim.run(ssp, stop=0.2, step=0.001, scenario=scenario)
+    assert str(e.value) == cli_error("run", ssp, *flags, "--scenario", scenario,
+                                     "--out", tmp_path / "no.csv")
+    assert "event 1 (time 0.1)" in str(e.value)
+
+
 def plant_input():
     t = np.linspace(0.0, 2.0, 41)
     return np.array(list(zip(t, 30.0 + 5.0 * np.sin(3 * t), 5.0 * np.cos(t), 0.1 * t / 3)),

@@ -188,6 +188,17 @@ struct RunArgs {
     /// its last values. Not with --adaptive, --compat, --extrapolation or --record-events.
     #[arg(long = "step-of", value_name = "INSTANCE=H", value_parser = master::run::parse_step_of)]
     step_of: Vec<(String, f64)>,
+    /// Timed actions on the system's variables, in libcosim's scenario format (YAML, or
+    /// JSON): `events`, each with `time`, `model` (the instance), `variable`, `action`
+    /// (override, bias or reset) and `value`; `defaults` giving any of model, variable and
+    /// action for every event; `end`, when every action is taken back. An event acts at the
+    /// first communication point at or after its time: on an input or tunable parameter it
+    /// changes what the component is given (for a connected input, every value passed), on
+    /// an output what the output reads as and so what its connections carry. An unknown
+    /// model or variable, a bad action or a time outside the run is refused in one line
+    /// naming the file and the event. Not with --adaptive or --compat.
+    #[arg(long, value_name = "FILE.yml")]
+    scenario: Option<PathBuf>,
     /// Accept a model description that breaks a rule of FMI 2.0 which does not keep the FMU
     /// from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
@@ -534,6 +545,7 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         solver: args.solver,
         record_events: args.record_events,
         step_of: args.step_of.clone(),
+        scenario: args.scenario.clone(),
     })
 }
 

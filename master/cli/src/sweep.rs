@@ -68,6 +68,10 @@ pub struct SweepArgs {
     /// repeatable.
     #[arg(long = "step-of", value_name = "INSTANCE=H", value_parser = master::run::parse_step_of)]
     pub step_of: Vec<(String, f64)>,
+    /// Timed actions on the system's variables in every run, as for `cosim run`
+    /// (libcosim's scenario format, YAML or JSON).
+    #[arg(long, value_name = "FILE.yml")]
+    pub scenario: Option<PathBuf>,
     /// The coupling algorithm, as for `cosim run`: gauss-seidel or jacobi.
     #[arg(long, value_name = "ALGORITHM", default_value = Algorithm::GaussSeidel.name(),
           value_parser = PossibleValuesParser::new(Algorithm::NAMES).try_map(|s| s.parse::<Algorithm>()))]
@@ -311,6 +315,9 @@ fn settings_text(args: &SweepArgs) -> String {
             .map(|(instance, h)| format!("{instance}={h:?}"))
             .collect();
         line("step-of", given.join(" "));
+    }
+    if let Some(file) = &args.scenario {
+        line("scenario", file.display().to_string());
     }
     line("adaptive", number(args.adaptive));
     line("atol", number(args.atol));
@@ -563,6 +570,7 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
         constant_step: args.constant_step,
         non_finite: args.nan.into(),
         step_of: args.step_of.clone(),
+        scenario: args.scenario.clone(),
         ..RunSpec::new(&args.system)
     };
     Ok(SweepSpec {

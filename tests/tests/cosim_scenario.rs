@@ -1,0 +1,228 @@
+//! `--scenario` (libcosim's format) on real FMUs through the `cosim` binary: a disturbance
+//! stepped mid-run on the arm shows in the result at the right row and nowhere before; an
+//! override of an output changes what its connection carries; a bias on a driven input adds
+//! to what the connection passes; reset and `end` take actions back; bad files are refused
+//! in one line naming the file and the event, leaving nothing behind.
+
+use std::path::{Path, PathBuf};
+
+use fmu_tests::fmu_path;
+use fmu_tests::systems::{column, cosim, entries, results, SspBuilder};
+
+fn run(system: &Path, out: &Path, flags: &[&str]) -> master::results::Table {
+    let mut args: Vec<String> = vec!["run".into(), system.display().to_string()];
+    args.extend(flags.iter().map(|s| s.to_string()));
+    args.push("--out".into());
+    args.push(out.display().to_string());
+    let outcome = cosim(&args);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    results(out)
+}
+
+const ARM: [&str; 6] = [
+    "--stop",
+    "1",
+    "--step",
+    "0.001",
+    "--variables",
+    "plant.q1,plant.dq1,plant.tau_d1,controller.tau1",
+];
+
+/// The disturbance on joint 1 stepped to 50 N.m at `at` (held until `reset`, if given).
+fn disturbance(dir: &Path, at: f64, reset: Option<f64>) -> PathBuf {
+    let mut text = format!(
+        "# a step of the disturbance on joint 1\ndefaults:\n  model: plant\n  variable: tau_d1\n\
+         events:\n  - time: {at}\n    action: override\n    value: 50.0\n"
+    );
+    if let Some(r) = reset {
+        text.push_str(&format!("  - {{ time: {r}, action: reset }}\n"));
+    }
+    let file = dir.join("disturbance.yml");
+    std::fs::write(&file, text).unwrap();
+    file
+}
+
+/// The first row whose time is at least `t`.
+fn row_at(times: &[f64], t: f64) -> usize {
+    times.iter().position(|&x| x >= t - 1e-12).unwrap()
+}
+
+#[test]
+fn a_disturbance_step_shows_at_its_row_and_nowhere_before() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = fmu_path("ArmControl.ssp");
+    let plain = run(&ssp, &dir.path().join("plain.csv"), &ARM);
+    let file = disturbance(dir.path(), 0.5, Some(0.8));
+    let flags = [&ARM[..], &["--scenario", file.to_str().unwrap()]].concat();
+    let stepped = run(&ssp, &dir.path().join("stepped.csv"), &flags);
+    let times = column(&stepped, "time");
+    let (k, r) = (row_at(&times, 0.5), row_at(&times, 0.8));
+    assert_eq!((k, r), (500, 800));
+    // Every row before the event is the plain run's, bit for bit.
+    assert_eq!(stepped.rows[..k], plain.rows[..k]);
+    let tau_d = column(&stepped, "plant.tau_d1");
+    assert!(tau_d[..k].iter().all(|&v| v == 0.0));
+    assert!(tau_d[k..r].iter().all(|&v| v == 50.0), "{:?}", &tau_d[k..r]);
+    assert!(tau_d[r..].iter().all(|&v| v == 0.0));
+    // The plant has no feedthrough from its disturbance: its angle at the event's row is
+    // the plain run's; from the next row on the torque has acted.
+    let (q, q_plain) = (column(&stepped, "plant.q1"), column(&plain, "plant.q1"));
+    assert_eq!(q[k], q_plain[k]);
+    assert!(
+        (q[k + 1] - q_plain[k + 1]).abs() > 1e-9,
+        "{} {}",
+        q[k + 1],
+        q_plain[k + 1]
+    );
+    let dq = (column(&stepped, "plant.dq1"), column(&plain, "plant.dq1"));
+    assert!((dq.0[k + 1] - dq.1[k + 1]).abs() > 1e-3);
+}
+
+#[test]
+fn an_event_between_points_acts_at_the_next_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = fmu_path("ArmControl.ssp");
+    let file = disturbance(dir.path(), 0.5004, None);
+    let flags = [&ARM[..], &["--scenario", file.to_str().unwrap()]].concat();
+    let stepped = run(&ssp, &dir.path().join("late.csv"), &flags);
+    let tau_d = column(&stepped, "plant.tau_d1");
+    assert_eq!(tau_d[500], 0.0);
+    assert!(
+        tau_d[501..].iter().all(|&v| v == 50.0),
+        "held to the stop time"
+    );
+}
+
+/// counter (x = t) -> sampler (y = u), at 1 s steps.
+fn pair(dir: &Path) -> PathBuf {
+    SspBuilder::new()
+        .component("counter", "test/Dahlquist.fmu")
+        .component("sampler", "test/Feedthrough.fmu")
+        .connect("counter.x", "sampler.u")
+        .write(dir)
+}
+
+const PAIR: [&str; 12] = [
+    "--stop",
+    "10",
+    "--step",
+    "1",
+    "--param",
+    "counter.lambda=0",
+    "--param",
+    "counter.x0=0",
+    "--param",
+    "counter.u=1",
+    "--variables",
+    "counter.x,sampler.u,sampler.y",
+];
+
+#[test]
+fn an_output_override_changes_what_its_connection_carries_and_a_bias_adds_to_an_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = pair(&dir.path().join("ssp"));
+    // JSON, as libcosim also reads it.
+    let file = dir.path().join("actions.json");
+    std::fs::write(
+        &file,
+        r#"{"events": [
+            {"time": 3, "model": "counter", "variable": "x", "action": "override", "value": 100},
+            {"time": 5, "model": "counter", "variable": "x", "action": "reset"},
+            {"time": 6, "model": "sampler", "variable": "u", "action": "bias", "value": 0.5}
+        ], "end": 8}"#,
+    )
+    .unwrap();
+    let flags = [&PAIR[..], &["--scenario", file.to_str().unwrap()]].concat();
+    let table = run(&ssp, &dir.path().join("pair.csv"), &flags);
+    // Gauss-Seidel passes x to u to y within a point. The counter integrates on: the
+    // override is what its output reads as, not its state.
+    let x = [0.0, 1.0, 2.0, 100.0, 100.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0];
+    let y = [0.0, 1.0, 2.0, 100.0, 100.0, 5.0, 6.5, 7.5, 8.0, 9.0, 10.0];
+    assert_eq!(column(&table, "counter.x"), x);
+    assert_eq!(column(&table, "sampler.y"), y);
+    // The recorded connected input is the value of the output driving it.
+    assert_eq!(column(&table, "sampler.u"), x);
+}
+
+/// `cosim run` on the pair with the scenario `text`, refused in one line naming the file
+/// and every one of `named`, and nothing left in `dir`.
+fn refused(dir: &Path, ssp: &Path, text: &str, named: &[&str]) {
+    let file = dir.join("bad.yml");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let mut args: Vec<String> = vec!["run".into(), ssp.display().to_string()];
+    args.extend(PAIR.iter().map(|s| s.to_string()));
+    args.extend(["--scenario".into(), file.display().to_string()]);
+    args.extend(["--out".into(), out.join("r.csv").display().to_string()]);
+    let outcome = cosim(&args);
+    assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+    let errors = outcome.error_lines();
+    assert_eq!(errors.len(), 1, "{}", outcome.stderr);
+    assert!(errors[0].contains("bad.yml"), "{}", errors[0]);
+    for name in named {
+        assert!(errors[0].contains(name), "{name} not in {}", errors[0]);
+    }
+    assert!(
+        entries(&out).is_empty(),
+        "a refused run left {:?}",
+        entries(&out)
+    );
+}
+
+#[test]
+fn a_bad_scenario_is_one_line_naming_the_file_and_the_event() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = pair(&dir.path().join("ssp"));
+    let event = |body: &str| {
+        format!("events:\n  - {{time: 2, {body}}}\n  - {{time: 4, model: counter, variable: x, action: reset}}\n")
+    };
+    refused(
+        dir.path(),
+        &ssp,
+        &event("model: countr, variable: x, action: reset"),
+        &["event 1 (time 2)", "no model `countr`", "counter, sampler"],
+    );
+    refused(
+        dir.path(),
+        &ssp,
+        &event("model: counter, variable: z, action: reset"),
+        &["event 1 (time 2)", "`counter` has no variable `z`"],
+    );
+    refused(
+        dir.path(),
+        &ssp,
+        &event("model: counter, variable: x, action: set, value: 1"),
+        &["event 1 (time 2)", "action `set`"],
+    );
+    refused(
+        dir.path(),
+        &ssp,
+        &event("model: counter, variable: x, action: override"),
+        &["event 1 (time 2)", "needs a `value`"],
+    );
+    refused(
+        dir.path(),
+        &ssp,
+        &event("model: counter, variable: lambda, action: override, value: 1"),
+        &["event 1 (time 2)", "not tunable"],
+    );
+    refused(
+        dir.path(),
+        &ssp,
+        "events:\n  - {time: 11, model: counter, variable: x, action: reset}\n",
+        &["event 1 (time 11)", "outside the run"],
+    );
+    refused(
+        dir.path(),
+        &ssp,
+        "events:\n  - {time: 2, model: counter, variable: x}\n",
+        &["event 1 (time 2)", "no `action`"],
+    );
+    refused(
+        dir.path(),
+        &ssp,
+        "events:\n  - {time: 2, modle: counter}\n",
+        &["unknown field `modle`"],
+    );
+}
