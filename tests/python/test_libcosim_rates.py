@@ -22,6 +22,7 @@ import cosim
 try:
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
     from libcosimpy.CosimObserver import CosimObserver
 except ImportError as e:  # pragma: no cover - a setup problem, said in one line
     raise ImportError(f"libcosimpy is not installed ({e}): it is pinned in "
@@ -44,11 +45,17 @@ def hinted(ssd: str, hints: dict[str, float]) -> str:
 
 
 def libcosim_rows(ssp: Path, step: float, steps: int, columns: list[str],
-                  initial: dict[str, float] | None = None) -> np.ndarray:
-    """libcosim's values of `columns` (`instance.variable`) after each of `steps` steps."""
+                  initial: dict[str, float] | None = None,
+                  scenario: Path | None = None) -> np.ndarray:
+    """libcosim's values of `columns` (`instance.variable`) after each of `steps` steps,
+    with `scenario` run by its scenario manager."""
     execution = CosimExecution.from_ssp_file(str(ssp), step_size=round(step * 1e9))
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
+    if scenario is not None:
+        manager = CosimManipulator.create_scenario_manager()
+        execution.add_manipulator(manager)
+        assert execution.load_scenario(manager, str(scenario)), "libcosim refused the scenario"
 
     def reference(column):
         instance, variable = column.split(".", 1)
