@@ -226,3 +226,19 @@ fn a_bad_scenario_is_one_line_naming_the_file_and_the_event() {
         &["unknown field `modle`"],
     );
 }
+
+#[test]
+fn isolated_and_in_process_runs_under_a_scenario_write_the_same_bytes() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = fmu_path("ArmControl.ssp");
+    let file = disturbance(dir.path(), 0.5, Some(0.8));
+    let flags = [&ARM[..], &["--scenario", file.to_str().unwrap()]].concat();
+    let (inside, apart) = (dir.path().join("in.csv"), dir.path().join("iso.csv"));
+    run(&ssp, &inside, &flags);
+    run(&ssp, &apart, &[&flags[..], &["--isolate"]].concat());
+    let bytes = std::fs::read(&inside).unwrap();
+    assert_eq!(bytes, std::fs::read(&apart).unwrap());
+    let plain = dir.path().join("plain.csv");
+    run(&ssp, &plain, &ARM);
+    assert_ne!(bytes, std::fs::read(&plain).unwrap(), "the scenario acted");
+}
