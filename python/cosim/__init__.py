@@ -288,7 +288,7 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
                      start, params, algorithm, threads, input, extrapolation=0, adaptive=None,
                      atol=None, min_step=None, max_step=None, tolerance=None,
                      constant_step=False, nan="stop", interface_type=None, solver=None,
-                     step_of=None):
+                     step_of=None, scenario=None):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
     unknown = set(metrics) - _METRIC_KEYS
@@ -325,6 +325,7 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         _choice(interface_type, "interface_type"),
         _choice(solver, "solver"),
         tuple(_step_of(step_of)),
+        None if scenario is None else _path(scenario, "scenario"),
     )
 
 
@@ -362,7 +363,7 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
           algorithm="gauss-seidel", threads=None, input=None, batch_size=None,
           extrapolation=0, adaptive=None, atol=None, min_step=None, max_step=None,
           tolerance=None, constant_step=False, nan="stop", interface_type=None, solver=None,
-          step_of=None):
+          step_of=None, scenario=None):
     """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
@@ -372,7 +373,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     of those names; `tolerance` is the relative tolerance passed to every FMU, as
     `cosim run --tolerance` (default: each FMU's DefaultExperiment tolerance); `extrapolation` is `--extrapolation`, and
     `adaptive`, `atol`, `min_step` and `max_step` are `--adaptive` and its companions;
-    `constant_step`, `nan`, `interface_type`, `solver` and `step_of` are as for `run`. The rows are `cosim sweep`'s: `run`, the swept
+    `constant_step`, `nan`, `interface_type`, `solver`, `step_of` and `scenario` are as for
+    `run`. The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
     Without `client` the runs go to `threads` threads here (default: every core), in chunks
@@ -385,7 +387,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     arguments = _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics,
                                  parameter_set, start, params, algorithm, threads, input,
                                  extrapolation, adaptive, atol, min_step, max_step, tolerance,
-                                 constant_step, nan, interface_type, solver, step_of)
+                                 constant_step, nan, interface_type, solver, step_of,
+                                 scenario)
     # Loaded here too, so a bad sweep is refused here with the command line's message.
     local = _open_sweep(arguments)
     count = len(local.runs)

@@ -497,7 +497,7 @@ impl Sweep {
                         parameter_set, params, algorithm, threads, torque, error_columns,
                         settling_band, rms_from, input, extrapolation, adaptive, atol, min_step,
                         max_step, tolerance, constant_step, nan, interface_type, solver,
-                        step_of))]
+                        step_of, scenario))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -529,6 +529,7 @@ impl Sweep {
         interface_type: Option<String>,
         solver: Option<String>,
         step_of: Vec<(String, f64)>,
+        scenario: Option<PathBuf>,
     ) -> PyResult<Sweep> {
         let algorithm = algorithm_named(&algorithm)?;
         let extrapolation = extrapolation_order(extrapolation)?;
@@ -569,6 +570,7 @@ impl Sweep {
                     interface,
                     solver,
                     step_of,
+                    scenario,
                     ..RunSpec::new(system)
                 },
                 design,

@@ -269,6 +269,18 @@ def test_sweep_takes_step_of(ssp, tmp_path):
     assert not frame.equals(cosim.sweep(ssp, stop=0.5, step=0.001, grid=grid, threads=1))
 
 
+def test_sweep_takes_a_scenario(ssp, tmp_path):
+    scenario = tmp_path / "step.yml"
+    scenario.write_text("events:\n  - {time: 0.2, model: plant, variable: tau_d1, "
+                        "action: override, value: 50}\n")
+    grid = {"controller.k1": [10.0, 20.0]}
+    frame = cosim.sweep(ssp, stop=0.5, step=0.001, grid=grid, threads=1, scenario=scenario)
+    assert_frame_is_csv(frame, cli_sweep(tmp_path, ssp, [
+        "--stop", "0.5", "--step", "0.001", "--grid", "controller.k1=10,20",
+        "--scenario", scenario]))
+    assert not frame.equals(cosim.sweep(ssp, stop=0.5, step=0.001, grid=grid, threads=1))
+
+
 def test_scenario_acts_as_the_flag(ssp, tmp_path):
     """A disturbance stepped at 0.1 s: the command line's rows bit for bit, the step from
     its row on and not before, and a bad file refused with the command line's message."""
