@@ -523,3 +523,64 @@ fn each_fmu_is_read_once_and_written_once_per_step() {
         }
     }
 }
+
+/// Allocations made by a whole run of `steps` steps with the controller stepping every 4
+/// (`--step-of`), the plant every step.
+fn allocations_of_multirate_run(
+    system: &System,
+    mut slaves: Vec<Box<dyn Slave>>,
+    steps: u64,
+    algorithm: Algorithm,
+) -> u64 {
+    let experiment = Experiment {
+        start: 0.0,
+        stop: steps as f64 * H,
+        step: H,
+    };
+    let factors: Vec<u64> = system
+        .components
+        .iter()
+        .map(|c| if c.name == "controller" { 4 } else { 1 })
+        .collect();
+    assert!(factors.contains(&4), "no controller in {}", system.file);
+    let options = algorithm::RunOptions {
+        algorithm,
+        step_factors: factors,
+        ..algorithm::RunOptions::default()
+    };
+    let mut plan = algorithm::Plan::new(system);
+    let outputs = plan.outputs().len();
+    let mut recorder = Preallocated::for_run(outputs, steps);
+    let before = allocations();
+    let done = algorithm::run_with(
+        system,
+        &mut slaves,
+        &mut plan,
+        &experiment,
+        &options,
+        &mut recorder,
+    )
+    .unwrap();
+    let after = allocations();
+    assert_eq!(done.rows, steps + 1);
+    assert!(after > before, "the counting allocator saw nothing");
+    drop(slaves);
+    after - before
+}
+
+#[test]
+fn several_rates_allocate_nothing_per_step() {
+    let loaded = open("fig4");
+    for algorithm in [Algorithm::GaussSeidel, Algorithm::Jacobi] {
+        let count = |steps| {
+            let slaves = loaded.instantiate(&InstanceOptions::default()).unwrap();
+            allocations_of_multirate_run(&loaded.system, slaves, steps, algorithm)
+        };
+        let (short, long) = (count(1000), count(2000));
+        assert_eq!(
+            short, long,
+            "{algorithm:?} with the controller every 4 steps: 1000 steps allocated {short} \
+             times, 2000 steps {long}"
+        );
+    }
+}
