@@ -223,7 +223,7 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
                     compat, constant_step, nan, interface_type, solver, record_events,
-                    out))]
+                    out, step_of, scenario))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -254,6 +254,8 @@ fn run<'py>(
     solver: Option<String>,
     record_events: bool,
     out: Option<PathBuf>,
+    step_of: Vec<(String, f64)>,
+    scenario: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let interface = interface_type
         .map(|name| name.parse::<Interface>().map_err(error))
@@ -298,6 +300,8 @@ fn run<'py>(
         interface,
         solver,
         record_events,
+        step_of,
+        scenario,
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec, out)).map_err(error)?;
@@ -531,7 +535,8 @@ impl Sweep {
     #[pyo3(signature = (system, grid, random, samples, seed, stop, step, start,
                         parameter_set, params, algorithm, threads, torque, error_columns, metrics,
                         settling_band, rms_from, input, extrapolation, adaptive, atol, min_step,
-                        max_step, tolerance, constant_step, nan, interface_type, solver))]
+                        max_step, tolerance, constant_step, nan, interface_type, solver,
+                        step_of, scenario))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -563,6 +568,8 @@ impl Sweep {
         nan: &str,
         interface_type: Option<String>,
         solver: Option<String>,
+        step_of: Vec<(String, f64)>,
+        scenario: Option<PathBuf>,
     ) -> PyResult<Sweep> {
         let algorithm = algorithm_named(&algorithm)?;
         let extrapolation = extrapolation_order(extrapolation)?;
@@ -602,6 +609,8 @@ impl Sweep {
                     non_finite,
                     interface,
                     solver,
+                    step_of,
+                    scenario,
                     ..RunSpec::new(system)
                 },
                 design,

@@ -195,6 +195,26 @@ struct RunArgs {
     /// --adaptive, --isolate or --compat.
     #[arg(long)]
     record_events: bool,
+    /// That component steps every H [s] instead of every --step, repeatable: H must be a
+    /// whole multiple of the step (else refused, naming the nearest that are). Over the
+    /// SSD's osp:StepSizeHint for it, which is read the same way. A value passes along a
+    /// connection at the points where both its components have just completed a step (the
+    /// multiples of the least common multiple of their factors), as in libcosim; rows stay
+    /// on the --step grid (or --output-interval), a component inside a longer step showing
+    /// its last values. Not with --adaptive, --compat, --extrapolation or --record-events.
+    #[arg(long = "step-of", value_name = "INSTANCE=H", value_parser = master::run::parse_step_of)]
+    step_of: Vec<(String, f64)>,
+    /// Timed actions on the system's variables, in libcosim's scenario format (YAML, or
+    /// JSON): `events`, each with `time`, `model` (the instance), `variable`, `action`
+    /// (override, bias or reset) and `value`; `defaults` giving any of model, variable and
+    /// action for every event; `end`, when every action is taken back. An event acts at the
+    /// first communication point at or after its time: on an input or tunable parameter it
+    /// changes what the component is given (for a connected input, every value passed), on
+    /// an output what the output reads as and so what its connections carry. An unknown
+    /// model or variable, a bad action or a time outside the run is refused in one line
+    /// naming the file and the event. Not with --adaptive or --compat.
+    #[arg(long, value_name = "FILE.yml")]
+    scenario: Option<PathBuf>,
     /// Accept a model description that breaks a rule of the FMI standard which does not keep
     /// the FMU from running (an output missing from ModelStructure/Outputs, an entry there that is
     /// no output, out of range or repeated, an undeclared unit or type; an input with
@@ -551,6 +571,8 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         interface: args.interface_type,
         solver: args.solver,
         record_events: args.record_events,
+        step_of: args.step_of.clone(),
+        scenario: args.scenario.clone(),
     })
 }
 
