@@ -14,6 +14,7 @@
 //! cross-checks; it is not ours.
 
 pub mod adaptive;
+pub mod loops;
 
 use std::ops::Range;
 
@@ -521,6 +522,8 @@ pub struct Plan {
     holding: bool,
     /// The run's [`NonFinite`] policy, set by [`Plan::start`].
     non_finite: NonFinite,
+    /// The algebraic loops' iteration, when the system has loops.
+    loops: Option<loops::Loops>,
 }
 
 impl Plan {
@@ -543,6 +546,8 @@ impl Plan {
         let mut slots: Vec<(VarRef, Slot)> = Vec::new();
         let mut counts = [0usize; 3];
         let mut longest = [0usize; 3];
+        // Torn inputs, whose source is read later in the exchange: (call, entry, source).
+        let mut later: Vec<(usize, usize, VarRef)> = Vec::new();
         // One pass in schedule order: outputs get slots in the order they are read, so each
         // get call fills one contiguous range, and a set's sources always have their slots
         // already, since the schedule reads every output before setting what it drives.
@@ -590,12 +595,17 @@ impl Plan {
                                 variable: i,
                             };
                             let v = system.variable(to);
-                            let source = system
-                                .links
-                                .iter()
-                                .find(|l| l.to == to)
+                            let link = system.links.iter().find(|l| l.to == to);
+                            let source = link
                                 .and_then(|l| slots.iter().find(|(r, _)| *r == l.from))
-                                .map(|(_, s)| s.index);
+                                .map(|(_, s)| s.index)
+                                .or_else(|| {
+                                    let torn = link.filter(|l| system.torn.contains(l))?;
+                                    if v.var_type.carrier() == Some(carrier) {
+                                        later.push((calls.len(), sources.len(), torn.from));
+                                    }
+                                    Some(usize::MAX)
+                                });
                             if let (true, Some(source)) =
                                 (v.var_type.carrier() == Some(carrier), source)
                             {
@@ -622,6 +632,14 @@ impl Plan {
                 }
             }
         }
+        for (call, entry, from) in later {
+            if let (Call::Set(set), Some((_, slot))) =
+                (&mut calls[call], slots.iter().find(|(r, _)| *r == from))
+            {
+                set.sources[entry] = slot.index;
+            }
+        }
+        let loops = loops::Loops::new(system, &slots);
         let real_names = slots
             .iter()
             .filter(|(_, s)| s.carrier == Carrier::Real)
@@ -646,6 +664,7 @@ impl Plan {
             extrapolation: Extrapolation::default(),
             holding: false,
             non_finite: NonFinite::Stop,
+            loops,
         }
     }
 
@@ -659,6 +678,18 @@ impl Plan {
     /// value. Larger orders are taken as 2.
     pub fn set_extrapolation(&mut self, order: u8) {
         self.extrapolation.order = order.min(2);
+    }
+
+    /// How the runs made with this plan iterate the system's algebraic loops.
+    pub fn set_loops(&mut self, settings: loops::LoopSettings) {
+        if let Some(l) = &mut self.loops {
+            l.settings = settings;
+        }
+    }
+
+    /// Whether the system has algebraic loops, which the Gauss-Seidel exchange iterates.
+    pub fn has_loops(&self) -> bool {
+        self.loops.is_some()
     }
 
     /// Ready for a run over `slaves`: the extrapolation's memory cleared, and sets allowed
@@ -884,9 +915,27 @@ impl Plan {
         }
     }
 
-    /// The Gauss-Seidel exchange: calls in schedule order; no input is set on a component
-    /// marked in `ended`.
+    /// The Gauss-Seidel exchange: calls in schedule order, iterated until the system's
+    /// algebraic loops converge ([`loops`]); no input is set on a component marked in
+    /// `ended`.
     fn exchange_sequential(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        values: &mut Values,
+        ended: Option<&[bool]>,
+    ) -> Result<(), SlaveError> {
+        match self.loops.take() {
+            None => self.pass_sequential(slaves, values, ended),
+            Some(mut loops) => {
+                let result = loops.solve(self, slaves, values, ended);
+                self.loops = Some(loops);
+                result
+            }
+        }
+    }
+
+    /// One pass of the Gauss-Seidel exchange, in schedule order.
+    fn pass_sequential(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
         values: &mut Values,

@@ -11,6 +11,7 @@ use std::time::Duration;
 use thiserror::Error;
 
 use crate::algorithm::adaptive::{self, CannotSaveState, Settings, Stats, Stepping};
+use crate::algorithm::loops::LoopSettings;
 use crate::algorithm::{
     Algorithm, Completed, Ended, Experiment, ExperimentError, NonFinite, Observer, Plan, RunError,
     RunOptions,
@@ -143,6 +144,9 @@ pub struct RunSpec {
     /// Rows also just before and after each event of a Model Exchange FMU run alone
     /// (`--record-events`, FMPy's `record_events`).
     pub record_events: bool,
+    /// How algebraic loops are iterated (`--loop-solver`, `--loop-tolerance`,
+    /// `--max-loop-iterations`); idle for a system without loops.
+    pub loops: LoopSettings,
 }
 
 impl RunSpec {
@@ -170,6 +174,7 @@ impl RunSpec {
             interface: None,
             solver: None,
             record_events: false,
+            loops: LoopSettings::default(),
         }
     }
 }
@@ -266,10 +271,16 @@ impl RunSpec {
             ("--atol", adaptive.and_then(|a| a.atol)),
             ("--min-step", adaptive.and_then(|a| a.min_step)),
             ("--max-step", adaptive.and_then(|a| a.max_step)),
+            ("--loop-tolerance", Some(self.loops.tolerance)),
         ] {
             if let Some(value) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(SpecError::NotPositive { flag, value });
             }
+        }
+        if self.loops.max_iterations == 0 {
+            return Err(SpecError::Conflict(
+                "--max-loop-iterations 0: must be at least 1".into(),
+            ));
         }
         if self.record_events {
             let with = if self.adaptive.is_some() {
@@ -469,6 +480,7 @@ impl RunSpec {
             stepping: Stepping {
                 extrapolation: self.extrapolation,
                 adaptive,
+                loops: self.loops,
             },
             plan,
             columns,

@@ -1,7 +1,7 @@
 //! A system checked against its components' model descriptions: every connection joins
 //! an output to an input of a compatible type, every input is driven or has a start value,
 //! every parameter exists, and the Gauss-Seidel exchange order follows the outputs'
-//! direct dependencies on inputs, with algebraic loops refused at load time.
+//! direct dependencies on inputs, with algebraic loops torn for the master to iterate.
 //!
 //! Components are described by [`ComponentModel`], a small view of a model description, so
 //! this layer can be built and tested without FMUs.
@@ -271,6 +271,13 @@ pub struct System {
     pub schedule: Vec<Exchange>,
     /// Problems that do not stop a run (units that differ across a connection).
     pub warnings: Vec<String>,
+    /// The algebraic loops through direct feedthrough, each as the variables along it
+    /// (`instance.variable`, the first repeated at the end); empty for most systems.
+    pub loops: Vec<Vec<String>>,
+    /// The connections whose input the schedule sets before its source is read (one per
+    /// loop, at least): the exchange is iterated until their sources' outputs agree with
+    /// the values set.
+    pub torn: Vec<Link>,
     /// How results, `--variables`, `--param` and input files name a variable.
     pub naming: Naming,
 }
@@ -355,8 +362,11 @@ pub enum SystemError {
         name: String,
         message: String,
     },
-    #[error("{file}: algebraic loop: {}", .variables.join(" -> "))]
-    AlgebraicLoop {
+    #[error(
+        "{file}: algebraic loop {}: it passes no Real input, and only Real loops can be iterated",
+        .variables.join(" -> ")
+    )]
+    DiscreteLoop {
         file: String,
         /// The variables along the loop, `instance.variable`, the first repeated at the end.
         variables: Vec<String>,
@@ -479,7 +489,11 @@ impl System {
                 }
             }
         }
-        let schedule = schedule(&file, &components, &links)?;
+        let Schedule {
+            exchanges: schedule,
+            loops,
+            torn,
+        } = schedule(&file, &components, &links)?;
         let components = components
             .into_iter()
             .zip(settings)
@@ -496,6 +510,8 @@ impl System {
             links,
             schedule,
             warnings,
+            loops,
+            torn,
             naming,
         })
     }
@@ -958,11 +974,16 @@ enum Node {
 /// and from each connected input to the outputs of the same component that depend on it
 /// directly. Nodes that become ready together are batched per component, then batches are
 /// merged where the order allows, so most slaves see one get and one set per type.
+///
+/// When no node is ready but some are left, they lie on algebraic loops: one Real input of
+/// a loop is torn (made ready, its connection recorded in [`Schedule::torn`]) and the
+/// order goes on. A system without loops never reaches that branch, so its order is the
+/// one it always had.
 fn schedule(
     file: &str,
     components: &[ComponentSpec],
     links: &[Link],
-) -> Result<Vec<Exchange>, SystemError> {
+) -> Result<Schedule, SystemError> {
     let mut nodes: Vec<Node> = Vec::new();
     for (ci, c) in components.iter().enumerate() {
         for (vi, v) in c.model.variables.iter().enumerate() {
@@ -1007,7 +1028,47 @@ fn schedule(
     let mut position = vec![usize::MAX; nodes.len()];
     let mut ops: Vec<(Node, Vec<usize>)> = Vec::new();
     let mut ready: Vec<usize> = (0..nodes.len()).filter(|&n| in_degree[n] == 0).collect();
-    while !ready.is_empty() {
+    let mut loops = Vec::new();
+    let mut torn = Vec::new();
+    let names = |cycle: &[usize]| -> Vec<String> {
+        cycle
+            .iter()
+            .map(|&n| match nodes[n] {
+                Node::Out(r) | Node::In(r) => name_of(components, r),
+            })
+            .collect()
+    };
+    loop {
+        if ready.is_empty() {
+            let Some(stuck) = (0..nodes.len()).find(|&n| position[n] == usize::MAX) else {
+                break;
+            };
+            let cycle = find_loop(stuck, &successors, &position);
+            // The first Real input along the loop, in the loop's own order, so the choice
+            // does not depend on where the search started more than the loop does.
+            let tear = cycle.iter().copied().find(|&n| match nodes[n] {
+                Node::In(r) => var(components, r).var_type.carrier() == Some(Carrier::Real),
+                Node::Out(_) => false,
+            });
+            let Some(tear) = tear else {
+                return Err(SystemError::DiscreteLoop {
+                    file: file.to_string(),
+                    variables: names(&cycle),
+                });
+            };
+            loops.push(names(&cycle));
+            if let Node::In(input) = nodes[tear] {
+                torn.extend(links.iter().copied().filter(|l| l.to == input));
+            }
+            // Its source is read after it is set: the edge no longer orders them.
+            for (p, list) in successors.iter().enumerate() {
+                if position[p] == usize::MAX && list.contains(&tear) {
+                    in_degree[tear] -= list.iter().filter(|&&s| s == tear).count();
+                }
+            }
+            ready.push(tear);
+            continue;
+        }
         ready.sort_by_key(|&n| nodes[n]);
         let mut next = Vec::new();
         // Gets before sets within a round: both orders are valid, this one reads as
@@ -1030,6 +1091,10 @@ fn schedule(
         }
         for &n in &ready {
             for &s in &successors[n] {
+                // Only a torn input is placed before its predecessor.
+                if position[s] != usize::MAX {
+                    continue;
+                }
                 in_degree[s] -= 1;
                 if in_degree[s] == 0 {
                     next.push(s);
@@ -1038,19 +1103,10 @@ fn schedule(
         }
         ready = next;
     }
-    if let Some(stuck) = (0..nodes.len()).find(|&n| position[n] == usize::MAX) {
-        return Err(SystemError::AlgebraicLoop {
-            file: file.to_string(),
-            variables: find_loop(stuck, &successors, &position)
-                .into_iter()
-                .map(|n| match nodes[n] {
-                    Node::Out(r) | Node::In(r) => name_of(components, r),
-                })
-                .collect(),
-        });
-    }
+    // A torn input keeps its edge from its source here: that edge points backwards, so
+    // the source's batch is never moved, which can only cost a merge.
     merge_batches(&mut ops, &mut position, &successors);
-    Ok(ops
+    let exchanges = ops
         .into_iter()
         .filter(|(_, members)| !members.is_empty())
         .map(|(key, members)| {
@@ -1072,7 +1128,21 @@ fn schedule(
                 },
             }
         })
-        .collect())
+        .collect();
+    Ok(Schedule {
+        exchanges,
+        loops,
+        torn,
+    })
+}
+
+/// What [`schedule`] lays out.
+struct Schedule {
+    exchanges: Vec<Exchange>,
+    /// Each loop found, as the variables along it.
+    loops: Vec<Vec<String>>,
+    /// The torn connections, one per loop.
+    torn: Vec<Link>,
 }
 
 /// Whether two nodes belong in one call: same component, same direction.

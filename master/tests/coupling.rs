@@ -11,7 +11,7 @@ use master::algorithm::{run, run_with, Algorithm, Experiment, Plan, RunError, Ru
 use master::results::{Columns, MemoryRecorder};
 use master::slave::Slave;
 use master::ssp::Connection;
-use master::system::{AssignedValue, Exchange, ParameterAssignment, System, SystemError};
+use master::system::{AssignedValue, Exchange, ParameterAssignment, System};
 
 fn connect(a: &str, b: &str) -> Connection {
     let (ea, ca) = a.split_once('.').unwrap();
@@ -482,18 +482,16 @@ fn a_non_finite_output_stops_the_run_naming_the_variable() {
 }
 
 #[test]
-fn a_loop_of_feedthroughs_is_refused_at_load_time_with_its_variables() {
-    let err = System::resolve(
+fn a_loop_of_feedthroughs_is_torn_at_one_input_and_named_with_its_variables() {
+    let system = System::resolve(
         "loop.ssd",
         vec![spec("a", gain_model()), spec("b", gain_model())],
         &[connect("a.y", "b.u"), connect("b.y", "a.u")],
         &[],
     )
-    .unwrap_err();
-    let SystemError::AlgebraicLoop { file, variables } = &err else {
-        panic!("{err:?}")
-    };
-    assert_eq!(file, "loop.ssd");
+    .unwrap();
+    assert_eq!(system.loops.len(), 1, "{:?}", system.loops);
+    let variables = &system.loops[0];
     assert_eq!(variables.first(), variables.last());
     let mut inner: Vec<&str> = variables[..variables.len() - 1]
         .iter()
@@ -509,7 +507,21 @@ fn a_loop_of_feedthroughs_is_refused_at_load_time_with_its_variables() {
         );
         assert!(ok, "{variables:?}");
     }
-    assert!(err.to_string().contains("algebraic loop"));
+    // One connection torn: its input is set first, before its source is read.
+    assert_eq!(system.torn.len(), 1, "{:?}", system.torn);
+    let torn = system.torn[0];
+    assert!(matches!(
+        system.schedule.first(),
+        Some(Exchange::Set { component, inputs })
+            if *component == torn.to.component && inputs == &[torn.to.variable]
+    ));
+}
+
+#[test]
+fn a_system_without_loops_has_none_torn() {
+    let system = chain();
+    assert!(system.loops.is_empty() && system.torn.is_empty());
+    assert!(!Plan::new(&system).has_loops());
 }
 
 #[test]

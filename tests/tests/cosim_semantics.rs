@@ -1,6 +1,6 @@
 //! The master's semantics (docs/semantics.md) on real FMUs through the `cosim`
 //! binary: no delay along a feedthrough chain under Gauss-Seidel, one step per link under
-//! Jacobi, loops refused at load time, failing FMUs stopping the run with what was recorded
+//! Jacobi, failing FMUs stopping the run with what was recorded
 //! kept apart, and the communication grid t_k = t0 + k h.
 
 use std::path::{Path, PathBuf};
@@ -245,33 +245,6 @@ fn the_library_run_equals_the_csv_bit_for_bit() {
         expected.extend(&recorder.rows[k]);
         assert_eq!(bits(row), bits(&expected), "row {k}");
     }
-}
-
-#[test]
-fn a_loop_of_two_feedthroughs_is_refused_at_load_time_naming_its_variables() {
-    let dir = tempfile::tempdir().unwrap();
-    let system = SspBuilder::new()
-        .component("a", "test/Feedthrough.fmu")
-        .component("b", "test/Feedthrough.fmu")
-        .connect("a.y", "b.u")
-        .connect("b.y", "a.u")
-        .write(&dir.path().join("ssp"));
-    let outputs = dir.path().join("out");
-    std::fs::create_dir(&outputs).unwrap();
-    let outcome = cosim(&run_args(&system, &outputs.join("r.csv"), 1.0, 0.1, &[]));
-    assert_ne!(outcome.code, Some(0));
-    assert!(outcome.code.is_some(), "killed: {}", outcome.stderr);
-    let lines = outcome.stderr_lines();
-    assert_eq!(lines.len(), 1, "{lines:?}");
-    let line = lines[0];
-    assert!(
-        line.starts_with("error: ") && line.contains("loop"),
-        "{line}"
-    );
-    for variable in ["a.y", "b.u", "b.y", "a.u"] {
-        assert!(line.contains(variable), "{variable} not in {line}");
-    }
-    assert!(entries(&outputs).is_empty(), "{:?}", entries(&outputs));
 }
 
 /// one (constant 1) -> faulty (y' = u, so y = t), failing from t = 0.5 in `mode`.

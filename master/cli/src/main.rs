@@ -14,6 +14,7 @@ mod plotting;
 mod progress;
 mod sweep;
 
+use master::algorithm::loops::{self, LoopSettings, LoopSolver};
 use master::algorithm::{self, Algorithm, NonFinite};
 use master::human::Human;
 use master::importer::{
@@ -73,6 +74,40 @@ enum Command {
         #[arg(long, value_name = "INTEGRATION")]
         model_exchange: Option<String>,
     },
+}
+
+/// How algebraic loops are iterated: the same flags for `cosim run` and `cosim sweep`.
+#[derive(clap::Args, Debug)]
+pub(crate) struct LoopArgs {
+    /// How an algebraic loop (outputs that depend directly on inputs they drive, around a
+    /// cycle of connections) is solved at initialization and at each Gauss-Seidel exchange:
+    /// newton (Newton's method on the loop's torn inputs, its Jacobian by forward
+    /// differences, one extra exchange per torn input and iteration; as OMSimulator's
+    /// kinsol) or fixed-point (the exchange repeated until the inputs stop changing; it
+    /// converges only where the loop contracts). Default: newton. No effect on a system
+    /// without loops.
+    #[arg(long, value_name = "SOLVER", default_value = "newton",
+          value_parser = PossibleValuesParser::new(["newton", "fixed-point"])
+              .try_map(|s| s.parse::<LoopSolver>()))]
+    loop_solver: LoopSolver,
+    /// A loop has converged when every torn input differs from what its source gives back
+    /// by at most TOL, absolutely below 1 and relative to the value above.
+    #[arg(long, value_name = "TOL", default_value_t = loops::DEFAULT_TOLERANCE)]
+    loop_tolerance: f64,
+    /// The most iterations a loop may take at one exchange; beyond them the run stops,
+    /// naming the loop and its last residual.
+    #[arg(long, value_name = "N", default_value_t = loops::DEFAULT_MAX_ITERATIONS)]
+    max_loop_iterations: u32,
+}
+
+impl LoopArgs {
+    pub(crate) fn settings(&self) -> LoopSettings {
+        LoopSettings {
+            solver: self.loop_solver,
+            tolerance: self.loop_tolerance,
+            max_iterations: self.max_loop_iterations,
+        }
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -225,6 +260,8 @@ struct RunArgs {
     /// capability get the held value. Not with --compat.
     #[arg(long, value_name = "ORDER", default_value_t = 0, value_parser = master::algorithm::parse_extrapolation)]
     extrapolation: u8,
+    #[command(flatten)]
+    loops: LoopArgs,
     /// Choose each communication step from an estimate of the coupling error, with this
     /// relative tolerance: from each point every FMU saves its state, takes one step of
     /// 2h and, back in the saved state, two of h; the Real outputs exchanged after the two
@@ -524,6 +561,7 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         interface: args.interface_type,
         solver: args.solver,
         record_events: args.record_events,
+        loops: args.loops.settings(),
     })
 }
 
@@ -575,6 +613,9 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     if args.verbose && spec.compat.is_none() {
         for exchange in &system.schedule {
             eprintln!("exchange: {}", describe_exchange(system, exchange));
+        }
+        for l in &system.loops {
+            eprintln!("algebraic loop: {}", l.join(" -> "));
         }
     }
     let mut slaves = prepared.instantiate()?;
@@ -813,11 +854,18 @@ fn info(path: &Path) -> Result<(), CliError> {
         )?;
     }
     writeln!(w, "components:")?;
+    let mut specs = Vec::new();
     for c in &ssd.system.components {
         writeln!(w, "  {} <- {}", c.name, c.source)?;
         let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
         let fmu = Fmu::describe(&fmu_path, &ssp.shown_path(&fmu_path))?;
         print_fmu(w, &fmu, "    ")?;
+        specs.push(master::system::ComponentSpec {
+            name: c.name.clone(),
+            source: c.source.clone(),
+            model: ComponentModel::from_model_description(fmu.description()),
+            connectors: c.connectors.clone(),
+        });
     }
     writeln!(w, "connections:")?;
     for c in &ssd.system.connections {
@@ -829,6 +877,32 @@ fn info(path: &Path) -> Result<(), CliError> {
             c.end_element.as_deref().unwrap_or("(system)"),
             c.end_connector
         )?;
+    }
+    // Only a system with loops gets the section, so every other description reads as it did;
+    // one that `cosim run` would refuse for another reason says so when it is run.
+    let resolved = System::resolve_with(
+        &ssp.label(master::ssp::SSD_FILE),
+        specs,
+        &ssd.system.connections,
+        &[],
+        true,
+    );
+    let loops = match &resolved {
+        Ok(system) => system.loops.clone(),
+        Err(master::system::SystemError::DiscreteLoop { variables, .. }) => {
+            vec![variables.clone()]
+        }
+        Err(_) => Vec::new(),
+    };
+    if !loops.is_empty() {
+        writeln!(
+            w,
+            "algebraic loops (iterated at each exchange, see --loop-solver; a loop passing no \
+             Real input is refused):"
+        )?;
+        for l in &loops {
+            writeln!(w, "  {}", l.join(" -> "))?;
+        }
     }
     writeln!(w, "parameter bindings:")?;
     for b in &ssp.bindings {

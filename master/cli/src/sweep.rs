@@ -86,6 +86,8 @@ pub struct SweepArgs {
     #[arg(long, value_name = "ORDER", default_value_t = 0,
           value_parser = master::algorithm::parse_extrapolation)]
     pub extrapolation: u8,
+    #[command(flatten)]
+    pub loops: crate::LoopArgs,
     /// The error-controlled communication step, as for `cosim run`, with this relative
     /// tolerance; the rows the metrics are computed from stay on the --step grid, which
     /// is also the first step. Needs FMUs that can get and set their state.
@@ -550,6 +552,7 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
         solver: args.solver,
         constant_step: args.constant_step,
         non_finite: args.nan.into(),
+        loops: args.loops.settings(),
         ..RunSpec::new(&args.system)
     };
     Ok(SweepSpec {

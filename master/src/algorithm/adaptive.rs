@@ -110,6 +110,8 @@ pub struct Stepping {
     pub extrapolation: u8,
     /// `None`: the fixed step.
     pub adaptive: Option<Settings>,
+    /// How algebraic loops are iterated; idle without loops.
+    pub loops: super::loops::LoopSettings,
 }
 
 /// Runs `experiment` as `stepping` says: [`super::run_with`] at the fixed step, with its
@@ -124,6 +126,7 @@ pub fn run_stepping(
     observer: &mut dyn Observer,
 ) -> Result<(Completed, Stats), RunError> {
     plan.set_extrapolation(stepping.extrapolation);
+    plan.set_loops(stepping.loops);
     match &stepping.adaptive {
         None => super::run_with(system, slaves, plan, experiment, options, observer).map(|done| {
             let stats = Stats::of_fixed(experiment, &done, slaves.len(), options.constant_step);

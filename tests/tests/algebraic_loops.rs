@@ -1,0 +1,239 @@
+//! Algebraic loops (docs/semantics.md, "Algebraic loops") on real FMUs through the `cosim`
+//! binary: two Feedthrough FMUs, `a.y = k1 a.u + o1` and `b.y = k2 b.u + o2`, wired
+//! `a.y -> b.u` and `b.y -> a.u`, whose solution is known by hand:
+//! `a.y = (k1 o2 + o1) / (1 - k1 k2)`, `b.y = k2 a.y + o2`.
+
+use std::path::{Path, PathBuf};
+
+use fmu_tests::systems::{column, cosim, entries, results, Outcome, SspBuilder};
+
+/// The loop, with `a.y` and `b.y` recorded (the inputs are the same values, read from the
+/// outputs that drive them).
+fn pair(dir: &Path) -> PathBuf {
+    SspBuilder::new()
+        .component("a", "test/Feedthrough.fmu")
+        .component("b", "test/Feedthrough.fmu")
+        .connect("a.y", "b.u")
+        .connect("b.y", "a.u")
+        .write(&dir.join("ssp"))
+}
+
+fn run(dir: &Path, gains: (f64, f64, f64, f64), extra: &[&str]) -> (Outcome, PathBuf) {
+    let system = pair(dir);
+    let outputs = dir.join("out");
+    std::fs::create_dir_all(&outputs).unwrap();
+    let out = outputs.join("r.csv");
+    let (k1, o1, k2, o2) = gains;
+    let mut args: Vec<String> = [
+        "run",
+        &system.display().to_string(),
+        "--stop",
+        "1",
+        "--step",
+        "0.25",
+        "--out",
+        &out.display().to_string(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for p in [
+        format!("a.k={k1}"),
+        format!("a.offset={o1}"),
+        format!("b.k={k2}"),
+        format!("b.offset={o2}"),
+    ] {
+        args.push("--param".into());
+        args.push(p);
+    }
+    args.extend(extra.iter().map(|s| s.to_string()));
+    (cosim(&args), out)
+}
+
+fn solution((k1, o1, k2, o2): (f64, f64, f64, f64)) -> (f64, f64) {
+    let a = (k1 * o2 + o1) / (1.0 - k1 * k2);
+    (a, k2 * a + o2)
+}
+
+/// The default tolerance bounds the scaled residual by 1e-10; for a contraction of gain
+/// |k1 k2| <= 1/4 the error in the unknown is at most 4/3 of that, times max(1, |x|) < 2:
+/// 1e-9 holds with room. Newton on a linear loop lands on the solution up to rounding.
+const CLOSE: f64 = 1e-9;
+
+fn assert_solved(out: &Path, expected: (f64, f64)) {
+    let table = results(out);
+    assert_eq!(table.rows.len(), 5, "t = 0, 0.25, ..., 1");
+    for (name, value) in [("a.y", expected.0), ("b.y", expected.1)] {
+        for (k, got) in column(&table, name).into_iter().enumerate() {
+            assert!(
+                (got - value).abs() <= CLOSE,
+                "{name} at row {k}: {got}, expected {value}"
+            );
+        }
+    }
+}
+
+/// |k1 k2| = 1/4: fixed point converges, and so does Newton.
+const CONTRACTING: (f64, f64, f64, f64) = (0.5, 1.0, -0.5, 2.0);
+/// k1 k2 = 4: fixed point multiplies the error by 4 each pass; Newton solves it in one.
+const EXPANDING: (f64, f64, f64, f64) = (2.0, 1.0, 2.0, 1.0);
+
+#[test]
+fn a_contracting_loop_is_solved_by_both_solvers_from_the_first_row_on() {
+    let expected = solution(CONTRACTING);
+    assert_eq!(expected, (1.6, 1.2), "by hand: a = (0.5*2 + 1) / 1.25");
+    for solver in ["fixed-point", "newton"] {
+        let dir = tempfile::tempdir().unwrap();
+        let (outcome, out) = run(dir.path(), CONTRACTING, &["--loop-solver", solver]);
+        assert_eq!(outcome.code, Some(0), "{solver}: {}", outcome.stderr);
+        assert_solved(&out, expected);
+    }
+}
+
+#[test]
+fn a_loop_fixed_point_cannot_solve_is_solved_by_newton_the_default() {
+    let expected = solution(EXPANDING);
+    assert_eq!(expected, (-1.0, -1.0), "by hand: a = (2*1 + 1) / (1 - 4)");
+    let dir = tempfile::tempdir().unwrap();
+    let (outcome, out) = run(dir.path(), EXPANDING, &[]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    assert_solved(&out, expected);
+}
+
+#[test]
+fn a_loop_that_does_not_converge_stops_the_run_naming_it_and_its_residual() {
+    let dir = tempfile::tempdir().unwrap();
+    let (outcome, _) = run(
+        dir.path(),
+        EXPANDING,
+        &[
+            "--loop-solver",
+            "fixed-point",
+            "--max-loop-iterations",
+            "20",
+        ],
+    );
+    assert_ne!(outcome.code, Some(0));
+    assert!(outcome.code.is_some(), "killed: {}", outcome.stderr);
+    let lines = outcome.error_lines();
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    let line = lines[0];
+    assert!(
+        line.starts_with("error: at t = 0: algebraic loop "),
+        "{line}"
+    );
+    for word in [
+        "a.y",
+        "b.u",
+        "b.y",
+        "a.u",
+        "residual",
+        "--max-loop-iterations 20",
+    ] {
+        assert!(line.contains(word), "{word} not in {line}");
+    }
+    // Initialization failed: no row was recorded, so no result file is left behind.
+    assert!(
+        entries(&dir.path().join("out")).is_empty(),
+        "{:?}",
+        entries(&dir.path().join("out"))
+    );
+}
+
+#[test]
+fn bad_loop_settings_are_refused_naming_the_value() {
+    let dir = tempfile::tempdir().unwrap();
+    for (flag, value, word) in [
+        ("--loop-tolerance", "0", "--loop-tolerance 0"),
+        ("--loop-tolerance", "-1", "--loop-tolerance -1"),
+        ("--max-loop-iterations", "0", "--max-loop-iterations 0"),
+        ("--loop-solver", "kinsol", "kinsol"),
+    ] {
+        let (outcome, _) = run(dir.path(), CONTRACTING, &[flag, value]);
+        // 2 where the command line's parser refuses, 1 where the run's checks do.
+        assert!(
+            matches!(outcome.code, Some(1 | 2)),
+            "{flag} {value}: {outcome:?}"
+        );
+        assert!(outcome.stderr.contains(word), "{word}: {}", outcome.stderr);
+        assert!(entries(&dir.path().join("out")).is_empty());
+    }
+}
+
+#[test]
+fn a_system_without_loops_gives_the_same_bytes_whatever_the_loop_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let system = SspBuilder::new()
+        .component("f1", "test/Feedthrough.fmu")
+        .component("f2", "test/Feedthrough.fmu")
+        .connect("f1.y", "f2.u")
+        .write(&dir.path().join("ssp"));
+    let mut runs = Vec::new();
+    for extra in [
+        &[][..],
+        &[
+            "--loop-solver",
+            "fixed-point",
+            "--loop-tolerance",
+            "0.5",
+            "--max-loop-iterations",
+            "1",
+        ][..],
+    ] {
+        let out = dir.path().join(format!("r{}.csv", runs.len()));
+        let mut args: Vec<String> = ["run", &system.display().to_string(), "--stop", "1"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        args.extend(
+            [
+                "--step",
+                "0.125",
+                "--param",
+                "f1.offset=0.3",
+                "--param",
+                "f2.k=-3",
+                "--out",
+            ]
+            .map(String::from),
+        );
+        args.push(out.display().to_string());
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let outcome = cosim(&args);
+        assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+        assert!(!outcome.stderr.contains("loop"), "{}", outcome.stderr);
+        runs.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(runs[0], runs[1]);
+    // f2.y = -3 f1.y with f1.y = 0.3 (f1.u keeps its start 0): nothing iterated it there.
+    let table = results(&dir.path().join("r0.csv"));
+    assert!(column(&table, "f2.y").iter().all(|&y| y == -3.0 * 0.3));
+}
+
+#[test]
+fn info_lists_the_loops_it_finds_and_only_then() {
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = cosim(&["info".to_string(), pair(dir.path()).display().to_string()]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    let lines: Vec<&str> = outcome.stdout.lines().collect();
+    let at = lines
+        .iter()
+        .position(|l| l.starts_with("algebraic loops"))
+        .unwrap_or_else(|| panic!("no loops section: {}", outcome.stdout));
+    let listed = lines[at + 1].trim();
+    assert_eq!(
+        listed, "b.u -> b.y -> a.u -> a.y -> b.u",
+        "{}",
+        outcome.stdout
+    );
+    assert!(lines[at + 2].starts_with("parameter bindings"));
+
+    let chain = SspBuilder::new()
+        .component("f1", "test/Feedthrough.fmu")
+        .component("f2", "test/Feedthrough.fmu")
+        .connect("f1.y", "f2.u")
+        .write(&dir.path().join("chain"));
+    let outcome = cosim(&["info".to_string(), chain.display().to_string()]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    assert!(!outcome.stdout.contains("loop"), "{}", outcome.stdout);
+}
