@@ -11,6 +11,7 @@ pub mod importer;
 pub mod inputs;
 pub mod interrupt;
 pub mod isolation;
+pub mod pacing;
 pub mod results;
 pub mod run;
 pub mod scratch;

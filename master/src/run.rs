@@ -22,6 +22,7 @@ use crate::importer::model_exchange::{Integration, DEFAULT_TOLERANCE};
 use crate::importer::{InstanceOptions, Interface, SolverKind};
 use crate::inputs::ExternalInputs;
 use crate::isolation;
+use crate::pacing::{Paced, RealTime, WallClock};
 use crate::results::{select_variables, Columns, ResultsError};
 use crate::session::{auto_interval, is_fmu, LoadError, LoadedSystem, OpenOptions};
 use crate::slave::Slave;
@@ -147,6 +148,8 @@ pub struct RunSpec {
     /// How algebraic loops are iterated (`--loop-solver`, `--loop-tolerance`,
     /// `--max-loop-iterations`); idle for a system without loops.
     pub loops: LoopSettings,
+    /// `--real-time FACTOR`: rows paced at FACTOR times wall time ([`crate::pacing`]).
+    pub real_time: Option<f64>,
 }
 
 impl RunSpec {
@@ -175,6 +178,7 @@ impl RunSpec {
             solver: None,
             record_events: false,
             loops: LoopSettings::default(),
+            real_time: None,
         }
     }
 }
@@ -272,6 +276,7 @@ impl RunSpec {
             ("--min-step", adaptive.and_then(|a| a.min_step)),
             ("--max-step", adaptive.and_then(|a| a.max_step)),
             ("--loop-tolerance", Some(self.loops.tolerance)),
+            ("--real-time", self.real_time),
         ] {
             if let Some(value) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(SpecError::NotPositive { flag, value });
@@ -489,6 +494,7 @@ impl RunSpec {
             hosting: self.hosting.clone(),
             call_timeout: self.call_timeout()?,
             logging: self.logging.clone(),
+            real_time: self.real_time,
             loaded,
         })
     }
@@ -583,6 +589,7 @@ impl RunSpec {
             hosting: self.hosting.clone(),
             call_timeout: self.call_timeout()?,
             logging: self.logging.clone(),
+            real_time: self.real_time,
             loaded,
         })
     }
@@ -610,6 +617,7 @@ pub struct Prepared {
     hosting: Hosting,
     call_timeout: Duration,
     logging: InstanceOptions,
+    real_time: Option<f64>,
     // Last: the instances made from it are dropped first by callers that hold both.
     pub loaded: LoadedSystem,
 }
@@ -622,6 +630,8 @@ pub struct Report {
     pub stats: Option<Stats>,
     /// The adaptive step's limit below which steps were kept over the tolerance.
     min_step: Option<f64>,
+    /// How a `--real-time` run kept to its factor.
+    pub real_time: Option<RealTime>,
 }
 
 impl Report {
@@ -704,6 +714,20 @@ impl Prepared {
         slaves: &mut [Box<dyn Slave>],
         observer: &mut dyn Observer,
     ) -> Result<Report, RunError> {
+        let Some(factor) = self.real_time else {
+            return self.run_unpaced(slaves, observer);
+        };
+        let mut paced = Paced::new(observer, factor, WallClock::default());
+        let mut report = self.run_unpaced(slaves, &mut paced)?;
+        report.real_time = Some(paced.report());
+        Ok(report)
+    }
+
+    fn run_unpaced(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        observer: &mut dyn Observer,
+    ) -> Result<Report, RunError> {
         let system = &self.loaded.system;
         if let Some(layout) = &self.fmpy {
             let e = &self.experiment;
@@ -712,6 +736,7 @@ impl Prepared {
                 completed,
                 stats: None,
                 min_step: None,
+                real_time: None,
             });
         }
         stepped(
@@ -760,5 +785,6 @@ fn stepped(
         completed,
         stats: Some(stats),
         min_step: stepping.adaptive.map(|a| a.min_step),
+        real_time: None,
     })
 }

@@ -262,6 +262,14 @@ struct RunArgs {
     extrapolation: u8,
     #[command(flatten)]
     loops: LoopArgs,
+    /// Pace the run so that simulated time advances at FACTOR times wall time (default 1:
+    /// real time; 2 is twice as fast, 0.5 half): each row is written no earlier than
+    /// (t - t0) / FACTOR seconds after the first, so the pacing follows --output-interval.
+    /// The factor achieved (over the run and over its last second) is in the summary line and
+    /// in --stats ("real_time_factor"); a run that cannot keep up is said once, at its end.
+    /// Not with cosim sweep.
+    #[arg(long, value_name = "FACTOR", num_args = 0..=1, default_missing_value = "1")]
+    real_time: Option<f64>,
     /// Choose each communication step from an estimate of the coupling error, with this
     /// relative tolerance: from each point every FMU saves its state, takes one step of
     /// 2h and, back in the saved state, two of h; the Real outputs exchanged after the two
@@ -562,6 +570,7 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         solver: args.solver,
         record_events: args.record_events,
         loops: args.loops.settings(),
+        real_time: args.real_time,
     })
 }
 
@@ -659,26 +668,44 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     if let Some(warning) = report.min_step_warning() {
         eprintln!("{warning}");
     }
+    if let Some(warning) = report.real_time.and_then(|r| r.late_warning()) {
+        eprintln!("{warning}");
+    }
     if let (Some(file), Some(stats)) = (stats_file, &report.stats) {
-        file.write(stats, wall)?;
+        file.write(stats, wall, report.real_time.as_ref())?;
     }
     if let Some(note) = report.ended_note(stop) {
         eprintln!("{note}");
     }
     if args.verbose {
         eprintln!(
-            "{} rows ({} steps of {}) written to {}",
+            "{} rows ({} steps of {}) written to {}{}",
             done.rows,
             prepared.steps,
             Human(prepared.step),
-            done.path.display()
+            done.path.display(),
+            real_time_note(report.real_time.as_ref())
         );
     } else if let Some(line) =
         progress::summary(done.rows, stop - start, started.elapsed(), &done.path)
     {
-        eprintln!("{line}");
+        eprintln!("{line}{}", real_time_note(report.real_time.as_ref()));
     }
     Ok(())
+}
+
+/// What the summary line adds for a `--real-time` run (nothing for any other).
+fn real_time_note(real_time: Option<&master::pacing::RealTime>) -> String {
+    let Some(r) = real_time else {
+        return String::new();
+    };
+    let factor = |f: Option<f64>| f.map_or("?".into(), |f| format!("x{f:.3}"));
+    format!(
+        "; real time x{} asked, {} achieved ({} over the last second)",
+        Human(r.factor),
+        factor(r.achieved),
+        factor(r.rolling)
+    )
 }
 
 /// The `--stats` file: its temporary file made beside it before the run, renamed into
@@ -717,9 +744,21 @@ impl StatsFile {
         })
     }
 
-    fn write(mut self, stats: &algorithm::adaptive::Stats, wall: Duration) -> Result<(), CliError> {
+    fn write(
+        mut self,
+        stats: &algorithm::adaptive::Stats,
+        wall: Duration,
+        real_time: Option<&master::pacing::RealTime>,
+    ) -> Result<(), CliError> {
+        // Only a paced run has the field, so every other file keeps its layout.
+        let paced = real_time.map_or(String::new(), |r| {
+            format!(
+                ", \"real_time_factor\": {}",
+                r.achieved.map_or("null".into(), json_number)
+            )
+        });
         let text = format!(
-            "{{\"steps\": {}, \"rejected\": {}, \"do_step_calls\": {}, \"min_step\": {}, \"max_step\": {}, \"wall_s\": {}}}\n",
+            "{{\"steps\": {}, \"rejected\": {}, \"do_step_calls\": {}, \"min_step\": {}, \"max_step\": {}, \"wall_s\": {}{paced}}}\n",
             stats.steps,
             stats.rejected,
             stats.do_step_calls,

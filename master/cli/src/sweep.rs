@@ -88,6 +88,10 @@ pub struct SweepArgs {
     pub extrapolation: u8,
     #[command(flatten)]
     pub loops: crate::LoopArgs,
+    /// Refused: a sweep's runs go side by side as fast as they can (`cosim run
+    /// --real-time` paces one run).
+    #[arg(long, value_name = "FACTOR", num_args = 0..=1, default_missing_value = "1")]
+    pub real_time: Option<f64>,
     /// The error-controlled communication step, as for `cosim run`, with this relative
     /// tolerance; the rows the metrics are computed from stay on the --step grid, which
     /// is also the first step. Needs FMUs that can get and set their state.
@@ -553,6 +557,7 @@ fn sweep_spec(args: &SweepArgs) -> Result<SweepSpec, String> {
         constant_step: args.constant_step,
         non_finite: args.nan.into(),
         loops: args.loops.settings(),
+        real_time: args.real_time,
         ..RunSpec::new(&args.system)
     };
     Ok(SweepSpec {

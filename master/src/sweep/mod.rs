@@ -81,6 +81,13 @@ impl SweepSpec {
                 "--samples must be at least 1 with --random".into(),
             ));
         }
+        if let Some(factor) = self.base.real_time {
+            return Err(SweepError::Design(format!(
+                "--real-time {}: a sweep runs its runs side by side as fast as it can; pace a \
+                 single run with `cosim run --real-time`",
+                crate::human::Human(factor)
+            )));
+        }
         let names = design.names();
         if let Some(dup) = names
             .iter()
