@@ -120,7 +120,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
         compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
-        record_events=False, out=None):
+        record_events=False, real_time=None, loop_solver="newton", loop_tolerance=None,
+        max_loop_iterations=None, out=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -142,7 +143,12 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     `interface_type` is "cs" or "me" (as `--interface-type`: default, Co-Simulation where an
     FMU offers it, else Model Exchange) and `solver` "cvode" or "euler", the solver of the
     Model Exchange FMUs (as `--solver`, default "cvode"); `record_events=True` adds the rows
-    just before and after each event (as `--record-events`). `out` also writes the rows to
+    just before and after each event (as `--record-events`). `real_time` paces the run at
+    that many times wall time (as `--real-time`; `real_time=1` is real time), and `stats`
+    then also holds `real_time_factor`, the factor achieved; a run that cannot keep up
+    warns once. `loop_solver` ("newton" or "fixed-point"), `loop_tolerance` and
+    `max_loop_iterations` say how algebraic loops are iterated (as `--loop-solver`,
+    `--loop-tolerance`, `--max-loop-iterations`). `out` also writes the rows to
     a results file as `--out` does: CSV, or the Modelica/Dymola MAT format for a name
     ending in .mat, renamed into place when the run completes, the rows of a run that fails
     kept as NAME.incomplete.csv (.mat).
@@ -161,7 +167,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         raise Error("call_timeout needs isolate=True")
     host = _slave_host() if isolate else None
     began = time.perf_counter()
-    names, formats, data, notes, failure, ended, counted = _cosim.run(
+    names, formats, data, notes, failure, ended, counted, paced = _cosim.run(
         _path(system, "system"),
         _time(stop, "stop"),
         _time(step, "step"),
@@ -188,6 +194,10 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _choice(interface_type, "interface_type"),
         _choice(solver, "solver"),
         bool(record_events),
+        _time(real_time, "real_time"),
+        str(loop_solver),
+        _time(loop_tolerance, "loop_tolerance"),
+        None if max_loop_iterations is None else int(max_loop_iterations),
         None if out is None else _path(out, "out"),
     )
     wall = time.perf_counter() - began
@@ -202,16 +212,19 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     if ended is not None:
         warnings.warn(ended, stacklevel=2)
     if stats_path is not None and counted is not None:
-        _write_stats(stats_path, counted, wall)
+        _write_stats(stats_path, counted, wall, paced)
     return rows
 
 
-def _write_stats(path, counted, wall):
+def _write_stats(path, counted, wall, paced=None):
     """The `--stats` JSON, written beside `path` and renamed onto it, as the command line
-    writes it."""
+    writes it; `paced` is a real-time run's achieved factor, a field only such a run has."""
     steps, rejected, calls, min_step, max_step = counted
-    text = json.dumps({"steps": steps, "rejected": rejected, "do_step_calls": calls,
-                       "min_step": min_step, "max_step": max_step, "wall_s": wall})
+    fields = {"steps": steps, "rejected": rejected, "do_step_calls": calls,
+              "min_step": min_step, "max_step": max_step, "wall_s": wall}
+    if paced is not None:
+        fields["real_time_factor"] = paced
+    text = json.dumps(fields)
     directory = os.path.dirname(os.path.abspath(path))
     fd, temporary = tempfile.mkstemp(prefix=".cosim-stats-", suffix=".tmp", dir=directory)
     try:

@@ -9,8 +9,10 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use master::algorithm::adaptive::Stats;
+use master::algorithm::loops::{LoopSettings, LoopSolver};
 use master::algorithm::{self, Algorithm, NonFinite, Values};
 use master::importer::{Described, Fmu, InstanceOptions, Integration, Interface, SolverKind};
+use master::pacing::RealTime;
 use master::results::{Columns, Output, ResultWriter};
 use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
@@ -119,6 +121,8 @@ struct RunOutcome {
     ended: Option<String>,
     /// What `--stats` writes, for a run that completed.
     stats: Option<Stats>,
+    /// How a `real_time=` run kept to its factor.
+    real_time: Option<RealTime>,
 }
 
 /// Both observers see every row, the first first.
@@ -159,10 +163,20 @@ fn run_spec(spec: RunSpec, out: Option<PathBuf>) -> Result<RunOutcome, String> {
     // The instances go before the system they were made from.
     drop(slaves);
     let stop = prepared.experiment.stop;
-    let (mut failure, ended, stats) = match result {
-        Ok(report) => (None, report.ended_note(stop), report.stats),
-        Err(e) => (Some(e.to_string()), None, None),
+    let (mut failure, ended, stats, real_time) = match result {
+        Ok(report) => (
+            None,
+            report.ended_note(stop),
+            report.stats,
+            report.real_time,
+        ),
+        Err(e) => (Some(e.to_string()), None, None, None),
     };
+    let mut warnings = warnings;
+    if let Some(late) = real_time.and_then(|r| r.late_warning()) {
+        let late = late.strip_prefix("warning: ").unwrap_or(&late).to_string();
+        warnings.push(late);
+    }
     if let Some(writer) = writer {
         match &failure {
             None => {
@@ -189,6 +203,24 @@ fn run_spec(spec: RunSpec, out: Option<PathBuf>) -> Result<RunOutcome, String> {
         failure,
         ended,
         stats,
+        real_time,
+    })
+}
+
+/// `loop_solver=`, `loop_tolerance=`, `max_loop_iterations=` as the command line reads
+/// `--loop-solver`, `--loop-tolerance`, `--max-loop-iterations`.
+fn loop_settings(
+    solver: &str,
+    tolerance: Option<f64>,
+    max_iterations: Option<u32>,
+) -> PyResult<LoopSettings> {
+    let defaults = LoopSettings::default();
+    Ok(LoopSettings {
+        solver: solver
+            .parse::<LoopSolver>()
+            .map_err(|why| error(format!("invalid value '{solver}' for loop_solver: {why}")))?,
+        tolerance: tolerance.unwrap_or(defaults.tolerance),
+        max_iterations: max_iterations.unwrap_or(defaults.max_iterations),
     })
 }
 
@@ -222,7 +254,7 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
                     compat, constant_step, nan, interface_type, solver, record_events,
-                    out))]
+                    real_time, loop_solver, loop_tolerance, max_loop_iterations, out))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -252,8 +284,13 @@ fn run<'py>(
     interface_type: Option<String>,
     solver: Option<String>,
     record_events: bool,
+    real_time: Option<f64>,
+    loop_solver: &str,
+    loop_tolerance: Option<f64>,
+    max_loop_iterations: Option<u32>,
     out: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
+    let loops = loop_settings(loop_solver, loop_tolerance, max_loop_iterations)?;
     let interface = interface_type
         .map(|name| name.parse::<Interface>().map_err(error))
         .transpose()?;
@@ -297,6 +334,8 @@ fn run<'py>(
         interface,
         solver,
         record_events,
+        real_time,
+        loops,
         ..RunSpec::new(system)
     };
     let mut outcome = py.detach(move || run_spec(spec, out)).map_err(error)?;
@@ -323,6 +362,7 @@ fn run<'py>(
         outcome
             .stats
             .map(|s| (s.steps, s.rejected, s.do_step_calls, s.min_step, s.max_step)),
+        outcome.real_time.map(|r| r.achieved),
     )
         .into_pyobject(py)
         .map(|t| t.into_any())
