@@ -7,6 +7,7 @@
 mod common;
 
 use common::*;
+use master::algorithm::loops::{LoopSettings, LoopSolver};
 use master::algorithm::{run, run_with, Algorithm, Experiment, Plan, RunError, RunOptions};
 use master::results::{Columns, MemoryRecorder};
 use master::slave::Slave;
@@ -515,6 +516,62 @@ fn a_loop_of_feedthroughs_is_torn_at_one_input_and_named_with_its_variables() {
         Some(Exchange::Set { component, inputs })
             if *component == torn.to.component && inputs == &[torn.to.variable]
     ));
+}
+
+/// c (y = 2 - u - u^3) and g (y = k u, k = 1) in a loop: x = 2 - x - x^3, whose one real
+/// root solves x^3 + 2x - 2 = 0. Fixed point multiplies the error by |1 + 3x^2| > 1.
+fn cubic_loop() -> System {
+    System::resolve(
+        "cubic.ssd",
+        vec![spec("c", cubic_model()), spec("g", gain_model())],
+        &[connect("c.y", "g.u"), connect("g.y", "c.u")],
+        &[],
+    )
+    .unwrap()
+}
+
+fn run_cubic(settings: LoopSettings) -> Result<MemoryRecorder, RunError> {
+    let system = cubic_loop();
+    let log = Log::default();
+    let mut slaves = vec![
+        Mock::new("c", Kind::Cubic, &log).boxed(),
+        Mock::new("g", Kind::Gain, &log).boxed(),
+    ];
+    let mut plan = Plan::new(&system);
+    assert!(plan.has_loops());
+    plan.set_loops(settings);
+    let mut r = MemoryRecorder::new(&Columns::all_outputs(&system, &plan));
+    let options = RunOptions::default();
+    run_with(&system, &mut slaves, &mut plan, &E, &options, &mut r).map(|_| r)
+}
+
+#[test]
+fn newton_solves_a_nonlinear_loop_that_fixed_point_cannot() {
+    let newton = LoopSettings {
+        solver: LoopSolver::Newton,
+        ..LoopSettings::default()
+    };
+    let r = run_cubic(newton).unwrap();
+    assert_eq!(r.times.len(), 9);
+    for row in &r.rows {
+        let (c, g) = (row[0], row[1]);
+        // The residual is below 1e-10 (x is below 1, so absolutely); the cubic's slope
+        // at the root is about -2.8, so x^3 + 2x - 2 = -(f(x) - x) is within 1e-9.
+        assert!((c.powi(3) + 2.0 * c - 2.0).abs() < 1e-9, "{row:?}");
+        assert!((g - c).abs() < 1e-9, "{row:?}");
+    }
+    let fixed_point = LoopSettings {
+        solver: LoopSolver::FixedPoint,
+        max_iterations: 5,
+        ..LoopSettings::default()
+    };
+    let err = run_cubic(fixed_point).unwrap_err();
+    let message = err.to_string();
+    assert!(
+        message.starts_with("at t = 0: algebraic loop ") && message.contains("fixed-point"),
+        "{message}"
+    );
+    assert_eq!(err.rows(), 0);
 }
 
 #[test]

@@ -98,6 +98,11 @@ fn a_loop_fixed_point_cannot_solve_is_solved_by_newton_the_default() {
     let (outcome, out) = run(dir.path(), EXPANDING, &[]);
     assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
     assert_solved(&out, expected);
+    // Each FMU in a process of its own, its sets held back between calls: the same passes.
+    let in_process = std::fs::read(&out).unwrap();
+    let (outcome, out) = run(dir.path(), EXPANDING, &["--isolate"]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    assert_eq!(std::fs::read(&out).unwrap(), in_process);
 }
 
 #[test]

@@ -47,6 +47,19 @@ pub fn gain_model() -> ComponentModel {
     }
 }
 
+/// `y = 2 - u - u^3` (u: vr 0, y: vr 1): a nonlinear feedthrough whose slope is below -1
+/// everywhere, so a loop through it and an identity is no contraction anywhere.
+pub fn cubic_model() -> ComponentModel {
+    ComponentModel {
+        model_name: "Cubic".into(),
+        variables: vec![
+            real("u", 0, Causality::Input, Some(0.0)),
+            real("y", 1, Causality::Output, None),
+        ],
+        output_dependencies: vec![(1, Some(vec![0]))],
+    }
+}
+
 /// Dahlquist's test equation x' = lambda x + u, output x (vr 1), input u (vr 0),
 /// lambda (vr 2), x0 (vr 3): the output depends on the state only.
 pub fn dahlquist_model() -> ComponentModel {
@@ -76,6 +89,7 @@ pub enum Kind {
     Source,
     Gain,
     Dahlquist,
+    Cubic,
 }
 
 /// A slave computing one of the models above, logging every call.
@@ -103,6 +117,9 @@ impl Mock {
             Kind::Gain => {
                 values.insert(0, 0.0);
                 values.insert(2, 1.0);
+            }
+            Kind::Cubic => {
+                values.insert(0, 0.0);
             }
             Kind::Dahlquist => {
                 values.insert(0, 0.0);
@@ -136,6 +153,10 @@ impl Mock {
             Kind::Source => self.time,
             Kind::Gain => self.values[&2] * self.values[&0],
             Kind::Dahlquist => self.values[&1],
+            Kind::Cubic => {
+                let u = self.values[&0];
+                2.0 - u - u * u * u
+            }
         }
     }
 }
@@ -182,7 +203,7 @@ impl Slave for Mock {
         for (vr, v) in vrs.iter().zip(values.iter_mut()) {
             let is_output = match self.kind {
                 Kind::Source => *vr == 0,
-                Kind::Gain | Kind::Dahlquist => *vr == 1,
+                Kind::Gain | Kind::Dahlquist | Kind::Cubic => *vr == 1,
             };
             *v = if is_output {
                 if nan {
