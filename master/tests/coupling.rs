@@ -12,7 +12,10 @@ use master::algorithm::{run, run_with, Algorithm, Experiment, Plan, RunError, Ru
 use master::results::{Columns, MemoryRecorder};
 use master::slave::Slave;
 use master::ssp::Connection;
-use master::system::{AssignedValue, Exchange, ParameterAssignment, System};
+use master::system::{
+    AssignedValue, Causality, ComponentModel, Exchange, ModelVariable, ParameterAssignment, System,
+    SystemError, VarType,
+};
 
 fn connect(a: &str, b: &str) -> Connection {
     let (ea, ca) = a.split_once('.').unwrap();
@@ -572,6 +575,38 @@ fn newton_solves_a_nonlinear_loop_that_fixed_point_cannot() {
         "{message}"
     );
     assert_eq!(err.rows(), 0);
+}
+
+#[test]
+fn a_loop_through_integers_only_is_refused_naming_its_variables() {
+    let integer = |name: &str, vr: u32, causality| ModelVariable {
+        var_type: VarType::Integer,
+        ..real(name, vr, causality, Some(0.0))
+    };
+    let counter = ComponentModel {
+        model_name: "Counter".into(),
+        variables: vec![
+            integer("u", 0, Causality::Input),
+            integer("y", 1, Causality::Output),
+        ],
+        output_dependencies: vec![(1, Some(vec![0]))],
+    };
+    let err = System::resolve(
+        "ints.ssd",
+        vec![spec("a", counter.clone()), spec("b", counter)],
+        &[connect("a.y", "b.u"), connect("b.y", "a.u")],
+        &[],
+    )
+    .unwrap_err();
+    let SystemError::DiscreteLoop { file, variables } = &err else {
+        panic!("{err:?}")
+    };
+    assert_eq!(file, "ints.ssd");
+    assert_eq!(variables.len(), 5, "{variables:?}");
+    assert!(
+        err.to_string().contains("only Real loops can be iterated"),
+        "{err}"
+    );
 }
 
 #[test]
