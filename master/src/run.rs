@@ -276,6 +276,7 @@ impl RunSpec {
             ("--min-step", adaptive.and_then(|a| a.min_step)),
             ("--max-step", adaptive.and_then(|a| a.max_step)),
             ("--loop-tolerance", Some(self.loops.tolerance)),
+            ("--loop-relaxation", Some(self.loops.relaxation)),
             ("--real-time", self.real_time),
         ] {
             if let Some(value) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {

@@ -121,7 +121,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
         compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
         record_events=False, real_time=None, loop_solver="newton", loop_tolerance=None,
-        max_loop_iterations=None, out=None):
+        max_loop_iterations=None, loop_relaxation=None, out=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -146,9 +146,9 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     just before and after each event (as `--record-events`). `real_time` paces the run at
     that many times wall time (as `--real-time`; `real_time=1` is real time), and `stats`
     then also holds `real_time_factor`, the factor achieved; a run that cannot keep up
-    warns once. `loop_solver` ("newton" or "fixed-point"), `loop_tolerance` and
-    `max_loop_iterations` say how algebraic loops are iterated (as `--loop-solver`,
-    `--loop-tolerance`, `--max-loop-iterations`). `out` also writes the rows to
+    warns once. `loop_solver` ("newton" or "fixed-point"), `loop_tolerance`,
+    `max_loop_iterations` and `loop_relaxation` say how algebraic loops are iterated (as
+    `--loop-solver`, `--loop-tolerance`, `--max-loop-iterations`, `--loop-relaxation`). `out` also writes the rows to
     a results file as `--out` does: CSV, or the Modelica/Dymola MAT format for a name
     ending in .mat, renamed into place when the run completes, the rows of a run that fails
     kept as NAME.incomplete.csv (.mat).
@@ -198,6 +198,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         str(loop_solver),
         _time(loop_tolerance, "loop_tolerance"),
         None if max_loop_iterations is None else int(max_loop_iterations),
+        _time(loop_relaxation, "loop_relaxation"),
         None if out is None else _path(out, "out"),
     )
     wall = time.perf_counter() - began

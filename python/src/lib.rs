@@ -207,12 +207,14 @@ fn run_spec(spec: RunSpec, out: Option<PathBuf>) -> Result<RunOutcome, String> {
     })
 }
 
-/// `loop_solver=`, `loop_tolerance=`, `max_loop_iterations=` as the command line reads
-/// `--loop-solver`, `--loop-tolerance`, `--max-loop-iterations`.
+/// `loop_solver=`, `loop_tolerance=`, `max_loop_iterations=`, `loop_relaxation=` as the
+/// command line reads `--loop-solver`, `--loop-tolerance`, `--max-loop-iterations`,
+/// `--loop-relaxation`.
 fn loop_settings(
     solver: &str,
     tolerance: Option<f64>,
     max_iterations: Option<u32>,
+    relaxation: Option<f64>,
 ) -> PyResult<LoopSettings> {
     let defaults = LoopSettings::default();
     Ok(LoopSettings {
@@ -221,6 +223,7 @@ fn loop_settings(
             .map_err(|why| error(format!("invalid value '{solver}' for loop_solver: {why}")))?,
         tolerance: tolerance.unwrap_or(defaults.tolerance),
         max_iterations: max_iterations.unwrap_or(defaults.max_iterations),
+        relaxation: relaxation.unwrap_or(defaults.relaxation),
     })
 }
 
@@ -254,7 +257,8 @@ fn algorithm_named(name: &str) -> PyResult<Algorithm> {
                     variables, input_path, input_text, output_interval, tolerance, lenient,
                     extrapolation, adaptive, atol, min_step, max_step, host, call_timeout,
                     compat, constant_step, nan, interface_type, solver, record_events,
-                    real_time, loop_solver, loop_tolerance, max_loop_iterations, out))]
+                    real_time, loop_solver, loop_tolerance, max_loop_iterations,
+                    loop_relaxation, out))]
 #[allow(clippy::too_many_arguments)]
 fn run<'py>(
     py: Python<'py>,
@@ -288,9 +292,15 @@ fn run<'py>(
     loop_solver: &str,
     loop_tolerance: Option<f64>,
     max_loop_iterations: Option<u32>,
+    loop_relaxation: Option<f64>,
     out: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let loops = loop_settings(loop_solver, loop_tolerance, max_loop_iterations)?;
+    let loops = loop_settings(
+        loop_solver,
+        loop_tolerance,
+        max_loop_iterations,
+        loop_relaxation,
+    )?;
     let interface = interface_type
         .map(|name| name.parse::<Interface>().map_err(error))
         .transpose()?;

@@ -64,6 +64,8 @@ def test_a_loop_fixed_point_cannot_solve_raises_naming_it(loop):
     assert "--max-loop-iterations 10" in message, message
     with pytest.raises(cosim.Error, match="kinsol"):
         cosim.run(loop, stop=1.0, params=PARAMS, loop_solver="kinsol")
+    with pytest.raises(cosim.Error, match="loop-relaxation 0"):
+        cosim.run(loop, stop=1.0, params=PARAMS, loop_solver="fixed-point", loop_relaxation=0)
     with pytest.raises(cosim.Error, match="loop-tolerance 0"):
         cosim.run(loop, stop=1.0, params=PARAMS, loop_tolerance=0)
 

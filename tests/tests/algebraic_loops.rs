@@ -152,6 +152,7 @@ fn bad_loop_settings_are_refused_naming_the_value() {
         ("--loop-tolerance", "0", "--loop-tolerance 0"),
         ("--loop-tolerance", "-1", "--loop-tolerance -1"),
         ("--max-loop-iterations", "0", "--max-loop-iterations 0"),
+        ("--loop-relaxation", "0", "--loop-relaxation 0"),
         ("--loop-solver", "kinsol", "kinsol"),
     ] {
         let (outcome, _) = run(dir.path(), CONTRACTING, &[flag, value]);
@@ -241,4 +242,28 @@ fn info_lists_the_loops_it_finds_and_only_then() {
     let outcome = cosim(&["info".to_string(), chain.display().to_string()]);
     assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
     assert!(!outcome.stdout.contains("loop"), "{}", outcome.stdout);
+}
+
+#[test]
+fn relaxation_by_one_over_one_minus_the_loop_gain_solves_a_linear_loop_in_one_iteration() {
+    // x <- x + w (g(x) - x) with g of slope k1 k2 = -1/4: w = 1 / (1 + 1/4) lands on the
+    // solution in one update, which w = 1 (leaving a quarter of the error) does not.
+    let expected = solution(CONTRACTING);
+    let one = ["--loop-solver", "fixed-point", "--max-loop-iterations", "1"];
+    let dir = tempfile::tempdir().unwrap();
+    let (outcome, out) = run(
+        dir.path(),
+        CONTRACTING,
+        &[&one[..], &["--loop-relaxation", "0.8"]].concat(),
+    );
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    assert_solved(&out, expected);
+    let dir = tempfile::tempdir().unwrap();
+    let (outcome, _) = run(dir.path(), CONTRACTING, &one);
+    assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+    assert!(
+        outcome.stderr.contains("after 1 iterations"),
+        "{}",
+        outcome.stderr
+    );
 }

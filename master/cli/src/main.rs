@@ -98,6 +98,11 @@ pub(crate) struct LoopArgs {
     /// naming the loop and its last residual.
     #[arg(long, value_name = "N", default_value_t = loops::DEFAULT_MAX_ITERATIONS)]
     max_loop_iterations: u32,
+    /// With --loop-solver fixed-point: each iteration moves the torn inputs W of the way to
+    /// what their sources gave back (x <- x + W (g(x) - x)); below 1 it damps a loop that
+    /// overshoots. Default: 1 (x <- g(x)).
+    #[arg(long, value_name = "W", default_value_t = 1.0)]
+    loop_relaxation: f64,
 }
 
 impl LoopArgs {
@@ -106,6 +111,7 @@ impl LoopArgs {
             solver: self.loop_solver,
             tolerance: self.loop_tolerance,
             max_iterations: self.max_loop_iterations,
+            relaxation: self.loop_relaxation,
         }
     }
 }

@@ -20,7 +20,8 @@ use super::{flush_others, GetCall, Plan, Slot, Values};
 /// How a loop's unknowns are updated between passes.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum LoopSolver {
-    /// `x <- g(x)`: converges where `g` contracts.
+    /// `x <- x + w (g(x) - x)`, `w` the relaxation ([`LoopSettings::relaxation`]):
+    /// converges where that map contracts.
     FixedPoint,
     /// Newton on `g(x) - x` with a Jacobian from one forward difference per unknown; the
     /// default, as OMSimulator's KINSOL.
@@ -59,6 +60,8 @@ pub struct LoopSettings {
     /// Updates of the unknowns before giving up (the passes that measure the residual
     /// after each, and Newton's difference passes, are not counted).
     pub max_iterations: u32,
+    /// The fixed-point iteration's `w` (1: `x <- g(x)`); Newton does not use it.
+    pub relaxation: f64,
 }
 
 impl Default for LoopSettings {
@@ -67,6 +70,7 @@ impl Default for LoopSettings {
             solver: LoopSolver::Newton,
             tolerance: DEFAULT_TOLERANCE,
             max_iterations: DEFAULT_MAX_ITERATIONS,
+            relaxation: 1.0,
         }
     }
 }
@@ -182,7 +186,16 @@ impl Loops {
             }
             iterations += 1;
             match self.settings.solver {
-                LoopSolver::FixedPoint => self.x.copy_from_slice(&self.gx),
+                // w = 1 copies, so the plain iteration is not rounded by the relaxation.
+                LoopSolver::FixedPoint if self.settings.relaxation == 1.0 => {
+                    self.x.copy_from_slice(&self.gx)
+                }
+                LoopSolver::FixedPoint => {
+                    let w = self.settings.relaxation;
+                    for (x, g) in self.x.iter_mut().zip(&self.gx) {
+                        *x += w * (g - *x);
+                    }
+                }
                 LoopSolver::Newton => {
                     self.newton_step(plan, slaves, values)
                         .map_err(|why| match why {
