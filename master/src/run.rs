@@ -11,6 +11,7 @@ use std::time::Duration;
 use thiserror::Error;
 
 use crate::algorithm::adaptive::{self, CannotSaveState, Settings, Stats, Stepping};
+use crate::algorithm::loops::LoopSettings;
 use crate::algorithm::{
     Algorithm, Completed, Ended, Experiment, ExperimentError, NonFinite, Observer, Plan, RunError,
     RunOptions,
@@ -21,6 +22,7 @@ use crate::importer::model_exchange::{Integration, DEFAULT_TOLERANCE};
 use crate::importer::{InstanceOptions, Interface, SolverKind};
 use crate::inputs::ExternalInputs;
 use crate::isolation;
+use crate::pacing::{Paced, RealTime, WallClock};
 use crate::results::{select_variables, Columns, ResultsError};
 use crate::scenario::Scenario;
 use crate::session::{auto_interval, is_fmu, LoadError, LoadedSystem, OpenOptions};
@@ -149,6 +151,11 @@ pub struct RunSpec {
     pub step_of: Vec<(String, f64)>,
     /// `--scenario FILE`: timed actions on the system's variables, in libcosim's format.
     pub scenario: Option<PathBuf>,
+    /// How algebraic loops are iterated (`--loop-solver`, `--loop-tolerance`,
+    /// `--max-loop-iterations`); idle for a system without loops.
+    pub loops: LoopSettings,
+    /// `--real-time FACTOR`: rows paced at FACTOR times wall time ([`crate::pacing`]).
+    pub real_time: Option<f64>,
 }
 
 impl RunSpec {
@@ -178,6 +185,8 @@ impl RunSpec {
             record_events: false,
             step_of: Vec::new(),
             scenario: None,
+            loops: LoopSettings::default(),
+            real_time: None,
         }
     }
 }
@@ -291,10 +300,18 @@ impl RunSpec {
             ("--atol", adaptive.and_then(|a| a.atol)),
             ("--min-step", adaptive.and_then(|a| a.min_step)),
             ("--max-step", adaptive.and_then(|a| a.max_step)),
+            ("--loop-tolerance", Some(self.loops.tolerance)),
+            ("--loop-relaxation", Some(self.loops.relaxation)),
+            ("--real-time", self.real_time),
         ] {
             if let Some(value) = value.filter(|v| !(v.is_finite() && *v > 0.0)) {
                 return Err(SpecError::NotPositive { flag, value });
             }
+        }
+        if self.loops.max_iterations == 0 {
+            return Err(SpecError::Conflict(
+                "--max-loop-iterations 0: must be at least 1".into(),
+            ));
         }
         if self.record_events {
             let with = if self.adaptive.is_some() {
@@ -597,6 +614,16 @@ impl RunSpec {
         let steps = experiment.steps()?;
         let step_factors = self.step_factors(&loaded, &experiment, &mut warnings)?;
         let system = &loaded.system;
+        // A loop is iterated as one exchange at every point; with several rates its parts
+        // would exchange at different points, which no iteration here defines.
+        if let (Some(first), true) = (system.loops.first(), step_factors.iter().any(|&f| f > 1)) {
+            return Err(SpecError::Conflict(format!(
+                "{}: several rates (--step-of, osp:StepSizeHint) are not supported in a system \
+                 with an algebraic loop ({})",
+                system.file,
+                first.join(" -> ")
+            )));
+        }
         let scenario = match &self.scenario {
             None => Scenario::none(),
             Some(file) => {
@@ -643,6 +670,7 @@ impl RunSpec {
             stepping: Stepping {
                 extrapolation: self.extrapolation,
                 adaptive,
+                loops: self.loops,
             },
             plan,
             columns,
@@ -651,6 +679,7 @@ impl RunSpec {
             hosting: self.hosting.clone(),
             call_timeout: self.call_timeout()?,
             logging: self.logging.clone(),
+            real_time: self.real_time,
             loaded,
         })
     }
@@ -745,6 +774,7 @@ impl RunSpec {
             hosting: self.hosting.clone(),
             call_timeout: self.call_timeout()?,
             logging: self.logging.clone(),
+            real_time: self.real_time,
             loaded,
         })
     }
@@ -772,6 +802,7 @@ pub struct Prepared {
     hosting: Hosting,
     call_timeout: Duration,
     logging: InstanceOptions,
+    real_time: Option<f64>,
     // Last: the instances made from it are dropped first by callers that hold both.
     pub loaded: LoadedSystem,
 }
@@ -784,6 +815,8 @@ pub struct Report {
     pub stats: Option<Stats>,
     /// The adaptive step's limit below which steps were kept over the tolerance.
     min_step: Option<f64>,
+    /// How a `--real-time` run kept to its factor.
+    pub real_time: Option<RealTime>,
 }
 
 impl Report {
@@ -867,6 +900,20 @@ impl Prepared {
         slaves: &mut [Box<dyn Slave>],
         observer: &mut dyn Observer,
     ) -> Result<Report, RunError> {
+        let Some(factor) = self.real_time else {
+            return self.run_unpaced(slaves, observer);
+        };
+        let mut paced = Paced::new(observer, factor, WallClock::default());
+        let mut report = self.run_unpaced(slaves, &mut paced)?;
+        report.real_time = Some(paced.report());
+        Ok(report)
+    }
+
+    fn run_unpaced(
+        &mut self,
+        slaves: &mut [Box<dyn Slave>],
+        observer: &mut dyn Observer,
+    ) -> Result<Report, RunError> {
         let system = &self.loaded.system;
         if let Some(layout) = &self.fmpy {
             let e = &self.experiment;
@@ -875,6 +922,7 @@ impl Prepared {
                 completed,
                 stats: None,
                 min_step: None,
+                real_time: None,
             });
         }
         stepped(
@@ -923,5 +971,6 @@ fn stepped(
         completed,
         stats: Some(stats),
         min_step: stepping.adaptive.map(|a| a.min_step),
+        real_time: None,
     })
 }

@@ -137,7 +137,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         tolerance=None, lenient=False, extrapolation=0, adaptive=None, atol=None,
         min_step=None, max_step=None, stats=None, isolate=False, call_timeout=None,
         compat=None, constant_step=False, nan="stop", interface_type=None, solver=None,
-        record_events=False, out=None, step_of=None, scenario=None):
+        record_events=False, real_time=None, loop_solver="newton", loop_tolerance=None,
+        max_loop_iterations=None, loop_relaxation=None, out=None, step_of=None, scenario=None):
     """Simulates `system` (an SSP or a single FMU) as `cosim run` does.
 
     Returns a NumPy structured array with one record per result row: the field `time`, then
@@ -162,7 +163,13 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     just before and after each event (as `--record-events`). `step_of` is a dict
     `{"controller": 0.004}`: that component steps every so many seconds, a whole multiple
     of `step` (as `--step-of controller=0.004`); `scenario` the path of a scenario file
-    in libcosim's format, YAML or JSON (as `--scenario`). `out` also writes the rows to
+    in libcosim's format, YAML or JSON (as `--scenario`).
+    `real_time` paces the run at
+    that many times wall time (as `--real-time`; `real_time=1` is real time), and `stats`
+    then also holds `real_time_factor`, the factor achieved; a run that cannot keep up
+    warns once. `loop_solver` ("newton" or "fixed-point"), `loop_tolerance`,
+    `max_loop_iterations` and `loop_relaxation` say how algebraic loops are iterated (as
+    `--loop-solver`, `--loop-tolerance`, `--max-loop-iterations`, `--loop-relaxation`). `out` also writes the rows to
     a results file as `--out` does: CSV, or the Modelica/Dymola MAT format for a name
     ending in .mat, renamed into place when the run completes, the rows of a run that fails
     kept as NAME.incomplete.csv (.mat).
@@ -181,7 +188,7 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         raise Error("call_timeout needs isolate=True")
     host = _slave_host() if isolate else None
     began = time.perf_counter()
-    names, formats, data, notes, failure, ended, counted = _cosim.run(
+    names, formats, data, notes, failure, ended, counted, paced = _cosim.run(
         _path(system, "system"),
         _time(stop, "stop"),
         _time(step, "step"),
@@ -208,6 +215,11 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
         _choice(interface_type, "interface_type"),
         _choice(solver, "solver"),
         bool(record_events),
+        _time(real_time, "real_time"),
+        str(loop_solver),
+        _time(loop_tolerance, "loop_tolerance"),
+        None if max_loop_iterations is None else int(max_loop_iterations),
+        _time(loop_relaxation, "loop_relaxation"),
         None if out is None else _path(out, "out"),
         _step_of(step_of),
         None if scenario is None else _path(scenario, "scenario"),
@@ -224,16 +236,19 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     if ended is not None:
         warnings.warn(ended, stacklevel=2)
     if stats_path is not None and counted is not None:
-        _write_stats(stats_path, counted, wall)
+        _write_stats(stats_path, counted, wall, paced)
     return rows
 
 
-def _write_stats(path, counted, wall):
+def _write_stats(path, counted, wall, paced=None):
     """The `--stats` JSON, written beside `path` and renamed onto it, as the command line
-    writes it."""
+    writes it; `paced` is a real-time run's achieved factor, a field only such a run has."""
     steps, rejected, calls, min_step, max_step = counted
-    text = json.dumps({"steps": steps, "rejected": rejected, "do_step_calls": calls,
-                       "min_step": min_step, "max_step": max_step, "wall_s": wall})
+    fields = {"steps": steps, "rejected": rejected, "do_step_calls": calls,
+              "min_step": min_step, "max_step": max_step, "wall_s": wall}
+    if paced is not None:
+        fields["real_time_factor"] = paced
+    text = json.dumps(fields)
     directory = os.path.dirname(os.path.abspath(path))
     fd, temporary = tempfile.mkstemp(prefix=".cosim-stats-", suffix=".tmp", dir=directory)
     try:

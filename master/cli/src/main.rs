@@ -14,6 +14,7 @@ mod plotting;
 mod progress;
 mod sweep;
 
+use master::algorithm::loops::{self, LoopSettings, LoopSolver};
 use master::algorithm::{self, Algorithm, NonFinite};
 use master::human::Human;
 use master::importer::{
@@ -89,6 +90,46 @@ enum Command {
         #[arg(long, value_name = "INTEGRATION")]
         model_exchange: Option<String>,
     },
+}
+
+/// How algebraic loops are iterated: the same flags for `cosim run` and `cosim sweep`.
+#[derive(clap::Args, Debug)]
+pub(crate) struct LoopArgs {
+    /// How an algebraic loop (outputs that depend directly on inputs they drive, around a
+    /// cycle of connections) is solved at initialization and at each Gauss-Seidel exchange:
+    /// newton (Newton's method on the loop's torn inputs, its Jacobian by forward
+    /// differences, one extra exchange per torn input and iteration; as OMSimulator's
+    /// kinsol) or fixed-point (the exchange repeated until the inputs stop changing; it
+    /// converges only where the loop contracts). Default: newton. No effect on a system
+    /// without loops.
+    #[arg(long, value_name = "SOLVER", default_value = "newton",
+          value_parser = PossibleValuesParser::new(["newton", "fixed-point"])
+              .try_map(|s| s.parse::<LoopSolver>()))]
+    loop_solver: LoopSolver,
+    /// A loop has converged when every torn input differs from what its source gives back
+    /// by at most TOL, absolutely below 1 and relative to the value above.
+    #[arg(long, value_name = "TOL", default_value_t = loops::DEFAULT_TOLERANCE)]
+    loop_tolerance: f64,
+    /// The most iterations a loop may take at one exchange; beyond them the run stops,
+    /// naming the loop and its last residual.
+    #[arg(long, value_name = "N", default_value_t = loops::DEFAULT_MAX_ITERATIONS)]
+    max_loop_iterations: u32,
+    /// With --loop-solver fixed-point: each iteration moves the torn inputs W of the way to
+    /// what their sources gave back (x <- x + W (g(x) - x)); below 1 it damps a loop that
+    /// overshoots. Default: 1 (x <- g(x)).
+    #[arg(long, value_name = "W", default_value_t = 1.0)]
+    loop_relaxation: f64,
+}
+
+impl LoopArgs {
+    pub(crate) fn settings(&self) -> LoopSettings {
+        LoopSettings {
+            solver: self.loop_solver,
+            tolerance: self.loop_tolerance,
+            max_iterations: self.max_loop_iterations,
+            relaxation: self.loop_relaxation,
+        }
+    }
 }
 
 #[derive(clap::Args, Debug)]
@@ -261,6 +302,16 @@ struct RunArgs {
     /// capability get the held value. Not with --compat.
     #[arg(long, value_name = "ORDER", default_value_t = 0, value_parser = master::algorithm::parse_extrapolation)]
     extrapolation: u8,
+    #[command(flatten)]
+    loops: LoopArgs,
+    /// Pace the run so that simulated time advances at FACTOR times wall time (default 1:
+    /// real time; 2 is twice as fast, 0.5 half): each row is written no earlier than
+    /// (t - t0) / FACTOR seconds after the first, so the pacing follows --output-interval.
+    /// The factor achieved (over the run and over its last second) is in the summary line and
+    /// in --stats ("real_time_factor"); a run that cannot keep up is said once, at its end.
+    /// Not with cosim sweep.
+    #[arg(long, value_name = "FACTOR", num_args = 0..=1, default_missing_value = "1")]
+    real_time: Option<f64>,
     /// Choose each communication step from an estimate of the coupling error, with this
     /// relative tolerance: from each point every FMU saves its state, takes one step of
     /// 2h and, back in the saved state, two of h; the Real outputs exchanged after the two
@@ -573,6 +624,8 @@ fn run_spec(args: &RunArgs) -> Result<RunSpec, CliError> {
         record_events: args.record_events,
         step_of: args.step_of.clone(),
         scenario: args.scenario.clone(),
+        loops: args.loops.settings(),
+        real_time: args.real_time,
     })
 }
 
@@ -625,6 +678,9 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
         for exchange in &system.schedule {
             eprintln!("exchange: {}", describe_exchange(system, exchange));
         }
+        for l in &system.loops {
+            eprintln!("algebraic loop: {}", l.join(" -> "));
+        }
     }
     let mut slaves = prepared.instantiate()?;
     let (start, stop) = (prepared.experiment.start, prepared.experiment.stop);
@@ -667,26 +723,44 @@ fn run(args: &RunArgs) -> Result<(), CliError> {
     if let Some(warning) = report.min_step_warning() {
         eprintln!("{warning}");
     }
+    if let Some(warning) = report.real_time.and_then(|r| r.late_warning()) {
+        eprintln!("{warning}");
+    }
     if let (Some(file), Some(stats)) = (stats_file, &report.stats) {
-        file.write(stats, wall)?;
+        file.write(stats, wall, report.real_time.as_ref())?;
     }
     if let Some(note) = report.ended_note(stop) {
         eprintln!("{note}");
     }
     if args.verbose {
         eprintln!(
-            "{} rows ({} steps of {}) written to {}",
+            "{} rows ({} steps of {}) written to {}{}",
             done.rows,
             prepared.steps,
             Human(prepared.step),
-            done.path.display()
+            done.path.display(),
+            real_time_note(report.real_time.as_ref())
         );
     } else if let Some(line) =
         progress::summary(done.rows, stop - start, started.elapsed(), &done.path)
     {
-        eprintln!("{line}");
+        eprintln!("{line}{}", real_time_note(report.real_time.as_ref()));
     }
     Ok(())
+}
+
+/// What the summary line adds for a `--real-time` run (nothing for any other).
+fn real_time_note(real_time: Option<&master::pacing::RealTime>) -> String {
+    let Some(r) = real_time else {
+        return String::new();
+    };
+    let factor = |f: Option<f64>| f.map_or("?".into(), |f| format!("x{f:.3}"));
+    format!(
+        "; real time x{} asked, {} achieved ({} over the last second)",
+        Human(r.factor),
+        factor(r.achieved),
+        factor(r.rolling)
+    )
 }
 
 /// The `--stats` file: its temporary file made beside it before the run, renamed into
@@ -725,9 +799,21 @@ impl StatsFile {
         })
     }
 
-    fn write(mut self, stats: &algorithm::adaptive::Stats, wall: Duration) -> Result<(), CliError> {
+    fn write(
+        mut self,
+        stats: &algorithm::adaptive::Stats,
+        wall: Duration,
+        real_time: Option<&master::pacing::RealTime>,
+    ) -> Result<(), CliError> {
+        // Only a paced run has the field, so every other file keeps its layout.
+        let paced = real_time.map_or(String::new(), |r| {
+            format!(
+                ", \"real_time_factor\": {}",
+                r.achieved.map_or("null".into(), json_number)
+            )
+        });
         let text = format!(
-            "{{\"steps\": {}, \"rejected\": {}, \"do_step_calls\": {}, \"min_step\": {}, \"max_step\": {}, \"wall_s\": {}}}\n",
+            "{{\"steps\": {}, \"rejected\": {}, \"do_step_calls\": {}, \"min_step\": {}, \"max_step\": {}, \"wall_s\": {}{paced}}}\n",
             stats.steps,
             stats.rejected,
             stats.do_step_calls,
@@ -871,11 +957,18 @@ fn info(path: &Path, json: bool) -> Result<(), CliError> {
         )?;
     }
     writeln!(w, "components:")?;
+    let mut specs = Vec::new();
     for c in &ssd.system.components {
         writeln!(w, "  {} <- {}", c.name, c.source)?;
         let fmu_path = ssp.resource_path(&c.source, &format!("component `{}`", c.name))?;
         let fmu = Fmu::describe(&fmu_path, &ssp.shown_path(&fmu_path))?;
         print_fmu(w, &fmu, "    ")?;
+        specs.push(master::system::ComponentSpec {
+            name: c.name.clone(),
+            source: c.source.clone(),
+            model: master::system::ComponentModel::from_model_description(fmu.description()),
+            connectors: c.connectors.clone(),
+        });
     }
     writeln!(w, "connections:")?;
     for c in &ssd.system.connections {
@@ -887,6 +980,32 @@ fn info(path: &Path, json: bool) -> Result<(), CliError> {
             c.end_element.as_deref().unwrap_or("(system)"),
             c.end_connector
         )?;
+    }
+    // Only a system with loops gets the section, so every other description reads as it did;
+    // one that `cosim run` would refuse for another reason says so when it is run.
+    let resolved = System::resolve_with(
+        &ssp.label(master::ssp::SSD_FILE),
+        specs,
+        &ssd.system.connections,
+        &[],
+        true,
+    );
+    let loops = match &resolved {
+        Ok(system) => system.loops.clone(),
+        Err(master::system::SystemError::DiscreteLoop { variables, .. }) => {
+            vec![variables.clone()]
+        }
+        Err(_) => Vec::new(),
+    };
+    if !loops.is_empty() {
+        writeln!(
+            w,
+            "algebraic loops (iterated at each exchange, see --loop-solver; a loop passing no \
+             Real input is refused):"
+        )?;
+        for l in &loops {
+            writeln!(w, "  {}", l.join(" -> "))?;
+        }
     }
     writeln!(w, "parameter bindings:")?;
     for b in &ssp.bindings {
