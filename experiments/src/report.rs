@@ -20,7 +20,7 @@ use crate::methods;
 use crate::metrics::{
     self, CsvError, Summary, Trajectory, INITIAL_PHASE, SETTLE_THRESHOLD, STEADY_FROM,
 };
-use crate::plots::{paper, Figure, PlotError};
+use crate::plots::{paper, Figure, PlotError, Trace};
 use crate::reasons;
 use crate::sets;
 use crate::studies;
@@ -76,6 +76,9 @@ pub struct Options {
     /// parameters from its `resources/SET.ssv`. Without it, the sets are the controller
     /// crate's, from which `cargo xtask fmus` writes those files.
     pub system: Option<PathBuf>,
+    /// A run under a scenario (`cosim run --scenario`, in the output directory), drawn as a
+    /// figure of its own: [`SCENARIO_TRACES`].
+    pub scenario: Option<String>,
 }
 
 impl Default for Options {
@@ -83,9 +86,22 @@ impl Default for Options {
         Options {
             studies: true,
             system: None,
+            scenario: None,
         }
     }
 }
+
+/// The columns the scenario figure draws, with their units (those of the FMUs' model
+/// descriptions; a CSV carries none).
+/// The scenario figure's window, s: around the step (5 s to 7 s), past the start's transient.
+pub const SCENARIO_WINDOW: (f64, f64) = (4.0, 8.5);
+
+pub const SCENARIO_TRACES: [(&str, &str); 4] = [
+    ("plant.tau_d1", "N.m"),
+    ("controller.tau_d_hat1", "N.m"),
+    ("controller.err1", "rad"),
+    ("controller.tau1", "N.m"),
+];
 
 /// The parameters of one run: the controller's, and any plant parameter the set changes.
 #[derive(Clone, Debug, PartialEq)]
@@ -216,6 +232,41 @@ pub fn settings_table(runs: &[RunSettings]) -> String {
 /// Points in the plane, m.
 type PlanePath = Vec<(f64, f64)>;
 
+/// The scenario run's figure: [`SCENARIO_TRACES`] against time, a panel per unit, drawn by
+/// the same code as `cosim plot`.
+fn scenario_figure(csv: &Path) -> Result<Figure, ReportError> {
+    let table =
+        master::results::read_csv(csv).map_err(|e| ReportError::Parameters(e.to_string()))?;
+    let (from, to) = SCENARIO_WINDOW;
+    let inside: Vec<usize> = (0..table.rows.len())
+        .filter(|&i| (from..=to).contains(&table.rows[i][0]))
+        .collect();
+    let time: Vec<f64> = inside.iter().map(|&i| table.rows[i][0]).collect();
+    let columns: Vec<Vec<f64>> = SCENARIO_TRACES
+        .iter()
+        .map(|(name, _)| {
+            let all = table.column(name).ok_or_else(|| {
+                ReportError::Parameters(format!("{}: no column {name}", csv.display()))
+            })?;
+            Ok(inside.iter().map(|&i| all[i]).collect())
+        })
+        .collect::<Result<_, ReportError>>()?;
+    let traces: Vec<Trace<'_>> = SCENARIO_TRACES
+        .iter()
+        .zip(&columns)
+        .map(|((name, unit), values)| Trace {
+            name,
+            unit: Some(unit),
+            values,
+        })
+        .collect();
+    Ok(crate::plots::time_series(
+        "fig6 under a disturbance step on joint 1",
+        &time,
+        &traces,
+    ))
+}
+
 fn tip_path(csv: &Path, t: &Trajectory) -> Result<(PlanePath, PlanePath), ReportError> {
     let table =
         master::results::read_csv(csv).map_err(|e| ReportError::Parameters(e.to_string()))?;
@@ -332,6 +383,21 @@ pub fn write(out: &Path, sets: &[&str], options: Options) -> Result<Report, Repo
                      added lower limit on link 1."
                 ),
                 data: TORQUE_COMPARISON.iter().map(|s| csv_of(s)).collect(),
+            },
+        ));
+    }
+    if let Some(name) = &options.scenario {
+        figures.push((
+            scenario_figure(&out.join(name))?,
+            FigureEntry {
+                stem: "scenario".into(),
+                caption:
+                    "A scenario on fig6 (experiments/scenarios/disturbance_step.yml, libcosim's \
+                      format): the external disturbance on joint 1 stepped to 30 N.m from 5 s \
+                      to 7 s, on top of the paper's; the adaptive estimate, the tracking error \
+                      and the torque answer it (4 s to 8.5 s shown)."
+                        .into(),
+                data: vec![name.clone()],
             },
         ));
     }
@@ -896,6 +962,32 @@ fn index_html(summary_md: &str, figures: &[FigureEntry], sets: &[&str]) -> Strin
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_scenario_figure_draws_its_window_by_unit_and_names_a_missing_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let csv = dir.path().join("s.csv");
+        let mut text = String::from("time");
+        for (name, _) in SCENARIO_TRACES {
+            text.push_str(&format!(",{name}"));
+        }
+        text.push('\n');
+        // Rows every 0.5 s over 0..10 s: the window keeps 4.0, 4.5, ..., 8.5.
+        for k in 0..=20 {
+            let t = f64::from(k) * 0.5;
+            text.push_str(&format!("{t:?},{t:?},{t:?},{t:?},{t:?}\n"));
+        }
+        fs::write(&csv, &text).unwrap();
+        let figure = scenario_figure(&csv).unwrap();
+        assert_eq!(figure.panels.len(), 2, "N.m and rad");
+        let first = &figure.panels[0].series[0].points;
+        assert_eq!(first.first(), Some(&(4.0, 4.0)));
+        assert_eq!(first.last(), Some(&(8.5, 8.5)));
+        assert_eq!(first.len(), 10);
+        fs::write(&csv, "time,plant.tau_d1\n0.0,1.0\n").unwrap();
+        let e = scenario_figure(&csv).unwrap_err().to_string();
+        assert!(e.contains("controller.tau_d_hat1"), "{e}");
+    }
 
     #[test]
     fn markdown_tables_become_html_tables() {

@@ -16,6 +16,12 @@ use crate::{cargo, package, root, run, TaskResult};
 const SETS: [&str; 4] = ["fig4", "fig5", "fig6", "fig7"];
 const STOP: &str = "10";
 const STEP: &str = "1e-3";
+/// The scenario run the report draws: fig6 under a disturbance step (libcosim's format).
+const SCENARIO: &str = "experiments/scenarios/disturbance_step.yml";
+const SCENARIO_RESULT: &str = "scenario_fig6.csv";
+/// What the report's scenario figure draws (experiments' `report::SCENARIO_TRACES`, which
+/// refuses a result without them).
+const SCENARIO_COLUMNS: &str = "plant.tau_d1,controller.tau_d_hat1,controller.err1,controller.tau1";
 
 pub fn demo() -> TaskResult {
     let started = Instant::now();
@@ -51,9 +57,20 @@ pub fn demo() -> TaskResult {
             .current_dir(root());
         run(cosim)?;
     }
+    let mut scenario = Command::new(release.join("cosim"));
+    scenario
+        .arg("run")
+        .arg(relative(&ssp))
+        .args(["--stop", STOP, "--step", STEP, "--parameter-set", "fig6"])
+        .args(["--scenario", SCENARIO, "--variables", SCENARIO_COLUMNS])
+        .arg("--out")
+        .arg(relative(&out.join(SCENARIO_RESULT)))
+        .current_dir(root());
+    run(scenario)?;
 
     let mut report = Command::new(release.join("report"));
     report
+        .args(["--scenario", SCENARIO_RESULT])
         .arg("--system")
         .arg(relative(&ssp))
         .arg(relative(&out))

@@ -3,14 +3,15 @@
 //! `OUT_DIR`. `cargo xtask demo` runs it in release after the co-simulations; `--no-studies`
 //! leaves out the studies (coupling, robustness, anti-windup, adaptation rate), which are what
 //! takes time; `--system` names the SSP the runs came from, whose parameter sets the settings
-//! table shows.
+//! table shows; `--scenario NAME.csv` adds the figure of a run under a scenario written there.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use experiments::report::{self, Options};
 
-const USAGE: &str = "usage: report [--no-studies] [--system SSP] OUT_DIR SET...";
+const USAGE: &str =
+    "usage: report [--no-studies] [--system SSP] [--scenario NAME.csv] OUT_DIR SET...";
 
 fn main() -> ExitCode {
     let mut options = Options::default();
@@ -19,6 +20,15 @@ fn main() -> ExitCode {
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--no-studies" => options.studies = false,
+            "--scenario" => match args.next() {
+                Some(name) => options.scenario = Some(name),
+                None => {
+                    eprintln!(
+                        "error: --scenario needs a CSV name in the output directory; {USAGE}"
+                    );
+                    return ExitCode::FAILURE;
+                }
+            },
             "--system" => match args.next() {
                 Some(path) => options.system = Some(PathBuf::from(path)),
                 None => {
