@@ -609,6 +609,10 @@ fn metric_spec(args: &SweepArgs) -> Result<MetricSpec, String> {
 pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
     let spec = sweep_spec(args)?;
     let plan = spec.plan().map_err(|e| e.to_string())?;
+    // The destination is judged first, before anything is loaded, and the journal made
+    // beside it before anything runs: a sweep must not finish its runs and then fail on a
+    // directory it cannot write.
+    let (kind, target) = output::classify(&args.out).map_err(|e| e.to_string())?;
     // Loaded before the journal is made: the metrics' columns (and so the header) depend on
     // what the system has. Nothing runs yet.
     let prepared = spec.prepare(plan).map_err(|e| e.to_string())?;
@@ -620,9 +624,6 @@ pub fn command(args: &SweepArgs) -> Result<(), SweepFailure> {
     } = prepared.plan.clone();
     // From here on Ctrl-C stops the sweep and keeps the finished runs.
     interrupt::install();
-    // The destination is judged, and the journal made beside it, before anything runs:
-    // a sweep must not finish its runs and then fail on a directory it cannot write.
-    let (kind, target) = output::classify(&args.out).map_err(|e| e.to_string())?;
     let header = header_line(&names, &metrics);
     let (journal_path, settings_path) = output::incomplete_paths(&target);
     let settings = settings_text(args);
