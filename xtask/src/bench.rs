@@ -53,7 +53,7 @@ fn ensure_bench_requirements() -> TaskResult {
 
 /// The preparation, then the measuring in a release build.
 /// The sections `cargo xtask bench SECTION` runs alone, each to `out/bench-SECTION.md`.
-pub const SECTIONS: [&str; 1] = ["model-exchange"];
+pub const SECTIONS: [&str; 2] = ["model-exchange", "hosting"];
 
 /// `section`: one of [`SECTIONS`] alone; `None`: the whole bench to `out/bench.md`.
 pub fn bench(section: Option<&str>) -> TaskResult {
@@ -71,8 +71,10 @@ pub fn bench(section: Option<&str>) -> TaskResult {
     run(build)?;
     if let Some(section) = section {
         // The Model Exchange section needs cosim, fmpy and the arm's FMU, none of the
-        // other hosts.
-        python::ensure_venv()?;
+        // other hosts; the hosting section cosim, the FMUs and `cc`.
+        if section == "model-exchange" {
+            python::ensure_venv()?;
+        }
         let mut measure = cargo();
         measure.args([
             "run",
@@ -1067,6 +1069,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         match section {
             None => {}
             Some("model-exchange") => return measure_model_exchange_section(),
+            Some("hosting") => return measure_hosting_section(),
             Some(other) => return Err(format!("unknown bench section `{other}`")),
         }
         let date = utc_now();
@@ -1197,6 +1200,17 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             (true, Some(e)) => missing.push(format!("rust-fmi host: failed: {e}")),
             (false, _) => missing
                 .push("rust-fmi host: tests/rust-fmi-host is not built (it needs libclang)".into()),
+        }
+
+        eprintln!("bench: `cosim run` against the bare C host, 10^6 steps");
+        match hosting::measure(&scratch) {
+            Ok(h) => figures.push(figure(
+                hosting::NAME,
+                h.ratio(),
+                Target::None,
+                hosting::note(&h),
+            )),
+            Err(e) => missing.push(format!("the bare C host: failed: {e}")),
         }
 
         eprintln!(
@@ -1756,6 +1770,297 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             }
             Ok((total, q1))
         }
+    }
+
+    /// The floor of hosting (issue 26): `cosim run` against a bare C host (xtask/src/bare_host.c)
+    /// that makes per step only the calls a Gauss-Seidel master must make, on the same job:
+    /// both FMUs, fig6, 10^6 steps of 1 ms, the final q1 alone recorded.
+    mod hosting {
+        use std::fmt::Write as _;
+        use std::path::{Path, PathBuf};
+        use std::process::{Command, Stdio};
+        use std::time::Instant;
+
+        use master::importer::library::PLATFORM;
+        use master::importer::Fmu;
+        use master::ssp::{ParameterValue, Ssp};
+
+        use super::{cosim_binary, experiment, fmt3, ms, ratio, root, ssp, Ratio, Sample, STEP};
+
+        const SET: &str = "fig6";
+        const STOP: f64 = super::LONG_STOP;
+        const WARMUP: usize = 1;
+        const PAIRS: usize = 7;
+
+        /// The seconds of each host, pair by pair, and the final q1 both gave.
+        pub(super) struct Hosting {
+            pub cosim: Vec<f64>,
+            pub bare: Vec<f64>,
+            pub q1: f64,
+        }
+
+        impl Hosting {
+            pub(super) fn ratio(&self) -> Ratio {
+                ratio(&self.cosim, &self.bare)
+            }
+        }
+
+        fn fmu(file: &str) -> Result<Fmu, String> {
+            let path = root().join("target").join("fmu").join(file);
+            Fmu::load(&path).map_err(|e| format!("{}: {e}", path.display()))
+        }
+
+        fn library(fmu: &Fmu) -> String {
+            let file = format!("{}.so", fmu.model_identifier());
+            let path = fmu
+                .archive()
+                .root()
+                .join("binaries")
+                .join(PLATFORM)
+                .join(file);
+            path.display().to_string()
+        }
+
+        fn vrs(fmu: &Fmu, names: &[&str]) -> Result<String, String> {
+            let mut out = Vec::new();
+            for name in names {
+                out.push(
+                    fmu.value_reference(name)
+                        .map_err(|e| e.to_string())?
+                        .to_string(),
+                );
+            }
+            Ok(out.join(","))
+        }
+
+        /// The bare host's arguments after its path: the grid, both FMUs, the value
+        /// references and the parameter set's values (Rust's shortest round-trip text, which
+        /// C's strtod reads back to the same double).
+        fn arguments(plant: &Fmu, ctrl: &Fmu, steps: u64) -> Result<Vec<String>, String> {
+            let system = Ssp::open(&ssp()).map_err(|e| e.to_string())?;
+            if !system.bindings.is_empty() {
+                return Err(
+                    "the SSP has parameter bindings, which the bare host does not apply".into(),
+                );
+            }
+            let set = system
+                .parameter_set(SET)
+                .ok_or_else(|| format!("the SSP has no parameter set {SET}"))?;
+            let mut args = vec![steps.to_string(), format!("{STEP:?}"), format!("{STOP:?}")];
+            for f in [plant, ctrl] {
+                args.extend([library(f), f.guid().to_string(), f.resource_uri()]);
+            }
+            let joints = ["q1", "q2", "dq1", "dq2"];
+            args.push(vrs(plant, &["q1", "q2", "dq1", "dq2", "x", "y"])?);
+            args.push(vrs(plant, &["tau1", "tau2"])?);
+            args.push(vrs(ctrl, &joints)?);
+            args.push(vrs(
+                ctrl,
+                &[
+                    "tau1",
+                    "tau2",
+                    "qd1",
+                    "qd2",
+                    "err1",
+                    "err2",
+                    "s1",
+                    "s2",
+                    "tau_d_hat1",
+                    "tau_d_hat2",
+                ],
+            )?);
+            for p in &set.set.parameters {
+                let name = p
+                    .name
+                    .strip_prefix("controller.")
+                    .ok_or_else(|| format!("{SET}: {} is not the controller's", p.name))?;
+                let vr = ctrl.value_reference(name).map_err(|e| e.to_string())?;
+                args.push(match &p.value {
+                    ParameterValue::Real { value, .. } => format!("r:{vr}={value:?}"),
+                    ParameterValue::Integer(i) => format!("i:{vr}={i}"),
+                    other => return Err(format!("{SET}: {} is a {}", p.name, other.type_name())),
+                });
+            }
+            Ok(args)
+        }
+
+        /// Wall seconds of one run and the last line it printed.
+        fn timed(command: &mut Command) -> Result<(f64, String), String> {
+            let started = Instant::now();
+            let out = command
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .output()
+                .map_err(|e| format!("cannot start {command:?}: {e}"))?;
+            let seconds = started.elapsed().as_secs_f64();
+            if !out.status.success() {
+                return Err(format!(
+                    "{command:?} failed: {}",
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ));
+            }
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            Ok((seconds, stdout.lines().last().unwrap_or("").to_string()))
+        }
+
+        fn parse(text: &str, what: &str) -> Result<f64, String> {
+            text.trim()
+                .parse::<f64>()
+                .map_err(|e| format!("{what}: cannot read `{text}` as a number: {e}"))
+        }
+
+        /// The last q1 of cosim's CSV (`time,plant.q1`).
+        fn csv_q1(csv: &Path) -> Result<f64, String> {
+            let text = std::fs::read_to_string(csv)
+                .map_err(|e| format!("cannot read {}: {e}", csv.display()))?;
+            let last = text.lines().last().unwrap_or("");
+            let value = last.split(',').nth(1).unwrap_or("");
+            parse(value, "cosim's last row")
+        }
+
+        pub(super) fn measure(scratch: &Path) -> Result<Hosting, String> {
+            let binary: PathBuf = scratch.join("bare_host");
+            let source = root().join("xtask").join("src").join("bare_host.c");
+            let cc = Command::new("cc")
+                .args(["-O2", "-o"])
+                .arg(&binary)
+                .arg(&source)
+                .arg("-ldl")
+                .output()
+                .map_err(|e| format!("cannot run cc: {e}"))?;
+            if !cc.status.success() {
+                return Err(format!(
+                    "cc {}: {}",
+                    source.display(),
+                    String::from_utf8_lossy(&cc.stderr).trim()
+                ));
+            }
+            let steps = experiment(STOP, STEP).steps().map_err(|e| e.to_string())?;
+            // The FMUs stay loaded (their unpacked files in place) while the host runs.
+            let (plant, ctrl) = (fmu("TwoLinkArm.fmu")?, fmu("BacksteppingSMC.fmu")?);
+            let args = arguments(&plant, &ctrl, steps)?;
+            let csv = scratch.join("hosting.csv");
+            let mut hosting = Hosting {
+                cosim: Vec::new(),
+                bare: Vec::new(),
+                q1: f64::NAN,
+            };
+            for i in 0..WARMUP + PAIRS {
+                let (c, _) = timed(
+                    Command::new(cosim_binary()?)
+                        .arg("run")
+                        .arg(ssp())
+                        .args(["--parameter-set", SET])
+                        .args([
+                            "--stop",
+                            &format!("{STOP:?}"),
+                            "--step",
+                            &format!("{STEP:?}"),
+                        ])
+                        .args(["--output-interval", "1", "--variables", "plant.q1", "--out"])
+                        .arg(&csv),
+                )?;
+                let (b, printed) = timed(Command::new(&binary).args(&args))?;
+                let (q_cosim, q_bare) = (csv_q1(&csv)?, parse(&printed, "the bare host")?);
+                // The ratio means something only if both hosts computed the same thing.
+                if q_cosim.to_bits() != q_bare.to_bits() {
+                    return Err(format!(
+                        "cosim and the bare C host disagree: final q1 {q_cosim:?} vs {q_bare:?}"
+                    ));
+                }
+                hosting.q1 = q_cosim;
+                if i >= WARMUP {
+                    hosting.cosim.push(c);
+                    hosting.bare.push(b);
+                }
+            }
+            Ok(hosting)
+        }
+
+        pub(super) const NAME: &str = "whole `cosim run` / the bare C host, 10^6 steps";
+
+        pub(super) fn note(h: &Hosting) -> String {
+            format!(
+                "fig6, h = 1 ms, q1 alone recorded, both subprocesses start to exit; final q1 \
+                 equal bit for bit ({:?})",
+                h.q1
+            )
+        }
+
+        /// The rows of the two hosts' seconds.
+        pub(super) fn table(md: &mut String, h: &Hosting) {
+            let _ = writeln!(md, "| host | runs | median [ms] | min [ms] | max [ms] |");
+            let _ = writeln!(md, "| --- | ---: | ---: | ---: | ---: |");
+            for (name, seconds) in [
+                (
+                    "`cosim run ArmControl.ssp --parameter-set fig6 --stop 1000 --step 1e-3 \
+                     --output-interval 1 --variables plant.q1 --out F`",
+                    &h.cosim,
+                ),
+                ("bare C host (xtask/src/bare_host.c)", &h.bare),
+            ] {
+                let s = Sample {
+                    name: String::new(),
+                    seconds: seconds.clone(),
+                    note: String::new(),
+                };
+                let _ = writeln!(
+                    md,
+                    "| {name} | {} | {} | {} | {} |",
+                    seconds.len(),
+                    ms(s.median()),
+                    ms(s.min()),
+                    ms(s.max())
+                );
+            }
+            let r = h.ratio();
+            let _ = writeln!(
+                md,
+                "\ncosim / bare host: median {} (min {}, max {}) over {}.",
+                fmt3(r.median),
+                fmt3(r.min),
+                fmt3(r.max),
+                r.runs
+            );
+        }
+
+        pub(super) const WHAT: &str = "Per step the bare host makes fmi2GetReal of the plant's \
+            6 outputs, fmi2SetReal of the controller's 4 inputs, fmi2GetReal of its 10 outputs, \
+            fmi2SetReal of the plant's 2 inputs and the two fmi2DoStep, and records nothing; the \
+            FMUs' binaries, GUIDs, value references and the fig6 values come from the FMUs and \
+            the SSP. 1 warm-up pair, then the two hosts in alternation; the ratio is the median \
+            of the ratios of the runs made together.";
+    }
+
+    /// The hosting floor alone, to `out/bench-hosting.md`.
+    fn measure_hosting_section() -> TaskResult {
+        let date = utc_now();
+        let load_before = load_average();
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let scratch = tempfile_dir()?;
+        eprintln!("bench: `cosim run` against the bare C host, 10^6 steps");
+        let found = hosting::measure(&scratch);
+        let _ = std::fs::remove_dir_all(&scratch);
+        let found = found?;
+        let load_after = load_average();
+        let mut md = String::new();
+        let _ = writeln!(
+            md,
+            "# The floor of hosting: cosim against a bare C host\n\n{date}; {cores} CPUs; load \
+             average (1, 5, 15 min) {load_before} before, {load_after} after. Release build of \
+             cosim, the host built with `cc -O2`. {}\n",
+            hosting::WHAT
+        );
+        hosting::table(&mut md, &found);
+        let _ = writeln!(md, "\n{}.", hosting::note(&found));
+        print!("{md}");
+        let out = root().join("out");
+        std::fs::create_dir_all(&out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let file = out.join("bench-hosting.md");
+        std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        eprintln!("bench: wrote {}", file.display());
+        Ok(())
     }
 
     /// A fresh scratch directory for the CSVs the commands write.

@@ -32,7 +32,9 @@ tasks:
           FMUs against libcosim (libcosimpy, from xtask/bench-requirements.txt) and fmpy; peak
           RSS of 10^4 and 10^6 steps; ratios (medians, min, max) to out/bench.md.
           `bench model-exchange`: only cosim's Model Exchange runs against fmpy's (VanDerPol,
-          BouncingBall, the arm), to out/bench-model-exchange.md
+          BouncingBall, the arm), to out/bench-model-exchange.md. `bench hosting`: only
+          `cosim run` against a bare C host making the same FMI calls (10^6 steps of fig6),
+          to out/bench-hosting.md
   tools   check the tools that building the ode crate (SUNDIALS' CVODE) needs, cmake and
           libclang, installing the missing ones with apt-get when run as root (test, memcheck,
           demo and bench do this first)
