@@ -51,9 +51,23 @@ fn ensure_bench_requirements() -> TaskResult {
     std::fs::write(&stamp, wanted).map_err(|e| format!("cannot write {}: {e}", stamp.display()))
 }
 
+/// The release `step_cost` that the callgrind counts run (experiments/src/bin/step_cost.rs).
+fn build_step_cost() -> TaskResult {
+    let mut build = cargo();
+    build.args([
+        "build",
+        "--release",
+        "-p",
+        "experiments",
+        "--bin",
+        "step_cost",
+    ]);
+    run(build)
+}
+
 /// The preparation, then the measuring in a release build.
 /// The sections `cargo xtask bench SECTION` runs alone, each to `out/bench-SECTION.md`.
-pub const SECTIONS: [&str; 2] = ["model-exchange", "hosting"];
+pub const SECTIONS: [&str; 3] = ["model-exchange", "hosting", "step-cost"];
 
 /// `section`: one of [`SECTIONS`] alone; `None`: the whole bench to `out/bench.md`.
 pub fn bench(section: Option<&str>) -> TaskResult {
@@ -75,6 +89,9 @@ pub fn bench(section: Option<&str>) -> TaskResult {
         if section == "model-exchange" {
             python::ensure_venv()?;
         }
+        if section == "step-cost" {
+            build_step_cost()?;
+        }
         let mut measure = cargo();
         measure.args([
             "run",
@@ -90,16 +107,7 @@ pub fn bench(section: Option<&str>) -> TaskResult {
         ]);
         return run(measure);
     }
-    let mut build = cargo();
-    build.args([
-        "build",
-        "--release",
-        "-p",
-        "experiments",
-        "--bin",
-        "step_cost",
-    ]);
-    run(build)?;
+    build_step_cost()?;
     python::ensure_venv()?;
     // libcosim and the rust-fmi host are what the figures compare against: without them the
     // bench fails, saying what is missing, instead of leaving their rows out.
@@ -1070,6 +1078,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             None => {}
             Some("model-exchange") => return measure_model_exchange_section(),
             Some("hosting") => return measure_hosting_section(),
+            Some("step-cost") => return measure_step_cost_section(),
             Some(other) => return Err(format!("unknown bench section `{other}`")),
         }
         let date = utc_now();
@@ -1729,6 +1738,26 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             fmu_dir: &Path,
             parts: &[&str],
         ) -> Result<(f64, String), String> {
+            let symbols: Vec<String> = parts.iter().map(|p| format!("step_cost::{p}")).collect();
+            let (counts, q1) = counts(binary, out, mode, fmu_dir, &symbols)?;
+            let mut total = 0.0;
+            for (part, cost) in parts.iter().zip(counts) {
+                total +=
+                    cost.ok_or_else(|| format!("no step_cost::{part} in callgrind's counts"))?;
+            }
+            Ok((total, q1))
+        }
+
+        /// The inclusive count of each of `symbols` (a path such as
+        /// `plant_fmu::integrator::advance`; `None` where callgrind lists none) in one run of
+        /// `step_cost <mode>`, with the final q1 it printed.
+        fn counts(
+            binary: &Path,
+            out: &Path,
+            mode: &str,
+            fmu_dir: &Path,
+            symbols: &[String],
+        ) -> Result<(Vec<Option<f64>>, String), String> {
             let run = Command::new("valgrind")
                 .arg("--tool=callgrind")
                 .arg(format!("--callgrind-out-file={}", out.display()))
@@ -1755,20 +1784,125 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                 .output()
                 .map_err(|e| format!("cannot run callgrind_annotate: {e}"))?;
             let text = String::from_utf8_lossy(&annotated.stdout);
-            let mut total = 0.0;
-            for part in parts {
-                let symbol = format!(":step_cost::{part}");
-                let cost = text
-                    .lines()
-                    .find_map(|l| {
+            let found = symbols
+                .iter()
+                .map(|symbol| {
+                    let symbol = format!(":{symbol}");
+                    text.lines().find_map(|l| {
                         let mut words = l.split_whitespace();
                         let n = words.next()?.replace(',', "").parse::<f64>().ok()?;
                         words.any(|w| w.ends_with(&symbol)).then_some(n)
                     })
-                    .ok_or_else(|| format!("no step_cost::{part} in callgrind's counts"))?;
-                total += cost;
+                })
+                .collect();
+            Ok((found, q1))
+        }
+
+        /// Where the FMUs' step goes against the twin's, part by part: `out/bench-step-cost.md`.
+        pub(super) fn section() -> Result<String, String> {
+            use std::fmt::Write as _;
+            let binary = crate::target_dir()?.join("release").join("step_cost");
+            let scratch = tempfile_dir()?;
+            let out = scratch.join("step_cost.callgrind");
+            let fmu_dir = root().join("target").join("fmu");
+            let owned = |v: &[&str]| v.iter().map(|s| (*s).to_string()).collect::<Vec<_>>();
+            let fmus = owned(&[
+                "step_cost::plant_outputs",
+                "step_cost::controller_exchange",
+                "step_cost::plant_step",
+                "step_cost::controller_step",
+                "plant_fmu::integrator::advance",
+                "controller::sampled::Controller::output_with_reference",
+            ]);
+            let twin = owned(&[
+                "step_cost::monolithic",
+                "plant_fmu::integrator::advance",
+                "controller::sampled::Controller::output",
+                "controller::sampled::Controller::reference",
+                "controller::sampled::Controller::step_with_output",
+            ]);
+            let measured = counts(&binary, &out, "fmus", &fmu_dir, &fmus)
+                .and_then(|f| counts(&binary, &out, "monolithic", &fmu_dir, &twin).map(|t| (f, t)));
+            let _ = std::fs::remove_dir_all(&scratch);
+            let ((f, q1_fmus), (t, q1_twin)) = measured?;
+            if q1_fmus != q1_twin {
+                return Err(format!(
+                    "the FMUs and the twin disagree: final q1 {q1_fmus} vs {q1_twin}"
+                ));
             }
-            Ok((total, q1))
+            let per = |c: Option<f64>| c.map(|c| c / f64::from(STEPS));
+            let need = |c: Option<f64>, what: &str| {
+                per(c).ok_or_else(|| format!("no {what} in callgrind's counts"))
+            };
+            let [outputs, exchange, plant_step, controller_step] =
+                [0, 1, 2, 3].map(|i| need(f[i], &fmus[i]));
+            let (outputs, exchange, plant_step, controller_step) =
+                (outputs?, exchange?, plant_step?, controller_step?);
+            let twin_total = need(t[0], &twin[0])?;
+            let twin_law = [2, 3, 4].iter().map(|&i| per(t[i])).sum::<Option<f64>>();
+            let text = |c: Option<f64>| c.map_or("-".to_string(), |c| format!("{c:.0}"));
+            let ratio = |a: Option<f64>, b: Option<f64>| match (a, b) {
+                (Some(a), Some(b)) if b > 0.0 => format!("{:.3}", a / b),
+                _ => "-".to_string(),
+            };
+            let mut md = String::new();
+            let _ = writeln!(
+                md,
+                "# Our FMUs' step against the twin's\n\nInstructions per step counted by \
+                 callgrind (which the machine's load does not change), fig6, h = 1 ms, {STEPS} \
+                 steps, inclusive of everything each part calls; `step_cost fmus` against \
+                 `step_cost monolithic` (experiments/src/bin/step_cost.rs), final q1 equal bit \
+                 for bit ({q1_fmus}).\n"
+            );
+            let _ = writeln!(md, "| part | FMUs | twin | FMUs / twin |");
+            let _ = writeln!(md, "| --- | ---: | ---: | ---: |");
+            let total = outputs + exchange + plant_step + controller_step;
+            let controller = exchange + controller_step;
+            let plant_physics = (per(f[4]), per(t[1]));
+            let rows: [(&str, Option<f64>, Option<f64>); 6] = [
+                (
+                    "plant: fmi2SetReal of tau, fmi2DoStep (twin: `integrator::advance`)",
+                    Some(plant_step),
+                    per(t[1]),
+                ),
+                (
+                    "of which the physics, `plant_fmu::integrator::advance`",
+                    plant_physics.0,
+                    plant_physics.1,
+                ),
+                (
+                    "controller: fmi2SetReal of q, dq, fmi2GetReal of its 10 outputs, \
+                     fmi2DoStep (twin: `Controller::output`, `reference`, `step_with_output`)",
+                    Some(controller),
+                    twin_law,
+                ),
+                (
+                    "of which the law, `Controller::output_with_reference` (twin: \
+                     `output` + `reference`)",
+                    per(f[5]),
+                    [2, 3].iter().map(|&i| per(t[i])).sum::<Option<f64>>(),
+                ),
+                (
+                    "plant: fmi2GetReal of q, dq (the twin reads its state)",
+                    Some(outputs),
+                    None,
+                ),
+                (
+                    "the whole step (twin: its loop, recording included)",
+                    Some(total),
+                    Some(twin_total),
+                ),
+            ];
+            for (name, a, b) in rows {
+                let _ = writeln!(
+                    md,
+                    "| {name} | {} | {} | {} |",
+                    text(a),
+                    text(b),
+                    ratio(a, b)
+                );
+            }
+            Ok(md)
         }
     }
 
@@ -2030,6 +2164,20 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             FMUs' binaries, GUIDs, value references and the fig6 values come from the FMUs and \
             the SSP. 1 warm-up pair, then the two hosts in alternation; the ratio is the median \
             of the ratios of the runs made together.";
+    }
+
+    /// The FMUs' step part by part against the twin's, to `out/bench-step-cost.md`.
+    fn measure_step_cost_section() -> TaskResult {
+        eprintln!("bench: FMU step against the twin's, under callgrind");
+        let md = step_cost::section()?;
+        print!("{md}");
+        let out = root().join("out");
+        std::fs::create_dir_all(&out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let file = out.join("bench-step-cost.md");
+        std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        eprintln!("bench: wrote {}", file.display());
+        Ok(())
     }
 
     /// The hosting floor alone, to `out/bench-hosting.md`.

@@ -34,7 +34,9 @@ tasks:
           `bench model-exchange`: only cosim's Model Exchange runs against fmpy's (VanDerPol,
           BouncingBall, the arm), to out/bench-model-exchange.md. `bench hosting`: only
           `cosim run` against a bare C host making the same FMI calls (10^6 steps of fig6),
-          to out/bench-hosting.md
+          to out/bench-hosting.md. `bench step-cost`: only the FMUs' step part by part
+          against the monolithic twin's, in callgrind's instruction counts, to
+          out/bench-step-cost.md
   tools   check the tools that building the ode crate (SUNDIALS' CVODE) needs, cmake and
           libclang, installing the missing ones with apt-get when run as root (test, memcheck,
           demo and bench do this first)
