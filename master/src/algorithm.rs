@@ -1105,10 +1105,12 @@ impl Plan {
         values: &mut Values,
         ended: Option<&[bool]>,
     ) -> Result<(), SlaveError> {
-        let mut buffers = std::mem::take(&mut self.set_buffers);
-        let mut extrapolation = std::mem::take(&mut self.extrapolation);
+        // The schedule is moved out (three words), not the buffers and the extrapolation
+        // beside it: moving those out and back copied some 400 bytes twice and dropped a
+        // placeholder at every point, and nothing the loop calls reads the schedule.
+        let calls = std::mem::take(&mut self.calls);
         let result = (|| {
-            for call in &self.calls {
+            for call in &calls {
                 match call {
                     Call::Get(g) if !self.completed(g.component) => {}
                     Call::Get(g) => {
@@ -1117,7 +1119,8 @@ impl Plan {
                         }
                         self.get(g, slaves, values)?;
                         self.modify_outputs(g, values);
-                        extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
+                        self.extrapolation
+                            .fetch_derivatives(g, slaves[g.component].as_mut())?;
                     }
                     Call::Set(s) if ended.is_some_and(|e| e[s.component]) => {}
                     Call::Set(s) if !s.due(self.point) => {}
@@ -1125,16 +1128,15 @@ impl Plan {
                         s,
                         slaves,
                         values,
-                        &mut buffers,
-                        &mut extrapolation,
+                        &mut self.set_buffers,
+                        &mut self.extrapolation,
                         &self.modifiers,
                     )?,
                 }
             }
             Ok(())
         })();
-        self.set_buffers = buffers;
-        self.extrapolation = extrapolation;
+        self.calls = calls;
         result
     }
 
@@ -1143,18 +1145,20 @@ impl Plan {
         slaves: &mut [Box<dyn Slave>],
         values: &mut Values,
     ) -> Result<(), SlaveError> {
-        let mut extrapolation = std::mem::take(&mut self.extrapolation);
+        // As in `pass_sequential`: the schedule moves out, not the extrapolation.
+        let calls = std::mem::take(&mut self.calls);
         let result = (|| {
-            for call in &self.calls {
+            for call in &calls {
                 if let Some(Call::Get(g)) = call.filter_get(|g| self.completed(g.component)) {
                     self.get(g, slaves, values)?;
                     self.modify_outputs(g, values);
-                    extrapolation.fetch_derivatives(g, slaves[g.component].as_mut())?;
+                    self.extrapolation
+                        .fetch_derivatives(g, slaves[g.component].as_mut())?;
                 }
             }
             Ok(())
         })();
-        self.extrapolation = extrapolation;
+        self.calls = calls;
         result
     }
 
@@ -1163,27 +1167,21 @@ impl Plan {
         slaves: &mut [Box<dyn Slave>],
         values: &Values,
     ) -> Result<(), SlaveError> {
-        let mut buffers = std::mem::take(&mut self.set_buffers);
-        let mut extrapolation = std::mem::take(&mut self.extrapolation);
-        let result = (|| {
-            for call in &self.calls {
-                match call {
-                    Call::Set(s) if s.due(self.point) => Self::set(
-                        s,
-                        slaves,
-                        values,
-                        &mut buffers,
-                        &mut extrapolation,
-                        &self.modifiers,
-                    )?,
-                    _ => {}
-                }
+        // Disjoint fields, borrowed in place: nothing moves out and back.
+        for call in &self.calls {
+            match call {
+                Call::Set(s) if s.due(self.point) => Self::set(
+                    s,
+                    slaves,
+                    values,
+                    &mut self.set_buffers,
+                    &mut self.extrapolation,
+                    &self.modifiers,
+                )?,
+                _ => {}
             }
-            Ok(())
-        })();
-        self.set_buffers = buffers;
-        self.extrapolation = extrapolation;
-        result
+        }
+        Ok(())
     }
 }
 
