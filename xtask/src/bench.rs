@@ -51,9 +51,23 @@ fn ensure_bench_requirements() -> TaskResult {
     std::fs::write(&stamp, wanted).map_err(|e| format!("cannot write {}: {e}", stamp.display()))
 }
 
+/// The release `step_cost` that the callgrind counts run (experiments/src/bin/step_cost.rs).
+fn build_step_cost() -> TaskResult {
+    let mut build = cargo();
+    build.args([
+        "build",
+        "--release",
+        "-p",
+        "experiments",
+        "--bin",
+        "step_cost",
+    ]);
+    run(build)
+}
+
 /// The preparation, then the measuring in a release build.
 /// The sections `cargo xtask bench SECTION` runs alone, each to `out/bench-SECTION.md`.
-pub const SECTIONS: [&str; 1] = ["model-exchange"];
+pub const SECTIONS: [&str; 3] = ["model-exchange", "hosting", "step-cost"];
 
 /// `section`: one of [`SECTIONS`] alone; `None`: the whole bench to `out/bench.md`.
 pub fn bench(section: Option<&str>) -> TaskResult {
@@ -71,8 +85,13 @@ pub fn bench(section: Option<&str>) -> TaskResult {
     run(build)?;
     if let Some(section) = section {
         // The Model Exchange section needs cosim, fmpy and the arm's FMU, none of the
-        // other hosts.
-        python::ensure_venv()?;
+        // other hosts; the hosting section cosim, the FMUs and `cc`.
+        if section == "model-exchange" {
+            python::ensure_venv()?;
+        }
+        if section == "step-cost" {
+            build_step_cost()?;
+        }
         let mut measure = cargo();
         measure.args([
             "run",
@@ -88,16 +107,7 @@ pub fn bench(section: Option<&str>) -> TaskResult {
         ]);
         return run(measure);
     }
-    let mut build = cargo();
-    build.args([
-        "build",
-        "--release",
-        "-p",
-        "experiments",
-        "--bin",
-        "step_cost",
-    ]);
-    run(build)?;
+    build_step_cost()?;
     python::ensure_venv()?;
     // libcosim and the rust-fmi host are what the figures compare against: without them the
     // bench fails, saying what is missing, instead of leaving their rows out.
@@ -1067,6 +1077,8 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         match section {
             None => {}
             Some("model-exchange") => return measure_model_exchange_section(),
+            Some("hosting") => return measure_hosting_section(),
+            Some("step-cost") => return measure_step_cost_section(),
             Some(other) => return Err(format!("unknown bench section `{other}`")),
         }
         let date = utc_now();
@@ -1197,6 +1209,17 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             (true, Some(e)) => missing.push(format!("rust-fmi host: failed: {e}")),
             (false, _) => missing
                 .push("rust-fmi host: tests/rust-fmi-host is not built (it needs libclang)".into()),
+        }
+
+        eprintln!("bench: `cosim run` against the bare C host, 10^6 steps");
+        match hosting::measure(&scratch) {
+            Ok(h) => figures.push(figure(
+                hosting::NAME,
+                h.ratio(),
+                Target::None,
+                hosting::note(&h),
+            )),
+            Err(e) => missing.push(format!("the bare C host: failed: {e}")),
         }
 
         eprintln!(
@@ -1715,6 +1738,26 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             fmu_dir: &Path,
             parts: &[&str],
         ) -> Result<(f64, String), String> {
+            let symbols: Vec<String> = parts.iter().map(|p| format!("step_cost::{p}")).collect();
+            let (counts, q1) = counts(binary, out, mode, fmu_dir, &symbols)?;
+            let mut total = 0.0;
+            for (part, cost) in parts.iter().zip(counts) {
+                total +=
+                    cost.ok_or_else(|| format!("no step_cost::{part} in callgrind's counts"))?;
+            }
+            Ok((total, q1))
+        }
+
+        /// The inclusive count of each of `symbols` (a path such as
+        /// `plant_fmu::integrator::advance`; `None` where callgrind lists none) in one run of
+        /// `step_cost <mode>`, with the final q1 it printed.
+        fn counts(
+            binary: &Path,
+            out: &Path,
+            mode: &str,
+            fmu_dir: &Path,
+            symbols: &[String],
+        ) -> Result<(Vec<Option<f64>>, String), String> {
             let run = Command::new("valgrind")
                 .arg("--tool=callgrind")
                 .arg(format!("--callgrind-out-file={}", out.display()))
@@ -1741,21 +1784,431 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                 .output()
                 .map_err(|e| format!("cannot run callgrind_annotate: {e}"))?;
             let text = String::from_utf8_lossy(&annotated.stdout);
-            let mut total = 0.0;
-            for part in parts {
-                let symbol = format!(":step_cost::{part}");
-                let cost = text
-                    .lines()
-                    .find_map(|l| {
+            let found = symbols
+                .iter()
+                .map(|symbol| {
+                    let symbol = format!(":{symbol}");
+                    text.lines().find_map(|l| {
                         let mut words = l.split_whitespace();
                         let n = words.next()?.replace(',', "").parse::<f64>().ok()?;
                         words.any(|w| w.ends_with(&symbol)).then_some(n)
                     })
-                    .ok_or_else(|| format!("no step_cost::{part} in callgrind's counts"))?;
-                total += cost;
-            }
-            Ok((total, q1))
+                })
+                .collect();
+            Ok((found, q1))
         }
+
+        /// Where the FMUs' step goes against the twin's, part by part: `out/bench-step-cost.md`.
+        pub(super) fn section() -> Result<String, String> {
+            use std::fmt::Write as _;
+            let binary = crate::target_dir()?.join("release").join("step_cost");
+            let scratch = tempfile_dir()?;
+            let out = scratch.join("step_cost.callgrind");
+            let fmu_dir = root().join("target").join("fmu");
+            let owned = |v: &[&str]| v.iter().map(|s| (*s).to_string()).collect::<Vec<_>>();
+            let fmus = owned(&[
+                "step_cost::plant_outputs",
+                "step_cost::controller_exchange",
+                "step_cost::plant_step",
+                "step_cost::controller_step",
+                "plant_fmu::integrator::advance",
+                "controller::sampled::Controller::output_with_reference",
+            ]);
+            let twin = owned(&[
+                "step_cost::monolithic",
+                "plant_fmu::integrator::advance",
+                "controller::sampled::Controller::output",
+                "controller::sampled::Controller::reference",
+                "controller::sampled::Controller::step_with_output",
+            ]);
+            let measured = counts(&binary, &out, "fmus", &fmu_dir, &fmus)
+                .and_then(|f| counts(&binary, &out, "monolithic", &fmu_dir, &twin).map(|t| (f, t)));
+            let _ = std::fs::remove_dir_all(&scratch);
+            let ((f, q1_fmus), (t, q1_twin)) = measured?;
+            if q1_fmus != q1_twin {
+                return Err(format!(
+                    "the FMUs and the twin disagree: final q1 {q1_fmus} vs {q1_twin}"
+                ));
+            }
+            let per = |c: Option<f64>| c.map(|c| c / f64::from(STEPS));
+            let need = |c: Option<f64>, what: &str| {
+                per(c).ok_or_else(|| format!("no {what} in callgrind's counts"))
+            };
+            let [outputs, exchange, plant_step, controller_step] =
+                [0, 1, 2, 3].map(|i| need(f[i], &fmus[i]));
+            let (outputs, exchange, plant_step, controller_step) =
+                (outputs?, exchange?, plant_step?, controller_step?);
+            let twin_total = need(t[0], &twin[0])?;
+            let twin_law = [2, 3, 4].iter().map(|&i| per(t[i])).sum::<Option<f64>>();
+            let text = |c: Option<f64>| c.map_or("-".to_string(), |c| format!("{c:.0}"));
+            let ratio = |a: Option<f64>, b: Option<f64>| match (a, b) {
+                (Some(a), Some(b)) if b > 0.0 => format!("{:.3}", a / b),
+                _ => "-".to_string(),
+            };
+            let mut md = String::new();
+            let _ = writeln!(
+                md,
+                "# Our FMUs' step against the twin's\n\nInstructions per step counted by \
+                 callgrind (which the machine's load does not change), fig6, h = 1 ms, {STEPS} \
+                 steps, inclusive of everything each part calls; `step_cost fmus` against \
+                 `step_cost monolithic` (experiments/src/bin/step_cost.rs), final q1 equal bit \
+                 for bit ({q1_fmus}).\n"
+            );
+            let _ = writeln!(md, "| part | FMUs | twin | FMUs / twin |");
+            let _ = writeln!(md, "| --- | ---: | ---: | ---: |");
+            let total = outputs + exchange + plant_step + controller_step;
+            let controller = exchange + controller_step;
+            let plant_physics = (per(f[4]), per(t[1]));
+            let rows: [(&str, Option<f64>, Option<f64>); 6] = [
+                (
+                    "plant: fmi2SetReal of tau, fmi2DoStep (twin: `integrator::advance`)",
+                    Some(plant_step),
+                    per(t[1]),
+                ),
+                (
+                    "of which the physics, `plant_fmu::integrator::advance`",
+                    plant_physics.0,
+                    plant_physics.1,
+                ),
+                (
+                    "controller: fmi2SetReal of q, dq, fmi2GetReal of its 10 outputs, \
+                     fmi2DoStep (twin: `Controller::output`, `reference`, `step_with_output`)",
+                    Some(controller),
+                    twin_law,
+                ),
+                (
+                    "of which the law, `Controller::output_with_reference` (twin: \
+                     `output` + `reference`)",
+                    per(f[5]),
+                    [2, 3].iter().map(|&i| per(t[i])).sum::<Option<f64>>(),
+                ),
+                (
+                    "plant: fmi2GetReal of q, dq (the twin reads its state)",
+                    Some(outputs),
+                    None,
+                ),
+                (
+                    "the whole step (twin: its loop, recording included)",
+                    Some(total),
+                    Some(twin_total),
+                ),
+            ];
+            for (name, a, b) in rows {
+                let _ = writeln!(
+                    md,
+                    "| {name} | {} | {} | {} |",
+                    text(a),
+                    text(b),
+                    ratio(a, b)
+                );
+            }
+            Ok(md)
+        }
+    }
+
+    /// The floor of hosting (issue 26): `cosim run` against a bare C host (xtask/src/bare_host.c)
+    /// that makes per step only the calls a Gauss-Seidel master must make, on the same job:
+    /// both FMUs, fig6, 10^6 steps of 1 ms, the final q1 alone recorded.
+    mod hosting {
+        use std::fmt::Write as _;
+        use std::path::{Path, PathBuf};
+        use std::process::{Command, Stdio};
+        use std::time::Instant;
+
+        use master::importer::library::PLATFORM;
+        use master::importer::Fmu;
+        use master::ssp::{ParameterValue, Ssp};
+
+        use super::{cosim_binary, experiment, fmt3, ms, ratio, root, ssp, Ratio, Sample, STEP};
+
+        const SET: &str = "fig6";
+        const STOP: f64 = super::LONG_STOP;
+        const WARMUP: usize = 1;
+        const PAIRS: usize = 7;
+
+        /// The seconds of each host, pair by pair, and the final q1 both gave.
+        pub(super) struct Hosting {
+            pub cosim: Vec<f64>,
+            pub bare: Vec<f64>,
+            pub q1: f64,
+        }
+
+        impl Hosting {
+            pub(super) fn ratio(&self) -> Ratio {
+                ratio(&self.cosim, &self.bare)
+            }
+        }
+
+        fn fmu(file: &str) -> Result<Fmu, String> {
+            let path = root().join("target").join("fmu").join(file);
+            Fmu::load(&path).map_err(|e| format!("{}: {e}", path.display()))
+        }
+
+        fn library(fmu: &Fmu) -> String {
+            let file = format!("{}.so", fmu.model_identifier());
+            let path = fmu
+                .archive()
+                .root()
+                .join("binaries")
+                .join(PLATFORM)
+                .join(file);
+            path.display().to_string()
+        }
+
+        fn vrs(fmu: &Fmu, names: &[&str]) -> Result<String, String> {
+            let mut out = Vec::new();
+            for name in names {
+                out.push(
+                    fmu.value_reference(name)
+                        .map_err(|e| e.to_string())?
+                        .to_string(),
+                );
+            }
+            Ok(out.join(","))
+        }
+
+        /// The bare host's arguments after its path: the grid, both FMUs, the value
+        /// references and the parameter set's values (Rust's shortest round-trip text, which
+        /// C's strtod reads back to the same double).
+        fn arguments(plant: &Fmu, ctrl: &Fmu, steps: u64) -> Result<Vec<String>, String> {
+            let system = Ssp::open(&ssp()).map_err(|e| e.to_string())?;
+            if !system.bindings.is_empty() {
+                return Err(
+                    "the SSP has parameter bindings, which the bare host does not apply".into(),
+                );
+            }
+            let set = system
+                .parameter_set(SET)
+                .ok_or_else(|| format!("the SSP has no parameter set {SET}"))?;
+            let mut args = vec![steps.to_string(), format!("{STEP:?}"), format!("{STOP:?}")];
+            for f in [plant, ctrl] {
+                args.extend([library(f), f.guid().to_string(), f.resource_uri()]);
+            }
+            let joints = ["q1", "q2", "dq1", "dq2"];
+            args.push(vrs(plant, &["q1", "q2", "dq1", "dq2", "x", "y"])?);
+            args.push(vrs(plant, &["tau1", "tau2"])?);
+            args.push(vrs(ctrl, &joints)?);
+            args.push(vrs(
+                ctrl,
+                &[
+                    "tau1",
+                    "tau2",
+                    "qd1",
+                    "qd2",
+                    "err1",
+                    "err2",
+                    "s1",
+                    "s2",
+                    "tau_d_hat1",
+                    "tau_d_hat2",
+                ],
+            )?);
+            for p in &set.set.parameters {
+                let name = p
+                    .name
+                    .strip_prefix("controller.")
+                    .ok_or_else(|| format!("{SET}: {} is not the controller's", p.name))?;
+                let vr = ctrl.value_reference(name).map_err(|e| e.to_string())?;
+                args.push(match &p.value {
+                    ParameterValue::Real { value, .. } => format!("r:{vr}={value:?}"),
+                    ParameterValue::Integer(i) => format!("i:{vr}={i}"),
+                    other => return Err(format!("{SET}: {} is a {}", p.name, other.type_name())),
+                });
+            }
+            Ok(args)
+        }
+
+        /// Wall seconds of one run and the last line it printed.
+        fn timed(command: &mut Command) -> Result<(f64, String), String> {
+            let started = Instant::now();
+            let out = command
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .output()
+                .map_err(|e| format!("cannot start {command:?}: {e}"))?;
+            let seconds = started.elapsed().as_secs_f64();
+            if !out.status.success() {
+                return Err(format!(
+                    "{command:?} failed: {}",
+                    String::from_utf8_lossy(&out.stderr).trim()
+                ));
+            }
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            Ok((seconds, stdout.lines().last().unwrap_or("").to_string()))
+        }
+
+        fn parse(text: &str, what: &str) -> Result<f64, String> {
+            text.trim()
+                .parse::<f64>()
+                .map_err(|e| format!("{what}: cannot read `{text}` as a number: {e}"))
+        }
+
+        /// The last q1 of cosim's CSV (`time,plant.q1`).
+        fn csv_q1(csv: &Path) -> Result<f64, String> {
+            let text = std::fs::read_to_string(csv)
+                .map_err(|e| format!("cannot read {}: {e}", csv.display()))?;
+            let last = text.lines().last().unwrap_or("");
+            let value = last.split(',').nth(1).unwrap_or("");
+            parse(value, "cosim's last row")
+        }
+
+        pub(super) fn measure(scratch: &Path) -> Result<Hosting, String> {
+            let binary: PathBuf = scratch.join("bare_host");
+            let source = root().join("xtask").join("src").join("bare_host.c");
+            let cc = Command::new("cc")
+                .args(["-O2", "-o"])
+                .arg(&binary)
+                .arg(&source)
+                .arg("-ldl")
+                .output()
+                .map_err(|e| format!("cannot run cc: {e}"))?;
+            if !cc.status.success() {
+                return Err(format!(
+                    "cc {}: {}",
+                    source.display(),
+                    String::from_utf8_lossy(&cc.stderr).trim()
+                ));
+            }
+            let steps = experiment(STOP, STEP).steps().map_err(|e| e.to_string())?;
+            // The FMUs stay loaded (their unpacked files in place) while the host runs.
+            let (plant, ctrl) = (fmu("TwoLinkArm.fmu")?, fmu("BacksteppingSMC.fmu")?);
+            let args = arguments(&plant, &ctrl, steps)?;
+            let csv = scratch.join("hosting.csv");
+            let mut hosting = Hosting {
+                cosim: Vec::new(),
+                bare: Vec::new(),
+                q1: f64::NAN,
+            };
+            for i in 0..WARMUP + PAIRS {
+                let (c, _) = timed(
+                    Command::new(cosim_binary()?)
+                        .arg("run")
+                        .arg(ssp())
+                        .args(["--parameter-set", SET])
+                        .args([
+                            "--stop",
+                            &format!("{STOP:?}"),
+                            "--step",
+                            &format!("{STEP:?}"),
+                        ])
+                        .args(["--output-interval", "1", "--variables", "plant.q1", "--out"])
+                        .arg(&csv),
+                )?;
+                let (b, printed) = timed(Command::new(&binary).args(&args))?;
+                let (q_cosim, q_bare) = (csv_q1(&csv)?, parse(&printed, "the bare host")?);
+                // The ratio means something only if both hosts computed the same thing.
+                if q_cosim.to_bits() != q_bare.to_bits() {
+                    return Err(format!(
+                        "cosim and the bare C host disagree: final q1 {q_cosim:?} vs {q_bare:?}"
+                    ));
+                }
+                hosting.q1 = q_cosim;
+                if i >= WARMUP {
+                    hosting.cosim.push(c);
+                    hosting.bare.push(b);
+                }
+            }
+            Ok(hosting)
+        }
+
+        pub(super) const NAME: &str = "whole `cosim run` / the bare C host, 10^6 steps";
+
+        pub(super) fn note(h: &Hosting) -> String {
+            format!(
+                "fig6, h = 1 ms, q1 alone recorded, both subprocesses start to exit; final q1 \
+                 equal bit for bit ({:?})",
+                h.q1
+            )
+        }
+
+        /// The rows of the two hosts' seconds.
+        pub(super) fn table(md: &mut String, h: &Hosting) {
+            let _ = writeln!(md, "| host | runs | median [ms] | min [ms] | max [ms] |");
+            let _ = writeln!(md, "| --- | ---: | ---: | ---: | ---: |");
+            for (name, seconds) in [
+                (
+                    "`cosim run ArmControl.ssp --parameter-set fig6 --stop 1000 --step 1e-3 \
+                     --output-interval 1 --variables plant.q1 --out F`",
+                    &h.cosim,
+                ),
+                ("bare C host (xtask/src/bare_host.c)", &h.bare),
+            ] {
+                let s = Sample {
+                    name: String::new(),
+                    seconds: seconds.clone(),
+                    note: String::new(),
+                };
+                let _ = writeln!(
+                    md,
+                    "| {name} | {} | {} | {} | {} |",
+                    seconds.len(),
+                    ms(s.median()),
+                    ms(s.min()),
+                    ms(s.max())
+                );
+            }
+            let r = h.ratio();
+            let _ = writeln!(
+                md,
+                "\ncosim / bare host: median {} (min {}, max {}) over {}.",
+                fmt3(r.median),
+                fmt3(r.min),
+                fmt3(r.max),
+                r.runs
+            );
+        }
+
+        pub(super) const WHAT: &str = "Per step the bare host makes fmi2GetReal of the plant's \
+            6 outputs, fmi2SetReal of the controller's 4 inputs, fmi2GetReal of its 10 outputs, \
+            fmi2SetReal of the plant's 2 inputs and the two fmi2DoStep, and records nothing; the \
+            FMUs' binaries, GUIDs, value references and the fig6 values come from the FMUs and \
+            the SSP. 1 warm-up pair, then the two hosts in alternation; the ratio is the median \
+            of the ratios of the runs made together.";
+    }
+
+    /// The FMUs' step part by part against the twin's, to `out/bench-step-cost.md`.
+    fn measure_step_cost_section() -> TaskResult {
+        eprintln!("bench: FMU step against the twin's, under callgrind");
+        let md = step_cost::section()?;
+        print!("{md}");
+        let out = root().join("out");
+        std::fs::create_dir_all(&out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let file = out.join("bench-step-cost.md");
+        std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        eprintln!("bench: wrote {}", file.display());
+        Ok(())
+    }
+
+    /// The hosting floor alone, to `out/bench-hosting.md`.
+    fn measure_hosting_section() -> TaskResult {
+        let date = utc_now();
+        let load_before = load_average();
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let scratch = tempfile_dir()?;
+        eprintln!("bench: `cosim run` against the bare C host, 10^6 steps");
+        let found = hosting::measure(&scratch);
+        let _ = std::fs::remove_dir_all(&scratch);
+        let found = found?;
+        let load_after = load_average();
+        let mut md = String::new();
+        let _ = writeln!(
+            md,
+            "# The floor of hosting: cosim against a bare C host\n\n{date}; {cores} CPUs; load \
+             average (1, 5, 15 min) {load_before} before, {load_after} after. Release build of \
+             cosim, the host built with `cc -O2`. {}\n",
+            hosting::WHAT
+        );
+        hosting::table(&mut md, &found);
+        let _ = writeln!(md, "\n{}.", hosting::note(&found));
+        print!("{md}");
+        let out = root().join("out");
+        std::fs::create_dir_all(&out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let file = out.join("bench-hosting.md");
+        std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        eprintln!("bench: wrote {}", file.display());
+        Ok(())
     }
 
     /// A fresh scratch directory for the CSVs the commands write.
