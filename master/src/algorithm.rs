@@ -226,6 +226,8 @@ pub struct Values {
     pub real: Vec<f64>,
     pub integer: Vec<i32>,
     pub boolean: Vec<bool>,
+    /// FMI 3.0 Int64/UInt64 outputs; empty in every FMI 1.0/2.0 run.
+    pub integer64: Vec<i128>,
 }
 
 /// Where one output lives in [`Values`].
@@ -241,6 +243,7 @@ impl Values {
             Carrier::Real => Value::Real(self.real[slot.index]),
             Carrier::Integer => Value::Integer(self.integer[slot.index]),
             Carrier::Boolean => Value::Boolean(self.boolean[slot.index]),
+            Carrier::Integer64 => Value::Integer64(self.integer64[slot.index]),
         }
     }
 }
@@ -560,7 +563,7 @@ pub struct Plan {
     /// Their slots, after the exchange's.
     read_slots: Vec<(VarRef, Slot)>,
     pub(crate) template: Values,
-    set_buffers: (Vec<f64>, Vec<i32>, Vec<bool>),
+    set_buffers: (Vec<f64>, Vec<i32>, Vec<bool>, Vec<i128>),
     extrapolation: Extrapolation,
     /// Whether some slave holds its sets back during the run ([`Slave::hold_sets`]): only
     /// then must a call on one slave be preceded by flushing the others, which would make
@@ -590,16 +593,22 @@ impl Plan {
     }
 
     pub fn new(system: &System) -> Plan {
-        const CARRIERS: [Carrier; 3] = [Carrier::Real, Carrier::Integer, Carrier::Boolean];
+        const CARRIERS: [Carrier; 4] = [
+            Carrier::Real,
+            Carrier::Integer,
+            Carrier::Boolean,
+            Carrier::Integer64,
+        ];
         let ci = |c: Carrier| match c {
             Carrier::Real => 0,
             Carrier::Integer => 1,
             Carrier::Boolean => 2,
+            Carrier::Integer64 => 3,
         };
         let mut calls = Vec::new();
         let mut slots: Vec<(VarRef, Slot)> = Vec::new();
-        let mut counts = [0usize; 3];
-        let mut longest = [0usize; 3];
+        let mut counts = [0usize; 4];
+        let mut longest = [0usize; 4];
         // Torn inputs, whose source is read later in the exchange: (call, entry, source).
         let mut later: Vec<(usize, usize, VarRef)> = Vec::new();
         // One pass in schedule order: outputs get slots in the order they are read, so each
@@ -713,11 +722,13 @@ impl Plan {
                 real: vec![0.0; counts[0]],
                 integer: vec![0; counts[1]],
                 boolean: vec![false; counts[2]],
+                integer64: vec![0; counts[3]],
             },
             set_buffers: (
                 vec![0.0; longest[0]],
                 vec![0; longest[1]],
                 vec![false; longest[2]],
+                vec![0; longest[3]],
             ),
             extrapolation: Extrapolation::default(),
             holding: false,
@@ -748,6 +759,9 @@ impl Plan {
                 }
                 Carrier::Boolean => {
                     values.boolean[slot.index] = op.boolean(values.boolean[slot.index])
+                }
+                Carrier::Integer64 => {
+                    values.integer64[slot.index] = op.integer64(values.integer64[slot.index])
                 }
             }
         }
@@ -878,7 +892,12 @@ impl Plan {
     /// belongs to the same instant as the row's outputs). Returns the slots in the order of
     /// `refs`, or the first variable that cannot be read because it is a String.
     pub fn add_reads(&mut self, system: &System, refs: &[VarRef]) -> Result<Vec<Slot>, VarRef> {
-        const CARRIERS: [Carrier; 3] = [Carrier::Real, Carrier::Integer, Carrier::Boolean];
+        const CARRIERS: [Carrier; 4] = [
+            Carrier::Real,
+            Carrier::Integer,
+            Carrier::Boolean,
+            Carrier::Integer64,
+        ];
         let mut pending: Vec<VarRef> = Vec::new();
         for &r in refs {
             if self.slot(system, r).is_some() || pending.contains(&r) {
@@ -919,6 +938,10 @@ impl Plan {
                     Carrier::Boolean => {
                         v.boolean.extend(std::iter::repeat_n(false, members.len()));
                         v.boolean.len()
+                    }
+                    Carrier::Integer64 => {
+                        v.integer64.extend(std::iter::repeat_n(0, members.len()));
+                        v.integer64.len()
                     }
                 };
                 let end = store_len(&mut self.template);
@@ -1031,6 +1054,9 @@ impl Plan {
             Carrier::Boolean => {
                 slave.get_boolean(&call.vrs, &mut values.boolean[call.slots.clone()])
             }
+            Carrier::Integer64 => {
+                slave.get_integer64(&call.vrs, &mut values.integer64[call.slots.clone()])
+            }
         }
     }
 
@@ -1038,7 +1064,7 @@ impl Plan {
         call: &SetCall,
         slaves: &mut [Box<dyn Slave>],
         values: &Values,
-        buffers: &mut (Vec<f64>, Vec<i32>, Vec<bool>),
+        buffers: &mut (Vec<f64>, Vec<i32>, Vec<bool>, Vec<i128>),
         extrapolation: &mut Extrapolation,
         modifiers: &crate::scenario::Modifiers,
     ) -> Result<(), SlaveError> {
@@ -1075,6 +1101,16 @@ impl Plan {
                     buf[i] = op.boolean(buf[i]);
                 }
                 slave.set_boolean(&call.vrs, buf)
+            }
+            Carrier::Integer64 => {
+                let buf = &mut buffers.3[..n];
+                for (b, &s) in buf.iter_mut().zip(&call.sources) {
+                    *b = values.integer64[s];
+                }
+                for (i, op) in Self::input_ops(modifiers, call) {
+                    buf[i] = op.integer64(buf[i]);
+                }
+                slave.set_integer64(&call.vrs, buf)
             }
         }
     }
@@ -1625,6 +1661,7 @@ pub(crate) fn set_parameters(
     let mut reals = (Vec::new(), Vec::new());
     let mut integers = (Vec::new(), Vec::new());
     let mut booleans = (Vec::new(), Vec::new());
+    let mut wide = (Vec::new(), Vec::new());
     for (variable, value) in &component.parameters {
         let vr = component.model.variables[*variable].value_reference;
         match value {
@@ -1640,6 +1677,10 @@ pub(crate) fn set_parameters(
                 booleans.0.push(vr);
                 booleans.1.push(*v);
             }
+            Value::Integer64(v) => {
+                wide.0.push(vr);
+                wide.1.push(*v);
+            }
         }
     }
     if !reals.0.is_empty() {
@@ -1650,6 +1691,9 @@ pub(crate) fn set_parameters(
     }
     if !booleans.0.is_empty() {
         slave.set_boolean(&booleans.0, &booleans.1)?;
+    }
+    if !wide.0.is_empty() {
+        slave.set_integer64(&wide.0, &wide.1)?;
     }
     Ok(())
 }

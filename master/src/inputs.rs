@@ -42,6 +42,8 @@ enum Series {
     Held(Vec<f64>),
     Integer(Vec<i32>),
     Boolean(Vec<bool>),
+    /// An FMI 3.0 UInt32, Int64 or UInt64 input, in that type's range.
+    Wide(model_description::WideInteger, Vec<i128>),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -65,6 +67,7 @@ struct Group {
     reals: Vec<f64>,
     integers: Vec<i32>,
     booleans: Vec<bool>,
+    wide: Vec<i128>,
 }
 
 /// One set call: value references and their values.
@@ -73,6 +76,7 @@ pub enum Setting<'a> {
     Real(&'a [u32], &'a [f64]),
     Integer(&'a [u32], &'a [i32]),
     Boolean(&'a [u32], &'a [bool]),
+    Integer64(&'a [u32], &'a [i128]),
 }
 
 /// Where a time falls in the file, for each kind of input.
@@ -229,6 +233,7 @@ impl ExternalInputs {
                 (VarType::Real, _) => Series::Held(Vec::new()),
                 (VarType::Integer | VarType::Enumeration, _) => Series::Integer(Vec::new()),
                 (VarType::Boolean, _) => Series::Boolean(Vec::new()),
+                (VarType::Wide(w), _) => Series::Wide(w, Vec::new()),
                 (VarType::String, _) => {
                     return Err(at(
                         header_row,
@@ -278,6 +283,7 @@ impl ExternalInputs {
                     Series::Linear(v) | Series::Held(v) => v.push(parse_real(cell).map_err(bad)?),
                     Series::Integer(v) => v.push(parse_integer(cell).map_err(bad)?),
                     Series::Boolean(v) => v.push(parse_boolean(cell).map_err(bad)?),
+                    Series::Wide(w, v) => v.push(parse_wide(cell, *w).map_err(bad)?),
                 }
             }
         }
@@ -292,6 +298,7 @@ impl ExternalInputs {
                 Series::Linear(_) | Series::Held(_) => Carrier::Real,
                 Series::Integer(_) => Carrier::Integer,
                 Series::Boolean(_) => Carrier::Boolean,
+                Series::Wide(..) => Carrier::Integer64,
             };
             let component = column.target.component;
             let group = match groups
@@ -308,6 +315,7 @@ impl ExternalInputs {
                         reals: Vec::new(),
                         integers: Vec::new(),
                         booleans: Vec::new(),
+                        wide: Vec::new(),
                     });
                     let last = groups.len() - 1;
                     &mut groups[last]
@@ -319,6 +327,7 @@ impl ExternalInputs {
                 Carrier::Real => group.reals.push(0.0),
                 Carrier::Integer => group.integers.push(0),
                 Carrier::Boolean => group.booleans.push(false),
+                Carrier::Integer64 => group.wide.push(0),
             }
         }
         // In component order, so the calls come in the order the system lists its slaves.
@@ -387,6 +396,7 @@ impl ExternalInputs {
             Series::Linear(_) | Series::Held(_) => Value::Real(Self::real_at(series, lookup)),
             Series::Integer(v) => Value::Integer(v[lookup.held]),
             Series::Boolean(v) => Value::Boolean(v[lookup.held]),
+            Series::Wide(_, v) => Value::Integer64(v[lookup.held]),
         })
     }
 
@@ -398,6 +408,7 @@ impl ExternalInputs {
                 Setting::Real(vrs, values) => slave.set_real(vrs, values),
                 Setting::Integer(vrs, values) => slave.set_integer(vrs, values),
                 Setting::Boolean(vrs, values) => slave.set_boolean(vrs, values),
+                Setting::Integer64(vrs, values) => slave.set_integer64(vrs, values),
             }
         })
     }
@@ -436,6 +447,14 @@ impl ExternalInputs {
                         }
                     }
                     Setting::Boolean(&group.vrs, &group.booleans)
+                }
+                Carrier::Integer64 => {
+                    for (value, &c) in group.wide.iter_mut().zip(&group.columns) {
+                        if let Series::Wide(_, v) = &self.columns[c].series {
+                            *value = v[lookup.held];
+                        }
+                    }
+                    Setting::Integer64(&group.vrs, &group.wide)
                 }
             };
             set(group.component, setting)?;
@@ -585,6 +604,39 @@ fn parse_integer(cell: &str) -> Result<i32, String> {
         return Err(range());
     }
     Ok(v as i32)
+}
+
+fn parse_wide(cell: &str, w: model_description::WideInteger) -> Result<i128, String> {
+    let (lo, hi) = w.range();
+    let range = || {
+        format!(
+            "`{cell}` is out of the range of a {} ({lo} to {hi})",
+            w.as_str()
+        )
+    };
+    if let Ok(v) = cell.parse::<i128>() {
+        return if (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(range())
+        };
+    }
+    // A real is taken only where every whole number is exact in a double (up to 2^53):
+    // beyond it the text may already have lost digits.
+    const EXACT: f64 = 9_007_199_254_740_992.0;
+    let v = parse_real(cell)?;
+    if v.fract() != 0.0 || v.abs() > EXACT {
+        return Err(format!(
+            "`{cell}` is not an exact whole number, as a {} input needs",
+            w.as_str()
+        ));
+    }
+    let v = v as i128;
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(range())
+    }
 }
 
 fn parse_boolean(cell: &str) -> Result<bool, String> {

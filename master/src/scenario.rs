@@ -93,6 +93,13 @@ impl Op {
         }
     }
 
+    pub fn integer64(self, x: i128) -> i128 {
+        match self.apply(Value::Integer64(x)) {
+            Value::Integer64(v) => v,
+            _ => x,
+        }
+    }
+
     pub fn boolean(self, x: bool) -> bool {
         match self.apply(Value::Boolean(x)) {
             Value::Boolean(v) => v,
@@ -417,6 +424,11 @@ fn read(slave: &mut dyn Slave, carrier: Carrier, vr: u32) -> Result<Value, Slave
             slave.get_boolean(&[vr], &mut v)?;
             Value::Boolean(v[0])
         }
+        Carrier::Integer64 => {
+            let mut v = [0];
+            slave.get_integer64(&[vr], &mut v)?;
+            Value::Integer64(v[0])
+        }
     })
 }
 
@@ -425,5 +437,6 @@ fn write(slave: &mut dyn Slave, vr: u32, value: Value) -> Result<(), SlaveError>
         Value::Real(v) => slave.set_real(&[vr], &[v]),
         Value::Integer(v) => slave.set_integer(&[vr], &[v]),
         Value::Boolean(v) => slave.set_boolean(&[vr], &[v]),
+        Value::Integer64(v) => slave.set_integer64(&[vr], &[v]),
     }
 }

@@ -157,6 +157,24 @@ pub trait Slave {
     fn get_real(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), SlaveError>;
     fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), SlaveError>;
     fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError>;
+    /// FMI 3.0 Int64/UInt64 values; only an FMI 3.0 slave has variables that take them.
+    fn set_integer64(&mut self, _vrs: &[u32], _values: &[i128]) -> Result<(), SlaveError> {
+        Err(self.no_integer64("fmi3SetInt64"))
+    }
+    fn get_integer64(&mut self, _vrs: &[u32], _values: &mut [i128]) -> Result<(), SlaveError> {
+        Err(self.no_integer64("fmi3GetInt64"))
+    }
+    #[doc(hidden)]
+    fn no_integer64(&self, call: &'static str) -> SlaveError {
+        SlaveError {
+            slave: self.name().to_owned(),
+            call,
+            status: "not supported".into(),
+            message: "this slave carries no Int64/UInt64 values (an isolated FMI 3.0 FMU \
+                      does not yet)"
+                .into(),
+        }
+    }
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError>;
     fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError>;
     /// `fmi2DoStep`; a slave that ends the simulation normally is not an error (see

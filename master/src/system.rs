@@ -47,6 +47,8 @@ impl Causality {
     }
 }
 
+pub use model_description::WideInteger;
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum VarType {
     Real,
@@ -55,6 +57,9 @@ pub enum VarType {
     /// Exchanged through the Integer calls, as FMI 2.0 prescribes.
     Enumeration,
     String,
+    /// FMI 3.0's UInt32, Int64 and UInt64, carried in full range apart from the 32-bit
+    /// Integer.
+    Wide(model_description::WideInteger),
 }
 
 impl VarType {
@@ -65,6 +70,7 @@ impl VarType {
             VarType::Boolean => "Boolean",
             VarType::Enumeration => "Enumeration",
             VarType::String => "String",
+            VarType::Wide(w) => w.as_str(),
         }
     }
 
@@ -75,6 +81,7 @@ impl VarType {
             VarType::Integer | VarType::Enumeration => Some(Carrier::Integer),
             VarType::Boolean => Some(Carrier::Boolean),
             VarType::String => None,
+            VarType::Wide(_) => Some(Carrier::Integer64),
         }
     }
 }
@@ -85,6 +92,8 @@ pub enum Carrier {
     Real,
     Integer,
     Boolean,
+    /// `fmi3GetInt64`/`fmi3GetUInt64` and their setters, both ranges in one `i128`.
+    Integer64,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -141,6 +150,9 @@ impl ComponentModel {
                     ScalarType::String(a) => (VarType::String, a.start.clone()),
                     ScalarType::Enumeration(a) => {
                         (VarType::Enumeration, a.start.map(|x| x.to_string()))
+                    }
+                    ScalarType::Integer64(a) => {
+                        (VarType::Wide(a.kind), a.start.map(|x| x.to_string()))
                     }
                 };
                 ModelVariable {
@@ -222,6 +234,8 @@ pub enum Value {
     Real(f64),
     Integer(i32),
     Boolean(bool),
+    /// An Int64 or UInt64 value.
+    Integer64(i128),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -897,6 +911,11 @@ fn typed_value(var_type: VarType, value: &AssignedValue) -> Result<Value, String
             VarType::Integer | VarType::Enumeration,
             AssignedValue::Typed(ParameterValue::Integer(i)),
         ) => Ok(Value::Integer(*i)),
+        (VarType::Wide(w), AssignedValue::Typed(ParameterValue::Integer(i)))
+            if w.range().0 <= i128::from(*i) =>
+        {
+            Ok(Value::Integer64(i128::from(*i)))
+        }
         (VarType::Boolean, AssignedValue::Typed(ParameterValue::Boolean(b))) => {
             Ok(Value::Boolean(*b))
         }
@@ -919,6 +938,10 @@ fn typed_value(var_type: VarType, value: &AssignedValue) -> Result<Value, String
             .parse()
             .map(Value::Integer)
             .map_err(|_| text_error(t)),
+        (VarType::Wide(w), AssignedValue::Text(t)) => w
+            .parse(t)
+            .map(Value::Integer64)
+            .ok_or_else(|| text_error(t)),
         (VarType::Boolean, AssignedValue::Text(t)) => match t.trim() {
             "true" | "1" => Ok(Value::Boolean(true)),
             "false" | "0" => Ok(Value::Boolean(false)),

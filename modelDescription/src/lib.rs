@@ -68,8 +68,8 @@ pub use schema::{
 };
 pub use table::{Causality, Initial, Variability};
 pub use variable::{
-    BooleanAttributes, EnumerationAttributes, IntegerAttributes, RealAttributes, ScalarType,
-    ScalarVariable, StringAttributes,
+    BooleanAttributes, EnumerationAttributes, Integer64Attributes, IntegerAttributes,
+    RealAttributes, ScalarType, ScalarVariable, StringAttributes, WideInteger,
 };
 pub use xsd::{format_f64, parse_bool, parse_f64};
 

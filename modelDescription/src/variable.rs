@@ -44,6 +44,54 @@ pub enum ScalarType {
     Boolean(BooleanAttributes),
     String(StringAttributes),
     Enumeration(EnumerationAttributes),
+    /// An FMI 3.0 UInt32, Int64 or UInt64 variable: FMI 2.0 has no such type, so it is never
+    /// written.
+    #[serde(skip_serializing)]
+    Integer64(Integer64Attributes),
+}
+
+/// An FMI 3.0 `<UInt32>`, `<Int64>` or `<UInt64>` variable, kept apart from `<Integer>`
+/// because its values need more than a signed 32-bit integer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Integer64Attributes {
+    pub declared_type: Option<String>,
+    pub kind: WideInteger,
+    /// Wide enough for every one of the three ranges.
+    pub start: Option<i128>,
+}
+
+/// The FMI 3.0 integer types whose range a signed 32-bit integer does not hold.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WideInteger {
+    UInt32,
+    Int64,
+    UInt64,
+}
+
+impl WideInteger {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WideInteger::UInt32 => "UInt32",
+            WideInteger::Int64 => "Int64",
+            WideInteger::UInt64 => "UInt64",
+        }
+    }
+
+    /// The least and greatest value of the type.
+    pub fn range(self) -> (i128, i128) {
+        match self {
+            WideInteger::UInt32 => (0, i128::from(u32::MAX)),
+            WideInteger::Int64 => (i128::from(i64::MIN), i128::from(i64::MAX)),
+            WideInteger::UInt64 => (0, i128::from(u64::MAX)),
+        }
+    }
+
+    /// `text` as a value of the type, if it is one.
+    pub fn parse(self, text: &str) -> Option<i128> {
+        let v = text.trim().parse::<i128>().ok()?;
+        let (lo, hi) = self.range();
+        (lo..=hi).contains(&v).then_some(v)
+    }
 }
 
 /// `<Real>` of a variable.
@@ -148,6 +196,7 @@ impl ScalarType {
             ScalarType::Boolean(_) => BaseType::Boolean,
             ScalarType::String(_) => BaseType::String,
             ScalarType::Enumeration(_) => BaseType::Enumeration,
+            ScalarType::Integer64(_) => BaseType::Integer,
         }
     }
 
@@ -158,6 +207,7 @@ impl ScalarType {
             ScalarType::Boolean(a) => a.declared_type.as_deref(),
             ScalarType::String(a) => a.declared_type.as_deref(),
             ScalarType::Enumeration(a) => Some(&a.declared_type),
+            ScalarType::Integer64(a) => a.declared_type.as_deref(),
         }
     }
 
@@ -169,6 +219,7 @@ impl ScalarType {
             ScalarType::Boolean(a) => a.start.is_some(),
             ScalarType::String(a) => a.start.is_some(),
             ScalarType::Enumeration(a) => a.start.is_some(),
+            ScalarType::Integer64(a) => a.start.is_some(),
         }
     }
 }

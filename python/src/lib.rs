@@ -19,7 +19,8 @@ use master::run::{AdaptiveSpec, Compat, Hosting, InputSource, RunSpec};
 use master::session::is_fmu;
 use master::ssp::{ParameterSet, ParameterValue, Ssp};
 use master::sweep::{parse_grid, parse_random, Design, MetricSpec, PreparedSweep, SweepSpec};
-use master::system::Carrier;
+use master::system::WideInteger;
+use master::system::{Carrier, VarType};
 use pyo3::create_exception;
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
@@ -37,9 +38,12 @@ fn error(message: impl std::fmt::Display) -> PyErr {
 }
 
 /// Rows packed as NumPy records: `time` as f8, then each column as f8 (Real), i4
-/// (Integer) or u1 (Boolean), native byte order, no padding.
+/// (Integer), u1 (Boolean), or u4/i8/u8 (FMI 3.0 UInt32/Int64/UInt64), native byte order,
+/// no padding.
 struct Packed {
     columns: Columns,
+    /// Per column, the FMI 3.0 type of a column on the 64-bit carrier.
+    wide: Vec<Option<WideInteger>>,
     itemsize: usize,
     bytes: Vec<u8>,
     rows: u64,
@@ -49,19 +53,33 @@ struct Packed {
 }
 
 impl Packed {
-    fn new(columns: Columns, rows: u64) -> Packed {
+    fn new(columns: Columns, rows: u64, system: &master::system::System) -> Packed {
+        let wide: Vec<Option<WideInteger>> = columns
+            .names
+            .iter()
+            .map(
+                |name| match system.find(name).map(|r| system.variable(r).var_type) {
+                    Some(VarType::Wide(w)) => Some(w),
+                    _ => None,
+                },
+            )
+            .collect();
         let itemsize = 8 + columns
             .slots
             .iter()
-            .map(|s| match s.carrier {
-                Carrier::Real => 8,
-                Carrier::Integer => 4,
-                Carrier::Boolean => 1,
+            .zip(&wide)
+            .map(|(s, w)| match (s.carrier, w) {
+                (Carrier::Real, _) => 8,
+                (Carrier::Integer, _) => 4,
+                (Carrier::Boolean, _) => 1,
+                (Carrier::Integer64, Some(WideInteger::UInt32)) => 4,
+                (Carrier::Integer64, _) => 8,
             })
             .sum::<usize>();
         let capacity = usize::try_from(rows).unwrap_or(0).saturating_mul(itemsize);
         Packed {
             columns,
+            wide,
             itemsize,
             // Bounded: a huge run grows the buffer as it goes instead of failing up front.
             bytes: Vec::with_capacity(capacity.min(1 << 30)),
@@ -73,11 +91,20 @@ impl Packed {
 
     fn formats(&self) -> Vec<&'static str> {
         std::iter::once("<f8")
-            .chain(self.columns.slots.iter().map(|s| match s.carrier {
-                Carrier::Real => "<f8",
-                Carrier::Integer => "<i4",
-                Carrier::Boolean => "|b1",
-            }))
+            .chain(
+                self.columns
+                    .slots
+                    .iter()
+                    .zip(&self.wide)
+                    .map(|(s, w)| match (s.carrier, w) {
+                        (Carrier::Real, _) => "<f8",
+                        (Carrier::Integer, _) => "<i4",
+                        (Carrier::Boolean, _) => "|b1",
+                        (Carrier::Integer64, Some(WideInteger::UInt32)) => "<u4",
+                        (Carrier::Integer64, Some(WideInteger::UInt64)) => "<u8",
+                        (Carrier::Integer64, _) => "<i8",
+                    }),
+            )
             .collect()
     }
 }
@@ -95,7 +122,7 @@ impl algorithm::Observer for Packed {
             }
         }
         self.bytes.extend_from_slice(&time.to_le_bytes());
-        for slot in &self.columns.slots {
+        for (slot, w) in self.columns.slots.iter().zip(&self.wide) {
             match slot.carrier {
                 Carrier::Real => self
                     .bytes
@@ -104,6 +131,19 @@ impl algorithm::Observer for Packed {
                     .bytes
                     .extend_from_slice(&values.integer[slot.index].to_le_bytes()),
                 Carrier::Boolean => self.bytes.push(u8::from(values.boolean[slot.index])),
+                // The value is in the column's range: the FMU's own type holds it.
+                Carrier::Integer64 => {
+                    let v = values.integer64[slot.index];
+                    match w {
+                        Some(WideInteger::UInt32) => {
+                            self.bytes.extend_from_slice(&(v as u32).to_le_bytes())
+                        }
+                        Some(WideInteger::UInt64) => {
+                            self.bytes.extend_from_slice(&(v as u64).to_le_bytes())
+                        }
+                        _ => self.bytes.extend_from_slice(&(v as i64).to_le_bytes()),
+                    }
+                }
             }
         }
         self.rows += 1;
@@ -152,7 +192,7 @@ fn run_spec(spec: RunSpec, out: Option<PathBuf>) -> Result<RunOutcome, String> {
     let mut prepared = spec.prepare().map_err(|e| e.to_string())?;
     let warnings = prepared.warnings.clone();
     let mut slaves = prepared.instantiate().map_err(|e| e.to_string())?;
-    let mut packed = Packed::new(prepared.columns.clone(), prepared.rows());
+    let mut packed = Packed::new(prepared.columns.clone(), prepared.rows(), prepared.system());
     let mut writer = output
         .map(|o| ResultWriter::new(o, prepared.columns.clone(), prepared.system()))
         .transpose()

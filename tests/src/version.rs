@@ -175,6 +175,7 @@ impl Version for Fmi2 {
                     T::Boolean(a) => ("Boolean", a.start.map(|x| x.to_string())),
                     T::String(a) => ("String", a.start.clone()),
                     T::Enumeration(a) => ("Enumeration", a.start.map(|x| x.to_string())),
+                    T::Integer64(a) => (a.kind.as_str(), a.start.map(|x| x.to_string())),
                 };
                 Variable {
                     name: v.name.clone(),

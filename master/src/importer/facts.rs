@@ -87,6 +87,7 @@ pub fn fmi2_variables(md: &ModelDescription) -> Vec<VariableFacts> {
                 ScalarType::Boolean(a) => ("Boolean", a.start.map(|x| x.to_string())),
                 ScalarType::String(a) => ("String", a.start.clone()),
                 ScalarType::Enumeration(a) => ("Enumeration", a.start.map(|x| x.to_string())),
+                ScalarType::Integer64(a) => (a.kind.as_str(), a.start.map(|x| x.to_string())),
             };
             let declared = v.scalar_type.declared_type();
             let type_unit = declared.and_then(|declared| {

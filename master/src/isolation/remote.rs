@@ -559,7 +559,8 @@ impl RemoteSlave {
                 Expect::Fetch { index, .. } => self
                     .fetched
                     .get(index)
-                    .map_or("fmi2GetReal", |f| Request::get(f.carrier, &[]).call()),
+                    .and_then(|f| Request::get(f.carrier, &[]))
+                    .map_or("fmi2GetReal", |r| r.call()),
             };
             self.usable(call)?;
             let range = self.receive(call)?;
@@ -612,6 +613,9 @@ impl RemoteSlave {
                         Carrier::Real => Out::Real(&mut f.reals),
                         Carrier::Integer => Out::Integer(&mut f.integers),
                         Carrier::Boolean => Out::Boolean(&mut f.booleans),
+                        // Never learnt: an isolated slave refuses 64-bit reads (the trait's
+                        // default), so no fetch of them is ever queued.
+                        Carrier::Integer64 => continue,
                     };
                     let result = match (tag, fill(payload, out)) {
                         (_, Ok(())) => Ok(()),
@@ -741,7 +745,8 @@ impl RemoteSlave {
             });
             self.position += 1;
         }
-        let n = self.queue_call(call, Request::get(carrier, vrs), Expect::Call(call))?;
+        let request = Request::get(carrier, vrs).ok_or_else(|| self.no_integer64(call))?;
+        let n = self.queue_call(call, request, Expect::Call(call))?;
         self.answer(call, n, out)
     }
 
@@ -962,12 +967,12 @@ impl Slave for RemoteSlave {
         for (index, f) in fetched.iter_mut().enumerate() {
             f.result = None;
             // A read the size of one already made always fits a frame.
-            f.seq = self
-                .queue(
-                    Request::get(f.carrier, &f.vrs),
-                    Expect::Fetch { generation, index },
-                )
-                .unwrap_or(u64::MAX);
+            f.seq = match Request::get(f.carrier, &f.vrs) {
+                Some(request) => self
+                    .queue(request, Expect::Fetch { generation, index })
+                    .unwrap_or(u64::MAX),
+                None => u64::MAX,
+            };
         }
         self.fetched = fetched;
         self.observing = true;

@@ -37,6 +37,7 @@ struct Layout {
     reals: usize,
     integers: usize,
     booleans: usize,
+    wide: usize,
     /// Rows per chunk.
     rows: usize,
 }
@@ -44,17 +45,19 @@ struct Layout {
 impl Layout {
     fn new(columns: Columns) -> Layout {
         let count = |c: Carrier| columns.slots.iter().filter(|s| s.carrier == c).count();
-        let (reals, integers, booleans) = (
+        let (reals, integers, booleans, wide) = (
             1 + count(Carrier::Real),
             count(Carrier::Integer),
             count(Carrier::Boolean),
+            count(Carrier::Integer64),
         );
-        let rows = (CHUNK_VALUES / (reals + integers + booleans)).max(1);
+        let rows = (CHUNK_VALUES / (reals + integers + booleans + wide)).max(1);
         Layout {
             columns,
             reals,
             integers,
             booleans,
+            wide,
             rows,
         }
     }
@@ -65,16 +68,18 @@ impl Layout {
             reals: Vec::with_capacity(self.rows * self.reals),
             integers: Vec::with_capacity(self.rows * self.integers),
             booleans: Vec::with_capacity(self.rows * self.booleans),
+            wide: Vec::with_capacity(self.rows * self.wide),
             rows: 0,
         }
     }
 
     /// Appends the rows of `chunk` as CSV lines.
     fn format(&self, chunk: &Rows, out: &mut Vec<u8>) {
-        let (mut reals, mut integers, mut booleans) = (
+        let (mut reals, mut integers, mut booleans, mut wide) = (
             chunk.reals.iter(),
             chunk.integers.iter(),
             chunk.booleans.iter(),
+            chunk.wide.iter(),
         );
         for _ in 0..chunk.rows {
             // float_text writes `{:?}`'s text, the shortest that reads back as the same f64.
@@ -92,6 +97,11 @@ impl Layout {
                     Carrier::Integer => {
                         if let Some(&n) = integers.next() {
                             push_integer(out, n);
+                        }
+                    }
+                    Carrier::Integer64 => {
+                        if let Some(&n) = wide.next() {
+                            push_wide(out, n);
                         }
                     }
                     Carrier::Boolean => {
@@ -125,11 +135,32 @@ fn push_integer(out: &mut Vec<u8>, n: i32) {
     out.extend_from_slice(&digits[at..]);
 }
 
+/// Appends `n` as `{}` writes it; apart from [`push_integer`] so the 32-bit columns keep
+/// their cheaper division.
+fn push_wide(out: &mut Vec<u8>, n: i128) {
+    let mut digits = [0u8; 40];
+    let mut at = digits.len();
+    let mut m = n.unsigned_abs();
+    loop {
+        at -= 1;
+        digits[at] = b'0' + (m % 10) as u8;
+        m /= 10;
+        if m == 0 {
+            break;
+        }
+    }
+    if n < 0 {
+        out.push(b'-');
+    }
+    out.extend_from_slice(&digits[at..]);
+}
+
 /// Rows as the run recorded them, not yet text: per row the values [`Layout`] says.
 struct Rows {
     reals: Vec<f64>,
     integers: Vec<i32>,
     booleans: Vec<bool>,
+    wide: Vec<i128>,
     rows: usize,
 }
 
@@ -138,6 +169,7 @@ impl Rows {
         self.reals.clear();
         self.integers.clear();
         self.booleans.clear();
+        self.wide.clear();
         self.rows = 0;
     }
 }
@@ -392,6 +424,7 @@ impl Observer for CsvWriter {
                 Carrier::Real => chunk.reals.push(values.real[slot.index]),
                 Carrier::Integer => chunk.integers.push(values.integer[slot.index]),
                 Carrier::Boolean => chunk.booleans.push(values.boolean[slot.index]),
+                Carrier::Integer64 => chunk.wide.push(values.integer64[slot.index]),
             }
         }
         chunk.rows += 1;
@@ -420,6 +453,7 @@ impl Rows {
             reals: Vec::new(),
             integers: Vec::new(),
             booleans: Vec::new(),
+            wide: Vec::new(),
             rows: 0,
         }
     }

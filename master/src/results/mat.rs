@@ -370,10 +370,18 @@ impl Observer for MatWriter {
                 .take()
                 .unwrap_or_else(|| io::Error::other("a write to the results file failed before")));
         }
+        // Checked before anything of the row is kept, so a refused row leaves none of it.
+        for slot in &state.layout.columns.slots {
+            if slot.carrier == Carrier::Integer64 {
+                super::exact_double(values.integer64[slot.index], time)?;
+            }
+        }
         let value = |slot: &crate::algorithm::Slot| match slot.carrier {
             Carrier::Real => values.real[slot.index],
             Carrier::Integer => f64::from(values.integer[slot.index]),
             Carrier::Boolean => f64::from(u8::from(values.boolean[slot.index])),
+            // Checked above: exact.
+            Carrier::Integer64 => values.integer64[slot.index] as f64,
         };
         state.last.clear();
         state.last.push(time);

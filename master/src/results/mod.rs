@@ -272,17 +272,18 @@ impl MemoryRecorder {
 
 impl Observer for MemoryRecorder {
     fn record(&mut self, time: f64, values: &Values) -> std::io::Result<()> {
+        let row = self
+            .slots
+            .iter()
+            .map(|s| match values.get(*s) {
+                crate::system::Value::Real(v) => Ok(v),
+                crate::system::Value::Integer(v) => Ok(f64::from(v)),
+                crate::system::Value::Boolean(v) => Ok(f64::from(u8::from(v))),
+                crate::system::Value::Integer64(v) => exact_double(v, time),
+            })
+            .collect::<std::io::Result<Vec<f64>>>()?;
         self.times.push(time);
-        self.rows.push(
-            self.slots
-                .iter()
-                .map(|s| match values.get(*s) {
-                    crate::system::Value::Real(v) => v,
-                    crate::system::Value::Integer(v) => f64::from(v),
-                    crate::system::Value::Boolean(v) => f64::from(u8::from(v)),
-                })
-                .collect(),
-        );
+        self.rows.push(row);
         Ok(())
     }
 }
@@ -337,6 +338,9 @@ impl Observer for FlatRecorder {
                 crate::system::Carrier::Real => values.real[slot.index],
                 crate::system::Carrier::Integer => f64::from(values.integer[slot.index]),
                 crate::system::Carrier::Boolean => f64::from(u8::from(values.boolean[slot.index])),
+                crate::system::Carrier::Integer64 => {
+                    exact_double(values.integer64[slot.index], time)?
+                }
             });
         }
         Ok(())
@@ -569,4 +573,19 @@ fn split_header(line: &str) -> Vec<String> {
     }
     fields.push(current);
     fields
+}
+
+/// `v` as a double, or the refusal of a value a double cannot hold exactly (beyond 2^53):
+/// a MAT v4 file and the in-memory rows hold doubles only, and a 64-bit integer rounded
+/// silently would be a wrong result.
+pub(crate) fn exact_double(v: i128, time: f64) -> std::io::Result<f64> {
+    const EXACT: i128 = 1 << 53;
+    if (-EXACT..=EXACT).contains(&v) {
+        Ok(v as f64)
+    } else {
+        Err(std::io::Error::other(format!(
+            "the integer {v} at t = {time} is beyond 2^53, which a double cannot hold \
+             exactly; record it in a CSV file"
+        )))
+    }
 }

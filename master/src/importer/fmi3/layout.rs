@@ -9,9 +9,10 @@ use std::collections::HashMap;
 
 use model_description::fmi3::{ModelDescription3, TypeDefinition, Variable};
 use model_description::{
-    BooleanAttributes, Causality, CoSimulation, EnumerationAttributes, Initial, IntegerAttributes,
-    ModelDescription, ModelExchange, ModelStructure, RealAttributes, ScalarType, ScalarVariable,
-    StringAttributes, Unknown, Variability,
+    BooleanAttributes, Causality, CoSimulation, EnumerationAttributes, Initial,
+    Integer64Attributes, IntegerAttributes, ModelDescription, ModelExchange, ModelStructure,
+    RealAttributes, ScalarType, ScalarVariable, StringAttributes, Unknown, Variability,
+    WideInteger,
 };
 
 /// The FMI 3.0 type of an element, which picks the `fmi3Get*`/`fmi3Set*` pair.
@@ -334,6 +335,21 @@ impl Layout {
                         },
                         ..EnumerationAttributes::default()
                     }),
+                    ElementType::UInt32 | ElementType::Int64 | ElementType::UInt64 => {
+                        let kind = match ty {
+                            ElementType::UInt32 => WideInteger::UInt32,
+                            ElementType::Int64 => WideInteger::Int64,
+                            _ => WideInteger::UInt64,
+                        };
+                        ScalarType::Integer64(Integer64Attributes {
+                            declared_type: a.declared_type.clone(),
+                            kind,
+                            start: match start {
+                                Some(s) => Some(kind.parse(s).ok_or_else(|| bad_start(s))?),
+                                None => None,
+                            },
+                        })
+                    }
                     _ => ScalarType::Integer(IntegerAttributes {
                         start: match start {
                             Some(s) => Some(parse_int(s).ok_or_else(|| bad_start(s))?),

@@ -794,10 +794,15 @@ impl Fmi3Instance {
                     .map(|v| <$t>::try_from(*v))
                     .collect::<Result<Vec<$t>, _>>()
                     .map_err(|_| {
+                        let bad = values
+                            .iter()
+                            .find(|v| <$t>::try_from(**v).is_err())
+                            .copied()
+                            .unwrap_or_default();
                         self.error(
                             $call,
                             "a value out of range",
-                            format!("for `{}`, a {:?}", e.name, e.ty),
+                            format!("{bad} for `{}`, a {:?}", e.name, e.ty),
                         )
                     })?;
                 self.raw_set($call, $setter, e, &narrow)
@@ -976,6 +981,32 @@ impl Slave for Fmi3Instance {
                     ),
                 )
             })?;
+        }
+        Ok(())
+    }
+
+    fn set_integer64(&mut self, ids: &[u32], values: &[i128]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3SetInt64";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        for (id, value) in ids.iter().zip(values) {
+            let e = self.element(CALL, *id)?;
+            let mut all = if e.count == 1 {
+                vec![0]
+            } else {
+                self.integers(&e)?
+            };
+            all[e.index] = *value;
+            self.set_integers(&e, &all)?;
+        }
+        Ok(())
+    }
+
+    fn get_integer64(&mut self, ids: &[u32], values: &mut [i128]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3GetInt64";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        for (id, value) in ids.iter().zip(values.iter_mut()) {
+            let e = self.element(CALL, *id)?;
+            *value = self.integers(&e)?[e.index];
         }
         Ok(())
     }
