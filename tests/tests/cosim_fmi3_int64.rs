@@ -230,6 +230,10 @@ fn a_connection_to_a_narrower_integer_is_refused_at_load() {
         &[
             "run".into(),
             ssp.display().to_string(),
+            "--stop".into(),
+            "1".into(),
+            "--step".into(),
+            "0.5".into(),
             "--out".into(),
             out.display().to_string(),
         ],
@@ -237,7 +241,8 @@ fn a_connection_to_a_narrower_integer_is_refused_at_load() {
     );
 }
 
-/// A cell beyond the input's type is named, never wrapped or rounded.
+/// A cell beyond the input's type is named where the file is read, never wrapped or
+/// rounded.
 #[test]
 fn an_input_cell_out_of_range_is_refused_naming_it() {
     let Some(root) = corpus() else { return };
@@ -265,7 +270,8 @@ fn an_input_cell_out_of_range_is_refused_naming_it() {
                 "--out".into(),
                 out.display().to_string(),
             ],
-            &[column, cell],
+            // Refused reading the file, before any FMU is given the value.
+            &["in.csv", "row 2", column, cell],
         );
     }
 }
