@@ -48,6 +48,7 @@ fn values_round_trip_bit_for_bit() {
             real: vec![v, -v * 7.0],
             integer: vec![k as i32 - 2],
             boolean: vec![],
+            integer64: vec![],
         };
         w.record(0.1 * k as f64, &values).unwrap();
     }
@@ -95,6 +96,7 @@ fn an_incomplete_run_is_kept_under_a_name_that_says_so_and_the_earlier_result_st
                 real: vec![1.0, 2.0],
                 integer: vec![3],
                 boolean: vec![],
+                integer64: vec![],
             },
         )
         .unwrap()

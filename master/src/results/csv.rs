@@ -563,6 +563,7 @@ mod tests {
             real: vec![k as f64 / 3.0, -(k as f64) * 1e-5],
             integer: vec![k as i32 - 7],
             boolean: vec![k.is_multiple_of(3)],
+            integer64: Vec::new(),
         }
     }
 

@@ -740,6 +740,7 @@ mod tests {
             real: vec![(k as f64 / 7.0).sin(), 2.5],
             integer: vec![k as i32 - 3],
             boolean: vec![k % 2 == 1],
+            integer64: Vec::new(),
         }
     }
 
