@@ -258,6 +258,11 @@ impl Scenario {
                         })
                     }
                     (VarType::Boolean, ValueText::Boolean(b)) => Ok(Value::Boolean(b)),
+                    (VarType::Wide(w), _) => Err(fail(format!(
+                        "`{model}.{variable}` is an FMI 3.0 {}, which a scenario does not \
+                         act on yet",
+                        w.as_str()
+                    ))),
                     (t, given) => Err(fail(format!(
                         "the value {given:?} does not fit `{model}.{variable}`, a {t:?}"
                     ))),

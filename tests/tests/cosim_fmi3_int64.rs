@@ -309,3 +309,108 @@ fn a_mat_file_refuses_what_a_double_cannot_hold() {
     ]);
     assert!(out.is_file());
 }
+
+/// `--param` gives an undriven Int64 input its start in full range.
+#[test]
+fn a_param_sets_a_wide_input_exactly() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.csv");
+    run_ok(&[
+        "run".into(),
+        root.join("3.0/Feedthrough.fmu").display().to_string(),
+        "--stop".into(),
+        "0.2".into(),
+        "--step".into(),
+        "0.1".into(),
+        "--param".into(),
+        "Int64_input=-1099511627776".into(),
+        "--param".into(),
+        "UInt64_input=18446744073709551614".into(),
+        "--variables".into(),
+        "Int64_output,UInt64_output".into(),
+        "--out".into(),
+        out.display().to_string(),
+    ]);
+    assert_eq!(
+        fs::read_to_string(&out).unwrap(),
+        "time,Int64_output,UInt64_output\n\
+         0.0,-1099511627776,18446744073709551614\n\
+         0.1,-1099511627776,18446744073709551614\n\
+         0.2,-1099511627776,18446744073709551614\n"
+    );
+}
+
+/// A negative Int64 into a UInt64 input stops the run at that value, never wraps it.
+#[test]
+fn a_value_out_of_the_inputs_range_stops_the_run_naming_it() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = pair(&root, dir.path(), &[("a.Int64_output", "b.UInt64_input")]);
+    let input = dir.path().join("in.csv");
+    fs::write(&input, "time,a.Int64_input\n0,5\n1,-3\n").unwrap();
+    let out = dir.path().join("out.csv");
+    let args: Vec<String> = vec![
+        "run".into(),
+        ssp.display().to_string(),
+        "--stop".into(),
+        "2".into(),
+        "--step".into(),
+        "0.5".into(),
+        "--input".into(),
+        input.display().to_string(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    let outcome = cosim(&args);
+    assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+    let errors = outcome.error_lines();
+    assert_eq!(errors.len(), 1, "{}", outcome.stderr);
+    for name in ["t = 1", "-3", "UInt64_input"] {
+        assert!(errors[0].contains(name), "{name} not in {}", errors[0]);
+    }
+    assert!(!out.exists(), "a failed run replaced its results file");
+}
+
+/// What is not carried yet is refused in one line naming it: a scenario's action on a wide
+/// variable, and a wide read in an isolated child process.
+#[test]
+fn a_scenario_and_isolate_refuse_wide_values_naming_them() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = root.join("3.0/Feedthrough.fmu").display().to_string();
+    let scenario = dir.path().join("actions.json");
+    fs::write(
+        &scenario,
+        r#"{"events": [{"time": 0.5, "model": "Feedthrough", "variable": "Int64_input",
+            "action": "override", "value": 7}]}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out.csv");
+    let base: Vec<String> = vec![
+        "run".into(),
+        fmu,
+        "--stop".into(),
+        "1".into(),
+        "--step".into(),
+        "0.5".into(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    let with = |extra: &[&str]| {
+        let mut args = base.clone();
+        args.extend(extra.iter().map(|s| s.to_string()));
+        args
+    };
+    refused(
+        dir.path(),
+        &with(&["--scenario", scenario.to_str().unwrap()]),
+        &["Int64_input", "Int64", "scenario"],
+    );
+    let outcome = cosim(&with(&["--isolate"]));
+    assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+    let errors = outcome.error_lines();
+    assert_eq!(errors.len(), 1, "{}", outcome.stderr);
+    assert!(errors[0].contains("fmi3GetInt64"), "{}", errors[0]);
+    assert!(!out.exists());
+}
