@@ -144,7 +144,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     Returns a NumPy structured array with one record per result row: the field `time`, then
     one field per recorded variable named as `cosim run`'s CSV columns (`instance.variable`
     in a system, the bare variable name for a single FMU) (float64 for a Real, int32 for
-    an Integer or Enumeration, bool for a Boolean), each value exactly the one `cosim run`
+    an Integer or Enumeration, bool for a Boolean; uint32, int64 and uint64 for an FMI 3.0
+    UInt32, Int64 and UInt64), each value exactly the one `cosim run`
     writes to its CSV. `params` is a dict `{"controller.k1": 20.0}` (as `--param`),
     `variables` a list of names or globs (as `--variables`), `input` the path of an input
     CSV or a structured array with a `time` field (as `--input`), `extrapolation` 0, 1 or 2
