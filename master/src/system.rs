@@ -643,7 +643,8 @@ fn connector_problems(file: &str, c: &ComponentSpec) -> Vec<SystemError> {
             let matches = matches!(
                 (t, v.var_type),
                 (ssp::ConnectorType::Real { .. }, VarType::Real)
-                    | (ssp::ConnectorType::Integer, VarType::Integer)
+                    // SSP 1.0's one integer type stands for FMI 3.0's wider ones too.
+                    | (ssp::ConnectorType::Integer, VarType::Integer | VarType::Wide(_))
                     | (ssp::ConnectorType::Boolean, VarType::Boolean)
                     | (ssp::ConnectorType::String, VarType::String)
                     | (ssp::ConnectorType::Enumeration { .. }, VarType::Enumeration)

@@ -414,3 +414,58 @@ fn a_scenario_and_isolate_refuse_wide_values_naming_them() {
     assert!(errors[0].contains("fmi3GetInt64"), "{}", errors[0]);
     assert!(!out.exists());
 }
+
+/// SSP 1.0 has one integer connector type: an SSD that declares the Int64 connectors
+/// `Integer` is a valid system, and the value still crosses in full range.
+#[test]
+fn an_ssd_integer_connector_stands_for_int64() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = pair(&root, dir.path(), &[("a.Int64_output", "b.Int64_input")]);
+    let ssd = ssp.join("SystemStructure.ssd");
+    let text = fs::read_to_string(&ssd).unwrap();
+    let declared = |name: &str, kind: &str, connector: &str| {
+        format!(
+            "<ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" \
+             source=\"resources/Feedthrough.fmu\"><ssd:Connectors>\
+             <ssd:Connector name=\"{connector}\" kind=\"{kind}\"><ssc:Integer/></ssd:Connector>\
+             </ssd:Connectors></ssd:Component>"
+        )
+    };
+    let plain = |name: &str| {
+        format!(
+            "<ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" \
+             source=\"resources/Feedthrough.fmu\"/>"
+        )
+    };
+    let edited = text
+        .replace(&plain("a"), &declared("a", "output", "Int64_output"))
+        .replace(&plain("b"), &declared("b", "input", "Int64_input"))
+        .replace(
+            "xmlns:ssd=",
+            "xmlns:ssc=\"http://ssp-standard.org/SSP1/SystemStructureCommon\" xmlns:ssd=",
+        );
+    assert_ne!(edited, text);
+    fs::write(&ssd, edited).unwrap();
+    let input = dir.path().join("in.csv");
+    fs::write(&input, "time,a.Int64_input\n0,1099511627776\n").unwrap();
+    let out = dir.path().join("out.csv");
+    run_ok(&[
+        "run".into(),
+        ssp.display().to_string(),
+        "--stop".into(),
+        "0.5".into(),
+        "--step".into(),
+        "0.5".into(),
+        "--input".into(),
+        input.display().to_string(),
+        "--variables".into(),
+        "b.Int64_output".into(),
+        "--out".into(),
+        out.display().to_string(),
+    ]);
+    assert_eq!(
+        fs::read_to_string(&out).unwrap(),
+        "time,b.Int64_output\n0.0,1099511627776\n0.5,1099511627776\n"
+    );
+}
