@@ -34,10 +34,12 @@ EULER_REFERENCE = (
     "by CVODE at a relative tolerance of 1e-5 instead (in cosim and in fmpy alike, which agree "
     "with each other), so the difference is the Euler method's error, not a host's."
 )
-INT64_INPUT = (
-    "cosim carries FMI 3.0 integers as 32-bit values so far, and Feedthrough's "
-    "input file sets its Int64 input to -2^63 (and UInt32, UInt64 inputs to their largest "
-    "values): cosim refuses the file naming the first such value rather than set another one."
+FEEDTHROUGH3_FMPY = (
+    "fmpy's row for a communication point lags a direct-feedthrough output by one step, as for "
+    "the FMI 2.0 Feedthrough: at t = 1 s, where the input file's Int64_input jumps from -2^63 "
+    "to 2^63 - 1, fmpy records the output for the input of 0.9 s. And fmpy reads the file's "
+    "UInt64_input 2^64 - 1 as a double, whose cast to UInt64 gives 0; cosim reads integer text "
+    "exactly (tests/python/test_fmi3_int64.py checks both, row by row)."
 )
 EARLY_BOUNCING_BALL = (
     "fmpy 0.3.32 cannot read the model description of this early BouncingBall.fmu: "
@@ -57,7 +59,7 @@ STAIR_ME_END = (
 # " (me)" for a Model Exchange case): {"reference" | "fmpy" | "cosim": reason}}. "cosim": why
 # cosim does not run an FMU that fmpy runs.
 REASONS: dict[str, dict[str, str]] = {
-    **{key: {"cosim": INT64_INPUT} for key in (
+    **{key: {"fmpy": FEEDTHROUGH3_FMPY} for key in (
         "reference-fmus/3.0/Feedthrough.fmu",
         "reference-fmus/3.0/Feedthrough.fmu (me)",
     )},

@@ -250,6 +250,7 @@ struct Inputs {
     real: HashMap<u32, u64>,
     integer: HashMap<u32, i32>,
     boolean: HashMap<u32, bool>,
+    integer64: HashMap<u32, i128>,
     /// A value changed since the solver last started.
     changed: bool,
 }
@@ -732,6 +733,24 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
 
     fn get_integer(&mut self, vrs: &[u32], values: &mut [i32]) -> Result<(), SlaveError> {
         self.fmu.get_integer(vrs, values)
+    }
+
+    fn set_integer64(&mut self, vrs: &[u32], values: &[i128]) -> Result<(), SlaveError> {
+        let mut changed = false;
+        for (vr, value) in vrs.iter().zip(values) {
+            changed |= self.inputs.integer64.insert(*vr, *value) != Some(*value);
+        }
+        if changed {
+            self.before_discrete_set()?;
+            self.inputs.changed = true;
+        } else if self.mode == Mode::Continuous {
+            return Ok(());
+        }
+        self.fmu.set_integer64(vrs, values)
+    }
+
+    fn get_integer64(&mut self, vrs: &[u32], values: &mut [i128]) -> Result<(), SlaveError> {
+        self.fmu.get_integer64(vrs, values)
     }
 
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
