@@ -92,20 +92,7 @@ pub fn bench(section: Option<&str>) -> TaskResult {
         if section == "step-cost" {
             build_step_cost()?;
         }
-        let mut measure = cargo();
-        measure.args([
-            "run",
-            "--quiet",
-            "--release",
-            "-p",
-            "xtask",
-            "--features",
-            "bench",
-            "--",
-            "bench-measure",
-            section,
-        ]);
-        return run(measure);
+        return run(measuring(Some(section)));
     }
     build_step_cost()?;
     python::ensure_venv()?;
@@ -121,6 +108,11 @@ pub fn bench(section: Option<&str>) -> TaskResult {
             .env("CARGO_TARGET_DIR", rust_fmi_host_dir().join("target"));
         run(host)?;
     }
+    run(measuring(None))
+}
+
+/// The measuring half of the bench, in release with its feature: every section, or one.
+fn measuring(section: Option<&str>) -> std::process::Command {
     let mut measure = cargo();
     measure.args([
         "run",
@@ -133,7 +125,8 @@ pub fn bench(section: Option<&str>) -> TaskResult {
         "--",
         "bench-measure",
     ]);
-    run(measure)
+    measure.args(section);
+    measure
 }
 
 #[cfg(not(feature = "bench"))]
