@@ -17,6 +17,7 @@
 //! Everything the step loop needs is built when the file is read: [`ExternalInputs::apply`]
 //! makes one set call per component and type into preallocated buffers and allocates nothing.
 
+use std::borrow::Cow;
 use std::path::Path;
 
 use model_description::table::Variability;
@@ -181,7 +182,11 @@ impl ExternalInputs {
         };
         let at_row =
             |row: usize, message: String| InputError(format!("{label}: row {row}: {message}"));
-        let names = split_cells(header).map_err(|m| at_row(header_row, m))?;
+        let names: Vec<String> = split_cells(header)
+            .map_err(|m| at_row(header_row, m))?
+            .into_iter()
+            .map(Cow::into_owned)
+            .collect();
         let at = |row: usize, column: usize, message: String| {
             let name = names.get(column).map(String::as_str).unwrap_or("");
             InputError(format!(
@@ -511,7 +516,11 @@ fn article(word: &str) -> &'static str {
 
 /// The cells of one line: comma-separated, each optionally in double quotes (a quote inside
 /// doubled), surrounding blanks ignored.
-fn split_cells(line: &str) -> Result<Vec<String>, String> {
+fn split_cells(line: &str) -> Result<Vec<Cow<'_, str>>, String> {
+    // Most rows are plain numbers: borrowed slices spare a copy of every cell of a long file.
+    if !line.contains('"') {
+        return Ok(line.split(',').map(|c| Cow::Borrowed(c.trim())).collect());
+    }
     let mut cells = Vec::new();
     let mut chars = line.chars().peekable();
     loop {
@@ -542,10 +551,10 @@ fn split_cells(line: &str) -> Result<Vec<String>, String> {
             }
             match chars.next() {
                 None => {
-                    cells.push(cell);
+                    cells.push(Cow::Owned(cell));
                     return Ok(cells);
                 }
-                Some(',') => cells.push(cell),
+                Some(',') => cells.push(Cow::Owned(cell)),
                 Some(c) => {
                     return Err(format!(
                         "`{c}` after the closing quote of cell {}",
@@ -557,11 +566,11 @@ fn split_cells(line: &str) -> Result<Vec<String>, String> {
             loop {
                 match chars.next() {
                     None => {
-                        cells.push(cell.trim().to_string());
+                        cells.push(Cow::Owned(cell.trim().to_string()));
                         return Ok(cells);
                     }
                     Some(',') => {
-                        cells.push(cell.trim().to_string());
+                        cells.push(Cow::Owned(cell.trim().to_string()));
                         break;
                     }
                     Some(c) => cell.push(c),

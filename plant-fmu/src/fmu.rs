@@ -692,8 +692,12 @@ impl Model for TwoLinkArm {
                 )))
             }
         };
+        // The solver sets the states at every right-hand side: the message is only made for
+        // a state that is not finite.
         for (name, value) in [("q1", q1), ("q2", q2), ("dq1", dq1), ("dq2", dq2)] {
-            finite(&format!("state {name}"), value)?;
+            if !value.is_finite() {
+                return finite(&format!("state {name}"), value);
+            }
         }
         self.state = ArmState {
             q: Vector2::new(q1, q2),
