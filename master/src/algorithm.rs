@@ -228,6 +228,9 @@ pub struct Values {
     pub boolean: Vec<bool>,
     /// FMI 3.0 Int64/UInt64 outputs; empty in every FMI 1.0/2.0 run.
     pub integer64: Vec<i128>,
+    /// String and Binary variables recorded (Binary as hexadecimal); empty unless a row
+    /// shows one.
+    pub text: Vec<String>,
 }
 
 /// Where one output lives in [`Values`].
@@ -238,13 +241,15 @@ pub struct Slot {
 }
 
 impl Values {
-    pub fn get(&self, slot: Slot) -> Value {
-        match slot.carrier {
+    /// The value in `slot`; `None` for text, which has no [`Value`] (read `text`).
+    pub fn get(&self, slot: Slot) -> Option<Value> {
+        Some(match slot.carrier {
             Carrier::Real => Value::Real(self.real[slot.index]),
             Carrier::Integer => Value::Integer(self.integer[slot.index]),
             Carrier::Boolean => Value::Boolean(self.boolean[slot.index]),
             Carrier::Integer64 => Value::Integer64(self.integer64[slot.index]),
-        }
+            Carrier::Text => return None,
+        })
     }
 }
 
@@ -604,11 +609,13 @@ impl Plan {
             Carrier::Integer => 1,
             Carrier::Boolean => 2,
             Carrier::Integer64 => 3,
+            // The exchange carries no text (String types have no carrier there).
+            Carrier::Text => 4,
         };
         let mut calls = Vec::new();
         let mut slots: Vec<(VarRef, Slot)> = Vec::new();
-        let mut counts = [0usize; 4];
-        let mut longest = [0usize; 4];
+        let mut counts = [0usize; 5];
+        let mut longest = [0usize; 5];
         // Torn inputs, whose source is read later in the exchange: (call, entry, source).
         let mut later: Vec<(usize, usize, VarRef)> = Vec::new();
         // One pass in schedule order: outputs get slots in the order they are read, so each
@@ -723,6 +730,7 @@ impl Plan {
                 integer: vec![0; counts[1]],
                 boolean: vec![false; counts[2]],
                 integer64: vec![0; counts[3]],
+                text: Vec::new(),
             },
             set_buffers: (
                 vec![0.0; longest[0]],
@@ -763,6 +771,8 @@ impl Plan {
                 Carrier::Integer64 => {
                     values.integer64[slot.index] = op.integer64(values.integer64[slot.index])
                 }
+                // A scenario acts on no String variable (refused when it is read).
+                Carrier::Text => {}
             }
         }
     }
@@ -889,22 +899,20 @@ impl Plan {
     /// Gives every variable of `refs` a slot: an output or connected input the one the
     /// exchange fills, any other variable a new one, read by an extra get call per
     /// component and type at every recorded row, right after the exchange (so its value
-    /// belongs to the same instant as the row's outputs). Returns the slots in the order of
-    /// `refs`, or the first variable that cannot be read because it is a String.
-    pub fn add_reads(&mut self, system: &System, refs: &[VarRef]) -> Result<Vec<Slot>, VarRef> {
-        const CARRIERS: [Carrier; 4] = [
+    /// belongs to the same instant as the row's outputs; String and Binary ones as text).
+    /// Returns the slots in the order of `refs`.
+    pub fn add_reads(&mut self, system: &System, refs: &[VarRef]) -> Vec<Slot> {
+        const CARRIERS: [Carrier; 5] = [
             Carrier::Real,
             Carrier::Integer,
             Carrier::Boolean,
             Carrier::Integer64,
+            Carrier::Text,
         ];
         let mut pending: Vec<VarRef> = Vec::new();
         for &r in refs {
             if self.slot(system, r).is_some() || pending.contains(&r) {
                 continue;
-            }
-            if system.variable(r).var_type.carrier().is_none() {
-                return Err(r);
             }
             pending.push(r);
         }
@@ -920,7 +928,7 @@ impl Plan {
                     .copied()
                     .filter(|r| {
                         r.component == component
-                            && system.variable(*r).var_type.carrier() == Some(carrier)
+                            && system.variable(*r).var_type.recorded_carrier() == carrier
                     })
                     .collect();
                 if members.is_empty() {
@@ -942,6 +950,11 @@ impl Plan {
                     Carrier::Integer64 => {
                         v.integer64.extend(std::iter::repeat_n(0, members.len()));
                         v.integer64.len()
+                    }
+                    Carrier::Text => {
+                        v.text
+                            .extend(std::iter::repeat_n(String::new(), members.len()));
+                        v.text.len()
                     }
                 };
                 let end = store_len(&mut self.template);
@@ -967,8 +980,7 @@ impl Plan {
                 });
             }
         }
-        Ok(refs
-            .iter()
+        refs.iter()
             .filter_map(|&r| {
                 self.slot(system, r).or_else(|| {
                     self.read_slots
@@ -977,7 +989,7 @@ impl Plan {
                         .map(|(_, slot)| *slot)
                 })
             })
-            .collect())
+            .collect()
     }
 
     /// Whether `component` has just completed a step at the current point (or the run is
@@ -1057,6 +1069,7 @@ impl Plan {
             Carrier::Integer64 => {
                 slave.get_integer64(&call.vrs, &mut values.integer64[call.slots.clone()])
             }
+            Carrier::Text => slave.get_text(&call.vrs, &mut values.text[call.slots.clone()]),
         }
     }
 
@@ -1112,6 +1125,8 @@ impl Plan {
                 }
                 slave.set_integer64(&call.vrs, buf)
             }
+            // No connection carries text, so no set call is made of it.
+            Carrier::Text => Ok(()),
         }
     }
 

@@ -333,6 +333,8 @@ impl ExternalInputs {
                 Carrier::Integer => group.integers.push(0),
                 Carrier::Boolean => group.booleans.push(false),
                 Carrier::Integer64 => group.wide.push(0),
+                // String columns are refused when the file is read.
+                Carrier::Text => {}
             }
         }
         // In component order, so the calls come in the order the system lists its slaves.
@@ -461,6 +463,8 @@ impl ExternalInputs {
                     }
                     Setting::Integer64(&group.vrs, &group.wide)
                 }
+                // No group is made of text (see `parse`).
+                Carrier::Text => continue,
             };
             set(group.component, setting)?;
         }

@@ -434,6 +434,15 @@ fn read(slave: &mut dyn Slave, carrier: Carrier, vr: u32) -> Result<Value, Slave
             slave.get_integer64(&[vr], &mut v)?;
             Value::Integer64(v[0])
         }
+        // Refused when the file is read: a String variable has no carrier there.
+        Carrier::Text => {
+            return Err(SlaveError {
+                slave: slave.name().to_owned(),
+                call: slave.fmi_version().call("fmi2GetString"),
+                status: "not supported".into(),
+                message: "a scenario does not act on String variables".into(),
+            })
+        }
     })
 }
 

@@ -280,7 +280,8 @@ impl LoadedSystem {
     /// What is recorded when no `--variables` are given: every output of every component;
     /// for a component that declares no outputs, its continuous states (the variables whose
     /// derivatives ModelStructure/Derivatives lists), else its local variables. String
-    /// variables are left out: they are not recorded. In component order, then model order.
+    /// and Binary variables are left out, as fmpy leaves them out (`--variables` records
+    /// them). In component order, then model order.
     pub fn default_variables(&self) -> Vec<VarRef> {
         let mut chosen = Vec::new();
         for (ci, (component, fmu)) in self.system.components.iter().zip(&self.fmus).enumerate() {

@@ -56,6 +56,7 @@ impl FmiVersion {
                 "fmi2GetInteger" => "fmiGetInteger",
                 "fmi2SetBoolean" => "fmiSetBoolean",
                 "fmi2GetBoolean" => "fmiGetBoolean",
+                "fmi2GetString" => "fmiGetString",
                 "fmi2DoStep" => "fmiDoStep",
                 "fmi2Terminate" => "fmiTerminateSlave",
                 "fmi2Reset" => "fmiResetSlave",
@@ -78,6 +79,7 @@ impl FmiVersion {
                 "fmi2GetInteger" => "fmi3GetInt32",
                 "fmi2SetBoolean" => "fmi3SetBoolean",
                 "fmi2GetBoolean" => "fmi3GetBoolean",
+                "fmi2GetString" => "fmi3GetString",
                 "fmi2DoStep" => "fmi3DoStep",
                 "fmi2Terminate" => "fmi3Terminate",
                 "fmi2Reset" => "fmi3Reset",
@@ -177,6 +179,17 @@ pub trait Slave {
     }
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError>;
     fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError>;
+    /// The values of String variables, and of FMI 3.0 Binary ones as lowercase hexadecimal
+    /// (two digits a byte, as the Reference FMUs' results write them), each replacing the
+    /// text in its slot so that a recorder's buffers are reused. For recording: the master
+    /// exchanges no String values.
+    fn get_text(&mut self, _vrs: &[u32], _values: &mut [String]) -> Result<(), SlaveError> {
+        Err(unsupported(
+            self.name(),
+            self.fmi_version().call("fmi2GetString"),
+            "this slave gives no String values",
+        ))
+    }
     /// `fmi2DoStep`; a slave that ends the simulation normally is not an error (see
     /// [`StepOutcome::Terminated`]).
     fn do_step(&mut self, current_time: f64, step_size: f64) -> Result<StepOutcome, SlaveError>;

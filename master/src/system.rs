@@ -84,6 +84,12 @@ impl VarType {
             VarType::Wide(_) => Some(Carrier::Integer64),
         }
     }
+
+    /// The call family that reads values of this type into a row: String (and FMI 3.0
+    /// Binary) variables are recorded as text though no connection carries them.
+    pub fn recorded_carrier(self) -> Carrier {
+        self.carrier().unwrap_or(Carrier::Text)
+    }
 }
 
 /// Which `fmi2Get*`/`fmi2Set*` pair moves a value.
@@ -94,6 +100,8 @@ pub enum Carrier {
     Boolean,
     /// `fmi3GetInt64`/`fmi3GetUInt64` and their setters, both ranges in one `i128`.
     Integer64,
+    /// `fmi2GetString` (and `fmi3GetBinary`, as hexadecimal): read for rows only.
+    Text,
 }
 
 #[derive(Clone, Debug, PartialEq)]

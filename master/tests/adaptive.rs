@@ -75,7 +75,7 @@ fn run(script: Vec<(f64, bool)>, extrapolation: u8, algorithm: Algorithm) -> (Ro
         })
         .filter(|r| system.variable(*r).var_type.carrier().is_some())
         .collect();
-    plan.add_reads(system, &every).unwrap();
+    plan.add_reads(system, &every);
     let mut slaves = loaded.instantiate(&InstanceOptions::default()).unwrap();
     let options = RunOptions {
         algorithm,

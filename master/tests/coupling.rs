@@ -759,7 +759,7 @@ fn recorded_variables_beyond_the_outputs_are_read_after_the_exchange() {
         .iter()
         .map(|n| system.find(n).unwrap())
         .collect();
-    let slots = plan.add_reads(&system, &refs).unwrap();
+    let slots = plan.add_reads(&system, &refs);
     let columns = Columns {
         names: vec!["g1.k".into(), "g2.u".into(), "src.y".into(), "g2.k".into()],
         slots,
@@ -808,7 +808,7 @@ fn the_tolerance_reaches_setup_experiment_per_component() {
 }
 
 #[test]
-fn globs_select_any_causality_and_leave_strings_out() {
+fn globs_select_any_causality_strings_included() {
     use master::results::{glob_match, select_variables, ResultsError};
     use master::system::{Causality, VarType};
     let mut model = gain_model();
@@ -821,15 +821,13 @@ fn globs_select_any_causality_and_leave_strings_out() {
         select_variables(&system, &patterns)
             .map(|refs| refs.iter().map(|&r| system.qualified_name(r)).collect())
     };
-    assert_eq!(names(&["*"]).unwrap(), ["g.u", "g.y", "g.k"], "no String");
-    assert_eq!(names(&["g.?", "k", "*"]).unwrap(), ["g.u", "g.y", "g.k"]);
-    let err = names(&["g.label"]).unwrap_err().to_string();
-    assert!(err.contains("g.label is a String variable"), "{err}");
-    let err = names(&["*bel"]).unwrap_err().to_string();
-    assert!(
-        err.contains("`*bel` matches only String variables"),
-        "{err}"
+    assert_eq!(names(&["*"]).unwrap(), ["g.u", "g.y", "g.k", "g.label"]);
+    assert_eq!(
+        names(&["g.?", "k", "*"]).unwrap(),
+        ["g.u", "g.y", "g.k", "g.label"]
     );
+    assert_eq!(names(&["g.label"]).unwrap(), ["g.label"]);
+    assert_eq!(names(&["*bel"]).unwrap(), ["g.label"]);
     let err = names(&["x*"]).unwrap_err().to_string();
     assert!(err.contains("`x*` matches no variable"), "{err}");
     for (pattern, text, expected) in [

@@ -49,6 +49,7 @@ fn values_round_trip_bit_for_bit() {
             integer: vec![k as i32 - 2],
             boolean: vec![],
             integer64: vec![],
+            text: vec![],
         };
         w.record(0.1 * k as f64, &values).unwrap();
     }
@@ -97,6 +98,7 @@ fn an_incomplete_run_is_kept_under_a_name_that_says_so_and_the_earlier_result_st
                 integer: vec![3],
                 boolean: vec![],
                 integer64: vec![],
+                text: vec![],
             },
         )
         .unwrap()

@@ -74,6 +74,8 @@ impl Packed {
                 (Carrier::Boolean, _) => 1,
                 (Carrier::Integer64, Some(WideInteger::UInt32)) => 4,
                 (Carrier::Integer64, _) => 8,
+                // Refused before a run (`Packed::check`).
+                (Carrier::Text, _) => 0,
             })
             .sum::<usize>();
         let capacity = usize::try_from(rows).unwrap_or(0).saturating_mul(itemsize);
@@ -103,6 +105,7 @@ impl Packed {
                         (Carrier::Integer64, Some(WideInteger::UInt32)) => "<u4",
                         (Carrier::Integer64, Some(WideInteger::UInt64)) => "<u8",
                         (Carrier::Integer64, _) => "<i8",
+                        (Carrier::Text, _) => "|V0",
                     }),
             )
             .collect()
@@ -144,6 +147,7 @@ impl algorithm::Observer for Packed {
                         _ => self.bytes.extend_from_slice(&(v as i64).to_le_bytes()),
                     }
                 }
+                Carrier::Text => {}
             }
         }
         self.rows += 1;
@@ -190,6 +194,18 @@ fn run_spec(spec: RunSpec, out: Option<PathBuf>) -> Result<RunOutcome, String> {
         None => None,
     };
     let mut prepared = spec.prepare().map_err(|e| e.to_string())?;
+    let columns = &prepared.columns;
+    if let Some(at) = columns
+        .slots
+        .iter()
+        .position(|s| s.carrier == Carrier::Text)
+    {
+        return Err(master::results::ResultsError::TextInNumbers {
+            name: columns.names[at].clone(),
+            destination: "Python's result array",
+        }
+        .to_string());
+    }
     let warnings = prepared.warnings.clone();
     let mut slaves = prepared.instantiate().map_err(|e| e.to_string())?;
     let mut packed = Packed::new(prepared.columns.clone(), prepared.rows(), prepared.system());

@@ -9,6 +9,7 @@ pub mod fmi_model;
 pub mod me_host;
 pub mod me_model;
 pub mod mutate;
+pub mod reference;
 pub mod rng;
 pub mod systems;
 pub mod version;

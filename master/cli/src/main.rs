@@ -194,11 +194,13 @@ struct RunArgs {
     /// a single FMU the bare name, or `instance.variable`) or glob (`*` any characters, `?` one: `plant.*`, `*.q?`, `*`),
     /// over every variable of every component whatever its causality (outputs, inputs,
     /// parameters, locals). Variables that are not outputs are read at each recorded point
-    /// right after the exchange, so a row's values belong to one instant. A glob skips
-    /// String variables (not recorded) and the independent variable; a pattern that
-    /// matches nothing is refused. Default: every output; for a component that declares
-    /// no outputs, its continuous states (the variables whose derivatives
-    /// ModelStructure/Derivatives lists), else its local variables.
+    /// right after the exchange, so a row's values belong to one instant. String and FMI
+    /// 3.0 Binary variables are recorded as text (Binary in lowercase hexadecimal) in a CSV
+    /// result; a MAT result and --isolate refuse them. A glob skips the independent
+    /// variable; a pattern that matches nothing is refused. Default: every output except
+    /// String and Binary ones (as fmpy); for a component that declares no outputs, its
+    /// continuous states (the variables whose derivatives ModelStructure/Derivatives
+    /// lists), else its local variables.
     #[arg(long, value_delimiter = ',', value_name = "A.B,C.*")]
     variables: Vec<String>,
     /// One result row every DT [s], a whole multiple of the step (else refused, naming the

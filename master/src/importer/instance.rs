@@ -747,6 +747,19 @@ impl Slave for Instance {
         Ok(())
     }
 
+    fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi2GetString";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        let mut raw: Vec<Fmi2String> = vec![std::ptr::null(); vrs.len()];
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |f, c| unsafe {
+            (f.get_string)(c, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr())
+        })?;
+        // SAFETY: the FMU's strings, copied before its next call.
+        unsafe { super::copy_strings(&raw, values) }
+            .map_err(|i| self.error(CALL, "a NULL string", format!("value reference {}", vrs[i])))
+    }
+
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError> {
         const CALL: &str = "fmi2SetBoolean";
         self.check_lengths(CALL, vrs.len(), values.len())?;

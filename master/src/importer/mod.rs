@@ -39,3 +39,37 @@ pub use instance::{FmuState, Instance, InstanceOptions, MASTER_CATEGORY};
 pub use library::{Fmi2Functions, FmuLibrary};
 pub use logger::{LogMessage, LogSink};
 pub use model_exchange::{Integration, MeSlave, SolverKind};
+
+/// Copies the strings an FMU's get call returned into `values`, reusing their buffers; the
+/// position of the first NULL pointer is the error, since no version lets an FMU give one.
+///
+/// # Safety
+/// Every non-NULL pointer in `raw` is a NUL-terminated string, valid until the FMU's next
+/// call.
+pub(crate) unsafe fn copy_strings(
+    raw: &[*const std::ffi::c_char],
+    values: &mut [String],
+) -> Result<(), usize> {
+    for (i, (value, &pointer)) in values.iter_mut().zip(raw).enumerate() {
+        if pointer.is_null() {
+            return Err(i);
+        }
+        // SAFETY: non-NULL and NUL-terminated, as the caller promises.
+        let text = unsafe { std::ffi::CStr::from_ptr(pointer) }.to_string_lossy();
+        value.clear();
+        value.push_str(&text);
+    }
+    Ok(())
+}
+
+/// Bytes as lowercase hexadecimal, two digits a byte: how the Reference FMUs' results write
+/// an FMI 3.0 Binary value.
+pub(crate) fn write_hex(bytes: &[u8], out: &mut String) {
+    const DIGITS: &[u8; 16] = b"0123456789abcdef";
+    out.clear();
+    out.reserve(2 * bytes.len());
+    for b in bytes {
+        out.push(char::from(DIGITS[usize::from(b >> 4)]));
+        out.push(char::from(DIGITS[usize::from(b & 0x0f)]));
+    }
+}

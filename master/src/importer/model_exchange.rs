@@ -771,6 +771,10 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
         self.fmu.get_boolean(vrs, values)
     }
 
+    fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
+        self.fmu.get_text(vrs, values)
+    }
+
     /// Integrates from `current_time` to `current_time + step_size`, with every event on
     /// the way handled; the FMU is left at the time and states reached, so the outputs read
     /// next are that point's.

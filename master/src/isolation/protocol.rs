@@ -262,15 +262,15 @@ pub enum Request<'a> {
 }
 
 impl<'a> Request<'a> {
-    /// The read of `vrs` of one carrier; `None` for the FMI 3.0 64-bit integers, which the
-    /// protocol does not carry yet.
+    /// The read of `vrs` of one carrier; `None` for the FMI 3.0 64-bit integers and for
+    /// text, which the protocol does not carry yet.
     pub fn get(carrier: Carrier, vrs: &'a [u32]) -> Option<Request<'a>> {
         let vrs = Cow::Borrowed(vrs);
         match carrier {
             Carrier::Real => Some(Request::GetReal { vrs }),
             Carrier::Integer => Some(Request::GetInteger { vrs }),
             Carrier::Boolean => Some(Request::GetBoolean { vrs }),
-            Carrier::Integer64 => None,
+            Carrier::Integer64 | Carrier::Text => None,
         }
     }
 

@@ -613,9 +613,9 @@ impl RemoteSlave {
                         Carrier::Real => Out::Real(&mut f.reals),
                         Carrier::Integer => Out::Integer(&mut f.integers),
                         Carrier::Boolean => Out::Boolean(&mut f.booleans),
-                        // Never learnt: an isolated slave refuses 64-bit reads (the trait's
-                        // default), so no fetch of them is ever queued.
-                        Carrier::Integer64 => continue,
+                        // Never learnt: an isolated slave refuses 64-bit and text reads
+                        // (the trait's defaults), so no fetch of them is ever queued.
+                        Carrier::Integer64 | Carrier::Text => continue,
                     };
                     let result = match (tag, fill(payload, out)) {
                         (_, Ok(())) => Ok(()),
@@ -870,6 +870,17 @@ impl Slave for RemoteSlave {
             vrs,
             Out::Boolean(values),
         )
+    }
+
+    fn get_text(&mut self, _: &[u32], _: &mut [String]) -> Result<(), SlaveError> {
+        Err(SlaveError {
+            slave: self.name().to_owned(),
+            call: self.fmi_version().call("fmi2GetString"),
+            status: "not supported".into(),
+            message: "an isolated FMU gives no String or Binary values yet (record them \
+                      without --isolate)"
+                .into(),
+        })
     }
 
     fn can_interpolate_inputs(&self) -> bool {

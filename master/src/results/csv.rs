@@ -51,7 +51,8 @@ impl Layout {
             count(Carrier::Boolean),
             count(Carrier::Integer64),
         );
-        let rows = (CHUNK_VALUES / (reals + integers + booleans + wide)).max(1);
+        let cells = reals + integers + booleans + wide + count(Carrier::Text);
+        let rows = (CHUNK_VALUES / cells).max(1);
         Layout {
             columns,
             reals,
@@ -69,6 +70,8 @@ impl Layout {
             integers: Vec::with_capacity(self.rows * self.integers),
             booleans: Vec::with_capacity(self.rows * self.booleans),
             wide: Vec::with_capacity(self.rows * self.wide),
+            text: String::new(),
+            text_ends: Vec::new(),
             rows: 0,
         }
     }
@@ -81,6 +84,7 @@ impl Layout {
             chunk.booleans.iter(),
             chunk.wide.iter(),
         );
+        let (mut text_ends, mut text_start) = (chunk.text_ends.iter(), 0);
         for _ in 0..chunk.rows {
             // float_text writes `{:?}`'s text, the shortest that reads back as the same f64.
             if let Some(&time) = reals.next() {
@@ -109,11 +113,39 @@ impl Layout {
                             out.push(if b { b'1' } else { b'0' });
                         }
                     }
+                    Carrier::Text => {
+                        if let Some(&end) = text_ends.next() {
+                            push_text(out, chunk.text.get(text_start..end).unwrap_or(""));
+                            text_start = end;
+                        }
+                    }
                 }
             }
             out.push(b'\n');
         }
     }
+}
+
+/// Appends a text cell, quoted as CSV requires it (and only then, as the Reference FMUs'
+/// results are written).
+fn push_text(out: &mut Vec<u8>, text: &str) {
+    if needs_quotes(text) {
+        out.push(b'"');
+        for &b in text.as_bytes() {
+            if b == b'"' {
+                out.push(b'"');
+            }
+            out.push(b);
+        }
+        out.push(b'"');
+    } else {
+        out.extend_from_slice(text.as_bytes());
+    }
+}
+
+/// Whether a cell must be quoted to read back as itself.
+pub(crate) fn needs_quotes(text: &str) -> bool {
+    text.contains([',', '"', '\n', '\r']) || text.starts_with(' ') || text.ends_with(' ')
 }
 
 /// Appends `n` as `{}` writes it.
@@ -161,6 +193,10 @@ struct Rows {
     integers: Vec<i32>,
     booleans: Vec<bool>,
     wide: Vec<i128>,
+    /// The text cells one after another, each ending where `text_ends` says: two buffers
+    /// that a reused chunk keeps, rather than a string per cell.
+    text: String,
+    text_ends: Vec<usize>,
     rows: usize,
 }
 
@@ -170,6 +206,8 @@ impl Rows {
         self.integers.clear();
         self.booleans.clear();
         self.wide.clear();
+        self.text.clear();
+        self.text_ends.clear();
         self.rows = 0;
     }
 }
@@ -425,6 +463,10 @@ impl Observer for CsvWriter {
                 Carrier::Integer => chunk.integers.push(values.integer[slot.index]),
                 Carrier::Boolean => chunk.booleans.push(values.boolean[slot.index]),
                 Carrier::Integer64 => chunk.wide.push(values.integer64[slot.index]),
+                Carrier::Text => {
+                    chunk.text.push_str(&values.text[slot.index]);
+                    chunk.text_ends.push(chunk.text.len());
+                }
             }
         }
         chunk.rows += 1;
@@ -454,6 +496,8 @@ impl Rows {
             integers: Vec::new(),
             booleans: Vec::new(),
             wide: Vec::new(),
+            text: String::new(),
+            text_ends: Vec::new(),
             rows: 0,
         }
     }
@@ -544,6 +588,23 @@ mod tests {
     use std::fs::File;
     use std::io::BufRead;
 
+    /// Text cells read back as themselves: quoted (quotes doubled) only where a comma, a
+    /// quote, a line break or an edge space would change the row.
+    #[test]
+    fn text_cells_are_quoted_only_where_csv_needs_it() {
+        let cell = |text: &str| {
+            let mut out = Vec::new();
+            push_text(&mut out, text);
+            String::from_utf8(out).unwrap()
+        };
+        assert_eq!(cell("Set me!"), "Set me!");
+        assert_eq!(cell(""), "");
+        assert_eq!(cell("a,b"), "\"a,b\"");
+        assert_eq!(cell("say \"hi\""), "\"say \"\"hi\"\"\"");
+        assert_eq!(cell("two\nlines"), "\"two\nlines\"");
+        assert_eq!(cell(" padded"), "\" padded\"");
+    }
+
     /// Every carrier, a Real after the others so the order of the columns matters.
     fn columns() -> Columns {
         let slot = |carrier, index| Slot { carrier, index };
@@ -564,6 +625,7 @@ mod tests {
             integer: vec![k as i32 - 7],
             boolean: vec![k.is_multiple_of(3)],
             integer64: Vec::new(),
+            text: Vec::new(),
         }
     }
 

@@ -291,6 +291,17 @@ impl MatWriter {
         columns: Columns,
         info: &[MatColumn],
     ) -> Result<MatWriter, ResultsError> {
+        // Before the file is made: a refused result leaves nothing behind.
+        if let Some(at) = columns
+            .slots
+            .iter()
+            .position(|s| s.carrier == Carrier::Text)
+        {
+            return Err(ResultsError::TextInNumbers {
+                name: columns.names[at].clone(),
+                destination: "a MAT result",
+            });
+        }
         check_kind(output.shown(), output.kind())?;
         let earlier = (output.kind() == Kind::Earlier)
             .then(|| format!("{} is from an earlier run", output.shown().display()));
@@ -382,6 +393,8 @@ impl Observer for MatWriter {
             Carrier::Boolean => f64::from(u8::from(values.boolean[slot.index])),
             // Checked above: exact.
             Carrier::Integer64 => values.integer64[slot.index] as f64,
+            // Refused when the writer was made.
+            Carrier::Text => f64::NAN,
         };
         state.last.clear();
         state.last.push(time);
@@ -741,6 +754,7 @@ mod tests {
             integer: vec![k as i32 - 3],
             boolean: vec![k % 2 == 1],
             integer64: Vec::new(),
+            text: Vec::new(),
         }
     }
 

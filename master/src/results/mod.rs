@@ -23,7 +23,7 @@ use std::path::Path;
 use thiserror::Error;
 
 use crate::algorithm::{Observer, Plan, Slot, Values};
-use crate::system::{Causality, System, VarRef, VarType};
+use crate::system::{Causality, System, VarRef};
 
 #[derive(Debug, Error)]
 pub enum ResultsError {
@@ -37,15 +37,13 @@ pub enum ResultsError {
     #[error("--variables: `{pattern}` matches no variable of the system")]
     NoMatch { pattern: String },
     #[error(
-        "--variables: {name} is a String variable; cosim records Real, Integer, Boolean and \
-         Enumeration variables only"
+        "{name} is a String or Binary variable, and {destination} holds numbers only: record \
+         it in a CSV file (--out r.csv) or leave it out of --variables"
     )]
-    StringVariable { name: String },
-    #[error(
-        "--variables: `{pattern}` matches only String variables ({first}, ...), which cosim \
-         does not record"
-    )]
-    OnlyStrings { pattern: String, first: String },
+    TextInNumbers {
+        name: String,
+        destination: &'static str,
+    },
     #[error("{path}: {source}")]
     Io {
         path: String,
@@ -110,11 +108,7 @@ impl Columns {
         plan: &mut Plan,
         variables: &[VarRef],
     ) -> Result<Columns, ResultsError> {
-        let slots =
-            plan.add_reads(system, variables)
-                .map_err(|r| ResultsError::StringVariable {
-                    name: system.column_name(r),
-                })?;
+        let slots = plan.add_reads(system, variables);
         Ok(Columns {
             names: variables.iter().map(|&r| system.column_name(r)).collect(),
             slots,
@@ -135,9 +129,8 @@ impl Columns {
 /// any run of characters, dots included; `?` one character) matched against every
 /// variable's column name (bare for a single FMU, `instance.variable` in a system),
 /// whatever its causality; with one component, against both the bare and the qualified name. A plain name must name a variable; a glob must
-/// match one. A glob leaves out String variables (which are not recorded) and the
-/// independent variable (the `time` column is the time), unless it matches nothing else;
-/// naming either outright is allowed for the independent variable and refused for a String.
+/// match one. A glob leaves out the independent variable (the `time` column is the time),
+/// unless it matches nothing else; String and Binary variables are recorded as text.
 /// Columns come in the order of the patterns, a glob's matches in the system's order, each
 /// variable once.
 pub fn select_variables(system: &System, patterns: &[String]) -> Result<Vec<VarRef>, ResultsError> {
@@ -169,43 +162,24 @@ pub fn select_variables(system: &System, patterns: &[String]) -> Result<Vec<VarR
                 .ok_or_else(|| ResultsError::UnknownVariable {
                     name: pattern.to_string(),
                 })?;
-            if system.variable(r).var_type == VarType::String {
-                return Err(ResultsError::StringVariable {
-                    name: system.column_name(r),
-                });
-            }
             push(r);
             continue;
         }
         let found: Vec<VarRef> = every.filter(matches).collect();
+        let first = *found.first().ok_or_else(|| ResultsError::NoMatch {
+            pattern: pattern.to_string(),
+        })?;
         let recordable: Vec<VarRef> = found
             .iter()
             .copied()
-            .filter(|&r| {
-                let v = system.variable(r);
-                v.var_type != VarType::String && v.causality != Causality::Independent
-            })
+            .filter(|&r| system.variable(r).causality != Causality::Independent)
             .collect();
-        if !recordable.is_empty() {
+        if recordable.is_empty() {
+            // Only the independent variable: what was asked for, then.
+            push(first);
+        } else {
             recordable.into_iter().for_each(&mut push);
-            continue;
         }
-        let first = found.first().ok_or_else(|| ResultsError::NoMatch {
-            pattern: pattern.to_string(),
-        })?;
-        let readable: Vec<VarRef> = found
-            .iter()
-            .copied()
-            .filter(|&r| system.variable(r).var_type != VarType::String)
-            .collect();
-        if readable.is_empty() {
-            return Err(ResultsError::OnlyStrings {
-                pattern: pattern.to_string(),
-                first: system.column_name(*first),
-            });
-        }
-        // Only the independent variable: what was asked for, then.
-        readable.into_iter().for_each(&mut push);
     }
     Ok(chosen)
 }
@@ -243,13 +217,20 @@ pub fn glob_match(pattern: &str, text: &str) -> bool {
 
 /// A header field, quoted only when CSV requires it.
 pub fn quote(name: &str) -> String {
-    let needs =
-        name.contains([',', '"', '\n', '\r']) || name.starts_with(' ') || name.ends_with(' ');
-    if needs {
+    if csv::needs_quotes(name) {
         format!("\"{}\"", name.replace('"', "\"\""))
     } else {
         name.to_string()
     }
+}
+
+/// Rows of numbers have no place for a String or Binary value; the columns are chosen
+/// before a run, so a caller that lets one through learns it at the first row.
+fn text_in_numbers() -> std::io::Error {
+    std::io::Error::new(
+        std::io::ErrorKind::InvalidInput,
+        "a String or Binary column cannot be kept in rows of numbers (record it in a CSV file)",
+    )
 }
 
 /// Keeps rows in memory, for tests and for callers that post-process a run.
@@ -276,10 +257,11 @@ impl Observer for MemoryRecorder {
             .slots
             .iter()
             .map(|s| match values.get(*s) {
-                crate::system::Value::Real(v) => Ok(v),
-                crate::system::Value::Integer(v) => Ok(f64::from(v)),
-                crate::system::Value::Boolean(v) => Ok(f64::from(u8::from(v))),
-                crate::system::Value::Integer64(v) => exact_double(v, time),
+                Some(crate::system::Value::Real(v)) => Ok(v),
+                Some(crate::system::Value::Integer(v)) => Ok(f64::from(v)),
+                Some(crate::system::Value::Boolean(v)) => Ok(f64::from(u8::from(v))),
+                Some(crate::system::Value::Integer64(v)) => exact_double(v, time),
+                None => Err(text_in_numbers()),
             })
             .collect::<std::io::Result<Vec<f64>>>()?;
         self.times.push(time);
@@ -341,6 +323,7 @@ impl Observer for FlatRecorder {
                 crate::system::Carrier::Integer64 => {
                     exact_double(values.integer64[slot.index], time)?
                 }
+                crate::system::Carrier::Text => return Err(text_in_numbers()),
             });
         }
         Ok(())

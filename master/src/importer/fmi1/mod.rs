@@ -552,6 +552,21 @@ impl Slave for Fmi1Instance {
         Ok(())
     }
 
+    fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmiGetString";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        self.initialized()?;
+        let get = self.optional(CALL, self.library.functions().get_string)?;
+        let mut raw: Vec<FmiString> = vec![std::ptr::null(); vrs.len()];
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |_, c| unsafe {
+            get(c, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr())
+        })?;
+        // SAFETY: the FMU's strings, copied before its next call.
+        unsafe { crate::importer::copy_strings(&raw, values) }
+            .map_err(|i| self.error(CALL, "a NULL string", format!("value reference {}", vrs[i])))
+    }
+
     /// `fmiDoStep(t, h, newStep = fmiTrue)`. FMI 1.0 has no status that says a slave ended
     /// the simulation; what it has is `fmiDiscard` ("the slave computed successfully only a
     /// subinterval of the communication step") with `fmiGetRealStatus(fmiLastSuccessfulTime)`

@@ -379,6 +379,27 @@ impl Slave for Fmi1MeInstance {
         Ok(())
     }
 
+    fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmiGetString";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        self.initialized()?;
+        let get = self.library.functions().get_string.ok_or_else(|| {
+            self.error(
+                CALL,
+                "not exported",
+                "the binary has no fmiGetString".into(),
+            )
+        })?;
+        let mut raw: Vec<FmiString> = vec![std::ptr::null(); vrs.len()];
+        // SAFETY: both buffers hold `vrs.len()` elements.
+        self.call(CALL, |_, c| unsafe {
+            get(c, vrs.as_ptr(), vrs.len(), raw.as_mut_ptr())
+        })?;
+        // SAFETY: the FMU's strings, copied before its next call.
+        unsafe { crate::importer::copy_strings(&raw, values) }
+            .map_err(|i| self.error(CALL, "a NULL string", format!("value reference {}", vrs[i])))
+    }
+
     /// A Model Exchange instance takes no steps: the [`MeSlave`] around it integrates.
     ///
     /// [`MeSlave`]: crate::importer::model_exchange::MeSlave

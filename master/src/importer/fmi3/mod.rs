@@ -130,6 +130,10 @@ pub struct Fmi3Functions {
     /// Required by the standard, but looked up leniently: without it an instance is
     /// instantiated with `loggingOn` as given, as before cosim selected categories.
     pub set_debug_logging: Option<Fmi3SetDebugLoggingFn>,
+    /// Required too, but only recording a String or Binary variable calls them: an FMU
+    /// that leaves them out runs until a row asks for one.
+    pub get_string: Option<Fmi3GetFn<Fmi3String>>,
+    pub get_binary: Option<Fmi3GetBinaryFn>,
 }
 
 /// A loaded FMI 3.0 binary, shared by its instances.
@@ -185,6 +189,8 @@ macro_rules! fmi3_functions {
             set_fmu_state = "fmi3SetFMUState",
             free_fmu_state = "fmi3FreeFMUState",
             set_debug_logging = "fmi3SetDebugLogging",
+            get_string = "fmi3GetString",
+            get_binary = "fmi3GetBinary",
         }
     };
 }
@@ -831,6 +837,84 @@ impl Fmi3Instance {
         }
     }
 
+    /// The whole String or Binary variable of `e`, as text (Binary in hexadecimal).
+    fn texts(&mut self, e: &Element) -> Result<Vec<String>, SlaveError> {
+        let f = *self.library.functions();
+        let vr = [e.vr];
+        let missing = |call: &'static str| {
+            self.error(call, "not exported", format!("the binary has no {call}"))
+        };
+        let mut texts = vec![String::new(); e.count];
+        match e.ty {
+            ElementType::String => {
+                const CALL: &str = "fmi3GetString";
+                let get = f.get_string.ok_or_else(|| missing(CALL))?;
+                let mut raw: Vec<Fmi3String> = vec![std::ptr::null(); e.count];
+                // SAFETY: one value reference, `count` values, as the layout declares it.
+                self.call(CALL, |_, i| unsafe {
+                    get(i, vr.as_ptr(), 1, raw.as_mut_ptr(), raw.len())
+                })?;
+                // SAFETY: the FMU's strings, copied before its next call.
+                unsafe { super::copy_strings(&raw, &mut texts) }.map_err(|i| {
+                    self.error(
+                        CALL,
+                        "a NULL string",
+                        format!("`{}` entry {}", e.name, i + 1),
+                    )
+                })?;
+            }
+            ElementType::Binary => {
+                const CALL: &str = "fmi3GetBinary";
+                // A size beyond this is taken for garbage rather than read: the master
+                // cannot check the memory behind the pointer, only refuse to walk far.
+                const MAX_BINARY: usize = 1 << 24;
+                let get = f.get_binary.ok_or_else(|| missing(CALL))?;
+                let mut sizes = vec![0usize; e.count];
+                let mut raw: Vec<Fmi3Binary> = vec![std::ptr::null(); e.count];
+                // SAFETY: one value reference; `count` sizes and pointers.
+                self.call(CALL, |_, i| unsafe {
+                    get(
+                        i,
+                        vr.as_ptr(),
+                        1,
+                        sizes.as_mut_ptr(),
+                        raw.as_mut_ptr(),
+                        raw.len(),
+                    )
+                })?;
+                for (k, ((text, &size), &pointer)) in
+                    texts.iter_mut().zip(&sizes).zip(&raw).enumerate()
+                {
+                    if size > MAX_BINARY || (pointer.is_null() && size > 0) {
+                        return Err(self.error(
+                            CALL,
+                            "an invalid value",
+                            format!(
+                                "`{}` entry {}: {size} bytes at {}",
+                                e.name,
+                                k + 1,
+                                if pointer.is_null() {
+                                    "NULL"
+                                } else {
+                                    "a pointer"
+                                }
+                            ),
+                        ));
+                    }
+                    let bytes = if size == 0 {
+                        &[][..]
+                    } else {
+                        // SAFETY: `size` bytes from the FMU, copied before its next call.
+                        unsafe { std::slice::from_raw_parts(pointer, size) }
+                    };
+                    super::write_hex(bytes, text);
+                }
+            }
+            _ => return Err(self.type_error("fmi3GetString", e, "String")),
+        }
+        Ok(texts)
+    }
+
     fn type_error(&self, call: &'static str, e: &Element, carrier: &str) -> SlaveError {
         self.error(
             call,
@@ -1037,6 +1121,17 @@ impl Slave for Fmi3Instance {
         for (id, value) in ids.iter().zip(values.iter_mut()) {
             let e = self.element(CALL, *id)?;
             *value = self.booleans(&e)?[e.index] != FMI3_FALSE;
+        }
+        Ok(())
+    }
+
+    fn get_text(&mut self, ids: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3GetString";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        for (id, value) in ids.iter().zip(values.iter_mut()) {
+            let e = self.element(CALL, *id)?;
+            let mut all = self.texts(&e)?;
+            std::mem::swap(value, &mut all[e.index]);
         }
         Ok(())
     }

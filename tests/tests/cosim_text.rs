@@ -1,0 +1,160 @@
+//! Needs the third-party FMU corpus beside the checkout (`../shared/fmus`, or `COSIM_CORPUS`):
+//! the Reference FMU Feedthrough in FMI 1.0, 2.0 and 3.0 and its output file. Where it is
+//! absent every test here says so and passes, unless CI=true, where its absence fails them.
+//!
+//! String and FMI 3.0 Binary variables are recorded as text when `--variables` names them
+//! (Binary as lowercase hexadecimal, as the Reference results write it), in every version
+//! and interface; a destination that holds numbers only refuses them in one line and leaves
+//! no file.
+
+use std::path::Path;
+
+use fmu_tests::reference::{column, corpus, table};
+use fmu_tests::systems::{cosim, entries};
+
+/// Runs `fmu` over the Reference output file's grid (0 to 2 s every 0.1 s) recording
+/// `variables`, and returns the result's table.
+fn run_text(
+    dir: &Path,
+    fmu: &Path,
+    extra: &[&str],
+    variables: &str,
+) -> (Vec<String>, Vec<Vec<String>>) {
+    let out = dir.join(format!("{}.csv", extra.join("").replace('-', "")));
+    let mut args: Vec<String> = vec![
+        "run".into(),
+        fmu.display().to_string(),
+        "--stop".into(),
+        "2".into(),
+        "--step".into(),
+        "0.1".into(),
+        "--variables".into(),
+        variables.into(),
+        "--out".into(),
+        out.display().to_string(),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    let outcome = cosim(&args);
+    assert_eq!(outcome.code, Some(0), "{args:?}: {}", outcome.stderr);
+    table(&out)
+}
+
+/// The String output (and in FMI 3.0 the Binary one) at every row is the Reference FMU's
+/// own result, cell for cell, Co-Simulation and Model Exchange alike.
+#[test]
+fn string_and_binary_outputs_are_the_reference_results() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let reference = table(&root.join("results/Feedthrough/Feedthrough_out.csv"));
+    let expected = |name: &str| column(&reference, name);
+    let cases = [
+        ("3.0/Feedthrough.fmu", "cs", true),
+        ("3.0/Feedthrough.fmu", "me", true),
+        ("2.0/Feedthrough.fmu", "cs", false),
+        ("2.0/Feedthrough.fmu", "me", false),
+        ("1.0/cs/Feedthrough.fmu", "cs", false),
+        ("1.0/me/Feedthrough.fmu", "me", false),
+    ];
+    for (fmu, interface, binary) in cases {
+        let variables = if binary {
+            "String_output,Binary_output"
+        } else {
+            "String_output"
+        };
+        let got = run_text(
+            dir.path(),
+            &root.join(fmu),
+            &["--interface-type", interface],
+            variables,
+        );
+        assert_eq!(got.1.len(), reference.1.len(), "{fmu} {interface}: rows");
+        assert_eq!(
+            column(&got, "String_output"),
+            expected("String_output"),
+            "{fmu} {interface}"
+        );
+        if binary {
+            assert_eq!(
+                column(&got, "Binary_output"),
+                expected("Binary_output"),
+                "{fmu} {interface}"
+            );
+        }
+    }
+}
+
+/// A glob records the text variables it matches, inputs and outputs alike; without
+/// `--variables` they stay out, as fmpy leaves them out.
+#[test]
+fn a_glob_records_text_and_the_default_leaves_it_out() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = root.join("3.0/Feedthrough.fmu");
+    let globbed = run_text(dir.path(), &fmu, &[], "*_input");
+    for name in ["String_input", "Binary_input"] {
+        assert!(
+            globbed.0.iter().any(|h| h == name),
+            "{name} not in {:?}",
+            globbed.0
+        );
+    }
+    assert_eq!(column(&globbed, "Binary_input")[0], "666f6f");
+    let out = dir.path().join("default.csv");
+    let outcome = cosim(&[
+        "run",
+        fmu.to_str().unwrap(),
+        "--stop",
+        "1",
+        "--step",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    let header = table(&out).0;
+    assert!(
+        !header
+            .iter()
+            .any(|h| h.starts_with("String") || h.starts_with("Binary")),
+        "{header:?}"
+    );
+}
+
+/// MAT files and an isolated run cannot hold or fetch text: one line naming the variable
+/// (or the call), and no result file.
+#[test]
+fn destinations_of_numbers_refuse_text_in_one_line() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = root.join("2.0/Feedthrough.fmu").display().to_string();
+    for (out, extra, named) in [
+        ("r.mat", None, "String_output"),
+        ("r.csv", Some("--isolate"), "fmi2GetString"),
+    ] {
+        let out = dir.path().join(out);
+        let mut args = vec![
+            "run".to_string(),
+            fmu.clone(),
+            "--stop".into(),
+            "1".into(),
+            "--step".into(),
+            "0.5".into(),
+            "--variables".into(),
+            "String_output".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ];
+        args.extend(extra.map(str::to_string));
+        let before = entries(dir.path());
+        let outcome = cosim(&args);
+        assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+        let errors = outcome.error_lines();
+        assert_eq!(errors.len(), 1, "{}", outcome.stderr);
+        assert!(errors[0].contains(named), "{named} not in {}", errors[0]);
+        assert_eq!(
+            entries(dir.path()),
+            before,
+            "a refused run left a file behind"
+        );
+    }
+}
