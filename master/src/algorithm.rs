@@ -1708,6 +1708,19 @@ pub(crate) fn set_parameters(
     if !wide.0.is_empty() {
         slave.set_integer64(&wide.0, &wide.1)?;
     }
+    if !component.text_parameters.is_empty() {
+        let (vrs, texts): (Vec<u32>, Vec<String>) = component
+            .text_parameters
+            .iter()
+            .map(|(variable, text)| {
+                (
+                    component.model.variables[*variable].value_reference,
+                    text.clone(),
+                )
+            })
+            .unzip();
+        slave.set_text(&vrs, &texts)?;
+    }
     Ok(())
 }
 

@@ -45,6 +45,8 @@ enum Series {
     Boolean(Vec<bool>),
     /// An FMI 3.0 UInt32, Int64 or UInt64 input, in that type's range.
     Wide(model_description::WideInteger, Vec<i128>),
+    /// A String input (an FMI 3.0 Binary one in hexadecimal): held.
+    Text(Vec<String>),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -69,6 +71,7 @@ struct Group {
     integers: Vec<i32>,
     booleans: Vec<bool>,
     wide: Vec<i128>,
+    texts: Vec<String>,
 }
 
 /// One set call: value references and their values.
@@ -78,6 +81,7 @@ pub enum Setting<'a> {
     Integer(&'a [u32], &'a [i32]),
     Boolean(&'a [u32], &'a [bool]),
     Integer64(&'a [u32], &'a [i128]),
+    Text(&'a [u32], &'a [String]),
 }
 
 /// Where a time falls in the file, for each kind of input.
@@ -239,13 +243,7 @@ impl ExternalInputs {
                 (VarType::Integer | VarType::Enumeration, _) => Series::Integer(Vec::new()),
                 (VarType::Boolean, _) => Series::Boolean(Vec::new()),
                 (VarType::Wide(w), _) => Series::Wide(w, Vec::new()),
-                (VarType::String, _) => {
-                    return Err(at(
-                        header_row,
-                        ci,
-                        "String inputs are not supported by this master".into(),
-                    ))
-                }
+                (VarType::String, _) => Series::Text(Vec::new()),
             };
             columns.push(Column {
                 cell: ci,
@@ -289,6 +287,7 @@ impl ExternalInputs {
                     Series::Integer(v) => v.push(parse_integer(cell).map_err(bad)?),
                     Series::Boolean(v) => v.push(parse_boolean(cell).map_err(bad)?),
                     Series::Wide(w, v) => v.push(parse_wide(cell, *w).map_err(bad)?),
+                    Series::Text(v) => v.push(cell.to_string()),
                 }
             }
         }
@@ -304,6 +303,7 @@ impl ExternalInputs {
                 Series::Integer(_) => Carrier::Integer,
                 Series::Boolean(_) => Carrier::Boolean,
                 Series::Wide(..) => Carrier::Integer64,
+                Series::Text(_) => Carrier::Text,
             };
             let component = column.target.component;
             let group = match groups
@@ -321,6 +321,7 @@ impl ExternalInputs {
                         integers: Vec::new(),
                         booleans: Vec::new(),
                         wide: Vec::new(),
+                        texts: Vec::new(),
                     });
                     let last = groups.len() - 1;
                     &mut groups[last]
@@ -333,8 +334,7 @@ impl ExternalInputs {
                 Carrier::Integer => group.integers.push(0),
                 Carrier::Boolean => group.booleans.push(false),
                 Carrier::Integer64 => group.wide.push(0),
-                // String columns are refused when the file is read.
-                Carrier::Text => {}
+                Carrier::Text => group.texts.push(String::new()),
             }
         }
         // In component order, so the calls come in the order the system lists its slaves.
@@ -404,6 +404,8 @@ impl ExternalInputs {
             Series::Integer(v) => Value::Integer(v[lookup.held]),
             Series::Boolean(v) => Value::Boolean(v[lookup.held]),
             Series::Wide(_, v) => Value::Integer64(v[lookup.held]),
+            // Text has no Value; `apply` sets it.
+            Series::Text(_) => return None,
         })
     }
 
@@ -416,6 +418,7 @@ impl ExternalInputs {
                 Setting::Integer(vrs, values) => slave.set_integer(vrs, values),
                 Setting::Boolean(vrs, values) => slave.set_boolean(vrs, values),
                 Setting::Integer64(vrs, values) => slave.set_integer64(vrs, values),
+                Setting::Text(vrs, values) => slave.set_text(vrs, values),
             }
         })
     }
@@ -463,8 +466,14 @@ impl ExternalInputs {
                     }
                     Setting::Integer64(&group.vrs, &group.wide)
                 }
-                // No group is made of text (see `parse`).
-                Carrier::Text => continue,
+                Carrier::Text => {
+                    for (value, &c) in group.texts.iter_mut().zip(&group.columns) {
+                        if let Series::Text(v) = &self.columns[c].series {
+                            value.clone_from(&v[lookup.held]);
+                        }
+                    }
+                    Setting::Text(&group.vrs, &group.texts)
+                }
             };
             set(group.component, setting)?;
         }
@@ -897,6 +906,30 @@ mod tests {
         );
     }
 
+    /// A String column holds each row's text (quotes undone) from its time on, in one set
+    /// call of its own.
+    #[test]
+    fn a_string_column_holds_its_rows_text() {
+        let mut inputs = parse("time,s\n0,x\n1,\"a, \"\"b\"\"\"\n").unwrap();
+        let at = |inputs: &mut ExternalInputs, t: f64| {
+            let mut seen = Vec::new();
+            inputs
+                .each_setting(t, |_, setting| {
+                    if let Setting::Text(vrs, texts) = setting {
+                        seen.push((vrs.to_vec(), texts.to_vec()));
+                    }
+                    Ok::<(), ()>(())
+                })
+                .unwrap();
+            seen
+        };
+        assert_eq!(at(&mut inputs, 0.5), [(vec![6], vec!["x".to_string()])]);
+        assert_eq!(
+            at(&mut inputs, 1.0),
+            [(vec![6], vec!["a, \"b\"".to_string()])]
+        );
+    }
+
     fn refused(text: &str, needles: &[&str]) {
         let e = parse(text).unwrap_err().0;
         assert!(e.starts_with("in.csv: "), "{e}");
@@ -933,7 +966,6 @@ mod tests {
             "time,k\n0,1\n",
             &["column 2 (`k`)", "a parameter, not an input"],
         );
-        refused("time,s\n0,x\n", &["column 2 (`s`)", "String"]);
         refused(
             "time,u,u\n0,1,1\n",
             &["column 3 (`u`)", "already driven by column 2"],

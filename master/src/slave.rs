@@ -57,6 +57,7 @@ impl FmiVersion {
                 "fmi2SetBoolean" => "fmiSetBoolean",
                 "fmi2GetBoolean" => "fmiGetBoolean",
                 "fmi2GetString" => "fmiGetString",
+                "fmi2SetString" => "fmiSetString",
                 "fmi2DoStep" => "fmiDoStep",
                 "fmi2Terminate" => "fmiTerminateSlave",
                 "fmi2Reset" => "fmiResetSlave",
@@ -80,6 +81,7 @@ impl FmiVersion {
                 "fmi2SetBoolean" => "fmi3SetBoolean",
                 "fmi2GetBoolean" => "fmi3GetBoolean",
                 "fmi2GetString" => "fmi3GetString",
+                "fmi2SetString" => "fmi3SetString",
                 "fmi2DoStep" => "fmi3DoStep",
                 "fmi2Terminate" => "fmi3Terminate",
                 "fmi2Reset" => "fmi3Reset",
@@ -183,6 +185,15 @@ pub trait Slave {
     /// (two digits a byte, as the Reference FMUs' results write them), each replacing the
     /// text in its slot so that a recorder's buffers are reused. For recording: the master
     /// exchanges no String values.
+    /// Sets String variables (FMI 3.0 Binary ones from hexadecimal): start values and
+    /// input-file columns; no connection carries text.
+    fn set_text(&mut self, _vrs: &[u32], _values: &[String]) -> Result<(), SlaveError> {
+        Err(unsupported(
+            self.name(),
+            self.fmi_version().call("fmi2SetString"),
+            "this slave takes no String values",
+        ))
+    }
     fn get_text(&mut self, _vrs: &[u32], _values: &mut [String]) -> Result<(), SlaveError> {
         Err(unsupported(
             self.name(),

@@ -280,6 +280,9 @@ pub struct Component {
     /// Parameter values to set before initialization, one per variable (the last
     /// assignment wins).
     pub parameters: Vec<(usize, Value)>,
+    /// The same for String variables (FMI 3.0 Binary ones as hexadecimal), which have no
+    /// [`Value`]: numbers stay cheap to copy where the step loop uses them.
+    pub text_parameters: Vec<(usize, String)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -487,7 +490,7 @@ impl System {
                 }
             }
         }
-        let settings = resolve_parameters(&components, parameters, &links, naming)?;
+        let (settings, texts) = resolve_parameters(&components, parameters, &links, naming)?;
         for (ci, c) in components.iter().enumerate() {
             for (vi, v) in c.model.variables.iter().enumerate() {
                 let driven = links.iter().any(|l| {
@@ -496,7 +499,8 @@ impl System {
                         variable: vi,
                     }
                 });
-                let given = settings[ci].iter().any(|(i, _)| *i == vi);
+                let given = settings[ci].iter().any(|(i, _)| *i == vi)
+                    || texts[ci].iter().any(|(i, _)| *i == vi);
                 if v.causality == Causality::Input && !driven && !given && v.start.is_none() {
                     let error = SystemError::Unconnected {
                         file: file.clone(),
@@ -518,12 +522,13 @@ impl System {
         } = schedule(&file, &components, &links)?;
         let components = components
             .into_iter()
-            .zip(settings)
-            .map(|(c, parameters)| Component {
+            .zip(settings.into_iter().zip(texts))
+            .map(|(c, (parameters, text_parameters))| Component {
                 name: c.name,
                 source: c.source,
                 model: c.model,
                 parameters,
+                text_parameters,
             })
             .collect();
         Ok(System {
@@ -805,14 +810,16 @@ fn resolve_links(
 
 /// Per component, the values to set before initialization: of parameters, and of
 /// unconnected inputs (their start value, as FMPy's `start_values` sets it; a connection
-/// would overwrite it at the first exchange).
+/// would overwrite it at the first exchange). Numbers first, then the String values.
+#[allow(clippy::type_complexity)]
 fn resolve_parameters(
     components: &[ComponentSpec],
     parameters: &[ParameterAssignment],
     links: &[Link],
     naming: Naming,
-) -> Result<Vec<Vec<(usize, Value)>>, SystemError> {
+) -> Result<(Vec<Vec<(usize, Value)>>, Vec<Vec<(usize, String)>>), SystemError> {
     let mut settings: Vec<Vec<(usize, Value)>> = vec![Vec::new(); components.len()];
+    let mut texts: Vec<Vec<(usize, String)>> = vec![Vec::new(); components.len()];
     for p in parameters {
         let (ci, variable_name) = locate_parameter(components, p)?;
         let c = &components[ci];
@@ -847,12 +854,27 @@ fn resolve_parameters(
                 )))
             }
         }
+        if v.var_type == VarType::String {
+            let text = match &p.value {
+                AssignedValue::Text(t) | AssignedValue::Typed(ParameterValue::String(t)) => t,
+                AssignedValue::Typed(other) => {
+                    return Err(bad(format!(
+                        "a {} value is given for a String variable",
+                        other.type_name()
+                    )))
+                }
+            };
+            let list = &mut texts[ci];
+            list.retain(|(i, _)| *i != vi);
+            list.push((vi, text.clone()));
+            continue;
+        }
         let value = typed_value(v.var_type, &p.value).map_err(bad)?;
         let list = &mut settings[ci];
         list.retain(|(i, _)| *i != vi);
         list.push((vi, value));
     }
-    Ok(settings)
+    Ok((settings, texts))
 }
 
 /// The component a parameter belongs to and its variable name within it.
@@ -928,7 +950,6 @@ fn typed_value(var_type: VarType, value: &AssignedValue) -> Result<Value, String
         (VarType::Boolean, AssignedValue::Typed(ParameterValue::Boolean(b))) => {
             Ok(Value::Boolean(*b))
         }
-        (VarType::String, _) => Err("String parameters are not supported by this master".into()),
         (_, AssignedValue::Typed(other)) => Err(format!(
             "a {} value is given for a {} variable",
             other.type_name(),
@@ -956,6 +977,8 @@ fn typed_value(var_type: VarType, value: &AssignedValue) -> Result<Value, String
             "false" | "0" => Ok(Value::Boolean(false)),
             _ => Err(text_error(t)),
         },
+        // Kept as text by the caller, never a Value.
+        (VarType::String, AssignedValue::Text(t)) => Err(text_error(t)),
     }
 }
 

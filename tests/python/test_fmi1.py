@@ -125,7 +125,7 @@ def test_agrees_with_the_reference_results(model, tmp_path):
     for name in names:
         expected = reference[name]
         if expected.dtype.kind in "US":
-            continue  # String and Binary outputs: cosim records no strings
+            continue  # String and Binary: compared as text by cosim_text.rs
         if expected.dtype.kind == "b":
             expected = expected.astype(float)
         assert bits(column(ours, name)[:rows]) == bits(expected.astype(float)), name

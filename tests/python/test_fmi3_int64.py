@@ -77,3 +77,17 @@ def test_the_same_values_as_fmpy_where_fmpy_keeps_them():
     uint64 = [int(v) for v in theirs["UInt64_output"]]
     assert uint64 == [0] * len(uint64)
     assert int(ours["UInt64_output"][-1]) == 2**64 - 1
+
+
+def test_a_text_column_is_refused_before_the_run_and_the_file_stays(tmp_path):
+    """Python's result is a NumPy record array of numbers: a String or Binary column is
+    refused in one message naming it, before anything is written (the command line records
+    them in CSV files)."""
+    needs_corpus()
+    out = tmp_path / "r.csv"
+    with pytest.raises(cosim.Error) as refused:
+        cosim.run(str(FMU), stop=1.0, step=0.5, variables=["Binary_output"], out=str(out))
+    assert "Binary_output" in str(refused.value)
+    assert "\n" not in str(refused.value)
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == [], "a refused run left a file behind"

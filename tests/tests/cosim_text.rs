@@ -158,3 +158,142 @@ fn destinations_of_numbers_refuse_text_in_one_line() {
         );
     }
 }
+
+/// A String input column holds its last row, as the other discrete inputs, and reaches the
+/// FMU with the text the file quotes (a comma and doubled quotes inside); FMI 3.0 Binary
+/// from hexadecimal in either case. `--param` sets a String input's start value.
+#[test]
+fn string_and_binary_inputs_come_back_through_the_fmu() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let strings = dir.path().join("strings.csv");
+    std::fs::write(
+        &strings,
+        "time,String_input\n0,hello\n0.5,\"a, \"\"b\"\"\"\n",
+    )
+    .unwrap();
+    let both = dir.path().join("both.csv");
+    std::fs::write(
+        &both,
+        "time,String_input,Binary_input\n0,hello,00ff\n0.5,\"a, \"\"b\"\"\",CAFE\n",
+    )
+    .unwrap();
+    let expected_strings = ["hello", "hello", "\"a", "\"a", "\"a"];
+    for (fmu, interface, binary) in [
+        ("3.0/Feedthrough.fmu", "cs", true),
+        ("3.0/Feedthrough.fmu", "me", true),
+        ("2.0/Feedthrough.fmu", "cs", false),
+        ("2.0/Feedthrough.fmu", "me", false),
+        ("1.0/cs/Feedthrough.fmu", "cs", false),
+        ("1.0/me/Feedthrough.fmu", "me", false),
+    ] {
+        let out = dir.path().join("inputs.csv");
+        let input = if binary { &both } else { &strings };
+        let mut args = vec![
+            "run".to_string(),
+            root.join(fmu).display().to_string(),
+            "--interface-type".into(),
+            interface.into(),
+            "--stop".into(),
+            "1".into(),
+            "--step".into(),
+            "0.25".into(),
+            "--input".into(),
+            input.display().to_string(),
+            "--variables".into(),
+            "String_output".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ];
+        if binary {
+            args[11].push_str(",Binary_output");
+        }
+        let outcome = cosim(&args);
+        assert_eq!(
+            outcome.code,
+            Some(0),
+            "{fmu} {interface}: {}",
+            outcome.stderr
+        );
+        let text = std::fs::read_to_string(&out).unwrap();
+        let rows: Vec<&str> = text.lines().skip(1).collect();
+        assert_eq!(rows.len(), 5, "{fmu} {interface}: {text}");
+        for (row, expected) in rows.iter().zip(expected_strings) {
+            let cells = row.split_once(',').unwrap().1;
+            assert!(cells.starts_with(expected), "{fmu} {interface}: {row}");
+        }
+        // The whole quoted cell, read back: a comma inside and doubled quotes.
+        assert!(
+            rows[2].contains(",\"a, \"\"b\"\"\""),
+            "{fmu} {interface}: {}",
+            rows[2]
+        );
+        if binary {
+            assert!(rows[0].ends_with(",00ff"), "{}", rows[0]);
+            assert!(rows[4].ends_with(",cafe"), "{}", rows[4]);
+        }
+        let outcome = cosim(&[
+            "run",
+            root.join(fmu).to_str().unwrap(),
+            "--interface-type",
+            interface,
+            "--stop",
+            "0.5",
+            "--step",
+            "0.25",
+            "--param",
+            "String_input=set by --param",
+            "--variables",
+            "String_output",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(
+            outcome.code,
+            Some(0),
+            "{fmu} {interface}: {}",
+            outcome.stderr
+        );
+        let given = table(&out);
+        assert_eq!(
+            column(&given, "String_output"),
+            ["set by --param"; 3],
+            "{fmu} {interface}"
+        );
+    }
+}
+
+/// A Binary value that is not hexadecimal bytes is refused in one line naming it, before
+/// anything is written.
+#[test]
+fn a_binary_value_that_is_not_hex_is_refused_naming_it() {
+    let Some(root) = corpus() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    let before = entries(dir.path());
+    let outcome = cosim(&[
+        "run",
+        root.join("3.0/Feedthrough.fmu").to_str().unwrap(),
+        "--stop",
+        "0.5",
+        "--step",
+        "0.25",
+        "--param",
+        "Binary_input=abc",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+    let errors = outcome.error_lines();
+    assert_eq!(errors.len(), 1, "{}", outcome.stderr);
+    assert!(
+        errors[0].contains("Binary_input") && errors[0].contains("`abc`"),
+        "{}",
+        errors[0]
+    );
+    assert_eq!(
+        entries(dir.path()),
+        before,
+        "a refused run left a file behind"
+    );
+}

@@ -73,3 +73,20 @@ pub(crate) fn write_hex(bytes: &[u8], out: &mut String) {
         out.push(char::from(DIGITS[usize::from(b & 0x0f)]));
     }
 }
+
+/// The bytes `text` writes in hexadecimal (two digits a byte, either case), or `None`.
+pub(crate) fn parse_hex(text: &str) -> Option<Vec<u8>> {
+    let digits = text.trim().as_bytes();
+    if !digits.len().is_multiple_of(2) {
+        return None;
+    }
+    let digit = |c: u8| {
+        char::from(c)
+            .to_digit(16)
+            .and_then(|d| u8::try_from(d).ok())
+    };
+    digits
+        .chunks(2)
+        .map(|pair| Some(digit(pair[0])? << 4 | digit(pair[1])?))
+        .collect()
+}

@@ -251,6 +251,7 @@ struct Inputs {
     integer: HashMap<u32, i32>,
     boolean: HashMap<u32, bool>,
     integer64: HashMap<u32, i128>,
+    text: HashMap<u32, String>,
     /// A value changed since the solver last started.
     changed: bool,
 }
@@ -769,6 +770,23 @@ impl<F: ModelExchange> Slave for MeSlave<F> {
 
     fn get_boolean(&mut self, vrs: &[u32], values: &mut [bool]) -> Result<(), SlaveError> {
         self.fmu.get_boolean(vrs, values)
+    }
+
+    fn set_text(&mut self, vrs: &[u32], values: &[String]) -> Result<(), SlaveError> {
+        let mut changed = false;
+        for (vr, value) in vrs.iter().zip(values) {
+            if self.inputs.text.get(vr) != Some(value) {
+                self.inputs.text.insert(*vr, value.clone());
+                changed = true;
+            }
+        }
+        if changed {
+            self.before_discrete_set()?;
+            self.inputs.changed = true;
+        } else if self.mode == Mode::Continuous {
+            return Ok(());
+        }
+        self.fmu.set_text(vrs, values)
     }
 
     fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {

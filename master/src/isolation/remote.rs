@@ -872,6 +872,17 @@ impl Slave for RemoteSlave {
         )
     }
 
+    fn set_text(&mut self, _: &[u32], _: &[String]) -> Result<(), SlaveError> {
+        Err(SlaveError {
+            slave: self.name().to_owned(),
+            call: self.fmi_version().call("fmi2SetString"),
+            status: "not supported".into(),
+            message: "an isolated FMU takes no String or Binary values yet (set them \
+                      without --isolate)"
+                .into(),
+        })
+    }
+
     fn get_text(&mut self, _: &[u32], _: &mut [String]) -> Result<(), SlaveError> {
         Err(SlaveError {
             slave: self.name().to_owned(),

@@ -552,6 +552,11 @@ impl Slave for Fmi1Instance {
         Ok(())
     }
 
+    fn set_text(&mut self, vrs: &[u32], values: &[String]) -> Result<(), SlaveError> {
+        let values: Vec<&str> = values.iter().map(String::as_str).collect();
+        self.set_string(vrs, &values)
+    }
+
     fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
         const CALL: &str = "fmiGetString";
         self.check_lengths(CALL, vrs.len(), values.len())?;

@@ -379,6 +379,28 @@ impl Slave for Fmi1MeInstance {
         Ok(())
     }
 
+    fn set_text(&mut self, vrs: &[u32], values: &[String]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmiSetString";
+        self.check_lengths(CALL, vrs.len(), values.len())?;
+        let set = self.library.functions().set_string.ok_or_else(|| {
+            self.error(
+                CALL,
+                "not exported",
+                "the binary has no fmiSetString".into(),
+            )
+        })?;
+        let owned = values
+            .iter()
+            .map(|v| CString::new(v.as_str()))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|_| self.error(CALL, "an invalid argument", "a value contains NUL".into()))?;
+        let pointers: Vec<FmiString> = owned.iter().map(|s| s.as_ptr()).collect();
+        // SAFETY: both buffers hold `vrs.len()` elements; the strings outlive the call.
+        self.call(CALL, |_, c| unsafe {
+            set(c, vrs.as_ptr(), vrs.len(), pointers.as_ptr())
+        })
+    }
+
     fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
         const CALL: &str = "fmiGetString";
         self.check_lengths(CALL, vrs.len(), values.len())?;

@@ -134,6 +134,8 @@ pub struct Fmi3Functions {
     /// that leaves them out runs until a row asks for one.
     pub get_string: Option<Fmi3GetFn<Fmi3String>>,
     pub get_binary: Option<Fmi3GetBinaryFn>,
+    pub set_string: Option<Fmi3SetFn<Fmi3String>>,
+    pub set_binary: Option<Fmi3SetBinaryFn>,
 }
 
 /// A loaded FMI 3.0 binary, shared by its instances.
@@ -191,6 +193,8 @@ macro_rules! fmi3_functions {
             set_debug_logging = "fmi3SetDebugLogging",
             get_string = "fmi3GetString",
             get_binary = "fmi3GetBinary",
+            set_string = "fmi3SetString",
+            set_binary = "fmi3SetBinary",
         }
     };
 }
@@ -915,6 +919,68 @@ impl Fmi3Instance {
         Ok(texts)
     }
 
+    /// Sets the whole String or Binary variable of `e` from text (Binary from hexadecimal).
+    fn set_texts(&mut self, e: &Element, texts: &[String]) -> Result<(), SlaveError> {
+        let f = *self.library.functions();
+        let vr = [e.vr];
+        let missing = |call: &'static str| {
+            self.error(call, "not exported", format!("the binary has no {call}"))
+        };
+        match e.ty {
+            ElementType::String => {
+                const CALL: &str = "fmi3SetString";
+                let set = f.set_string.ok_or_else(|| missing(CALL))?;
+                let owned = texts
+                    .iter()
+                    .map(|t| CString::new(t.as_str()))
+                    .collect::<Result<Vec<_>, _>>()
+                    .map_err(|_| {
+                        self.error(
+                            CALL,
+                            "an invalid argument",
+                            format!("`{}` contains NUL", e.name),
+                        )
+                    })?;
+                let pointers: Vec<Fmi3String> = owned.iter().map(|s| s.as_ptr()).collect();
+                // SAFETY: one value reference and all of its values, live for the call.
+                self.call(CALL, |_, i| unsafe {
+                    set(i, vr.as_ptr(), 1, pointers.as_ptr(), pointers.len())
+                })
+            }
+            ElementType::Binary => {
+                const CALL: &str = "fmi3SetBinary";
+                let set = f.set_binary.ok_or_else(|| missing(CALL))?;
+                let bytes = texts
+                    .iter()
+                    .map(|t| {
+                        super::parse_hex(t).ok_or_else(|| {
+                            self.error(
+                                CALL,
+                                "an invalid argument",
+                                format!("`{}`: `{t}` is not hexadecimal bytes", e.name),
+                            )
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                let sizes: Vec<usize> = bytes.iter().map(Vec::len).collect();
+                let pointers: Vec<Fmi3Binary> = bytes.iter().map(|b| b.as_ptr()).collect();
+                // SAFETY: one value reference; `count` sizes and pointers to that many
+                // bytes, live for the call.
+                self.call(CALL, |_, i| unsafe {
+                    set(
+                        i,
+                        vr.as_ptr(),
+                        1,
+                        sizes.as_ptr(),
+                        pointers.as_ptr(),
+                        pointers.len(),
+                    )
+                })
+            }
+            _ => Err(self.type_error("fmi3SetString", e, "String")),
+        }
+    }
+
     fn type_error(&self, call: &'static str, e: &Element, carrier: &str) -> SlaveError {
         self.error(
             call,
@@ -1121,6 +1187,22 @@ impl Slave for Fmi3Instance {
         for (id, value) in ids.iter().zip(values.iter_mut()) {
             let e = self.element(CALL, *id)?;
             *value = self.booleans(&e)?[e.index] != FMI3_FALSE;
+        }
+        Ok(())
+    }
+
+    fn set_text(&mut self, ids: &[u32], values: &[String]) -> Result<(), SlaveError> {
+        const CALL: &str = "fmi3SetString";
+        self.check_lengths(CALL, ids.len(), values.len())?;
+        for (id, value) in ids.iter().zip(values) {
+            let e = self.element(CALL, *id)?;
+            let mut all = if e.count == 1 {
+                vec![String::new()]
+            } else {
+                self.texts(&e)?
+            };
+            all[e.index].clone_from(value);
+            self.set_texts(&e, &all)?;
         }
         Ok(())
     }
