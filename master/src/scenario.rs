@@ -57,6 +57,8 @@ struct EventText {
 enum ValueText {
     Boolean(bool),
     Integer(i64),
+    /// Beyond `i64`: an FMI 3.0 UInt64's upper half.
+    Unsigned(u64),
     Real(f64),
 }
 
@@ -75,6 +77,10 @@ impl Op {
             (Op::Override(v), _) => v,
             (Op::Bias(Value::Real(b)), Value::Real(x)) => Value::Real(x + b),
             (Op::Bias(Value::Integer(b)), Value::Integer(x)) => Value::Integer(x.saturating_add(b)),
+            // Past the variable's range the set call refuses it, naming the variable.
+            (Op::Bias(Value::Integer64(b)), Value::Integer64(x)) => {
+                Value::Integer64(x.saturating_add(b))
+            }
             (Op::Bias(_), original) => original,
         }
     }
@@ -258,11 +264,28 @@ impl Scenario {
                         })
                     }
                     (VarType::Boolean, ValueText::Boolean(b)) => Ok(Value::Boolean(b)),
-                    (VarType::Wide(w), _) => Err(fail(format!(
-                        "`{model}.{variable}` is an FMI 3.0 {}, which a scenario does not \
-                         act on yet",
-                        w.as_str()
-                    ))),
+                    (VarType::Wide(w), ValueText::Integer(_) | ValueText::Unsigned(_)) => {
+                        let n = match given {
+                            ValueText::Integer(n) => i128::from(n),
+                            ValueText::Unsigned(n) => i128::from(n),
+                            _ => 0,
+                        };
+                        let (low, high) = w.range();
+                        // A bias may be negative down to minus the range's width.
+                        let allowed = if action == "bias" {
+                            -(high - low) <= n && n <= high - low
+                        } else {
+                            low <= n && n <= high
+                        };
+                        if allowed {
+                            Ok(Value::Integer64(n))
+                        } else {
+                            Err(fail(format!(
+                                "{n} is out of the range of `{model}.{variable}`, an FMI 3.0 {}",
+                                w.as_str()
+                            )))
+                        }
+                    }
                     (t, given) => Err(fail(format!(
                         "the value {given:?} does not fit `{model}.{variable}`, a {t:?}"
                     ))),

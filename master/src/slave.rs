@@ -174,9 +174,7 @@ pub trait Slave {
             slave: self.name().to_owned(),
             call,
             status: "not supported".into(),
-            message: "this slave carries no Int64/UInt64 values (an isolated FMI 3.0 FMU \
-                      does not yet)"
-                .into(),
+            message: "this slave carries no Int64/UInt64 values".into(),
         }
     }
     fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), SlaveError>;

@@ -330,18 +330,22 @@ fn a_value_out_of_the_inputs_range_stops_the_run_naming_it() {
     assert!(!out.exists(), "a failed run replaced its results file");
 }
 
-/// What is not carried yet is refused in one line naming it: a scenario's action on a wide
-/// variable, and a wide read in an isolated child process.
+/// A scenario acts on wide inputs in full range (an override to UInt64's maximum, a bias on
+/// Int64's minimum), and a value past the type's range is refused in one line naming the
+/// file's event; an isolated run writes the in-process bytes, wide values included.
 #[test]
-fn a_scenario_and_isolate_refuse_wide_values_naming_them() {
+fn scenarios_and_isolation_carry_wide_values() {
     let Some(root) = corpus() else { return };
     let dir = tempfile::tempdir().unwrap();
     let fmu = root.join("3.0/Feedthrough.fmu").display().to_string();
     let scenario = dir.path().join("actions.json");
     fs::write(
         &scenario,
-        r#"{"events": [{"time": 0.5, "model": "Feedthrough", "variable": "Int64_input",
-            "action": "override", "value": 7}]}"#,
+        r#"{"events": [
+            {"time": 0.5, "model": "Feedthrough", "variable": "UInt64_input",
+             "action": "override", "value": 18446744073709551615},
+            {"time": 1.0, "model": "Feedthrough", "variable": "Int64_input",
+             "action": "bias", "value": 1}]}"#,
     )
     .unwrap();
     let out = dir.path().join("out.csv");
@@ -349,9 +353,13 @@ fn a_scenario_and_isolate_refuse_wide_values_naming_them() {
         "run".into(),
         fmu,
         "--stop".into(),
-        "1".into(),
+        "1.5".into(),
         "--step".into(),
         "0.5".into(),
+        "--param".into(),
+        "Int64_input=-9223372036854775808".into(),
+        "--variables".into(),
+        "Int64_output,UInt64_output".into(),
         "--out".into(),
         out.display().to_string(),
     ];
@@ -360,17 +368,49 @@ fn a_scenario_and_isolate_refuse_wide_values_naming_them() {
         args.extend(extra.iter().map(|s| s.to_string()));
         args
     };
+    run_ok(&with(&["--scenario", scenario.to_str().unwrap()]));
+    let t = table(&out);
+    assert_eq!(
+        column(&t, "UInt64_output"),
+        [
+            "0",
+            "18446744073709551615",
+            "18446744073709551615",
+            "18446744073709551615"
+        ]
+    );
+    assert_eq!(
+        column(&t, "Int64_output"),
+        [
+            "-9223372036854775808",
+            "-9223372036854775808",
+            "-9223372036854775807",
+            "-9223372036854775807"
+        ]
+    );
+    let in_process = fs::read(&out).unwrap();
+    run_ok(&with(&[
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--isolate",
+    ]));
+    assert_eq!(
+        fs::read(&out).unwrap(),
+        in_process,
+        "--isolate changed the bytes"
+    );
+    fs::remove_file(&out).unwrap();
+    fs::write(
+        &scenario,
+        r#"{"events": [{"time": 0.5, "model": "Feedthrough", "variable": "UInt32_input",
+            "action": "override", "value": 4294967296}]}"#,
+    )
+    .unwrap();
     refused(
         dir.path(),
         &with(&["--scenario", scenario.to_str().unwrap()]),
-        &["Int64_input", "Int64", "scenario"],
+        &["4294967296", "UInt32_input", "actions.json"],
     );
-    let outcome = cosim(&with(&["--isolate"]));
-    assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
-    let errors = outcome.error_lines();
-    assert_eq!(errors.len(), 1, "{}", outcome.stderr);
-    assert!(errors[0].contains("fmi3GetInt64"), "{}", errors[0]);
-    assert!(!out.exists());
 }
 
 /// SSP 1.0 has one integer connector type: an SSD that declares the Int64 connectors

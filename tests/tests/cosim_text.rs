@@ -4,8 +4,8 @@
 //!
 //! String and FMI 3.0 Binary variables are recorded as text when `--variables` names them
 //! (Binary as lowercase hexadecimal, as the Reference results write it), in every version
-//! and interface; a destination that holds numbers only refuses them in one line and leaves
-//! no file.
+//! and interface, in process and isolated; a MAT file, which holds numbers only, refuses
+//! them in one line and leaves no file.
 
 use std::path::Path;
 
@@ -120,18 +120,14 @@ fn a_glob_records_text_and_the_default_leaves_it_out() {
     );
 }
 
-/// MAT files and an isolated run cannot hold or fetch text: one line naming the variable
-/// (or the call), and no result file.
+/// A MAT file cannot hold text: one line naming the variable, and no result file. An
+/// isolated run carries text as the in-process one does, byte for byte.
 #[test]
-fn destinations_of_numbers_refuse_text_in_one_line() {
+fn a_mat_file_refuses_text_and_isolation_carries_it() {
     let Some(root) = corpus() else { return };
     let dir = tempfile::tempdir().unwrap();
     let fmu = root.join("2.0/Feedthrough.fmu").display().to_string();
-    for (out, extra, named) in [
-        ("r.mat", None, "String_output"),
-        ("r.csv", Some("--isolate"), "fmi2GetString"),
-    ] {
-        let out = dir.path().join(out);
+    let run = |out: &Path, extra: &[&str]| {
         let mut args = vec![
             "run".to_string(),
             fmu.clone(),
@@ -139,24 +135,36 @@ fn destinations_of_numbers_refuse_text_in_one_line() {
             "1".into(),
             "--step".into(),
             "0.5".into(),
+            "--param".into(),
+            "String_input=a, \"b\"".into(),
             "--variables".into(),
-            "String_output".into(),
+            "String_input,String_output".into(),
             "--out".into(),
             out.display().to_string(),
         ];
-        args.extend(extra.map(str::to_string));
-        let before = entries(dir.path());
-        let outcome = cosim(&args);
-        assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
-        let errors = outcome.error_lines();
-        assert_eq!(errors.len(), 1, "{}", outcome.stderr);
-        assert!(errors[0].contains(named), "{named} not in {}", errors[0]);
-        assert_eq!(
-            entries(dir.path()),
-            before,
-            "a refused run left a file behind"
-        );
-    }
+        args.extend(extra.iter().map(|s| s.to_string()));
+        cosim(&args)
+    };
+    let before = entries(dir.path());
+    let outcome = run(&dir.path().join("r.mat"), &[]);
+    assert_eq!(outcome.code, Some(1), "{}", outcome.stderr);
+    let errors = outcome.error_lines();
+    assert_eq!(errors.len(), 1, "{}", outcome.stderr);
+    assert!(errors[0].contains("String_input"), "{}", errors[0]);
+    assert_eq!(
+        entries(dir.path()),
+        before,
+        "a refused run left a file behind"
+    );
+    let text = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let outcome = run(&out, extra);
+        assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+        std::fs::read_to_string(&out).unwrap()
+    };
+    let in_process = text("in.csv", &[]);
+    assert!(in_process.contains(",\"a, \"\"b\"\"\""), "{in_process}");
+    assert_eq!(text("isolated.csv", &["--isolate"]), in_process);
 }
 
 /// A String input column holds its last row, as the other discrete inputs, and reaches the

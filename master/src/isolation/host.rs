@@ -51,6 +51,22 @@ pub fn answer(slave: &mut dyn Slave, request: Request<'_>) -> Reply {
                 Err(e) => Reply::failed(e),
             }
         }
+        Request::SetInteger64 { vrs, values } => done(slave.set_integer64(&vrs, &values)),
+        Request::GetInteger64 { vrs } => {
+            let mut values = vec![0; vrs.len()];
+            match slave.get_integer64(&vrs, &mut values) {
+                Ok(()) => Reply::Integers64(values),
+                Err(e) => Reply::failed(e),
+            }
+        }
+        Request::SetText { vrs, values } => done(slave.set_text(&vrs, &values)),
+        Request::GetText { vrs } => {
+            let mut values = vec![String::new(); vrs.len()];
+            match slave.get_text(&vrs, &mut values) {
+                Ok(()) => Reply::Texts(values),
+                Err(e) => Reply::failed(e),
+            }
+        }
         Request::DoStep { time, step } => match slave.do_step(time, step) {
             Ok(StepOutcome::Complete) => Reply::Done,
             Ok(StepOutcome::Terminated { time }) => Reply::Terminated { time },

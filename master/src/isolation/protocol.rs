@@ -10,7 +10,7 @@ use crate::system::Carrier;
 
 /// The first bytes the child sends: it is a `cosim` slave host speaking this protocol
 /// (and not, say, an FMU that printed to stdout before the host could protect it).
-pub(super) const MAGIC: &[u8; 8] = b"cosim\0\x04\0";
+pub(super) const MAGIC: &[u8; 8] = b"cosim\0\x05\0";
 
 // The capabilities the child's first answer carries after [`MAGIC`], as bits of one byte:
 // `Slave::can_interpolate_inputs` and `Slave::can_save_state` take `&self`, so the master
@@ -31,6 +31,10 @@ pub enum Reply {
     Reals(Vec<f64>),
     Integers(Vec<i32>),
     Booleans(Vec<bool>),
+    /// FMI 3.0 Int64/UInt64 values, both ranges in one `i128`.
+    Integers64(Vec<i128>),
+    /// String values (FMI 3.0 Binary ones as hexadecimal).
+    Texts(Vec<String>),
     /// `fmi2DoStep` ended the simulation normally
     /// ([`StepOutcome::Terminated`](crate::slave::StepOutcome::Terminated)).
     Terminated {
@@ -92,6 +96,18 @@ impl Encoder<'_> {
     fn str(&mut self, s: &str) {
         self.count(s.len());
         self.0.extend_from_slice(s.as_bytes());
+    }
+    fn i128s(&mut self, vs: &[i128]) {
+        self.count(vs.len());
+        for &v in vs {
+            self.0.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    fn strs(&mut self, vs: &[String]) {
+        self.count(vs.len());
+        for v in vs {
+            self.str(v);
+        }
     }
 }
 
@@ -163,6 +179,20 @@ impl<'a> Decoder<'a> {
         let n = self.count(1)?;
         Ok(String::from_utf8_lossy(self.take(n)?).into_owned())
     }
+    fn i128(&mut self) -> io::Result<i128> {
+        let mut b = [0; 16];
+        b.copy_from_slice(self.take(16)?);
+        Ok(i128::from_le_bytes(b))
+    }
+    fn i128s(&mut self) -> io::Result<Vec<i128>> {
+        let n = self.count(16)?;
+        (0..n).map(|_| self.i128()).collect()
+    }
+    /// Strings, each at least its 4-byte length: the count is checked against that.
+    fn strs(&mut self) -> io::Result<Vec<String>> {
+        let n = self.count(4)?;
+        (0..n).map(|_| self.str()).collect()
+    }
     fn end<T>(self, value: T) -> io::Result<T> {
         if self.0.is_empty() {
             Ok(value)
@@ -197,6 +227,10 @@ const SAVE_STATE: u8 = 13;
 const RESTORE_STATE: u8 = 14;
 const GET_REAL_OUTPUT_DERIVATIVES: u8 = 15;
 const RESET: u8 = 16;
+const SET_INTEGER64: u8 = 17;
+const GET_INTEGER64: u8 = 18;
+const SET_TEXT: u8 = 19;
+const GET_TEXT: u8 = 20;
 /// Or'ed into a request's tag: run it only if the request before it succeeded.
 const CONTINUES: u8 = 0x80;
 
@@ -208,6 +242,8 @@ const INTEGERS: u8 = 3;
 const BOOLEANS: u8 = 4;
 const TERMINATED: u8 = 5;
 pub(super) const SKIPPED: u8 = 6;
+const INTEGERS64: u8 = 7;
+const TEXTS: u8 = 8;
 
 /// One [`Slave`](crate::slave::Slave) call. The master encodes it over the caller's
 /// arrays, borrowed, so that a step's calls allocate nothing; the child decodes it into
@@ -242,6 +278,20 @@ pub enum Request<'a> {
     GetBoolean {
         vrs: Cow<'a, [u32]>,
     },
+    SetInteger64 {
+        vrs: Cow<'a, [u32]>,
+        values: Cow<'a, [i128]>,
+    },
+    GetInteger64 {
+        vrs: Cow<'a, [u32]>,
+    },
+    SetText {
+        vrs: Cow<'a, [u32]>,
+        values: Cow<'a, [String]>,
+    },
+    GetText {
+        vrs: Cow<'a, [u32]>,
+    },
     DoStep {
         time: f64,
         step: f64,
@@ -262,15 +312,15 @@ pub enum Request<'a> {
 }
 
 impl<'a> Request<'a> {
-    /// The read of `vrs` of one carrier; `None` for the FMI 3.0 64-bit integers and for
-    /// text, which the protocol does not carry yet.
-    pub fn get(carrier: Carrier, vrs: &'a [u32]) -> Option<Request<'a>> {
+    /// The read of `vrs` of one carrier.
+    pub fn get(carrier: Carrier, vrs: &'a [u32]) -> Request<'a> {
         let vrs = Cow::Borrowed(vrs);
         match carrier {
-            Carrier::Real => Some(Request::GetReal { vrs }),
-            Carrier::Integer => Some(Request::GetInteger { vrs }),
-            Carrier::Boolean => Some(Request::GetBoolean { vrs }),
-            Carrier::Integer64 | Carrier::Text => None,
+            Carrier::Real => Request::GetReal { vrs },
+            Carrier::Integer => Request::GetInteger { vrs },
+            Carrier::Boolean => Request::GetBoolean { vrs },
+            Carrier::Integer64 => Request::GetInteger64 { vrs },
+            Carrier::Text => Request::GetText { vrs },
         }
     }
 
@@ -286,6 +336,10 @@ impl<'a> Request<'a> {
             Request::GetInteger { .. } => "fmi2GetInteger",
             Request::SetBoolean { .. } => "fmi2SetBoolean",
             Request::GetBoolean { .. } => "fmi2GetBoolean",
+            Request::SetInteger64 { .. } => "fmi3SetInt64",
+            Request::GetInteger64 { .. } => "fmi3GetInt64",
+            Request::SetText { .. } => "fmi2SetString",
+            Request::GetText { .. } => "fmi2GetString",
             Request::DoStep { .. } => "fmi2DoStep",
             Request::Terminate => "fmi2Terminate",
             Request::Reset => "fmi2Reset",
@@ -307,6 +361,10 @@ impl<'a> Request<'a> {
             Request::GetInteger { .. } => GET_INTEGER,
             Request::SetBoolean { .. } => SET_BOOLEAN,
             Request::GetBoolean { .. } => GET_BOOLEAN,
+            Request::SetInteger64 { .. } => SET_INTEGER64,
+            Request::GetInteger64 { .. } => GET_INTEGER64,
+            Request::SetText { .. } => SET_TEXT,
+            Request::GetText { .. } => GET_TEXT,
             Request::DoStep { .. } => DO_STEP,
             Request::Terminate => TERMINATE,
             Request::Reset => RESET,
@@ -344,7 +402,17 @@ impl<'a> Request<'a> {
             }
             Request::GetReal { vrs }
             | Request::GetInteger { vrs }
-            | Request::GetBoolean { vrs } => e.u32s(vrs),
+            | Request::GetBoolean { vrs }
+            | Request::GetInteger64 { vrs }
+            | Request::GetText { vrs } => e.u32s(vrs),
+            Request::SetInteger64 { vrs, values } => {
+                e.u32s(vrs);
+                e.i128s(values);
+            }
+            Request::SetText { vrs, values } => {
+                e.u32s(vrs);
+                e.strs(values);
+            }
             Request::SetInteger { vrs, values } => {
                 e.u32s(vrs);
                 e.i32s(values);
@@ -424,6 +492,20 @@ impl<'a> Request<'a> {
             GET_BOOLEAN => Request::GetBoolean {
                 vrs: d.u32s()?.into(),
             },
+            SET_INTEGER64 => Request::SetInteger64 {
+                vrs: d.u32s()?.into(),
+                values: d.i128s()?.into(),
+            },
+            GET_INTEGER64 => Request::GetInteger64 {
+                vrs: d.u32s()?.into(),
+            },
+            SET_TEXT => Request::SetText {
+                vrs: d.u32s()?.into(),
+                values: d.strs()?.into(),
+            },
+            GET_TEXT => Request::GetText {
+                vrs: d.u32s()?.into(),
+            },
             DO_STEP => Request::DoStep {
                 time: d.f64()?,
                 step: d.f64()?,
@@ -471,6 +553,14 @@ impl Reply {
                 e.u8(BOOLEANS);
                 e.bools(v);
             }
+            Reply::Integers64(v) => {
+                e.u8(INTEGERS64);
+                e.i128s(v);
+            }
+            Reply::Texts(v) => {
+                e.u8(TEXTS);
+                e.strs(v);
+            }
             Reply::Terminated { time } => {
                 e.u8(TERMINATED);
                 e.optional(*time);
@@ -497,6 +587,8 @@ impl Reply {
             REALS => Reply::Reals(d.f64s()?),
             INTEGERS => Reply::Integers(d.i32s()?),
             BOOLEANS => Reply::Booleans(d.bools()?),
+            INTEGERS64 => Reply::Integers64(d.i128s()?),
+            TEXTS => Reply::Texts(d.strs()?),
             TERMINATED => Reply::Terminated {
                 time: d.optional()?,
             },
@@ -571,6 +663,8 @@ pub(super) enum Out<'a> {
     Real(&'a mut [f64]),
     Integer(&'a mut [i32]),
     Boolean(&'a mut [bool]),
+    Integer64(&'a mut [i128]),
+    Text(&'a mut [String]),
 }
 
 impl Out<'_> {
@@ -579,6 +673,8 @@ impl Out<'_> {
             Out::Real(v) => v.len(),
             Out::Integer(v) => v.len(),
             Out::Boolean(v) => v.len(),
+            Out::Integer64(v) => v.len(),
+            Out::Text(v) => v.len(),
         }
     }
 }
@@ -610,6 +706,22 @@ pub(super) fn fill(payload: &[u8], out: Out<'_>) -> io::Result<()> {
             }
             for v in out.iter_mut() {
                 *v = boolean(d.u8()?)?;
+            }
+        }
+        (INTEGERS64, Out::Integer64(out)) => {
+            if d.count(16)? != out.len() {
+                return Err(invalid("a wrong number of values"));
+            }
+            for v in out.iter_mut() {
+                *v = d.i128()?;
+            }
+        }
+        (TEXTS, Out::Text(out)) => {
+            if d.count(4)? != out.len() {
+                return Err(invalid("a wrong number of values"));
+            }
+            for v in out.iter_mut() {
+                *v = d.str()?;
             }
         }
         _ => return Err(invalid("an answer of another kind")),
@@ -656,6 +768,22 @@ mod tests {
             Request::GetBoolean {
                 vrs: vec![1, 2].into(),
             },
+            // The extremes of Int64 and UInt64 in one i128 each.
+            Request::SetInteger64 {
+                vrs: vec![5, 6].into(),
+                values: vec![i128::from(i64::MIN), i128::from(u64::MAX)].into(),
+            },
+            Request::GetInteger64 {
+                vrs: vec![5].into(),
+            },
+            // An empty string, one with a comma and quotes, and one beyond ASCII.
+            Request::SetText {
+                vrs: vec![7, 8, 9].into(),
+                values: vec![String::new(), "a, \"b\"".into(), "\u{e9}t\u{e9}".into()].into(),
+            },
+            Request::GetText {
+                vrs: vec![7].into(),
+            },
             Request::DoStep {
                 time: 0.1 + 0.2,
                 step: 1e-3,
@@ -697,6 +825,8 @@ mod tests {
             Reply::Reals(vec![f64::NEG_INFINITY, 1.0 / 3.0]),
             Reply::Integers(vec![i32::MAX, 0]),
             Reply::Booleans(vec![false, true, true]),
+            Reply::Integers64(vec![i128::from(i64::MIN), i128::from(u64::MAX)]),
+            Reply::Texts(vec![String::new(), "666f6f".into()]),
             Reply::Terminated { time: Some(9.0) },
             Reply::Terminated { time: None },
             Reply::Failed {
@@ -726,6 +856,8 @@ mod tests {
         assert!(Reply::decode(&[BOOLEANS, 1, 0, 0, 0, 2]).is_err());
         // A count that claims more than the message holds allocates nothing.
         assert!(Request::decode(&[GET_REAL, 0xff, 0xff, 0xff, 0xff]).is_err());
+        assert!(Reply::decode(&[TEXTS, 0xff, 0xff, 0xff, 0xff]).is_err());
+        assert!(Reply::decode(&[INTEGERS64, 1, 0, 0, 0, 7]).is_err());
     }
 
     #[test]

@@ -559,8 +559,7 @@ impl RemoteSlave {
                 Expect::Fetch { index, .. } => self
                     .fetched
                     .get(index)
-                    .and_then(|f| Request::get(f.carrier, &[]))
-                    .map_or("fmi2GetReal", |r| r.call()),
+                    .map_or("fmi2GetReal", |f| Request::get(f.carrier, &[]).call()),
             };
             self.usable(call)?;
             let range = self.receive(call)?;
@@ -679,7 +678,11 @@ impl RemoteSlave {
     ) -> Result<(), SlaveError> {
         self.usable(call)?;
         check_lengths(self, call, vrs.len(), out.len())?;
-        if self.observing {
+        // The reads learnt and sent ahead with the step hold numbers of 32 bits at most:
+        // a wide or text read is made where it stands, and ends the reads served ahead.
+        if matches!(carrier, Carrier::Integer64 | Carrier::Text) {
+            self.stop_observing();
+        } else if self.observing {
             let index = self.position;
             let fetched = self
                 .fetched
@@ -704,7 +707,10 @@ impl RemoteSlave {
                         Ok(())
                     }
                     (Some(Err(e)), _) => Err(e),
-                    (None, _) => Err(self.error(call, "nothing", "no answer was read".into())),
+                    // Never fetched ahead (see above).
+                    (Some(Ok(())), Out::Integer64(_) | Out::Text(_)) | (None, _) => {
+                        Err(self.error(call, "nothing", "no answer was read".into()))
+                    }
                 };
             }
             if self.serving {
@@ -745,8 +751,7 @@ impl RemoteSlave {
             });
             self.position += 1;
         }
-        let request = Request::get(carrier, vrs).ok_or_else(|| self.no_integer64(call))?;
-        let n = self.queue_call(call, request, Expect::Call(call))?;
+        let n = self.queue_call(call, Request::get(carrier, vrs), Expect::Call(call))?;
         self.answer(call, n, out)
     }
 
@@ -872,26 +877,33 @@ impl Slave for RemoteSlave {
         )
     }
 
-    fn set_text(&mut self, _: &[u32], _: &[String]) -> Result<(), SlaveError> {
-        Err(SlaveError {
-            slave: self.name().to_owned(),
-            call: self.fmi_version().call("fmi2SetString"),
-            status: "not supported".into(),
-            message: "an isolated FMU takes no String or Binary values yet (set them \
-                      without --isolate)"
-                .into(),
+    fn set_integer64(&mut self, vrs: &[u32], values: &[i128]) -> Result<(), SlaveError> {
+        check_lengths(self, "fmi3SetInt64", vrs.len(), values.len())?;
+        self.set(Request::SetInteger64 {
+            vrs: vrs.into(),
+            values: values.into(),
         })
     }
 
-    fn get_text(&mut self, _: &[u32], _: &mut [String]) -> Result<(), SlaveError> {
-        Err(SlaveError {
-            slave: self.name().to_owned(),
-            call: self.fmi_version().call("fmi2GetString"),
-            status: "not supported".into(),
-            message: "an isolated FMU gives no String or Binary values yet (record them \
-                      without --isolate)"
-                .into(),
+    fn get_integer64(&mut self, vrs: &[u32], values: &mut [i128]) -> Result<(), SlaveError> {
+        self.get(
+            "fmi3GetInt64",
+            Carrier::Integer64,
+            vrs,
+            Out::Integer64(values),
+        )
+    }
+
+    fn set_text(&mut self, vrs: &[u32], values: &[String]) -> Result<(), SlaveError> {
+        check_lengths(self, "fmi2SetString", vrs.len(), values.len())?;
+        self.set(Request::SetText {
+            vrs: vrs.into(),
+            values: values.into(),
         })
+    }
+
+    fn get_text(&mut self, vrs: &[u32], values: &mut [String]) -> Result<(), SlaveError> {
+        self.get("fmi2GetString", Carrier::Text, vrs, Out::Text(values))
     }
 
     fn can_interpolate_inputs(&self) -> bool {
@@ -989,12 +1001,12 @@ impl Slave for RemoteSlave {
         for (index, f) in fetched.iter_mut().enumerate() {
             f.result = None;
             // A read the size of one already made always fits a frame.
-            f.seq = match Request::get(f.carrier, &f.vrs) {
-                Some(request) => self
-                    .queue(request, Expect::Fetch { generation, index })
-                    .unwrap_or(u64::MAX),
-                None => u64::MAX,
-            };
+            f.seq = self
+                .queue(
+                    Request::get(f.carrier, &f.vrs),
+                    Expect::Fetch { generation, index },
+                )
+                .unwrap_or(u64::MAX);
         }
         self.fetched = fetched;
         self.observing = true;

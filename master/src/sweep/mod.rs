@@ -277,13 +277,15 @@ fn resolve_targets(system: &System, names: &[String]) -> Result<Vec<Target>, Str
                 ));
             }
             match v.var_type {
-                VarType::Real | VarType::Integer | VarType::Enumeration => Ok(Target {
-                    component,
-                    variable,
-                    var_type: v.var_type,
-                }),
+                VarType::Real | VarType::Integer | VarType::Enumeration | VarType::Wide(_) => {
+                    Ok(Target {
+                        component,
+                        variable,
+                        var_type: v.var_type,
+                    })
+                }
                 other => Err(format!(
-                    "{name} is a {} parameter; only Real and Integer ones can be swept",
+                    "{name} is a {} parameter; only numeric ones can be swept",
                     other.as_str()
                 )),
             }
@@ -292,8 +294,24 @@ fn resolve_targets(system: &System, names: &[String]) -> Result<Vec<Target>, Str
 }
 
 fn typed(name: &str, target: Target, value: f64) -> Result<Value, String> {
+    // A design's values are doubles: whole ones up to 2^53 are exact, beyond that a double
+    // may already have lost digits.
+    const EXACT: f64 = 9_007_199_254_740_992.0;
     match target.var_type {
         VarType::Real => Ok(Value::Real(value)),
+        VarType::Wide(w) => {
+            let (low, high) = w.range();
+            let exact = value.fract() == 0.0 && value.abs() <= EXACT;
+            match exact.then_some(value as i128) {
+                Some(n) if low <= n && n <= high => Ok(Value::Integer64(n)),
+                _ => Err(format!(
+                    "{name} = {}: an FMI 3.0 {} parameter takes whole values within its range \
+                     and 2^53 in magnitude",
+                    Human(value),
+                    w.as_str()
+                )),
+            }
+        }
         _ if value.fract() == 0.0 && value.abs() <= f64::from(i32::MAX) => {
             Ok(Value::Integer(value as i32))
         }
@@ -459,6 +477,33 @@ mod tests {
     use super::*;
     use crate::algorithm::Slot;
     use crate::system::Carrier;
+
+    /// A swept FMI 3.0 wide parameter takes a design's whole values in its type's range, up
+    /// to 2^53 where doubles stop being exact; anything else names the value and the type.
+    #[test]
+    fn a_wide_parameter_takes_whole_values_in_its_range() {
+        use model_description::WideInteger;
+        let target = |w| Target {
+            component: 0,
+            variable: 0,
+            var_type: VarType::Wide(w),
+        };
+        let unsigned = target(WideInteger::UInt64);
+        assert_eq!(typed("m", unsigned, 3.0), Ok(Value::Integer64(3)));
+        assert_eq!(
+            typed("m", unsigned, 9_007_199_254_740_992.0),
+            Ok(Value::Integer64(1 << 53))
+        );
+        for bad in [-1.0, 2.5, 2f64.powi(60), f64::NAN] {
+            let e = typed("m", unsigned, bad).unwrap_err();
+            assert!(e.contains("UInt64") && e.starts_with("m = "), "{e}");
+        }
+        assert_eq!(
+            typed("k", target(WideInteger::Int64), -5.0),
+            Ok(Value::Integer64(-5))
+        );
+        assert!(typed("u", target(WideInteger::UInt32), 4_294_967_296.0).is_err());
+    }
 
     #[test]
     fn grids_are_evenly_spaced_with_both_ends_or_listed() {
