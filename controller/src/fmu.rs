@@ -373,6 +373,25 @@ impl BacksteppingSmc {
             )
     }
 
+    #[inline(never)]
+    fn parameter_real(&self, r: u32) -> f64 {
+        match parameter_name(r).and_then(|name| self.params.get(name)) {
+            Some(ParameterValue::Real(x)) => x,
+            Some(ParameterValue::Integer(i)) => f64::from(i),
+            None => f64::NAN,
+        }
+    }
+
+    #[inline(never)]
+    fn set_parameter_real(&mut self, r: u32, value: f64) {
+        if let Some(name) = parameter_name(r) {
+            // The export layer passes only Real parameters here, which `set` always accepts.
+            let _accepted = self.params.set(name, ParameterValue::Real(value));
+            self.outputs_for = None;
+        }
+    }
+
+    #[inline]
     fn input_slot(&mut self, r: u32) -> Option<&mut f64> {
         Some(match r {
             vr::Q1 => &mut self.inputs.q.x,
@@ -426,6 +445,9 @@ impl Model for BacksteppingSmc {
         }
     }
 
+    // Inline into the export layer's per-value loop (see the arm's); the parameters'
+    // lookup by name stays out of line.
+    #[inline]
     fn get_real(&self, r: u32) -> f64 {
         match r {
             vr::Q1 => self.inputs.q.x,
@@ -442,21 +464,16 @@ impl Model for BacksteppingSmc {
             vr::S2 => self.out.s.y,
             vr::TAU_D_HAT1 => self.out.tau_d_hat.x,
             vr::TAU_D_HAT2 => self.out.tau_d_hat.y,
-            _ => match parameter_name(r).and_then(|name| self.params.get(name)) {
-                Some(ParameterValue::Real(x)) => x,
-                Some(ParameterValue::Integer(i)) => f64::from(i),
-                None => f64::NAN,
-            },
+            _ => self.parameter_real(r),
         }
     }
 
+    #[inline]
     fn set_real(&mut self, r: u32, value: f64) {
         if let Some(slot) = self.input_slot(r) {
             *slot = value;
-        } else if let Some(name) = parameter_name(r) {
-            // The export layer passes only Real parameters here, which `set` always accepts.
-            let _accepted = self.params.set(name, ParameterValue::Real(value));
-            self.outputs_for = None;
+        } else {
+            self.set_parameter_real(r, value);
         }
     }
 
@@ -490,11 +507,12 @@ impl Model for BacksteppingSmc {
         }
         // The law is borrowed where it lives, not moved out and back: it carries every
         // parameter and the trajectory, a copy of over 500 bytes each way.
-        let (out, reference) = match (phase, &self.controller) {
-            (Phase::Simulation, Some(controller)) => controller.output_with_reference(time, &x)?,
-            _ => checked(self.params)?.output_with_reference(time, &x)?,
+        let reference = match (phase, &self.controller) {
+            (Phase::Simulation, Some(controller)) => {
+                controller.output_with_reference_into(time, &x, &mut self.out)?
+            }
+            _ => checked(self.params)?.output_with_reference_into(time, &x, &mut self.out)?,
         };
-        self.out = out;
         self.qd = reference.qd;
         self.outputs_for = Some((time, x));
         Ok(())

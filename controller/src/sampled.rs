@@ -78,15 +78,20 @@ impl Controller {
         self.output_following(t, x, &self.reference(t))
     }
 
-    /// [`Controller::output`] and the reference at `t` it followed, for a caller that shows
-    /// both: sampling the trajectory once instead of again through [`Controller::reference`].
-    pub fn output_with_reference(
+    /// [`Controller::output`] written into `out`, and the reference at `t` it followed, for
+    /// a caller that shows both: sampling the trajectory once instead of again through
+    /// [`Controller::reference`]. Into the caller's place rather than returned with the
+    /// reference: the pair went through two temporaries on its way to the caller's field,
+    /// a copy of the output's 120 bytes each time. On an error `out` is left as it was.
+    pub fn output_with_reference_into(
         &self,
         t: f64,
         x: &Measurement,
-    ) -> Result<(ControlOutput, Reference), ControllerError> {
+        out: &mut ControlOutput,
+    ) -> Result<Reference, ControllerError> {
         let reference = self.reference(t);
-        Ok((self.output_following(t, x, &reference)?, reference))
+        *out = self.output_following(t, x, &reference)?;
+        Ok(reference)
     }
 
     /// The law on `reference`, which is the trajectory at `t`. Inline in both callers, so that

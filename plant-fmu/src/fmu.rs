@@ -466,6 +466,18 @@ impl TwoLinkArm {
         p
     }
 
+    /// `der(dq1)` or `der(dq2)` at the outputs' time: the dynamics, kept out of the
+    /// inlined reads of stored values.
+    #[inline(never)]
+    fn acceleration(&self, r: u32) -> f64 {
+        let ddq = self.derivative_at(self.output_time).ddq;
+        if r == vr::DER_DQ1 {
+            ddq.x
+        } else {
+            ddq.y
+        }
+    }
+
     /// Everything applied from outside: the torque input plus the external disturbance input
     /// (the built-in disturbance is added by the physics at the time it is evaluated at).
     fn applied_torque(&self) -> Vector2<f64> {
@@ -513,6 +525,10 @@ impl Model for TwoLinkArm {
         }
     }
 
+    // Inline into the export layer's per-value loop: a call per value through the
+    // library's GOT cost more than the read itself. What is computed (x, y, the
+    // derivatives) stays out of line.
+    #[inline]
     fn get_real(&self, r: u32) -> f64 {
         let s = self.shown();
         match r {
@@ -540,12 +556,12 @@ impl Model for TwoLinkArm {
             vr::DIST_W => self.disturbance.frequency,
             vr::DER_Q1 => s.dq.x,
             vr::DER_Q2 => s.dq.y,
-            vr::DER_DQ1 => self.derivative_at(self.output_time).ddq.x,
-            vr::DER_DQ2 => self.derivative_at(self.output_time).ddq.y,
+            vr::DER_DQ1 | vr::DER_DQ2 => self.acceleration(r),
             _ => f64::NAN,
         }
     }
 
+    #[inline]
     fn set_real(&mut self, r: u32, value: f64) {
         self.end_effector.set(None);
         // A torque set anew is held over the step unless its derivatives are set after it:

@@ -1805,7 +1805,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                 "step_cost::plant_step",
                 "step_cost::controller_step",
                 "plant_fmu::integrator::advance",
-                "controller::sampled::Controller::output_with_reference",
+                "controller::sampled::Controller::output_with_reference_into",
             ]);
             let twin = owned(&[
                 "step_cost::monolithic",
@@ -1870,7 +1870,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                     twin_law,
                 ),
                 (
-                    "of which the law, `Controller::output_with_reference` (twin: \
+                    "of which the law, `Controller::output_with_reference_into` (twin: \
                      `output` + `reference`)",
                     per(f[5]),
                     [2, 3].iter().map(|&i| per(t[i])).sum::<Option<f64>>(),
