@@ -348,12 +348,19 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// Inline, with the model's failure out of line: every read passes here, and after the
-    /// first read of a step there is nothing to do but test the flag.
+    /// Brings the outputs up to date for a read of `vrs`, whose value references the read
+    /// loop checks as it goes (one pass over them, not a pass of checks and one of reads).
+    /// A model that cannot calculate is reported only once every reference proved known,
+    /// so that an unknown one is named first, as a separate pass of checks would. Inline,
+    /// with the model's failure out of line: after the first read of a step there is
+    /// nothing to do but test the flag.
     #[inline]
-    fn refresh_outputs(&mut self, function: &str) -> CallResult {
+    fn refresh_outputs(&mut self, function: &str, base: BaseType, vrs: &[u32]) -> CallResult {
         if self.outputs_stale {
-            self.calculate_outputs(function)?;
+            if let Err(failure) = self.calculate_outputs(function) {
+                self.check_known(function, base, vrs)?;
+                return Err(failure);
+            }
         }
         Ok(())
     }
@@ -383,29 +390,39 @@ impl<M: Model> Instance<M> {
     // arrays' contents; the state machine is checked by their caller (`entry`), before it
     // makes the arrays, so that an illegal call is refused as such whatever it passes.
 
+    // A read refused for an unknown value reference may have written the values before
+    // it: the standard leaves the values of a failed call undefined (docs/semantics.md,
+    // "Calls are checked").
+
     #[inline]
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> CallResult {
-        self.check_known("fmi2GetReal", BaseType::Real, vrs)?;
-        self.refresh_outputs("fmi2GetReal")?;
+        self.refresh_outputs("fmi2GetReal", BaseType::Real, vrs)?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
+            if !self.reals.allows(vr, KNOWN) {
+                return Err(Self::unknown("fmi2GetReal", BaseType::Real, vr));
+            }
             *o = self.model.get_real(vr);
         }
         Ok(())
     }
 
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
-        self.check_known("fmi2GetInteger", BaseType::Integer, vrs)?;
-        self.refresh_outputs("fmi2GetInteger")?;
+        self.refresh_outputs("fmi2GetInteger", BaseType::Integer, vrs)?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
+            if !self.integers.allows(vr, KNOWN) {
+                return Err(Self::unknown("fmi2GetInteger", BaseType::Integer, vr));
+            }
             *o = self.model.get_integer(vr);
         }
         Ok(())
     }
 
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> CallResult {
-        self.check_known("fmi2GetBoolean", BaseType::Boolean, vrs)?;
-        self.refresh_outputs("fmi2GetBoolean")?;
+        self.refresh_outputs("fmi2GetBoolean", BaseType::Boolean, vrs)?;
         for (o, &vr) in out.iter_mut().zip(vrs) {
+            if !self.booleans.allows(vr, KNOWN) {
+                return Err(Self::unknown("fmi2GetBoolean", BaseType::Boolean, vr));
+            }
             *o = if self.model.get_boolean(vr) {
                 FMI2_TRUE
             } else {

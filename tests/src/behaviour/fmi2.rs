@@ -58,6 +58,20 @@ pub(super) fn each_misuse_is_an_error_with_a_message(s: &Subject) {
     });
     assert_error_logged("unknown value reference", r, "999999");
 
+    // Checked as the values are read: an unknown reference after a known one is still
+    // refused and named, also when the outputs are stale and the model cannot calculate
+    // them (the controller with a NaN input; the arm calculates), which would otherwise
+    // be the message.
+    let pair = [input, unknown];
+    let mut two = [0.0f64; 2];
+    let r = misuse(&fmu, s, true, |_, f, c| unsafe {
+        let nan = f64::NAN;
+        assert_eq!((f.set_real)(c, &input, 1, &nan), FMI2_OK);
+        (f.get_real)(c, pair.as_ptr(), 2, two.as_mut_ptr())
+    });
+    assert_eq!(r.1.len(), 1, "one message for the refused read: {:?}", r.1);
+    assert_error_logged("unknown value reference after a known one", r, "999999");
+
     let r = misuse(&fmu, s, true, |_, f, c| unsafe {
         (f.get_real)(c, ptr::null(), 1, value.as_mut_ptr())
     });
