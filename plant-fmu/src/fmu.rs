@@ -354,6 +354,26 @@ fn all_finite(values: &[f64]) -> bool {
         .fold(true, |all, v| all & (v.abs() <= f64::MAX))
 }
 
+#[cold]
+#[inline(never)]
+fn step_too_long(h: f64) -> ModelError {
+    ModelError(format!(
+        "communicationStepSize = {h} s is longer than the {MAX_COMMUNICATION_STEP} s this FMU takes in one step ({} internal steps of {MAX_INTERNAL_STEP} s)",
+        (MAX_COMMUNICATION_STEP / MAX_INTERNAL_STEP).round()
+    ))
+}
+
+#[cold]
+#[inline(never)]
+fn state_not_finite(t: f64, h: f64, applied: &Vector2<f64>) -> ModelError {
+    ModelError(format!(
+        "the state became non-finite over [{t}, {}] with applied torque ({}, {}) N.m",
+        t + h,
+        applied.x,
+        applied.y
+    ))
+}
+
 /// The first input of a step that is not finite, named.
 #[cold]
 fn non_finite_input(inputs: &[f64; 12]) -> ModelError {
@@ -606,6 +626,8 @@ impl Model for TwoLinkArm {
 
     /// Outputs read in initialization mode come from the initial-state parameters and, for
     /// x and y, the lengths: refuse to hand out NaN for a non-finite one.
+    // Inline: the export layer calls it once per step, and it does next to nothing.
+    #[inline]
     fn calculate_outputs(&mut self, time: f64, phase: Phase) -> Result<(), ModelError> {
         self.output_time = time;
         // Not initialized yet means the outputs show the initial-state parameters, in
@@ -633,12 +655,12 @@ impl Model for TwoLinkArm {
         Ok(())
     }
 
+    // Inline into the export layer's fmi2DoStep, its failures out of line: the call and
+    // the passing of its result cost a dozen instructions a step.
+    #[inline]
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), ModelError> {
         if h > MAX_COMMUNICATION_STEP {
-            return Err(ModelError(format!(
-                "communicationStepSize = {h} s is longer than the {MAX_COMMUNICATION_STEP} s this FMU takes in one step ({} internal steps of {MAX_INTERNAL_STEP} s)",
-                (MAX_COMMUNICATION_STEP / MAX_INTERNAL_STEP).round()
-            )));
+            return Err(step_too_long(h));
         }
         let inputs = self.step_inputs();
         if !all_finite(&inputs) {
@@ -661,12 +683,7 @@ impl Model for TwoLinkArm {
         };
         if !all_finite(&[next.q.x, next.q.y, next.dq.x, next.dq.y]) {
             // Keep the last good state so that a post-mortem read shows where it failed.
-            return Err(ModelError(format!(
-                "the state became non-finite over [{t}, {}] with applied torque ({}, {}) N.m",
-                t + h,
-                applied.x,
-                applied.y
-            )));
+            return Err(state_not_finite(t, h, &applied));
         }
         self.state = next;
         self.end_effector.set(None);
