@@ -1697,7 +1697,8 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                         ratio,
                         Target::AtMost(TARGET),
                         format!(
-                            "fig6, h = 1 ms, {STEPS} steps: {fmus:.0} against {twin:.0}                              instructions per step; final q1 equal bit for bit"
+                            "fig6, h = 1 ms, {STEPS} steps: {fmus:.0} against {twin:.0} \
+                             instructions per step; final q1 equal bit for bit"
                         ),
                     )
                 }
@@ -1895,6 +1896,13 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                     ratio(a, b)
                 );
             }
+            let whole = total / twin_total;
+            let verdict = if whole <= TARGET { "met" } else { "NOT met" };
+            let _ = writeln!(
+                md,
+                "\nThe whole step through the FMUs against the twin's: {whole:.3} \
+                 (target at most {TARGET}: {verdict})."
+            );
             Ok(md)
         }
     }
