@@ -1697,7 +1697,8 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                         ratio,
                         Target::AtMost(TARGET),
                         format!(
-                            "fig6, h = 1 ms, {STEPS} steps: {fmus:.0} against {twin:.0}                              instructions per step; final q1 equal bit for bit"
+                            "fig6, h = 1 ms, {STEPS} steps: {fmus:.0} against {twin:.0} \
+                             instructions per step; final q1 equal bit for bit"
                         ),
                     )
                 }
@@ -1805,7 +1806,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                 "step_cost::plant_step",
                 "step_cost::controller_step",
                 "plant_fmu::integrator::advance",
-                "controller::sampled::Controller::output_with_reference",
+                "controller::sampled::Controller::output_with_reference_into",
             ]);
             let twin = owned(&[
                 "step_cost::monolithic",
@@ -1870,7 +1871,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                     twin_law,
                 ),
                 (
-                    "of which the law, `Controller::output_with_reference` (twin: \
+                    "of which the law, `Controller::output_with_reference_into` (twin: \
                      `output` + `reference`)",
                     per(f[5]),
                     [2, 3].iter().map(|&i| per(t[i])).sum::<Option<f64>>(),
@@ -1895,6 +1896,13 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
                     ratio(a, b)
                 );
             }
+            let whole = total / twin_total;
+            let verdict = if whole <= TARGET { "met" } else { "NOT met" };
+            let _ = writeln!(
+                md,
+                "\nThe whole step through the FMUs against the twin's: {whole:.3} \
+                 (target at most {TARGET}: {verdict})."
+            );
             Ok(md)
         }
     }
