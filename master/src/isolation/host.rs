@@ -309,6 +309,7 @@ fn run_host(
             send(
                 0,
                 Reply::Failed {
+                    call: String::new(),
                     status: "not instantiated".into(),
                     message: message.clone(),
                 },
@@ -494,6 +495,7 @@ mod tests {
         assert_eq!(
             replies[8],
             Reply::Failed {
+                call: "fmi2DoStep".into(),
                 status: "fmi2Discard".into(),
                 message: "too late: 1".into()
             }

@@ -10,7 +10,7 @@ use crate::system::Carrier;
 
 /// The first bytes the child sends: it is a `cosim` slave host speaking this protocol
 /// (and not, say, an FMU that printed to stdout before the host could protect it).
-pub(super) const MAGIC: &[u8; 8] = b"cosim\0\x05\0";
+pub(super) const MAGIC: &[u8; 8] = b"cosim\0\x06\0";
 
 // The capabilities the child's first answer carries after [`MAGIC`], as bits of one byte:
 // `Slave::can_interpolate_inputs` and `Slave::can_save_state` take `&self`, so the master
@@ -40,8 +40,11 @@ pub enum Reply {
     Terminated {
         time: Option<f64>,
     },
-    /// The call failed in the child: the [`SlaveError`]'s status and message.
+    /// The call failed in the child: the [`SlaveError`]'s call, status and message. The
+    /// call is the one that failed inside the request (a Model Exchange step fails in, say,
+    /// `fmi2GetDerivatives`); empty when the host itself refused the request.
     Failed {
+        call: String,
         status: String,
         message: String,
     },
@@ -532,6 +535,7 @@ impl<'a> Request<'a> {
 impl Reply {
     pub(super) fn failed(e: SlaveError) -> Reply {
         Reply::Failed {
+            call: e.call.to_owned(),
             status: e.status,
             message: e.message,
         }
@@ -565,8 +569,13 @@ impl Reply {
                 e.u8(TERMINATED);
                 e.optional(*time);
             }
-            Reply::Failed { status, message } => {
+            Reply::Failed {
+                call,
+                status,
+                message,
+            } => {
                 e.u8(FAILED);
+                e.str(call);
                 e.str(status);
                 e.str(message);
             }
@@ -593,6 +602,7 @@ impl Reply {
                 time: d.optional()?,
             },
             FAILED => Reply::Failed {
+                call: d.str()?,
                 status: d.str()?,
                 message: d.str()?,
             },
@@ -830,6 +840,7 @@ mod tests {
             Reply::Terminated { time: Some(9.0) },
             Reply::Terminated { time: None },
             Reply::Failed {
+                call: "fmi2GetDerivatives".into(),
                 status: "fmi2Error".into(),
                 message: "u = NaN; ünïcode".into(),
             },

@@ -568,7 +568,11 @@ impl RemoteSlave {
             let payload = &self.input[range];
             let tag = payload.first().copied();
             let failed = |payload: &[u8]| match Reply::decode(payload) {
-                Ok(Reply::Failed { status, message }) => Ok((status, message)),
+                Ok(Reply::Failed {
+                    call: named,
+                    status,
+                    message,
+                }) => Ok((named, status, message)),
                 Ok(other) => Err(invalid(format!("it answered {other:?}"))),
                 Err(e) => Err(e),
             };
@@ -577,7 +581,9 @@ impl RemoteSlave {
                     Some(DONE | SKIPPED) if payload.len() == 1 => {}
                     _ => {
                         return match failed(payload) {
-                            Ok((status, message)) => Err(self.error(call, &status, message)),
+                            Ok((named, status, message)) => {
+                                Err(self.error(interned(&named, call), &status, message))
+                            }
                             Err(e) => Err(self.not_understood(call, &e)),
                         }
                     }
@@ -587,9 +593,11 @@ impl RemoteSlave {
                     let outcome = match Reply::decode(payload) {
                         Ok(Reply::Done) => Ok(StepOutcome::Complete),
                         Ok(Reply::Terminated { time }) => Ok(StepOutcome::Terminated { time }),
-                        Ok(Reply::Failed { status, message }) => {
-                            Err(self.error(call, &status, message))
-                        }
+                        Ok(Reply::Failed {
+                            call: named,
+                            status,
+                            message,
+                        }) => Err(self.error(interned(&named, call), &status, message)),
                         Ok(Reply::Skipped) => {
                             Err(self.error(call, "not called", "an earlier call failed".into()))
                         }
@@ -612,8 +620,8 @@ impl RemoteSlave {
                         Carrier::Real => Out::Real(&mut f.reals),
                         Carrier::Integer => Out::Integer(&mut f.integers),
                         Carrier::Boolean => Out::Boolean(&mut f.booleans),
-                        // Never learnt: an isolated slave refuses 64-bit and text reads
-                        // (the trait's defaults), so no fetch of them is ever queued.
+                        // Never learnt: 64-bit and text reads are made where they stand
+                        // (see `get`), so no fetch of them is ever queued.
                         Carrier::Integer64 | Carrier::Text => continue,
                     };
                     let result = match (tag, fill(payload, out)) {
@@ -622,7 +630,9 @@ impl RemoteSlave {
                             Err(self.error(call, "not called", "an earlier call failed".into()))
                         }
                         (_, Err(e)) => match failed(payload) {
-                            Ok((status, message)) => Err(self.error(call, &status, message)),
+                            Ok((named, status, message)) => {
+                                Err(self.error(interned(&named, call), &status, message))
+                            }
                             Err(_) => Err(self.not_understood(call, &e)),
                         },
                     };
@@ -770,7 +780,11 @@ impl RemoteSlave {
         match fill(payload, out) {
             Ok(()) => Ok(()),
             Err(e) => match Reply::decode(payload) {
-                Ok(Reply::Failed { status, message }) => Err(self.error(call, &status, message)),
+                Ok(Reply::Failed {
+                    call: named,
+                    status,
+                    message,
+                }) => Err(self.error(interned(&named, call), &status, message)),
                 Ok(other) => {
                     let why = self.abandon(&format!("it answered {other:?}"));
                     Err(self.error(call, "a wrong answer", why))
@@ -779,6 +793,29 @@ impl RemoteSlave {
             },
         }
     }
+}
+
+/// The name the child gave the call that failed, as the `&'static str` a [`SlaveError`]
+/// holds, or `requested` when it gave none. Each distinct name is kept once for the life of
+/// the process: they are the importers' call names, a few dozen; past a bound (a child that
+/// invents names) the request's own name is used.
+fn interned(name: &str, requested: &'static str) -> &'static str {
+    static NAMES: std::sync::Mutex<Vec<&'static str>> = std::sync::Mutex::new(Vec::new());
+    if name.is_empty() || name == requested {
+        return requested;
+    }
+    let mut names = NAMES
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some(known) = names.iter().find(|n| **n == name) {
+        return known;
+    }
+    if names.len() >= 256 {
+        return requested;
+    }
+    let kept: &'static str = Box::leak(name.to_owned().into_boxed_str());
+    names.push(kept);
+    kept
 }
 
 fn check_lengths(
