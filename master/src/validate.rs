@@ -10,7 +10,7 @@ use model_description::fmi3::ModelDescription3;
 use model_description::{problems, ModelDescription};
 
 use crate::importer::elf::exported_symbols;
-use crate::importer::fmi1::Fmi1Functions;
+use crate::importer::fmi1::{Fmi1Functions, Fmi1MeFunctions};
 use crate::importer::fmi3::model_exchange::Fmi3MeFunctions;
 use crate::importer::library::Fmi2MeFunctions;
 use crate::importer::{is_fmu, Fmi2Functions, FmuArchive};
@@ -173,8 +173,8 @@ fn library_name(platform: &str, identifier: &str) -> Option<String> {
 }
 
 /// The functions a binary of this version must export for this interface, as the loader
-/// resolves them; `None` where the loader has no such list (FMI 1.0 Model Exchange, FMI 3.0
-/// Scheduled Execution, which cosim does not run).
+/// resolves them; `None` where the loader has no such list (FMI 3.0 Scheduled Execution,
+/// which cosim does not run).
 fn required_symbols(version: Version, kind: &str, identifier: &str) -> Option<Vec<String>> {
     let owned = |names: &[&str]| names.iter().map(|n| (*n).to_owned()).collect::<Vec<_>>();
     Some(match (version, kind) {
@@ -200,6 +200,10 @@ fn required_symbols(version: Version, kind: &str, identifier: &str) -> Option<Ve
         }
         // FMI 1.0 prefixes every function with the modelIdentifier.
         (Version::Fmi1, "CoSimulation") => Fmi1Functions::REQUIRED
+            .iter()
+            .map(|n| format!("{identifier}_{n}"))
+            .collect(),
+        (Version::Fmi1, "ModelExchange") => Fmi1MeFunctions::REQUIRED
             .iter()
             .map(|n| format!("{identifier}_{n}"))
             .collect(),

@@ -164,3 +164,32 @@ def test_the_python_module_gives_the_command_lines_problems(tmp_path):
     assert any('uses unit "radians"' in p for p in problems)
     with pytest.raises(cosim.Error, match="Missing.fmu: no such file or directory"):
         cosim.validate(tmp_path / "Missing.fmu")
+
+
+def test_an_fmi1_model_exchange_binary_is_checked_for_its_functions(tmp_path):
+    """An FMI 1.0 Model Exchange binary must export the functions cosim's integration calls,
+    each prefixed with the modelIdentifier: Dahlquist with BouncingBall's library in its
+    place is one problem naming every function it lacks."""
+    import zipfile
+    me = CORPUS / "reference-fmus" / "1.0" / "me"
+    if not (me / "Dahlquist.fmu").is_file():
+        message = f"the FMI 1.0 Reference FMUs are not in the corpus ({os.path.relpath(me, ROOT)})"
+        if os.environ.get("CI") == "true":
+            pytest.fail(message + "; under CI=true it is required")
+        pytest.skip(message)
+    assert cosim_validate(me / "Dahlquist.fmu") == (0, [])
+    broken = tmp_path / "Dahlquist.fmu"
+    with zipfile.ZipFile(me / "Dahlquist.fmu") as source, \
+            zipfile.ZipFile(me / "BouncingBall.fmu") as other, \
+            zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "binaries/linux64/Dahlquist.so":
+                data = other.read("binaries/linux64/BouncingBall.so")
+            target.writestr(item, data)
+    code, problems = cosim_validate(broken)
+    assert code == 1 and len(problems) == 1, problems
+    for function in ["Dahlquist_fmiInstantiateModel", "Dahlquist_fmiGetDerivatives",
+                     "Dahlquist_fmiEventUpdate"]:
+        assert function in problems[0], problems[0]
+    assert "FMI 1.0 ModelExchange" in problems[0]
