@@ -85,6 +85,7 @@ fn fmu_crates() -> Vec<FmuCrate> {
             "feedthrough",
             &test_models::FEEDTHROUGH_TABLE,
         ),
+        ("cubic-fmu", "cubic", &test_models::CUBIC_TABLE),
         ("faulty-fmu", "faulty", &test_models::FAULTY_TABLE),
         ("rogue-fmu", "rogue", &test_models::ROGUE_TABLE),
     ] {

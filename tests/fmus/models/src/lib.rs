@@ -1,7 +1,8 @@
 //! Test-only models for checking hosts and masters against properties known exactly:
 //! [`Dahlquist`] has a closed-form solution, [`Feedthrough`] makes coupling delays visible,
-//! and [`Faulty`] fails in a chosen way at a chosen time. [`rogue`] is the table of a binary
-//! written without the export layer, which fails in ways the export layer never would.
+//! [`Cubic`] closes a nonlinear algebraic loop, and [`Faulty`] fails in a chosen way at a
+//! chosen time. [`rogue`] is the table of a binary written without the export layer, which
+//! fails in ways the export layer never would.
 
 use fmi2::export::{
     Model, ModelError, StateError, StateReader, StateWriter, CAPABILITIES, LOG_CATEGORIES,
@@ -312,6 +313,144 @@ impl Model for Feedthrough {
     }
 }
 
+/// `y = k u^3 + w + offset`: a nonlinear direct feedthrough from `u` (and a linear one from
+/// `w`), so that a loop through it has a solution known in closed form (a cubic) where the
+/// fixed-point iteration can be made to diverge.
+#[derive(Clone, Debug)]
+pub struct Cubic {
+    k: f64,
+    offset: f64,
+    u: f64,
+    w: f64,
+}
+
+pub mod cubic_vr {
+    pub const Y: u32 = 0;
+    pub const U: u32 = 1;
+    pub const W: u32 = 2;
+    pub const K: u32 = 3;
+    pub const OFFSET: u32 = 4;
+}
+
+static CUBIC_VARIABLES: [VariableDef; 5] = [
+    var(
+        "y",
+        cubic_vr::Y,
+        Causality::Output,
+        real(None),
+        &[cubic_vr::U, cubic_vr::W],
+        "k u^3 + w + offset",
+    ),
+    var(
+        "u",
+        cubic_vr::U,
+        Causality::Input,
+        real(Some(0.0)),
+        &[],
+        "Input, cubed",
+    ),
+    var(
+        "w",
+        cubic_vr::W,
+        Causality::Input,
+        real(Some(0.0)),
+        &[],
+        "Input, added",
+    ),
+    var(
+        "k",
+        cubic_vr::K,
+        Causality::Parameter,
+        real(Some(1.0)),
+        &[],
+        "Gain of the cube",
+    ),
+    var(
+        "offset",
+        cubic_vr::OFFSET,
+        Causality::Parameter,
+        real(Some(0.0)),
+        &[],
+        "Offset",
+    ),
+];
+
+pub static CUBIC_TABLE: ModelTable = ModelTable {
+    model_name: "Cubic",
+    model_identifier: "Cubic",
+    description: "Test-only: y = k u^3 + w + offset, a nonlinear direct feedthrough",
+    version: env!("CARGO_PKG_VERSION"),
+    variables: &CUBIC_VARIABLES,
+    units: &[],
+    log_categories: &LOG_CATEGORIES,
+    default_experiment: EXPERIMENT,
+    capabilities: CAPABILITIES,
+};
+
+impl Model for Cubic {
+    fn table() -> &'static ModelTable {
+        &CUBIC_TABLE
+    }
+    fn new() -> Cubic {
+        Cubic {
+            k: 1.0,
+            offset: 0.0,
+            u: 0.0,
+            w: 0.0,
+        }
+    }
+    fn get_real(&self, vr: u32) -> f64 {
+        match vr {
+            cubic_vr::Y => self.k * self.u * self.u * self.u + self.w + self.offset,
+            cubic_vr::U => self.u,
+            cubic_vr::W => self.w,
+            cubic_vr::K => self.k,
+            cubic_vr::OFFSET => self.offset,
+            _ => f64::NAN,
+        }
+    }
+    fn set_real(&mut self, vr: u32, value: f64) {
+        match vr {
+            cubic_vr::U => self.u = value,
+            cubic_vr::W => self.w = value,
+            cubic_vr::K => self.k = value,
+            cubic_vr::OFFSET => self.offset = value,
+            _ => {}
+        }
+    }
+    fn calculate_outputs(
+        &mut self,
+        _time: f64,
+        _phase: fmi2::export::Phase,
+    ) -> Result<(), ModelError> {
+        finite("input u", self.u)?;
+        finite("input w", self.w)?;
+        finite("k", self.k)?;
+        finite("offset", self.offset)
+    }
+    fn exit_initialization_mode(&mut self, _start: f64) -> Result<(), ModelError> {
+        finite("k", self.k)?;
+        finite("offset", self.offset)
+    }
+    fn do_step(&mut self, _t: f64, _h: f64) -> Result<(), ModelError> {
+        finite("input u", self.u)?;
+        finite("input w", self.w)
+    }
+    fn save(&self, out: &mut StateWriter) {
+        out.real("k", self.k);
+        out.real("offset", self.offset);
+        out.real("u", self.u);
+        out.real("w", self.w);
+    }
+    fn restore(&mut self, r: &mut StateReader) -> Result<(), StateError> {
+        self.k = r.real("k")?;
+        self.offset = r.real("offset")?;
+        self.u = r.real("u")?;
+        self.w = r.real("w")?;
+        Ok(())
+    }
+}
+
 /// Integrates `y' = u` and fails on purpose from `fault_time` on, in the way `mode` selects:
 /// 0 never, 1 `fmi2DoStep` returns an error, 2 `fmi2DoStep` panics (the export layer must
 /// turn it into `fmi2Fatal` and the host must survive), 3 the output becomes NaN.
@@ -466,9 +605,10 @@ impl Model for Faulty {
 }
 
 /// Every test model's table, for packaging.
-pub static TABLES: [&ModelTable; 4] = [
+pub static TABLES: [&ModelTable; 5] = [
     &DAHLQUIST_TABLE,
     &FEEDTHROUGH_TABLE,
+    &CUBIC_TABLE,
     &FAULTY_TABLE,
     &ROGUE_TABLE,
 ];
