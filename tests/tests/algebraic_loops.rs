@@ -284,3 +284,168 @@ fn several_rates_in_a_system_with_a_loop_are_refused() {
     );
     assert!(!out.exists());
 }
+
+// A nonlinear loop: `a` a Cubic FMU, `a.y = ka a.u^3 + a.w + oa`, and `b` a Feedthrough,
+// `b.y = kb b.u + ob`, wired `a.y -> b.u` and `b.y -> a.u`; a Dahlquist FMU `d`
+// (`d.x = 2 e^-t`) drives `a.w`, so that every communication point has a loop of its own to
+// solve, from the solution of the point before.
+//
+// With ka = 1/2, oa = -1, kb = -1, ob = 5 the unknown z = a.u solves
+// z = 5 - (z^3 / 2 + w - 1), that is z^3 + 2 z + (2 w - 12) = 0: p = 2 > 0, so exactly one real
+// root, given by Cardano's formula. Over the run w = 2 e^-t lies in [0.73, 2], so z lies in
+// [1.67, 1.88], and the loop map's derivative at the solution, the product of the two gains
+// around the loop, is -3 ka z^2 = -1.5 z^2, in [-5.3, -4.1]: |g'| > 4 there, so the
+// fixed-point iteration multiplies the error by more than 4 each pass and diverges (from
+// a.y's first guess it overflows within six passes), while Newton, on a function whose
+// derivative g' - 1 < -1 never vanishes, converges in a few.
+const CUBIC: [&str; 6] = [
+    "a.k=0.5",
+    "a.offset=-1",
+    "b.k=-1",
+    "b.offset=5",
+    "d.lambda=-1",
+    "d.x0=2",
+];
+
+fn cubic_loop(dir: &Path) -> PathBuf {
+    SspBuilder::new()
+        .component("a", "test/Cubic.fmu")
+        .component("b", "test/Feedthrough.fmu")
+        .component("d", "test/Dahlquist.fmu")
+        .connect("a.y", "b.u")
+        .connect("b.y", "a.u")
+        .connect("d.x", "a.w")
+        .write(&dir.join("ssp"))
+}
+
+fn run_cubic(dir: &Path, out: &Path, extra: &[&str]) -> Outcome {
+    let system = cubic_loop(dir);
+    let mut args: Vec<String> = [
+        "run",
+        &system.display().to_string(),
+        "--stop",
+        "1",
+        "--step",
+        "0.125",
+        "--out",
+        &out.display().to_string(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for p in CUBIC {
+        args.push("--param".into());
+        args.push(p.into());
+    }
+    args.extend(extra.iter().map(|s| s.to_string()));
+    cosim(&args)
+}
+
+/// The real root of z^3 + p z + q = 0 for p > 0 by Cardano, `s - p / (3 s)` with
+/// `s = cbrt(-q/2 + sqrt(q^2/4 + p^3/27))`: the second cube root written through the first
+/// (their product is -p/3), which avoids the cancellation of the textbook form.
+fn cardano(p: f64, q: f64) -> f64 {
+    let s = (-q / 2.0 + (q * q / 4.0 + p * p * p / 27.0).sqrt()).cbrt();
+    s - p / (3.0 * s)
+}
+
+/// The default tolerance bounds the scaled residual |g(x) - x| / max(1, |x|) by 1e-10 at the
+/// torn input x (b.u or a.u, |x| < 3.4). g(x) - x has slope g' - 1 <= -5.1, so x is within
+/// 1e-10 * 3.4 / 5.1 of the solution, and each recorded value, g(x) or a function of it of
+/// slope at most 1, within |g'| = 5.3 times that: 3.6e-10. 1e-9 holds with room; the
+/// closed form itself is good to rounding (checked below to 1e-12).
+const CUBIC_CLOSE: f64 = 1e-9;
+
+#[test]
+fn a_nonlinear_loop_on_real_fmus_is_solved_by_newton_at_every_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r.csv");
+    // The inputs too: each shows the value of the output that drives it.
+    let outcome = run_cubic(dir.path(), &out, &["--variables", "a.*,b.*,d.x"]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    let table = results(&out);
+    assert_eq!(table.rows.len(), 9, "t = 0, 0.125, ..., 1");
+    let time = column(&table, "time");
+    let w = column(&table, "d.x");
+    let mut roots = Vec::new();
+    for (k, (&t, &w)) in time.iter().zip(&w).enumerate() {
+        // d.x is the Dahlquist FMU's exact solution, up to the rounding of its steps.
+        assert!((w - 2.0 * (-t).exp()).abs() <= 1e-12, "d.x at row {k}: {w}");
+        let q = 2.0 * w - 12.0;
+        let z = cardano(2.0, q);
+        assert!(
+            (z * z * z + 2.0 * z + q).abs() <= 1e-12,
+            "root at row {k}: {z}"
+        );
+        // The loop map's slope there, ka * 3 z^2 * kb (ka = 1/2, kb = -1): fixed point
+        // cannot converge.
+        let (ka, kb) = (0.5, -1.0);
+        let slope = ka * 3.0 * z * z * kb;
+        assert!(slope < -4.0, "row {k}: slope {slope}");
+        roots.push(z);
+    }
+    // Every row is a loop of its own: the solution moves with w.
+    assert!(roots.windows(2).all(|r| r[1] > r[0] + 1e-3), "{roots:?}");
+    for (name, expected) in [
+        ("a.u", roots.clone()),
+        ("b.y", roots.clone()),
+        (
+            "a.y",
+            roots
+                .iter()
+                .zip(&w)
+                .map(|(z, w)| 0.5 * z * z * z + w - 1.0)
+                .collect(),
+        ),
+        (
+            "b.u",
+            roots
+                .iter()
+                .zip(&w)
+                .map(|(z, w)| 0.5 * z * z * z + w - 1.0)
+                .collect(),
+        ),
+        ("a.w", w.clone()),
+    ] {
+        for (k, (got, want)) in column(&table, name).iter().zip(&expected).enumerate() {
+            assert!(
+                (got - want).abs() <= CUBIC_CLOSE,
+                "{name} at row {k} (t = {}): {got}, expected {want}",
+                time[k]
+            );
+        }
+    }
+}
+
+#[test]
+fn a_nonlinear_loop_fixed_point_diverges_on_stops_in_one_line_and_keeps_the_old_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let outputs = dir.path().join("out");
+    std::fs::create_dir_all(&outputs).unwrap();
+    let out = outputs.join("r.csv");
+    // A result from before: a failed run must neither replace nor truncate it.
+    std::fs::write(&out, "time,kept\n0,1\n").unwrap();
+    let outcome = run_cubic(dir.path(), &out, &["--loop-solver", "fixed-point"]);
+    assert_eq!(outcome.code, Some(1), "{outcome:?}");
+    let lines = outcome.stderr_lines();
+    assert_eq!(lines.len(), 1, "{lines:?}");
+    let line = lines[0];
+    assert!(
+        line.starts_with("error: at t = 0: algebraic loop "),
+        "{line}"
+    );
+    for word in [
+        "a.y",
+        "b.u",
+        "b.y",
+        "a.u",
+        "the fixed-point iteration",
+        "residual ",
+        // The iterates overflow before the iterations allowed are spent.
+        "and the next pass failed: a: fmi2GetReal returned an infinite output",
+    ] {
+        assert!(line.contains(word), "{word} not in {line}");
+    }
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), "time,kept\n0,1\n");
+    assert_eq!(entries(&outputs), ["r.csv"]);
+}

@@ -175,14 +175,24 @@ impl Loops {
             *x = values.real[s];
         }
         let mut iterations = 0;
+        let mut worst = f64::NAN;
         loop {
-            evaluate(plan, slaves, values, &self.unknowns, &self.x, &mut self.gx)?;
-            let worst = residual(&self.x, &self.gx);
+            if let Err(e) = evaluate(plan, slaves, values, &self.unknowns, &self.x, &mut self.gx) {
+                // Once the iteration has moved the torn inputs away from what their sources
+                // gave, a failed pass (an output overflowing as the iterates diverge, say) is
+                // the loop's failure: the FMU's own words stay in the message.
+                return Err(if iterations == 0 {
+                    e
+                } else {
+                    self.failure(worst, iterations, Failure::Pass(e))
+                });
+            }
+            worst = residual(&self.x, &self.gx);
             if worst <= self.settings.tolerance {
                 return Ok(());
             }
             if iterations == self.settings.max_iterations || !worst.is_finite() {
-                return Err(self.failure(worst, iterations, None));
+                return Err(self.failure(worst, iterations, Failure::Limit));
             }
             iterations += 1;
             match self.settings.solver {
@@ -199,8 +209,8 @@ impl Loops {
                 LoopSolver::Newton => {
                     self.newton_step(plan, slaves, values)
                         .map_err(|why| match why {
-                            Step::Slave(e) => e,
-                            Step::Singular => self.failure(worst, iterations, Some("singular")),
+                            Step::Slave(e) => self.failure(worst, iterations, Failure::Pass(e)),
+                            Step::Singular => self.failure(worst, iterations, Failure::Singular),
                         })?;
                 }
             }
@@ -247,14 +257,18 @@ impl Loops {
         Ok(())
     }
 
-    fn failure(&self, worst: f64, iterations: u32, why: Option<&str>) -> SlaveError {
+    fn failure(&self, worst: f64, iterations: u32, why: Failure) -> SlaveError {
         let settings = &self.settings;
         let message = match why {
-            Some(why) => format!(
-                "its Jacobian is {why} after {iterations} iterations, residual {}",
+            Failure::Singular => format!(
+                "its Jacobian is singular after {iterations} iterations, residual {}",
                 crate::human::Human(worst)
             ),
-            None => format!(
+            Failure::Pass(e) => format!(
+                "residual {} after {iterations} iterations, and the next pass failed: {e}",
+                crate::human::Human(worst)
+            ),
+            Failure::Limit => format!(
                 "residual {} above --loop-tolerance {} after {iterations} iterations \
                  (--max-loop-iterations {})",
                 crate::human::Human(worst),
@@ -277,6 +291,15 @@ impl Loops {
 enum Step {
     Slave(SlaveError),
     Singular,
+}
+
+/// Why the iteration gave up, for its message.
+enum Failure {
+    /// The iterations allowed are spent, or the residual is not finite.
+    Limit,
+    Singular,
+    /// A pass at an iterate failed.
+    Pass(SlaveError),
 }
 
 /// `g(x)` into `gx`: the unknowns' slots set to `x`, one pass, the slots read back.
