@@ -313,7 +313,8 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
                      start, params, algorithm, threads, input, extrapolation=0, adaptive=None,
                      atol=None, min_step=None, max_step=None, tolerance=None,
                      constant_step=False, nan="stop", interface_type=None, solver=None,
-                     step_of=None, scenario=None):
+                     step_of=None, scenario=None, loop_solver="newton", loop_tolerance=None,
+                     max_loop_iterations=None, loop_relaxation=None):
     """The arguments of `_cosim.Sweep`, a tuple that also keys a worker's loaded sweeps."""
     metrics = dict(metrics or {})
     unknown = set(metrics) - _METRIC_KEYS - set(_METRIC_KINDS)
@@ -355,6 +356,10 @@ def _sweep_arguments(system, stop, step, grid, random, samples, seed, metrics, p
         _choice(solver, "solver"),
         tuple(_step_of(step_of)),
         None if scenario is None else _path(scenario, "scenario"),
+        str(loop_solver),
+        _time(loop_tolerance, "loop_tolerance"),
+        None if max_loop_iterations is None else int(max_loop_iterations),
+        _time(loop_relaxation, "loop_relaxation"),
     )
 
 
@@ -393,7 +398,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
           algorithm="gauss-seidel", threads=None, input=None, batch_size=None,
           extrapolation=0, adaptive=None, atol=None, min_step=None, max_step=None,
           tolerance=None, constant_step=False, nan="stop", interface_type=None, solver=None,
-          step_of=None, scenario=None):
+          step_of=None, scenario=None, loop_solver="newton", loop_tolerance=None,
+          max_loop_iterations=None, loop_relaxation=None):
     """Runs a parameter sweep as `cosim sweep` does and returns its rows as a DataFrame.
 
     `grid` maps a parameter to a list of values or to `"START:STOP:COUNT"`; `random` maps
@@ -405,8 +411,10 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
     of those names; `tolerance` is the relative tolerance passed to every FMU, as
     `cosim run --tolerance` (default: each FMU's DefaultExperiment tolerance); `extrapolation` is `--extrapolation`, and
     `adaptive`, `atol`, `min_step` and `max_step` are `--adaptive` and its companions;
-    `constant_step`, `nan`, `interface_type`, `solver`, `step_of` and `scenario` are as for
-    `run`. The rows are `cosim sweep`'s: `run`, the swept
+    `constant_step`, `nan`, `interface_type`, `solver`, `step_of`, `scenario`,
+    `loop_solver`, `loop_tolerance`, `max_loop_iterations` and `loop_relaxation` are as for
+    `run` (the last four: how every run iterates the system's algebraic loops, as
+    `cosim sweep --loop-solver` and its companions). The rows are `cosim sweep`'s: `run`, the swept
     values, the metrics, and `error`, empty for a run that completed and else why it failed.
 
     Without `client` the runs go to `threads` threads here (default: every core), in chunks
@@ -420,7 +428,8 @@ def sweep(system, stop=None, step=None, grid=None, random=None, samples=None, se
                                  parameter_set, start, params, algorithm, threads, input,
                                  extrapolation, adaptive, atol, min_step, max_step, tolerance,
                                  constant_step, nan, interface_type, solver, step_of,
-                                 scenario)
+                                 scenario, loop_solver, loop_tolerance, max_loop_iterations,
+                                 loop_relaxation)
     # Loaded here too, so a bad sweep is refused here with the command line's message.
     local = _open_sweep(arguments)
     count = len(local.runs)

@@ -626,7 +626,8 @@ impl Sweep {
                         parameter_set, params, algorithm, threads, torque, error_columns, metrics,
                         settling_band, rms_from, input, extrapolation, adaptive, atol, min_step,
                         max_step, tolerance, constant_step, nan, interface_type, solver,
-                        step_of, scenario))]
+                        step_of, scenario, loop_solver, loop_tolerance, max_loop_iterations,
+                        loop_relaxation))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -660,7 +661,17 @@ impl Sweep {
         solver: Option<String>,
         step_of: Vec<(String, f64)>,
         scenario: Option<PathBuf>,
+        loop_solver: &str,
+        loop_tolerance: Option<f64>,
+        max_loop_iterations: Option<u32>,
+        loop_relaxation: Option<f64>,
     ) -> PyResult<Sweep> {
+        let loops = loop_settings(
+            loop_solver,
+            loop_tolerance,
+            max_loop_iterations,
+            loop_relaxation,
+        )?;
         let algorithm = algorithm_named(&algorithm)?;
         let extrapolation = extrapolation_order(extrapolation)?;
         let non_finite = non_finite_named(nan)?;
@@ -701,6 +712,7 @@ impl Sweep {
                     solver,
                     step_of,
                     scenario,
+                    loops,
                     ..RunSpec::new(system)
                 },
                 design,

@@ -1,6 +1,7 @@
-"""The Python module's `loop_solver=`, `loop_tolerance=`, `max_loop_iterations=` and
-`real_time=` act as `cosim run`'s flags (docs/semantics.md, "Algebraic loops" and "Real
-time")."""
+"""The Python module's `loop_solver=`, `loop_tolerance=`, `max_loop_iterations=`,
+`loop_relaxation=` and `real_time=` act as `cosim run`'s flags, and the loop keywords as
+`cosim sweep`'s in `cosim.sweep`, in-process and on Dask workers (docs/semantics.md,
+"Algebraic loops" and "Real time")."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import numpy as np
 import pytest
 
 from conftest import fmu_path
-from test_pymodule import assert_same_as_csv, cli_run
+from test_pymodule import (assert_frame_is_csv, assert_same_as_csv, cli_run, cli_sweep,
+                           local_cluster)
 
 import cosim
 
@@ -68,6 +70,77 @@ def test_a_loop_fixed_point_cannot_solve_raises_naming_it(loop):
         cosim.run(loop, stop=1.0, params=PARAMS, loop_solver="fixed-point", loop_relaxation=0)
     with pytest.raises(cosim.Error, match="loop-tolerance 0"):
         cosim.run(loop, stop=1.0, params=PARAMS, loop_tolerance=0)
+
+
+# a.y = a.u / 2 + o, b.y = 2 - b.u / 2: the gain around the loop is -1/4, so fixed point
+# converges, dividing the error by 4 a pass, and a.y = (1 + o) / 1.25. One fixed-point
+# update leaves a quarter of the error (far above the default tolerance); relaxed by
+# w = 1 / (1 + 1/4) = 0.8 it lands on the solution; Newton solves a linear loop in one.
+CONTRACTING = {"a.k": 0.5, "b.k": -0.5, "b.offset": 2.0}
+OFFSETS = [1.0, 3.0]
+SOLVED = [(1.0 + o) / 1.25 for o in OFFSETS]
+ONE_UPDATE = {"loop_solver": "fixed-point", "max_loop_iterations": 1}
+ONE_UPDATE_FLAGS = ["--loop-solver", "fixed-point", "--max-loop-iterations", "1"]
+
+
+def sweep_loop(loop, **keywords):
+    return cosim.sweep(loop, stop=1.0, step=0.25, grid={"a.offset": OFFSETS},
+                       params=CONTRACTING, metrics={"final": ["a.y"]}, threads=1, **keywords)
+
+
+def assert_solved(frame):
+    assert frame["error"].tolist() == ["", ""], frame["error"].tolist()
+    # Within the bound the default tolerance gives a contraction of gain 1/4 (1e-10 scaled
+    # by |x| < 4, times 4/3), with room.
+    assert np.all(np.abs(frame["a.y.final"].to_numpy() - SOLVED) <= 1e-9), frame
+
+
+def assert_every_run_stopped_after_one_update(caught):
+    assert str(caught.value).startswith("every run failed; the first: at t = 0: algebraic "
+                                        "loop "), caught.value
+    for error in caught.value.result["error"]:
+        assert "the fixed-point iteration" in error, error
+        assert "after 1 iterations (--max-loop-iterations 1)" in error, error
+
+
+def test_sweep_takes_the_loop_keywords_as_cosim_sweep_takes_its_flags(loop, tmp_path):
+    # Newton, the default, and fixed point with the default 100 updates both solve it.
+    assert_solved(sweep_loop(loop))
+    assert_solved(sweep_loop(loop, loop_solver="fixed-point"))
+    # With one update, fixed point stops every run (Newton would have solved it: the
+    # solver reached the runs; the default 100 would have converged: so did the limit).
+    with pytest.raises(cosim.Error) as caught:
+        sweep_loop(loop, **ONE_UPDATE)
+    assert_every_run_stopped_after_one_update(caught)
+    # The relaxation that makes one update enough, and a tolerance one pass meets.
+    relaxed = sweep_loop(loop, **ONE_UPDATE, loop_relaxation=0.8)
+    assert_solved(relaxed)
+    assert sweep_loop(loop, **ONE_UPDATE, loop_tolerance=10)["error"].tolist() == ["", ""]
+    flags = ["--stop", "1", "--step", "0.25", "--grid", "a.offset=1,3", "--metric",
+             "final=a.y", *[x for n, v in CONTRACTING.items() for x in ("--param", f"{n}={v}")]]
+    assert_frame_is_csv(relaxed, cli_sweep(tmp_path, loop, flags + ONE_UPDATE_FLAGS +
+                                           ["--loop-relaxation", "0.8"]))
+    # Bad values, refused with the command line's words before any run.
+    with pytest.raises(cosim.Error, match="kinsol"):
+        sweep_loop(loop, loop_solver="kinsol")
+    with pytest.raises(cosim.Error, match="--loop-tolerance 0"):
+        sweep_loop(loop, loop_tolerance=0)
+    with pytest.raises(cosim.Error, match="--max-loop-iterations 0"):
+        sweep_loop(loop, max_loop_iterations=0)
+    with pytest.raises(cosim.Error, match="--loop-relaxation 0"):
+        sweep_loop(loop, loop_solver="fixed-point", loop_relaxation=0)
+
+
+def test_the_loop_keywords_reach_a_sweeps_dask_workers(loop):
+    from dask.distributed import Client
+
+    with local_cluster() as cluster, Client(cluster) as client:
+        client.wait_for_workers(2, timeout=60)
+        with pytest.raises(cosim.Error) as caught:
+            sweep_loop(loop, client=client, batch_size=1, **ONE_UPDATE)
+        assert_every_run_stopped_after_one_update(caught)
+        assert_solved(sweep_loop(loop, client=client, batch_size=1, **ONE_UPDATE,
+                                 loop_relaxation=0.8))
 
 
 def test_real_time_paces_the_run_and_reports_the_factor(tmp_path):
