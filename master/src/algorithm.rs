@@ -301,6 +301,19 @@ struct GetCall {
     check_finite: bool,
 }
 
+/// A connected input whose column shows the value it is set to (with a scenario's action
+/// applied) instead of its source's: [`Plan::echo_inputs`].
+#[derive(Clone, Copy, Debug)]
+struct Echo {
+    input: VarRef,
+    vr: u32,
+    /// The output driving it, and that output's component.
+    source: Slot,
+    source_component: usize,
+    /// Where its column's value is kept.
+    slot: Slot,
+}
+
 #[derive(Debug)]
 struct SetCall {
     component: usize,
@@ -581,6 +594,9 @@ pub struct Plan {
     modifiers: crate::scenario::Modifiers,
     /// The algebraic loops' iteration, when the system has loops.
     loops: Option<loops::Loops>,
+    /// Connected inputs recorded as set ([`Plan::echo_inputs`]); empty without a scenario
+    /// acting on one.
+    echoes: Vec<Echo>,
 }
 
 impl Plan {
@@ -737,6 +753,101 @@ impl Plan {
             rates: Vec::new(),
             point: (0, 0),
             modifiers: crate::scenario::Modifiers::default(),
+            echoes: Vec::new(),
+        }
+    }
+
+    /// Gives each of `inputs` that a connection drives a slot of its own, which holds, after
+    /// each exchange, the value the exchange sets on it: its source's value with the
+    /// scenario's action in force applied, updated where the connection passes a value
+    /// (at every point, or with several rates at its transfers) and held in between. Its
+    /// column ([`Plan::slot`]) is then what the FMU was given. To be called before the
+    /// recorded columns are laid out; with no action in force the value is the source's,
+    /// bit for bit.
+    pub fn echo_inputs(&mut self, system: &System, inputs: &[VarRef]) {
+        for &input in inputs {
+            if self.echoes.iter().any(|e| e.input == input) {
+                continue;
+            }
+            let Some(link) = system.links.iter().find(|l| l.to == input) else {
+                continue;
+            };
+            let Some(source) = self
+                .slots
+                .iter()
+                .find(|(r, _)| *r == link.from)
+                .map(|(_, s)| *s)
+            else {
+                continue;
+            };
+            let index = match source.carrier {
+                Carrier::Real => {
+                    self.template.real.push(0.0);
+                    self.template.real.len()
+                }
+                Carrier::Integer => {
+                    self.template.integer.push(0);
+                    self.template.integer.len()
+                }
+                Carrier::Boolean => {
+                    self.template.boolean.push(false);
+                    self.template.boolean.len()
+                }
+                Carrier::Integer64 => {
+                    self.template.integer64.push(0);
+                    self.template.integer64.len()
+                }
+            } - 1;
+            self.echoes.push(Echo {
+                input,
+                vr: system.variable(input).value_reference,
+                source,
+                source_component: link.from.component,
+                slot: Slot {
+                    carrier: source.carrier,
+                    index,
+                },
+            });
+        }
+    }
+
+    /// The echoed inputs' values after an exchange: where the connection passes a value
+    /// at this point, the value the set call gives the input (the same source slot and
+    /// action as [`Plan::set`], which under Jacobi runs after the row, from these values);
+    /// elsewhere the value it holds.
+    fn fill_echoes(&self, values: &mut Values) {
+        let (k, steps) = self.point;
+        let factor = |c: usize| self.rates.get(c).copied().unwrap_or(1).max(1);
+        for e in &self.echoes {
+            let period = lcm(factor(e.input.component), factor(e.source_component));
+            if !(period <= 1 || k.is_multiple_of(period) || k >= steps) {
+                continue;
+            }
+            let op = self
+                .modifiers
+                .inputs
+                .iter()
+                .find(|(c, vr, _)| *c == e.input.component && *vr == e.vr)
+                .map(|(_, _, op)| *op);
+            let (from, to) = (e.source.index, e.slot.index);
+            match e.source.carrier {
+                Carrier::Real => {
+                    let v = values.real[from];
+                    values.real[to] = op.map_or(v, |op| op.real(v));
+                }
+                Carrier::Integer => {
+                    let v = values.integer[from];
+                    values.integer[to] = op.map_or(v, |op| op.integer(v));
+                }
+                Carrier::Boolean => {
+                    let v = values.boolean[from];
+                    values.boolean[to] = op.map_or(v, |op| op.boolean(v));
+                }
+                Carrier::Integer64 => {
+                    let v = values.integer64[from];
+                    values.integer64[to] = op.map_or(v, |op| op.integer64(v));
+                }
+            }
         }
     }
 
@@ -880,7 +991,8 @@ impl Plan {
     /// driving it.
     pub fn slot(&self, system: &System, r: VarRef) -> Option<Slot> {
         let direct = self.slots.iter().find(|(s, _)| *s == r).map(|(_, s)| *s);
-        direct.or_else(|| {
+        let echoed = || self.echoes.iter().find(|e| e.input == r).map(|e| e.slot);
+        direct.or_else(echoed).or_else(|| {
             let from = system.links.iter().find(|l| l.to == r)?.from;
             self.slots.iter().find(|(s, _)| *s == from).map(|(_, s)| *s)
         })
@@ -1131,7 +1243,9 @@ impl Plan {
                 self.loops = Some(loops);
                 result
             }
-        }
+        }?;
+        self.fill_echoes(values);
+        Ok(())
     }
 
     /// One pass of the Gauss-Seidel exchange, in schedule order.
@@ -1195,7 +1309,9 @@ impl Plan {
             Ok(())
         })();
         self.calls = calls;
-        result
+        result?;
+        self.fill_echoes(values);
+        Ok(())
     }
 
     pub(crate) fn set_all(

@@ -642,6 +642,9 @@ impl RunSpec {
         }
         .map_err(|e| SpecError::Inputs(e.to_string()))?;
         let mut plan = Plan::new(system);
+        // Before the columns are laid out: a connected input the scenario acts on is
+        // recorded as the FMU is given it.
+        plan.echo_inputs(system, &scenario.driven_inputs());
         let recorded = if self.variables.is_empty() {
             loaded.default_variables()
         } else {
@@ -875,6 +878,11 @@ impl Prepared {
 
     pub fn system(&self) -> &crate::system::System {
         &self.loaded.system
+    }
+
+    /// The exchange as laid out for this run (where each column's value is kept).
+    pub fn plan(&self) -> &Plan {
+        &self.plan
     }
 
     /// One instance per component, in this process or each in a child process, as the

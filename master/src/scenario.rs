@@ -332,6 +332,18 @@ impl Scenario {
         Ok(())
     }
 
+    /// The connected inputs some event acts on, each once, in the file's order: their
+    /// columns show the value they are set to ([`crate::algorithm::Plan::echo_inputs`]).
+    pub fn driven_inputs(&self) -> Vec<VarRef> {
+        let mut found: Vec<VarRef> = Vec::new();
+        for e in self.events.iter().filter(|e| e.target == Target::Driven) {
+            if !found.contains(&e.variable) {
+                found.push(e.variable);
+            }
+        }
+        found
+    }
+
     /// Back to the start, for another run.
     pub fn rewind(&mut self) {
         self.next = 0;

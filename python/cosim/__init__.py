@@ -164,7 +164,8 @@ def run(system, stop=None, step=None, start=None, parameter_set=None, params=Non
     just before and after each event (as `--record-events`). `step_of` is a dict
     `{"controller": 0.004}`: that component steps every so many seconds, a whole multiple
     of `step` (as `--step-of controller=0.004`); `scenario` the path of a scenario file
-    in libcosim's format, YAML or JSON (as `--scenario`).
+    in libcosim's format, YAML or JSON (as `--scenario`; a connected input it acts on is
+    recorded as the FMU was given it).
     `real_time` paces the run at
     that many times wall time (as `--real-time`; `real_time=1` is real time), and `stats`
     then also holds `real_time_factor`, the factor achieved; a run that cannot keep up

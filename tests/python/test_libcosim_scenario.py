@@ -5,18 +5,21 @@ What libcosim does differently, and these tests pin: it applies an action on an 
 the values it reads after the component's next step, so an output action (and its reset)
 acts one base step later than ours; and its observer shows an input as it was before the
 point's actions, one row later than our rows, which show the value the step from that point
-uses. With the output events of our file one step later, the runs agree to rounding.
+uses. With the output events of our file one step later, the runs agree to rounding. The
+same holds for an input a connection drives: both show the value the FMU was given, with the
+action applied, ours one row earlier.
 """
 
 from __future__ import annotations
 
 import json
+import shutil
 import zipfile
 
 import numpy as np
 
 from conftest import fmu_path
-from test_libcosim_rates import cosim_rows, libcosim_rows
+from test_libcosim_rates import PAIR_SSD, cosim_rows, libcosim_rows
 
 H = 0.001
 STEPS = 200
@@ -59,3 +62,28 @@ def test_the_arm_under_a_scenario_is_libcosims_with_outputs_one_step_later(tmp_p
     # The file unshifted is a different run: the comparison sees the output's timing.
     same_file = cosim_rows(ssp, H, STEPS, COLUMNS, scenario=theirs_file)
     assert np.abs(same_file[:, 0] - theirs[:, 0]).max() > 1e-7
+
+
+def test_an_override_of_a_connected_input_is_libcosims_column_one_row_earlier(tmp_path):
+    """A counter (x = t) feeding a sampler (y = u) at 1 s steps, the sampler's input
+    overridden from 3 s to 6 s: whole numbers, compared exactly."""
+    ssp = tmp_path / "pair"
+    (ssp / "resources").mkdir(parents=True)
+    for fmu in ("Dahlquist", "Feedthrough"):
+        shutil.copy(fmu_path(f"test/{fmu}.fmu"), ssp / "resources" / f"{fmu}.fmu")
+    (ssp / "SystemStructure.ssd").write_text(PAIR_SSD)
+    scenario = tmp_path / "override.json"
+    scenario.write_text(json.dumps({"events": [
+        {"time": 3.0, "model": "sampler", "variable": "u", "action": "override",
+         "value": 50.0},
+        {"time": 6.0, "model": "sampler", "variable": "u", "action": "reset"},
+    ], "end": 8.0}))
+    columns = ["counter.x", "sampler.u", "sampler.y"]
+    start = {"counter.lambda": 0.0, "counter.x0": 0.0, "counter.u": 1.0}
+    theirs = libcosim_rows(ssp, 1.0, 10, columns, initial=start, scenario=scenario)
+    ours = cosim_rows(ssp, 1.0, 10, columns, params=start, scenario=scenario)
+    # Rows at t = 1, ..., 10. The override acts on the steps from 3, 4 and 5.
+    assert ours[:, 1].tolist() == [1, 2, 50, 50, 50, 6, 7, 8, 9, 10]
+    assert theirs[:, 1].tolist() == [0, 1, 2, 50, 50, 50, 6, 7, 8, 9]
+    # The sampler's output and the counter: the same rows.
+    assert np.array_equal(ours[:, [0, 2]], theirs[:, [0, 2]])

@@ -140,8 +140,75 @@ fn an_output_override_changes_what_its_connection_carries_and_a_bias_adds_to_an_
     let y = [0.0, 1.0, 2.0, 100.0, 100.0, 5.0, 6.5, 7.5, 8.0, 9.0, 10.0];
     assert_eq!(column(&table, "counter.x"), x);
     assert_eq!(column(&table, "sampler.y"), y);
-    // The recorded connected input is the value of the output driving it.
-    assert_eq!(column(&table, "sampler.u"), x);
+    // The recorded connected input is what the sampler was given: y = u, the bias included.
+    assert_eq!(column(&table, "sampler.u"), y);
+}
+
+/// `sampler.u` overridden to 50 from 3 s and reset at 6 s, on the pair at 1 s steps.
+fn override_input(dir: &Path) -> PathBuf {
+    let file = dir.join("override.yml");
+    std::fs::write(
+        &file,
+        [
+            "defaults: { model: sampler, variable: u }",
+            "events:",
+            "  - { time: 3, action: override, value: 50 }",
+            "  - { time: 6, action: reset }",
+            "",
+        ]
+        .join("\n"),
+    )
+    .unwrap();
+    file
+}
+
+#[test]
+fn an_override_of_a_connected_input_shows_in_its_column_over_the_rows_the_fmu_got_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = pair(&dir.path().join("ssp"));
+    let file = override_input(dir.path());
+    let with = [&PAIR[..], &["--scenario", file.to_str().unwrap()]].concat();
+    let plain_csv = dir.path().join("plain.csv");
+    run(&ssp, &plain_csv, &PAIR);
+    let over_csv = dir.path().join("over.csv");
+    let table = run(&ssp, &over_csv, &with);
+    let t: Vec<f64> = (0..=10).map(f64::from).collect();
+    let given = [0.0, 1.0, 2.0, 50.0, 50.0, 50.0, 6.0, 7.0, 8.0, 9.0, 10.0];
+    assert_eq!(column(&table, "counter.x"), t, "the connection's value");
+    assert_eq!(column(&table, "sampler.u"), given);
+    // The sampler's own word for what it was given: y = u, within the same point.
+    assert_eq!(column(&table, "sampler.y"), given);
+    // Outside [3, 6) every row is the run without the scenario, byte for byte.
+    let (plain, over) = (
+        std::fs::read_to_string(&plain_csv).unwrap(),
+        std::fs::read_to_string(&over_csv).unwrap(),
+    );
+    let (plain, over): (Vec<&str>, Vec<&str>) = (plain.lines().collect(), over.lines().collect());
+    assert_eq!(plain.len(), 12, "the header and 11 rows");
+    for (row, (p, o)) in plain.iter().zip(&over).enumerate() {
+        // Line 0 is the header; line 1 + k the row at t = k.
+        let inside = (4..=6).contains(&row);
+        assert_eq!(p == o, !inside, "line {row}: {p} / {o}");
+    }
+
+    // Jacobi sets the inputs after the row from the values in it: the row at t_k shows the
+    // value the step from t_k uses, which the sampler's y shows one row later.
+    let jacobi = [&with[..], &["--algorithm", "jacobi"]].concat();
+    let table = run(&ssp, &dir.path().join("jacobi.csv"), &jacobi);
+    let u = column(&table, "sampler.u");
+    assert_eq!(u, given);
+    let y = column(&table, "sampler.y");
+    assert_eq!(y[0], 0.0);
+    assert_eq!(y[1..], u[..10]);
+
+    // Every 2 s the sampler is given a value: the override acts at 4 and is taken back at
+    // 6; in between the input holds what it was last given, and so does its column.
+    let rates = [&with[..], &["--step-of", "sampler=2"]].concat();
+    let table = run(&ssp, &dir.path().join("rates.csv"), &rates);
+    let held = [0.0, 0.0, 2.0, 2.0, 50.0, 50.0, 6.0, 6.0, 8.0, 8.0, 10.0];
+    assert_eq!(column(&table, "sampler.u"), held);
+    assert_eq!(column(&table, "sampler.y"), held);
+    assert_eq!(column(&table, "counter.x"), t);
 }
 
 /// `cosim run` on the pair with the scenario `text`, refused in one line naming the file

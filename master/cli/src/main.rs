@@ -250,8 +250,9 @@ struct RunArgs {
     /// (override, bias or reset) and `value`; `defaults` giving any of model, variable and
     /// action for every event; `end`, when every action is taken back. An event acts at the
     /// first communication point at or after its time: on an input or tunable parameter it
-    /// changes what the component is given (for a connected input, every value passed), on
-    /// an output what the output reads as and so what its connections carry. An unknown
+    /// changes what the component is given (for a connected input, every value passed, and
+    /// its column shows the value given), on an output what the output reads as and so
+    /// what its connections carry. An unknown
     /// model or variable, a bad action or a time outside the run is refused in one line
     /// naming the file and the event. Not with --adaptive or --compat.
     #[arg(long, value_name = "FILE.yml")]

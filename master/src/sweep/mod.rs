@@ -210,8 +210,8 @@ fn setup(
 ) -> Result<(Vec<Target>, Columns), SweepError> {
     let system = run.system();
     let targets = resolve_targets(system, names).map_err(SweepError::Setup)?;
-    let plan = Plan::new(system);
-    let columns = Columns::select(system, &plan, &metrics.columns()).map_err(|e| {
+    // The run's own plan: a connected input a scenario acts on has a slot of its own there.
+    let columns = Columns::select(system, run.plan(), &metrics.columns()).map_err(|e| {
         SweepError::Setup(format!(
             "{e} (choose the metric columns with --metric, --torque and --error)"
         ))
