@@ -641,10 +641,7 @@ impl RunSpec {
             InputSource::Text { label, text } => ExternalInputs::parse(label, text, system, naming),
         }
         .map_err(|e| SpecError::Inputs(e.to_string()))?;
-        let mut plan = Plan::new(system);
-        // Before the columns are laid out: a connected input the scenario acts on is
-        // recorded as the FMU is given it.
-        plan.echo_inputs(system, &scenario.driven_inputs());
+        let mut plan = exchange_plan(system, &scenario);
         let recorded = if self.variables.is_empty() {
             loaded.default_variables()
         } else {
@@ -952,7 +949,7 @@ impl Prepared {
     ) -> Result<Report, RunError> {
         stepped(
             system,
-            &mut Plan::new(system),
+            &mut exchange_plan(system, &self.options.scenario),
             (&self.experiment, &self.options, &self.stepping),
             slaves,
             observer,
@@ -962,6 +959,15 @@ impl Prepared {
     pub fn source(&self) -> &Path {
         Path::new(&self.loaded.system.file)
     }
+}
+
+/// The exchange of `system` before any recorded column is added: a connected input the
+/// scenario acts on has a slot of its own, recorded as the FMU is given it. A run and each
+/// run of a sweep lay it out alike, so the sweep's metric columns index either.
+fn exchange_plan(system: &crate::system::System, scenario: &Scenario) -> Plan {
+    let mut plan = Plan::new(system);
+    plan.echo_inputs(system, &scenario.driven_inputs());
+    plan
 }
 
 /// Our algorithms' run of `system` over `plan` (laid out for it), as a [`Report`].

@@ -309,3 +309,62 @@ fn isolated_and_in_process_runs_under_a_scenario_write_the_same_bytes() {
     run(&ssp, &plain, &ARM);
     assert_ne!(bytes, std::fs::read(&plain).unwrap(), "the scenario acted");
 }
+
+/// The sweep's metrics and an isolated run read the same column: what the sampler was given.
+#[test]
+fn a_sweep_and_an_isolated_run_see_the_overridden_connected_input_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = pair(&dir.path().join("ssp"));
+    let file = override_input(dir.path());
+    let with = [&PAIR[..], &["--scenario", file.to_str().unwrap()]].concat();
+    let inside = dir.path().join("in.csv");
+    let table = run(&ssp, &inside, &with);
+    let apart = dir.path().join("iso.csv");
+    run(&ssp, &apart, &[&with[..], &["--isolate"]].concat());
+    assert_eq!(
+        std::fs::read(&inside).unwrap(),
+        std::fs::read(&apart).unwrap()
+    );
+    let u = column(&table, "sampler.u");
+    let sweep_out = dir.path().join("sweep.csv");
+    let mut args: Vec<String> = vec!["sweep".into(), ssp.display().to_string()];
+    args.extend(
+        [
+            "--stop",
+            "10",
+            "--step",
+            "1",
+            "--param",
+            "counter.lambda=0",
+            "--param",
+            "counter.u=1",
+            "--grid",
+            "counter.x0=0",
+            "--metric",
+            "max=sampler.u",
+            "--metric",
+            "mean=sampler.u",
+            "--scenario",
+            file.to_str().unwrap(),
+            "--threads",
+            "1",
+            "--quiet",
+            "--out",
+        ]
+        .map(String::from),
+    );
+    args.push(sweep_out.display().to_string());
+    let outcome = cosim(&args);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    let text = std::fs::read_to_string(&sweep_out).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines[0], "run,counter.x0,sampler.u.max,sampler.u.mean,error",
+        "{text}"
+    );
+    let cells: Vec<&str> = lines[1].split(',').collect();
+    let mean = u.iter().sum::<f64>() / u.len() as f64;
+    assert_eq!(cells[2].parse::<f64>().unwrap(), 50.0, "{text}");
+    assert_eq!(cells[3].parse::<f64>().unwrap(), mean, "{text}");
+    assert_eq!(cells[4], "", "{text}");
+}
