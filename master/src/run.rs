@@ -641,7 +641,7 @@ impl RunSpec {
             InputSource::Text { label, text } => ExternalInputs::parse(label, text, system, naming),
         }
         .map_err(|e| SpecError::Inputs(e.to_string()))?;
-        let mut plan = Plan::new(system);
+        let mut plan = exchange_plan(system, &scenario);
         let recorded = if self.variables.is_empty() {
             loaded.default_variables()
         } else {
@@ -877,6 +877,11 @@ impl Prepared {
         &self.loaded.system
     }
 
+    /// The exchange as laid out for this run (where each column's value is kept).
+    pub fn plan(&self) -> &Plan {
+        &self.plan
+    }
+
     /// One instance per component, in this process or each in a child process, as the
     /// spec's hosting says; for an adaptive run, each must be able to save its state.
     pub fn instantiate(&self) -> Result<Vec<Box<dyn Slave>>, SpecError> {
@@ -944,7 +949,7 @@ impl Prepared {
     ) -> Result<Report, RunError> {
         stepped(
             system,
-            &mut Plan::new(system),
+            &mut exchange_plan(system, &self.options.scenario),
             (&self.experiment, &self.options, &self.stepping),
             slaves,
             observer,
@@ -954,6 +959,15 @@ impl Prepared {
     pub fn source(&self) -> &Path {
         Path::new(&self.loaded.system.file)
     }
+}
+
+/// The exchange of `system` before any recorded column is added: a connected input the
+/// scenario acts on has a slot of its own, recorded as the FMU is given it. A run and each
+/// run of a sweep lay it out alike, so the sweep's metric columns index either.
+fn exchange_plan(system: &crate::system::System, scenario: &Scenario) -> Plan {
+    let mut plan = Plan::new(system);
+    plan.echo_inputs(system, &scenario.driven_inputs());
+    plan
 }
 
 /// Our algorithms' run of `system` over `plan` (laid out for it), as a [`Report`].
