@@ -805,6 +805,8 @@ impl Plan {
                     self.template.integer64.push(0);
                     self.template.integer64.len()
                 }
+                // No connection carries text, so no exchanged slot is one.
+                Carrier::Text => continue,
             } - 1;
             self.echoes.push(Echo {
                 input,
@@ -855,6 +857,7 @@ impl Plan {
                     let v = values.integer64[from];
                     values.integer64[to] = op.map_or(v, |op| op.integer64(v));
                 }
+                Carrier::Text => {}
             }
         }
     }
