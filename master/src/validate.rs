@@ -7,6 +7,7 @@ use std::path::Path;
 
 use model_description::fmi1::ModelDescription1;
 use model_description::fmi3::ModelDescription3;
+use model_description::vocabulary;
 use model_description::{problems, ModelDescription};
 
 use crate::importer::elf::exported_symbols;
@@ -84,6 +85,11 @@ fn check_fmu(path: &Path) -> Vec<String> {
     let declared = if model_description::fmi3::is_fmi3(&xml) {
         match ModelDescription3::from_xml(&xml) {
             Ok(md) => {
+                out.extend(
+                    vocabulary::unknown_names(&xml, vocabulary::Version::Fmi3)
+                        .into_iter()
+                        .map(md_problem),
+                );
                 out.extend(problems::fmi3(&md).into_iter().map(md_problem));
                 let mut interfaces = Vec::new();
                 if let Some(cs) = &md.co_simulation {
@@ -127,6 +133,11 @@ fn check_fmu(path: &Path) -> Vec<String> {
     } else {
         match ModelDescription::from_xml(&xml) {
             Ok(md) => {
+                out.extend(
+                    vocabulary::unknown_names(&xml, vocabulary::Version::Fmi2)
+                        .into_iter()
+                        .map(md_problem),
+                );
                 out.extend(problems::fmi2(&md).into_iter().map(md_problem));
                 let mut interfaces = Vec::new();
                 if let Some(cs) = &md.co_simulation {

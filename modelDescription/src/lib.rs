@@ -51,6 +51,7 @@ mod query;
 mod schema;
 pub mod table;
 mod variable;
+pub mod vocabulary;
 mod xsd;
 
 use std::path::Path;

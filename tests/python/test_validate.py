@@ -193,3 +193,30 @@ def test_an_fmi1_model_exchange_binary_is_checked_for_its_functions(tmp_path):
                      "Dahlquist_fmiEventUpdate"]:
         assert function in problems[0], problems[0]
     assert "FMI 1.0 ModelExchange" in problems[0]
+
+
+def test_a_name_the_schema_does_not_know_is_a_problem_as_for_fmpy(tmp_path):
+    """A misspelled attribute is read as absent (the variable silently becomes a local) and an
+    element in the wrong place is skipped: fmpy's schema check finds both, and so does cosim,
+    naming the attribute and the variable, or the element and where it stands."""
+    import zipfile
+    plant = FMU_DIR / "TwoLinkArm.fmu"
+    broken = tmp_path / "Misspelled.fmu"
+    with zipfile.ZipFile(plant) as source, zipfile.ZipFile(broken, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "modelDescription.xml":
+                text = data.decode()
+                edited = text.replace(' causality="output"', ' causalty="output"', 1).replace(
+                    "<ModelStructure>", "<ModelStructure>\n    <Derivative index=\"1\"/>", 1)
+                assert edited.count("causalty") == 1 and "<Derivative " in edited
+                data = edited.encode()
+            target.writestr(item, data)
+    fmpy_problems = validate_fmu(str(broken))
+    assert any("causalty" in p for p in fmpy_problems), fmpy_problems
+    assert any("Derivative" in p for p in fmpy_problems), fmpy_problems
+    code, ours = cosim_validate(broken)
+    assert code == 1
+    assert any(re.search(r"attribute `causalty` is not allowed on <ScalarVariable> `\w+`", p)
+               for p in ours), ours
+    assert any("element <Derivative> is not allowed in <ModelStructure>" in p for p in ours), ours
