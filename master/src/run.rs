@@ -569,6 +569,23 @@ impl RunSpec {
             None => return Err(ExperimentError::Stop { start, stop }.into()),
         };
         let mut experiment = Experiment { start, stop, step };
+        // The child process loads the FMU from its file, laid out as declared.
+        if let (Hosting::Isolated { .. }, Some((c, fmu))) = (
+            &self.hosting,
+            loaded
+                .system
+                .components
+                .iter()
+                .zip(&loaded.fmus)
+                .find(|(_, fmu)| fmu.has_structural_values()),
+        ) {
+            return Err(SpecError::Conflict(format!(
+                "--isolate runs `{}` as its file declares it, and --param sets its structural \
+                 parameters ({}): run it in process",
+                c.name,
+                fmu.structural_names().join(", ")
+            )));
+        }
         self.integrate_model_exchange(&mut loaded, &experiment)?;
         if self.compat.is_some() {
             // For its warnings: fmpy steps every component alike.

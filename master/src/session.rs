@@ -134,7 +134,8 @@ impl LoadedSystem {
                     path.display()
                 )));
             }
-            let fmu = Fmu::load_with(path, load)?;
+            let mut fmu = Fmu::load_with(path, load)?;
+            let params = take_structural(&mut fmu, params)?;
             let model = ComponentModel::from_model_description(fmu.description());
             let experiment = fmu.description().default_experiment.clone();
             // Named as FMPy and fmusim name it: the instance is the modelIdentifier.
@@ -144,8 +145,12 @@ impl LoadedSystem {
                 model,
                 connectors: Vec::new(),
             };
-            let system =
-                System::resolve_single(&path.display().to_string(), spec, params, options.lenient)?;
+            let system = System::resolve_single(
+                &path.display().to_string(),
+                spec,
+                &params,
+                options.lenient,
+            )?;
             return Ok(LoadedSystem {
                 system,
                 warnings: fmu.warnings().to_vec(),
@@ -367,6 +372,46 @@ impl LoadedSystem {
         }
         Ok(slaves)
     }
+}
+
+/// Sets the FMI 3.0 structural parameters among a single FMU's `params` on the FMU itself
+/// (they decide its arrays' sizes, so they come before its variables are known) and returns
+/// the others. A name is bare or `instance.variable`, as for any parameter.
+fn take_structural(
+    fmu: &mut Fmu,
+    params: &[ParameterAssignment],
+) -> Result<Vec<ParameterAssignment>, LoadError> {
+    let instance = format!("{}.", fmu.model_identifier());
+    let mut structural = Vec::new();
+    let mut rest = Vec::new();
+    for p in params {
+        let bare = match &p.scope {
+            Some(_) => p.name.as_str(),
+            None => p.name.strip_prefix(&instance).unwrap_or(&p.name),
+        };
+        if !fmu.is_structural_parameter(bare) {
+            rest.push(p.clone());
+            continue;
+        }
+        let text = match &p.value {
+            crate::system::AssignedValue::Text(t) => t.clone(),
+            crate::system::AssignedValue::Typed(crate::ssp::ParameterValue::Integer(n)) => {
+                n.to_string()
+            }
+            crate::system::AssignedValue::Typed(other) => {
+                return Err(LoadError::Usage(format!(
+                    "{}: {bare}: a {} value is given for a structural parameter",
+                    p.origin,
+                    other.type_name()
+                )))
+            }
+        };
+        structural.retain(|(name, _): &(String, String)| name != bare);
+        structural.push((bare.to_owned(), text));
+    }
+    fmu.set_structural_parameters(&structural)
+        .map_err(LoadError::Usage)?;
+    Ok(rest)
 }
 
 #[cfg(test)]

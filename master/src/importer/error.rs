@@ -106,6 +106,14 @@ pub enum ImportError {
         #[source]
         source: crate::slave::SlaveError,
     },
+    /// An FMI 3.0 instance that did not take its structural parameters in Configuration
+    /// Mode.
+    #[error("FMU {}: {source}", .path.display())]
+    Fmi3Configuration {
+        path: PathBuf,
+        #[source]
+        source: crate::slave::SlaveError,
+    },
     /// An FMI 1.0 binary lacks a function every run calls (named with its prefix).
     #[error("FMU binary {} does not export {symbol}", .path.display())]
     Fmi1MissingSymbol { path: PathBuf, symbol: String },
@@ -152,6 +160,7 @@ impl ImportError {
             | ImportError::Fmi3NotCoSimulation { path, .. }
             | ImportError::Fmi3InstantiateFailed { path, .. }
             | ImportError::Fmi3Logging { path, .. }
+            | ImportError::Fmi3Configuration { path, .. }
             | ImportError::WrongVersion { path, .. }
             | ImportError::Fmi1MissingSymbol { path, .. }
             | ImportError::Fmi1NotCoSimulation { path }

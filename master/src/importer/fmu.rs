@@ -770,6 +770,72 @@ impl Fmu {
         &self.description
     }
 
+    /// Whether structural parameters were given values ([`Fmu::set_structural_parameters`]).
+    pub fn has_structural_values(&self) -> bool {
+        !self.structural_names().is_empty()
+    }
+
+    /// The structural parameters given values, by name.
+    pub fn structural_names(&self) -> Vec<String> {
+        match &self.binary {
+            Binary::Fmi3 { layout, .. } => {
+                layout.structure.iter().map(|s| s.name.clone()).collect()
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// Whether `name` is one of this FMU's FMI 3.0 structural parameters.
+    pub fn is_structural_parameter(&self, name: &str) -> bool {
+        matches!(self.binary, Binary::Fmi3 { .. })
+            && self.structural_description().is_some_and(|md| {
+                md.model_variables
+                    .iter()
+                    .any(|v| v.name() == name && v.causality() == "structuralParameter")
+            })
+    }
+
+    fn structural_description(&self) -> Option<model_description::fmi3::ModelDescription3> {
+        let xml = std::fs::read_to_string(self.archive.model_description_path()).ok()?;
+        model_description::fmi3::ModelDescription3::from_xml(&xml).ok()
+    }
+
+    /// Gives FMI 3.0 structural parameters the values `given` (name, text): the FMU is laid
+    /// out again with the array sizes they set, so its variables, columns and value counts
+    /// follow, and each instance sets them in Configuration Mode before anything else. One
+    /// line names what cannot be set.
+    pub fn set_structural_parameters(&mut self, given: &[(String, String)]) -> Result<(), String> {
+        if given.is_empty() {
+            return Ok(());
+        }
+        let shown = self.archive.source().display().to_string();
+        let Binary::Fmi3 { layout, .. } = &self.binary else {
+            return Err(format!(
+                "{shown}: only FMI 3.0 FMUs have structural parameters"
+            ));
+        };
+        let md = self
+            .structural_description()
+            .ok_or_else(|| format!("{shown}: its model description cannot be read again"))?;
+        let mut structure = layout.structure.clone();
+        for (name, text) in given {
+            let s = super::fmi3::layout::structural(&md, name, text)
+                .map_err(|m| format!("{shown}: {m}"))?;
+            structure.retain(|old| old.vr != s.vr);
+            structure.push(s);
+        }
+        let relaid = Layout::with_structure(&md, structure).map_err(|m| format!("{shown}: {m}"))?;
+        if self.me_model.is_some() {
+            let description = self.archive.source().join("modelDescription.xml");
+            self.me_model = Some(me_model(&relaid.view, &description).map_err(|e| e.to_string())?);
+        }
+        self.description = relaid.view.clone();
+        if let Binary::Fmi3 { layout, .. } = &mut self.binary {
+            *layout = Arc::new(relaid);
+        }
+        Ok(())
+    }
+
     /// The rules of the standard the model description breaks, accepted by
     /// [`LoadOptions::lenient`]: one line per rule, saying what the master does instead.
     pub fn warnings(&self) -> &[String] {

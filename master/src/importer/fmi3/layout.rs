@@ -50,9 +50,47 @@ pub struct Element {
 #[derive(Clone, Debug)]
 pub struct Layout {
     pub elements: Vec<Element>,
+    /// The structural parameters given values of their own ([`Layout::with_structure`]):
+    /// each instance sets them in Configuration Mode before anything else, so that its
+    /// arrays have the sizes laid out here.
+    pub structure: Vec<Structural>,
     /// The elements as an FMI 2.0-shaped description (value reference = position in
     /// `elements`): what the master's version-neutral code reads.
     pub view: ModelDescription,
+}
+
+/// For each element of an array of `dims` (row-major), the position of the element with the
+/// same indices in the array as declared (`declared`, a size unknown where `None`), or
+/// `None` where the declared array has no such element.
+fn resized_starts(dims: &[u64], declared: &[Option<u64>]) -> Vec<Option<usize>> {
+    let count: u64 = dims.iter().product();
+    (0..count)
+        .map(|flat| {
+            let mut rest = flat;
+            let mut old = 0u64;
+            let mut stride = 1u64;
+            for (k, &d) in dims.iter().enumerate().rev() {
+                let index = rest % d.max(1);
+                rest /= d.max(1);
+                let size = declared.get(k).copied().flatten()?;
+                if index >= size {
+                    return None;
+                }
+                old += index * stride;
+                stride *= size;
+            }
+            usize::try_from(old).ok()
+        })
+        .collect()
+}
+
+/// A structural parameter's value, set right after instantiation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Structural {
+    pub vr: u32,
+    pub name: String,
+    pub ty: ElementType,
+    pub value: i128,
 }
 
 /// Arrays larger than this are refused: a description that declares a huge dimension must
@@ -78,6 +116,63 @@ fn element_type(v: &Variable) -> Option<ElementType> {
         // Clocks belong to event mode and Scheduled Execution, which the master does not use.
         Variable::Clock(_) => return None,
     })
+}
+
+/// The structural parameter `name` of `md` at `text`: refused, in one line, unless it is an
+/// integer structural parameter that may be set (variability fixed or tunable) and `text` is
+/// a value of its type.
+pub fn structural(md: &ModelDescription3, name: &str, text: &str) -> Result<Structural, String> {
+    let v = md
+        .model_variables
+        .iter()
+        .find(|v| v.name() == name)
+        .ok_or_else(|| format!("`{name}` is not a variable of the FMU"))?;
+    if v.causality() != "structuralParameter" {
+        return Err(format!("`{name}` is not a structural parameter"));
+    }
+    let variability = v.attributes().variability.as_deref();
+    if !matches!(variability, Some("fixed" | "tunable")) {
+        return Err(format!(
+            "structural parameter `{name}` has variability {}, and only fixed or tunable ones \
+             may be set",
+            variability.unwrap_or("(none)")
+        ));
+    }
+    let (ty, range) = match element_type(v) {
+        Some(ty) if is_integer(v) => (ty, integer_range(ty)),
+        _ => {
+            return Err(format!(
+                "structural parameter `{name}` is a {}: cosim sets integer ones (the sizes of \
+                 arrays)",
+                v.type_name()
+            ))
+        }
+    };
+    let value = text
+        .trim()
+        .parse::<i128>()
+        .ok()
+        .filter(|n| range.0 <= *n && *n <= range.1)
+        .ok_or_else(|| format!("`{text}` is not a value of `{name}`, a {ty:?}"))?;
+    Ok(Structural {
+        vr: v.value_reference().unwrap_or_default(),
+        name: name.to_owned(),
+        ty,
+        value,
+    })
+}
+
+fn integer_range(ty: ElementType) -> (i128, i128) {
+    match ty {
+        ElementType::Int8 => (i128::from(i8::MIN), i128::from(i8::MAX)),
+        ElementType::UInt8 => (0, i128::from(u8::MAX)),
+        ElementType::Int16 => (i128::from(i16::MIN), i128::from(i16::MAX)),
+        ElementType::UInt16 => (0, i128::from(u16::MAX)),
+        ElementType::Int32 => (i128::from(i32::MIN), i128::from(i32::MAX)),
+        ElementType::UInt32 => (0, i128::from(u32::MAX)),
+        ElementType::UInt64 => (0, i128::from(u64::MAX)),
+        _ => (i128::from(i64::MIN), i128::from(i64::MAX)),
+    }
 }
 
 fn is_integer(v: &Variable) -> bool {
@@ -166,6 +261,16 @@ fn element_names(name: &str, dims: &[u64]) -> Vec<String> {
 
 impl Layout {
     pub fn new(md: &ModelDescription3) -> Result<Layout, String> {
+        Layout::with_structure(md, Vec::new())
+    }
+
+    /// The layout with the structural parameters of `structure` at their given values:
+    /// the arrays they size take those sizes, and an array whose start values no longer
+    /// match its size has none (the FMU's own values stand).
+    pub fn with_structure(
+        md: &ModelDescription3,
+        structure: Vec<Structural>,
+    ) -> Result<Layout, String> {
         // The references `cosim validate` checks too, by the same code; the guards below
         // only keep the layout from indexing what those checks have ruled out.
         if let Some(first) = model_description::problems::fmi3_references(md)
@@ -209,6 +314,10 @@ impl Layout {
             let a = v.attributes();
             let vr = a.value_reference.unwrap_or_default();
             let mut dims = Vec::new();
+            // The sizes the description itself gives, where a structural parameter now
+            // gives another: the declared start values are laid out for these.
+            let mut declared_dims: Vec<Option<u64>> = Vec::new();
+            let mut resized = false;
             for d in &a.dimensions {
                 let size = match (d.start, d.value_reference) {
                     (Some(size), _) => size,
@@ -229,8 +338,26 @@ impl Layout {
                                 parameter.type_name()
                             ));
                         }
+                        let given = structure.iter().find(|s| s.vr == sv);
                         let start = parameter.start_values();
+                        let declared = match start.as_slice() {
+                            [one] => one.trim().parse::<u64>().ok(),
+                            _ => None,
+                        };
                         match start.as_slice() {
+                            _ if given.is_some() => {
+                                let value = given.map_or(0, |s| s.value);
+                                resized = true;
+                                declared_dims.push(declared);
+                                u64::try_from(value).map_err(|_| {
+                                    format!(
+                                        "variable `{}`: its Dimension refers to `{}`, given \
+                                         {value}, which is not a size",
+                                        v.name(),
+                                        parameter.name()
+                                    )
+                                })?
+                            }
                             [one] => one.trim().parse::<u64>().map_err(|_| {
                                 format!(
                                     "variable `{}`: its Dimension refers to `{}`, whose start \
@@ -256,6 +383,9 @@ impl Layout {
                         ))
                     }
                 };
+                if declared_dims.len() == dims.len() {
+                    declared_dims.push(Some(size));
+                }
                 dims.push(size);
             }
             let count = dims
@@ -270,12 +400,33 @@ impl Layout {
                 })?;
             let count = usize::try_from(count).map_err(|e| e.to_string())?;
             let names = element_names(v.name(), &dims);
-            let starts = v.start_values();
+            let given = structure.iter().find(|s| s.vr == vr);
+            let given_text = given.map(|s| s.value.to_string());
+            // A resized array keeps the declared start of each element it still has, at
+            // the same indices (the leading block), and has none for the new ones.
+            let remap = if resized {
+                Some(resized_starts(&dims, &declared_dims))
+            } else {
+                None
+            };
+            let starts = match &given_text {
+                Some(text) => vec![text.as_str()],
+                None => {
+                    let declared = v.start_values();
+                    match &remap {
+                        Some(map) if declared.len() > 1 => map
+                            .iter()
+                            .map(|old| old.and_then(|o| declared.get(o).copied()).unwrap_or(""))
+                            .collect(),
+                        _ => declared,
+                    }
+                }
+            };
             let start_of = |i: usize| -> Option<&str> {
                 match starts.len() {
                     0 => None,
                     1 => Some(starts[0]),
-                    n if n == count => Some(starts[i]),
+                    n if n == count => Some(starts[i]).filter(|s| !s.is_empty()),
                     _ => None,
                 }
             };
@@ -495,7 +646,11 @@ impl Layout {
             model_variables: variables,
             model_structure,
         };
-        Ok(Layout { elements, view })
+        Ok(Layout {
+            elements,
+            structure,
+            view,
+        })
     }
 }
 

@@ -136,6 +136,9 @@ pub struct Fmi3Functions {
     pub get_binary: Option<Fmi3GetBinaryFn>,
     pub set_string: Option<Fmi3SetFn<Fmi3String>>,
     pub set_binary: Option<Fmi3SetBinaryFn>,
+    /// Only an instance given structural parameters calls these.
+    pub enter_configuration_mode: Option<Fmi3InstanceFn>,
+    pub exit_configuration_mode: Option<Fmi3InstanceFn>,
 }
 
 /// A loaded FMI 3.0 binary, shared by its instances.
@@ -195,6 +198,8 @@ macro_rules! fmi3_functions {
             get_binary = "fmi3GetBinary",
             set_string = "fmi3SetString",
             set_binary = "fmi3SetBinary",
+            enter_configuration_mode = "fmi3EnterConfigurationMode",
+            exit_configuration_mode = "fmi3ExitConfigurationMode",
         }
     };
 }
@@ -603,7 +608,7 @@ impl Fmi3Instance {
                 }
             }
         };
-        Ok(Fmi3Instance {
+        let mut made = Fmi3Instance {
             instance,
             name: name.to_owned(),
             sink,
@@ -614,7 +619,53 @@ impl Fmi3Instance {
             saved: None,
             _arguments: arguments,
             library,
-        })
+        };
+        made.configure()
+            .map_err(|source| ImportError::Fmi3Configuration {
+                path: made.library.path().to_owned(),
+                source,
+            })?;
+        Ok(made)
+    }
+
+    /// Sets the structural parameters the layout was made for, in Configuration Mode, the
+    /// one state in which FMI 3.0 lets them change: entered from Instantiated and left for
+    /// it again, before any other value is set.
+    fn configure(&mut self) -> Result<(), SlaveError> {
+        if self.layout.structure.is_empty() {
+            return Ok(());
+        }
+        let functions = *self.library.functions();
+        let missing = |call: &'static str| {
+            self.error(call, "not exported", format!("the binary has no {call}"))
+        };
+        let enter = functions
+            .enter_configuration_mode
+            .ok_or_else(|| missing("fmi3EnterConfigurationMode"))?;
+        let exit = functions
+            .exit_configuration_mode
+            .ok_or_else(|| missing("fmi3ExitConfigurationMode"))?;
+        // SAFETY: a live instance, in the state instantiation left it in.
+        self.call("fmi3EnterConfigurationMode", |_, i| unsafe { enter(i) })?;
+        let structure = self.layout.structure.clone();
+        for s in &structure {
+            let element = self
+                .layout
+                .elements
+                .iter()
+                .find(|e| e.vr == s.vr && e.count == 1)
+                .cloned()
+                .ok_or_else(|| {
+                    self.error(
+                        "fmi3EnterConfigurationMode",
+                        "an unknown value reference",
+                        format!("structural parameter `{}`", s.name),
+                    )
+                })?;
+            self.set_integers(&element, &[s.value])?;
+        }
+        // SAFETY: as above, now in Configuration Mode.
+        self.call("fmi3ExitConfigurationMode", |_, i| unsafe { exit(i) })
     }
 
     pub fn log(&self) -> &Arc<LogSink> {
