@@ -190,6 +190,7 @@ impl LoadedSystem {
                 fmu = Fmu::load_private_shown(&fmu_path, &shown, load)?;
             }
             sources.push(fmu_path.clone());
+            assignments = take_structural_of(&mut fmu, &c.name, assignments)?;
             specs.push(ComponentSpec {
                 name: c.name.clone(),
                 source: c.source.clone(),
@@ -381,13 +382,44 @@ fn take_structural(
     fmu: &mut Fmu,
     params: &[ParameterAssignment],
 ) -> Result<Vec<ParameterAssignment>, LoadError> {
-    let instance = format!("{}.", fmu.model_identifier());
+    let instance = fmu.model_identifier().to_owned();
+    take_structural_named(fmu, &instance, params.to_vec(), true)
+}
+
+/// [`take_structural`] for the component `instance` of a system, whose assignments name
+/// its variables `instance.variable` or are bound to it (an SSD's ParameterBinding).
+fn take_structural_of(
+    fmu: &mut Fmu,
+    instance: &str,
+    assignments: Vec<ParameterAssignment>,
+) -> Result<Vec<ParameterAssignment>, LoadError> {
+    take_structural_named(fmu, instance, assignments, false)
+}
+
+fn take_structural_named(
+    fmu: &mut Fmu,
+    instance: &str,
+    params: Vec<ParameterAssignment>,
+    bare_names: bool,
+) -> Result<Vec<ParameterAssignment>, LoadError> {
+    let prefix = format!("{instance}.");
     let mut structural = Vec::new();
     let mut rest = Vec::new();
-    for p in params {
+    for p in &params {
         let bare = match &p.scope {
-            Some(_) => p.name.as_str(),
-            None => p.name.strip_prefix(&instance).unwrap_or(&p.name),
+            Some(scope) if scope == instance => p.name.as_str(),
+            Some(_) => {
+                rest.push(p.clone());
+                continue;
+            }
+            None => match p.name.strip_prefix(&prefix) {
+                Some(bare) => bare,
+                None if bare_names => p.name.as_str(),
+                None => {
+                    rest.push(p.clone());
+                    continue;
+                }
+            },
         };
         if !fmu.is_structural_parameter(bare) {
             rest.push(p.clone());

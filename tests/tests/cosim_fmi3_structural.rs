@@ -181,3 +181,53 @@ fn a_value_the_fmu_or_the_type_refuses_is_one_line_and_no_file() {
         );
     }
 }
+
+/// The FMU as an archive `resources/Sized.fmu` in an SSP directory of two components, `a`
+/// and `b`, with no connections.
+fn system(dir: &Path) -> PathBuf {
+    use std::io::Write;
+    let unpacked = sized(dir);
+    let ssp = dir.join("ssp");
+    fs::create_dir_all(ssp.join("resources")).unwrap();
+    let mut zip = zip::ZipWriter::new(fs::File::create(ssp.join("resources/Sized.fmu")).unwrap());
+    let options = zip::write::SimpleFileOptions::default();
+    for entry in ["modelDescription.xml", "binaries/x86_64-linux/Sized.so"] {
+        zip.start_file(entry, options).unwrap();
+        zip.write_all(&fs::read(unpacked.join(entry)).unwrap())
+            .unwrap();
+    }
+    zip.finish().unwrap();
+    let component = |name: &str| {
+        format!(
+            "<ssd:Component name=\"{name}\" type=\"application/x-fmu-sharedlibrary\" \
+             source=\"resources/Sized.fmu\"/>"
+        )
+    };
+    fs::write(
+        ssp.join("SystemStructure.ssd"),
+        format!(
+            "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssd:SystemStructureDescription \
+             xmlns:ssd=\"http://ssp-standard.org/SSP1/SystemStructureDescription\" \
+             version=\"1.0\" name=\"Two\"><ssd:System name=\"Two\"><ssd:Elements>{}{}\
+             </ssd:Elements></ssd:System></ssd:SystemStructureDescription>\n",
+            component("a"),
+            component("b")
+        ),
+    )
+    .unwrap();
+    ssp
+}
+
+/// In a system each component takes its own size: `a.n` reaches `a` only.
+#[test]
+fn each_component_of_a_system_takes_its_own_structure() {
+    let dir = tempfile::tempdir().unwrap();
+    let ssp = system(dir.path());
+    let out = dir.path().join("r.csv");
+    let outcome = run(&ssp, &out, &["--param", "a.n=3"]);
+    assert_eq!(outcome.code, Some(0), "{}", outcome.stderr);
+    let text = fs::read_to_string(&out).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "time,a.y[1],a.y[2],a.y[3],b.y[1],b.y[2]");
+    assert_eq!(lines[2], "0.5,1.5,3.0,4.5,1.5,3.0");
+}
