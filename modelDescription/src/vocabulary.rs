@@ -12,7 +12,8 @@ use quick_xml::events::{BytesStart, Event};
 /// What one element may hold: its attributes and its child elements.
 struct Element {
     name: &'static str,
-    attributes: &'static [&'static str],
+    /// In groups, so that elements that share most of their attributes share the lists.
+    attributes: &'static [&'static [&'static str]],
     children: &'static [&'static str],
 }
 
@@ -54,7 +55,7 @@ const FMI2_REAL: &[&str] = &[
 const FMI2: &[Element] = &[
     Element {
         name: "fmiModelDescription",
-        attributes: &[
+        attributes: &[&[
             "fmiVersion",
             "modelName",
             "guid",
@@ -67,7 +68,7 @@ const FMI2: &[Element] = &[
             "generationDateAndTime",
             "variableNamingConvention",
             "numberOfEventIndicators",
-        ],
+        ]],
         children: &[
             "ModelExchange",
             "CoSimulation",
@@ -82,84 +83,82 @@ const FMI2: &[Element] = &[
     },
     Element {
         name: "ModelExchange",
-        attributes: FMI2_INTERFACE,
+        attributes: &[FMI2_INTERFACE],
         children: &["SourceFiles"],
     },
     Element {
         name: "CoSimulation",
-        attributes: FMI2_INTERFACE,
+        attributes: &[FMI2_INTERFACE],
         children: &["SourceFiles"],
     },
     Element {
         name: "SourceFiles",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["File"],
     },
     Element {
         name: "File",
-        attributes: &["name"],
+        attributes: &[&["name"]],
         children: &[],
     },
     Element {
         name: "UnitDefinitions",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Unit"],
     },
     Element {
         name: "Unit",
-        attributes: &["name"],
+        attributes: &[&["name"]],
         children: &["BaseUnit", "DisplayUnit"],
     },
     Element {
         name: "BaseUnit",
-        attributes: &[
-            "kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset",
-        ],
+        attributes: &[BASE_UNIT],
         children: &[],
     },
     Element {
         name: "DisplayUnit",
-        attributes: &["name", "factor", "offset"],
+        attributes: &[&["name", "factor", "offset"]],
         children: &[],
     },
     Element {
         name: "TypeDefinitions",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["SimpleType"],
     },
     Element {
         name: "SimpleType",
-        attributes: &["name", "description"],
+        attributes: &[NAMED],
         children: &["Real", "Integer", "Boolean", "String", "Enumeration"],
     },
     Element {
         name: "Item",
-        attributes: &["name", "value", "description"],
+        attributes: &[ITEM],
         children: &[],
     },
     Element {
         name: "LogCategories",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Category"],
     },
     Element {
         name: "Category",
-        attributes: &["name", "description"],
+        attributes: &[NAMED],
         children: &[],
     },
     Element {
         name: "DefaultExperiment",
-        attributes: &["startTime", "stopTime", "tolerance", "stepSize"],
+        attributes: &[DEFAULT_EXPERIMENT],
         children: &[],
     },
     Element {
         name: "ModelVariables",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["ScalarVariable"],
     },
     Element {
         name: "ScalarVariable",
-        attributes: &[
+        attributes: &[&[
             "name",
             "valueReference",
             "description",
@@ -167,7 +166,7 @@ const FMI2: &[Element] = &[
             "variability",
             "initial",
             "canHandleMultipleSetPerTimeInstant",
-        ],
+        ]],
         children: &[
             "Real",
             "Integer",
@@ -179,27 +178,27 @@ const FMI2: &[Element] = &[
     },
     Element {
         name: "ModelStructure",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Outputs", "Derivatives", "InitialUnknowns"],
     },
     Element {
         name: "Outputs",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Unknown"],
     },
     Element {
         name: "Derivatives",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Unknown"],
     },
     Element {
         name: "InitialUnknowns",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Unknown"],
     },
     Element {
         name: "Unknown",
-        attributes: &["index", "dependencies", "dependenciesKind"],
+        attributes: &[&["index", "dependencies", "dependenciesKind"]],
         children: &[],
     },
 ];
@@ -242,27 +241,11 @@ const FMI3_INTERFACE: &[&str] = &[
 ];
 
 const FMI3_MODEL_EXCHANGE: &[&str] = &[
-    "modelIdentifier",
-    "needsExecutionTool",
-    "canBeInstantiatedOnlyOncePerProcess",
-    "canGetAndSetFMUState",
-    "canSerializeFMUState",
-    "providesDirectionalDerivatives",
-    "providesAdjointDerivatives",
-    "providesPerElementDependencies",
     "needsCompletedIntegratorStep",
     "providesEvaluateDiscreteStates",
 ];
 
 const FMI3_CO_SIMULATION: &[&str] = &[
-    "modelIdentifier",
-    "needsExecutionTool",
-    "canBeInstantiatedOnlyOncePerProcess",
-    "canGetAndSetFMUState",
-    "canSerializeFMUState",
-    "providesDirectionalDerivatives",
-    "providesAdjointDerivatives",
-    "providesPerElementDependencies",
     "canHandleVariableCommunicationStepSize",
     "fixedInternalStepSize",
     "maxOutputDerivativeOrder",
@@ -273,6 +256,13 @@ const FMI3_CO_SIMULATION: &[&str] = &[
     "hasEventMode",
     "providesEvaluateDiscreteStates",
 ];
+
+const BASE_UNIT: &[&str] = &[
+    "kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset",
+];
+const DEFAULT_EXPERIMENT: &[&str] = &["startTime", "stopTime", "tolerance", "stepSize"];
+const NAMED: &[&str] = &["name", "description"];
+const ITEM: &[&str] = &["name", "value", "description"];
 
 /// Every FMI 3.0 variable's attributes.
 const FMI3_VARIABLE: &[&str] = &[
@@ -320,7 +310,7 @@ const FMI3_INTEGERS: [&str; 8] = [
 const FMI3: &[Element] = &[
     Element {
         name: "fmiModelDescription",
-        attributes: &[
+        attributes: &[&[
             "fmiVersion",
             "modelName",
             "instantiationToken",
@@ -332,7 +322,7 @@ const FMI3: &[Element] = &[
             "generationTool",
             "generationDateAndTime",
             "variableNamingConvention",
-        ],
+        ]],
         children: &[
             "ModelExchange",
             "CoSimulation",
@@ -348,44 +338,42 @@ const FMI3: &[Element] = &[
     },
     Element {
         name: "ModelExchange",
-        attributes: FMI3_MODEL_EXCHANGE,
+        attributes: &[FMI3_INTERFACE, FMI3_MODEL_EXCHANGE],
         children: &["Annotations"],
     },
     Element {
         name: "CoSimulation",
-        attributes: FMI3_CO_SIMULATION,
+        attributes: &[FMI3_INTERFACE, FMI3_CO_SIMULATION],
         children: &["Annotations"],
     },
     Element {
         name: "ScheduledExecution",
-        attributes: FMI3_INTERFACE,
+        attributes: &[FMI3_INTERFACE],
         children: &["Annotations"],
     },
     Element {
         name: "UnitDefinitions",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Unit"],
     },
     Element {
         name: "Unit",
-        attributes: &["name"],
+        attributes: &[&["name"]],
         children: &["BaseUnit", "DisplayUnit", "Annotations"],
     },
     Element {
         name: "BaseUnit",
-        attributes: &[
-            "kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset",
-        ],
+        attributes: &[BASE_UNIT],
         children: &[],
     },
     Element {
         name: "DisplayUnit",
-        attributes: &["name", "factor", "offset", "inverse"],
+        attributes: &[&["name", "factor", "offset", "inverse"]],
         children: &["Annotations"],
     },
     Element {
         name: "TypeDefinitions",
-        attributes: &[],
+        attributes: &[&[]],
         children: &[
             "Float32Type",
             "Float64Type",
@@ -406,27 +394,27 @@ const FMI3: &[Element] = &[
     },
     Element {
         name: "Item",
-        attributes: &["name", "value", "description"],
+        attributes: &[ITEM],
         children: &["Annotations"],
     },
     Element {
         name: "LogCategories",
-        attributes: &[],
+        attributes: &[&[]],
         children: &["Category"],
     },
     Element {
         name: "Category",
-        attributes: &["name", "description"],
+        attributes: &[NAMED],
         children: &["Annotations"],
     },
     Element {
         name: "DefaultExperiment",
-        attributes: &["startTime", "stopTime", "tolerance", "stepSize"],
+        attributes: &[DEFAULT_EXPERIMENT],
         children: &["Annotations"],
     },
     Element {
         name: "ModelVariables",
-        attributes: &[],
+        attributes: &[&[]],
         children: &[
             "Float32",
             "Float64",
@@ -447,22 +435,22 @@ const FMI3: &[Element] = &[
     },
     Element {
         name: "Dimension",
-        attributes: &["start", "valueReference"],
+        attributes: &[&["start", "valueReference"]],
         children: &[],
     },
     Element {
         name: "Alias",
-        attributes: &["name", "description", "displayUnit"],
+        attributes: &[&["name", "description", "displayUnit"]],
         children: &[],
     },
     Element {
         name: "Start",
-        attributes: &["value"],
+        attributes: &[&["value"]],
         children: &[],
     },
     Element {
         name: "ModelStructure",
-        attributes: &[],
+        attributes: &[&[]],
         children: &[
             "Output",
             "ContinuousStateDerivative",
@@ -613,7 +601,7 @@ fn allowed(
     table
         .iter()
         .find(|e| e.name == name)
-        .map(|e| (e.attributes.to_vec(), e.children))
+        .map(|e| (e.attributes.concat(), e.children))
 }
 
 fn check(
