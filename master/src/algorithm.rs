@@ -1613,11 +1613,15 @@ pub fn run_with(
                     .then(|| experiment.span(k, factor, steps, options.constant_step));
             }
             // The steps go out before the row is written, each with its slave's held sets,
-            // whose outcome the flush gives before the row, as in-process.
-            if algorithm == Algorithm::GaussSeidel && k < steps {
-                start_steps(slaves, t, &spans);
+            // whose outcome the flush gives before the row, as in-process. Slaves in this
+            // process hold nothing back and start no step ahead: two calls per slave and
+            // point that would do nothing are not made.
+            if plan.holding {
+                if algorithm == Algorithm::GaussSeidel && k < steps {
+                    start_steps(slaves, t, &spans);
+                }
+                flush_all(slaves).map_err(at(t, rows))?;
             }
-            flush_all(slaves).map_err(at(t, rows))?;
             if recorded {
                 record(observer, t, &values, rows)?;
                 rows += 1;
