@@ -182,7 +182,9 @@ struct RunArgs {
     parameter_set: Option<String>,
     /// Set a parameter, or the start value of an input no connection drives, after any
     /// parameter set; repeatable. `instance.variable=value` in a system, `variable=value`
-    /// for a single FMU.
+    /// for a single FMU. A String takes the text as it is (an FMI 3.0 Binary hexadecimal
+    /// bytes); an FMI 3.0 structural parameter resizes the arrays it sizes and is given to
+    /// the FMU in Configuration Mode.
     #[arg(long = "param", value_name = "NAME=VALUE")]
     params: Vec<String>,
     /// The coupling algorithm: gauss-seidel passes direct-feedthrough outputs on within
@@ -196,7 +198,7 @@ struct RunArgs {
     /// parameters, locals). Variables that are not outputs are read at each recorded point
     /// right after the exchange, so a row's values belong to one instant. String and FMI
     /// 3.0 Binary variables are recorded as text (Binary in lowercase hexadecimal) in a CSV
-    /// result; a MAT result and --isolate refuse them. A glob skips the independent
+    /// result; a MAT result refuses them. A glob skips the independent
     /// variable; a pattern that matches nothing is refused. Default: every output except
     /// String and Binary ones (as fmpy); for a component that declares no outputs, its
     /// continuous states (the variables whose derivatives ModelStructure/Derivatives
