@@ -536,8 +536,10 @@ pub enum Version {
 pub fn unknown_names(xml: &str, version: Version) -> Vec<String> {
     let mut reader = quick_xml::Reader::from_str(xml);
     let mut problems = Vec::new();
-    // The open elements' names; inside a free element, how deep below it.
+    // The open elements' names, and for each the place in its schema sequence of the last
+    // child seen; inside a free element, how deep below it.
     let mut path: Vec<String> = Vec::new();
+    let mut last_child: Vec<usize> = Vec::new();
     let mut free_depth = 0usize;
     loop {
         let (start, empty) = match reader.read_event() {
@@ -548,6 +550,7 @@ pub fn unknown_names(xml: &str, version: Version) -> Vec<String> {
                     free_depth -= 1;
                 } else {
                     path.pop();
+                    last_child.pop();
                 }
                 continue;
             }
@@ -563,6 +566,20 @@ pub fn unknown_names(xml: &str, version: Version) -> Vec<String> {
         let name = String::from_utf8_lossy(start.local_name().as_ref()).into_owned();
         let parent = path.last().map(String::as_str);
         check(&start, &name, parent, version, &mut problems);
+        if let (Some(parent), Some(last)) = (parent, last_child.last_mut()) {
+            if let Some(order) = sequence(parent, version) {
+                if let Some(place) = order.iter().position(|c| *c == name) {
+                    if place < *last {
+                        problems.push(format!(
+                            "element <{name}> comes after <{}> in <{parent}>, and the schema \
+                             puts it before",
+                            order[*last]
+                        ));
+                    }
+                    *last = (*last).max(place);
+                }
+            }
+        }
         if FREE.contains(&name.as_str()) {
             if !empty {
                 free_depth = 1;
@@ -571,9 +588,27 @@ pub fn unknown_names(xml: &str, version: Version) -> Vec<String> {
         }
         if !empty {
             path.push(name);
+            last_child.push(0);
         }
     }
     problems
+}
+
+/// The children of `parent` in the order its schema sequence fixes, for the elements whose
+/// order every reader relies on: the description's top level in FMI 2.0, and ModelStructure.
+fn sequence(parent: &str, version: Version) -> Option<&'static [&'static str]> {
+    let ordered = match version {
+        Version::Fmi2 => matches!(parent, "fmiModelDescription" | "ModelStructure"),
+        Version::Fmi3 => parent == "ModelStructure",
+    };
+    if !ordered {
+        return None;
+    }
+    let table = match version {
+        Version::Fmi2 => FMI2,
+        Version::Fmi3 => FMI3,
+    };
+    table.iter().find(|e| e.name == parent).map(|e| e.children)
 }
 
 /// What `name` may hold as a child of `parent`: `None` when the schema does not know it.
@@ -681,13 +716,18 @@ mod tests {
     <ScalarVariable name="e" valueReference="2"><Enumeration declaredType="E" start="1"/><Annotations><Tool name="t"><x/></Tool></Annotations></ScalarVariable>
     <Unknown index="1"/>
   </ModelVariables>
-  <ModelStructure><Outputs><Unknown index="1" dependencies=""/></Outputs></ModelStructure>
+  <ModelStructure><Derivatives/><Outputs><Unknown index="1" dependencies=""/></Outputs></ModelStructure>
+  <DefaultExperiment stopTime="1"/>
 </fmiModelDescription>"#;
         assert_eq!(
             unknown_names(xml, Version::Fmi2),
             [
                 "attribute `causalty` is not allowed on <ScalarVariable> `y`",
                 "element <Unknown> is not allowed in <ModelVariables>",
+                "element <Outputs> comes after <Derivatives> in <ModelStructure>, and the \
+                 schema puts it before",
+                "element <DefaultExperiment> comes after <ModelStructure> in \
+                 <fmiModelDescription>, and the schema puts it before",
             ]
         );
     }
