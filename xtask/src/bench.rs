@@ -67,7 +67,7 @@ fn build_step_cost() -> TaskResult {
 
 /// The preparation, then the measuring in a release build.
 /// The sections `cargo xtask bench SECTION` runs alone, each to `out/bench-SECTION.md`.
-pub const SECTIONS: [&str; 3] = ["model-exchange", "hosting", "step-cost"];
+pub const SECTIONS: [&str; 4] = ["model-exchange", "hosting", "step-cost", "isolate-adaptive"];
 
 /// `section`: one of [`SECTIONS`] alone; `None`: the whole bench to `out/bench.md`.
 pub fn bench(section: Option<&str>) -> TaskResult {
@@ -1072,6 +1072,7 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
             Some("model-exchange") => return measure_model_exchange_section(),
             Some("hosting") => return measure_hosting_section(),
             Some("step-cost") => return measure_step_cost_section(),
+            Some("isolate-adaptive") => return measure_isolate_adaptive_section(),
             Some(other) => return Err(format!("unknown bench section `{other}`")),
         }
         let date = utc_now();
@@ -2176,6 +2177,134 @@ print(wall, usage.ru_maxrss, usage.ru_utime + usage.ru_stime)
         std::fs::create_dir_all(&out)
             .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
         let file = out.join("bench-step-cost.md");
+        std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
+        eprintln!("bench: wrote {}", file.display());
+        Ok(())
+    }
+
+    /// `--isolate --adaptive` against `--isolate` over the same points (issue 26 item 3),
+    /// to `out/bench-isolate-adaptive.md`. The adaptive run's tolerance is so loose that no
+    /// pair is rejected and its longest step makes every pair two steps of half the output
+    /// interval, the points the fixed-step run takes with that step: the ratio is what the
+    /// estimate's third step, the saves and the restores cost through the child, the aim
+    /// at most 2.
+    fn measure_isolate_adaptive_section() -> TaskResult {
+        const STOP: f64 = 10.0;
+        const INTERVAL: f64 = 1e-3;
+        const WARMUP: usize = 1;
+        const PAIRS: usize = 7;
+        let date = utc_now();
+        let load_before = load_average();
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let scratch = tempfile_dir()?;
+        let csv = scratch.join("isolate-adaptive.csv");
+        let stats = scratch.join("isolate-adaptive.json");
+        let half = format!("{:?}", INTERVAL / 2.0);
+        let interval = format!("{INTERVAL:?}");
+        let fixed_args: Vec<String> = ["--step", &half, "--output-interval", &interval]
+            .map(String::from)
+            .to_vec();
+        let adaptive_args: Vec<String> = [
+            "--step",
+            &interval,
+            "--adaptive",
+            "1",
+            "--max-step",
+            &interval,
+        ]
+        .map(String::from)
+        .to_vec();
+        // Seconds, and the accepted steps from --stats (both runs must take the same).
+        let run = |args: &[String]| -> Result<(f64, u64), String> {
+            let mut command = Command::new(cosim_binary()?);
+            command
+                .arg("run")
+                .arg(ssp())
+                .args(["--stop", &format!("{STOP:?}"), "--isolate"])
+                .args(args)
+                .arg("--out")
+                .arg(&csv)
+                .arg("--stats")
+                .arg(&stats);
+            let t = time_command(&mut command)?;
+            let text = std::fs::read_to_string(&stats)
+                .map_err(|e| format!("cannot read {}: {e}", stats.display()))?;
+            let steps = text
+                .split("\"steps\": ")
+                .nth(1)
+                .and_then(|rest| rest.split(|c: char| !c.is_ascii_digit()).next())
+                .and_then(|n| n.parse().ok())
+                .ok_or_else(|| format!("no step count in {}", stats.display()))?;
+            let _ = std::fs::remove_file(&csv);
+            let _ = std::fs::remove_file(&stats);
+            Ok((t, steps))
+        };
+        eprintln!("bench: `cosim run --isolate --adaptive` against `--isolate`, same points");
+        let measured = (|| {
+            let (mut fixed, mut adaptive) = (Vec::new(), Vec::new());
+            for pair in 0..WARMUP + PAIRS {
+                let (f, fixed_steps) = run(&fixed_args)?;
+                let (a, adaptive_steps) = run(&adaptive_args)?;
+                if fixed_steps != adaptive_steps {
+                    return Err(format!(
+                        "the runs took {fixed_steps} and {adaptive_steps} steps: not the same points"
+                    ));
+                }
+                if pair >= WARMUP {
+                    fixed.push(f);
+                    adaptive.push(a);
+                }
+            }
+            Ok::<_, String>((fixed, adaptive))
+        })();
+        let _ = std::fs::remove_dir_all(&scratch);
+        let (fixed, adaptive) = measured?;
+        let load_after = load_average();
+        let mut md = String::new();
+        let _ = writeln!(
+            md,
+            "# `--isolate --adaptive` against `--isolate` over the same points\n\n{date}; \
+             {cores} CPUs; load average (1, 5, 15 min) {load_before} before, {load_after} \
+             after. Release build of cosim, ArmControl.ssp, {STOP} s, rows every {interval} s, \
+             both runs stepping {half} s ({WARMUP} warm-up pair, then {PAIRS} in \
+             alternation, whole processes start to exit). The adaptive run, at RTOL 1 and \
+             --max-step {interval}, rejects nothing and takes the same steps (checked with \
+             --stats); per pair it adds the double step, every FMU's save and its two \
+             restores.\n"
+        );
+        let _ = writeln!(md, "| run | runs | median [ms] | min [ms] | max [ms] |");
+        let _ = writeln!(md, "| --- | ---: | ---: | ---: | ---: |");
+        for (seconds, args) in [(&fixed, &fixed_args), (&adaptive, &adaptive_args)] {
+            let s = Sample {
+                name: String::new(),
+                seconds: seconds.clone(),
+                note: String::new(),
+            };
+            let _ = writeln!(
+                md,
+                "| `cosim run ArmControl.ssp --stop {STOP:?} --isolate {}` | {} | {} | {} | {} |",
+                args.join(" "),
+                seconds.len(),
+                ms(s.median()),
+                ms(s.min()),
+                ms(s.max())
+            );
+        }
+        let r = ratio(&adaptive, &fixed);
+        let verdict = if r.median <= 2.0 { "met" } else { "NOT met" };
+        let _ = writeln!(
+            md,
+            "\nadaptive / fixed: median {} (min {}, max {}) over {}; aim at most 2: {verdict}.",
+            fmt3(r.median),
+            fmt3(r.min),
+            fmt3(r.max),
+            r.runs
+        );
+        print!("{md}");
+        let out = root().join("out");
+        std::fs::create_dir_all(&out)
+            .map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let file = out.join("bench-isolate-adaptive.md");
         std::fs::write(&file, &md).map_err(|e| format!("cannot write {}: {e}", file.display()))?;
         eprintln!("bench: wrote {}", file.display());
         Ok(())

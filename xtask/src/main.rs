@@ -36,7 +36,9 @@ tasks:
           `cosim run` against a bare C host making the same FMI calls (10^6 steps of fig6),
           to out/bench-hosting.md. `bench step-cost`: only the FMUs' step part by part
           against the monolithic twin's, in callgrind's instruction counts, to
-          out/bench-step-cost.md
+          out/bench-step-cost.md. `bench isolate-adaptive`: only `cosim run --isolate
+          --adaptive` against `--isolate` over the same points, to
+          out/bench-isolate-adaptive.md
   tools   check the tools that building the ode crate (SUNDIALS' CVODE) needs, cmake and
           libclang, installing the missing ones with apt-get when run as root (test, memcheck,
           demo and bench do this first)
