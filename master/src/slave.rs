@@ -298,8 +298,9 @@ pub trait Slave {
     // Batching, for a slave in another process, where a round trip costs far more than
     // the call. In-process these do nothing and every call takes effect when made.
 
-    /// Lets the slave hold back its `set_*` calls (they return `Ok`) and send them with its
-    /// next other call, whose result is then the first failure among them and it. A caller
+    /// Lets the slave hold back its `set_*` calls, [`Slave::save_state`] and
+    /// [`Slave::restore_state`] (they return `Ok`) and send them with its next other call,
+    /// whose result is then the first failure among them and it. A caller
     /// that turns this on calls [`Slave::flush`] wherever an error must surface where the
     /// set was made: before a call on another slave that could fail, and before a row is
     /// recorded. Returns whether the slave holds sets back (an in-process slave never does,
@@ -310,6 +311,12 @@ pub trait Slave {
     /// The outcome of the calls held back: the first that failed, named as itself.
     fn flush(&mut self) -> Result<(), SlaveError> {
         Ok(())
+    }
+    /// Whether calls are held back whose outcome [`Slave::flush`] has not told yet (so
+    /// that a caller can keep their order against other slaves' without a flush where
+    /// none is needed).
+    fn holding(&self) -> bool {
+        false
     }
     /// Sends `fmi2DoStep(current_time, step_size)` ahead, so that the slaves step at once
     /// while the caller records; the next call must be [`Slave::do_step`] with the same

@@ -478,9 +478,7 @@ impl Adaptive<'_> {
             };
             let middle = t + step;
             let end = if lands { target } else { t + 2.0 * step };
-            for slave in slaves.iter_mut() {
-                slave.save_state().map_err(|e| self.at(t, e))?;
-            }
+            self.save_all(slaves).map_err(|e| self.at(t, e))?;
             self.plan.extrapolation.checkpoint();
             // The double step, whose exchange is only compared.
             let doubled = self.round(slaves, t, end).map_err(|e| self.at(t, e))?;
@@ -492,9 +490,7 @@ impl Adaptive<'_> {
                     *d = values.real[i];
                 }
             }
-            for slave in slaves.iter_mut() {
-                slave.restore_state().map_err(|e| self.at(t, e))?;
-            }
+            restore_all(slaves).map_err(|e| self.at(t, e))?;
             self.ended.fill(false);
             self.plan.extrapolation.rollback();
             // The two steps the run keeps. A slave that ended the double step will end one
@@ -505,7 +501,8 @@ impl Adaptive<'_> {
             }
             self.exchange(slaves, values, inputs, middle)
                 .map_err(|e| self.at(middle, e))?;
-            self.after_exchange(slaves, values, middle)
+            // The round that follows flushes the sets, once its steps are on their way.
+            self.after_exchange(slaves, values, middle, false)
                 .map_err(|e| self.at(middle, e))?;
             if let Round::Ended(ended) = self
                 .round(slaves, middle, end)
@@ -531,9 +528,7 @@ impl Adaptive<'_> {
             h = verdict.next;
             if !verdict.accept {
                 self.stats.rejected += 1;
-                for slave in slaves.iter_mut() {
-                    slave.restore_state().map_err(|e| self.at(t, e))?;
-                }
+                restore_all(slaves).map_err(|e| self.at(t, e))?;
                 self.plan.extrapolation.rollback();
                 continue;
             }
@@ -566,6 +561,12 @@ impl Adaptive<'_> {
         })
     }
 
+    /// Every slave's state saved, each save held back to go with the slave's step.
+    fn save_all(&mut self, slaves: &mut [Box<dyn Slave>]) -> Result<(), SlaveError> {
+        ahead_of_states(slaves)?;
+        slaves.iter_mut().try_for_each(|s| s.save_state())
+    }
+
     fn at(&self, time: f64, source: SlaveError) -> RunError {
         RunError::Slave {
             time,
@@ -582,6 +583,13 @@ impl Adaptive<'_> {
         next: f64,
     ) -> Result<Round, SlaveError> {
         self.stats.do_step_calls += slaves.len() as u64;
+        // The steps go out with what each slave holds back (its sets, its save or
+        // restore), whose outcomes the flush gives in the order of the calls, before any
+        // step's: as the fixed-step run sends them.
+        for slave in slaves.iter_mut() {
+            slave.start_step(t, next - t);
+        }
+        flush_all(slaves)?;
         let ended = step_all(slaves, t, next - t, next, &mut self.ended)?;
         Ok(ended.map_or(Round::Complete, Round::Ended))
     }
@@ -611,11 +619,14 @@ impl Adaptive<'_> {
         slaves: &mut [Box<dyn Slave>],
         values: &Values,
         t: f64,
+        flush: bool,
     ) -> Result<(), SlaveError> {
         if self.algorithm == Algorithm::Jacobi {
             self.plan.set_all(slaves, values)?;
         }
-        flush_all(slaves)?;
+        if flush {
+            flush_all(slaves)?;
+        }
         self.plan.extrapolation.remember(t, values);
         Ok(())
     }
@@ -666,7 +677,7 @@ impl Adaptive<'_> {
         if last {
             return Ok(());
         }
-        self.after_exchange(slaves, values, t)
+        self.after_exchange(slaves, values, t, true)
             .map_err(|e| self.at(t, e))
     }
 
@@ -699,4 +710,22 @@ impl Adaptive<'_> {
             ended: Some(end),
         })
     }
+}
+
+/// Every slave back in its saved state, each restore held back to go with the slave's step.
+fn restore_all(slaves: &mut [Box<dyn Slave>]) -> Result<(), SlaveError> {
+    ahead_of_states(slaves)?;
+    slaves.iter_mut().try_for_each(|s| s.restore_state())
+}
+
+/// Before the saves or restores of every slave are held back: what the slaves still hold,
+/// if any but the first does. Each slave's held calls are told in turn, so the first
+/// slave's save would otherwise be told before a call made earlier on another one; the
+/// first slave's own held calls come before its save anyway, so they alone need no
+/// flush. After a kept point nothing is held (its row flushed it).
+fn ahead_of_states(slaves: &mut [Box<dyn Slave>]) -> Result<(), SlaveError> {
+    if slaves.iter().skip(1).any(|s| s.holding()) {
+        flush_all(slaves)?;
+    }
+    Ok(())
 }

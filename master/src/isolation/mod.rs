@@ -21,7 +21,8 @@
 //!
 //! A round trip still costs process switches, far more than an FMI call, so the master
 //! sends a communication step's calls on one slave together: the inputs it holds back
-//! ([`Slave::hold_sets`]), the step, and the reads of the outputs that followed the
+//! ([`Slave::hold_sets`]) and, in an adaptive run, the save or restore of its state, the
+//! step, and the reads of the outputs that followed the
 //! previous step, in one write. A request flagged as a continuation runs only if the one
 //! before it in its batch succeeded, so the FMU sees the calls it would see in-process
 //! and stops at the same failing one. The child answers each request as soon as it

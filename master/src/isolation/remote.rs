@@ -931,8 +931,12 @@ impl Slave for RemoteSlave {
         self.capabilities & CAN_SAVE_STATE != 0
     }
 
+    /// Held back with the sets, and sent with the next call: the adaptive stepping saves
+    /// every slave's state right before it starts their steps, so the save and the step
+    /// go out together. A failed save is told by the next flush, named as itself; the
+    /// step after it in the batch is then not made.
     fn save_state(&mut self) -> Result<(), SlaveError> {
-        self.call_done(Request::SaveState)
+        self.set(Request::SaveState)
     }
 
     fn max_output_derivative_order(&self) -> u32 {
@@ -962,8 +966,10 @@ impl Slave for RemoteSlave {
         self.answer(CALL, n, Out::Real(values))
     }
 
+    /// Held back as [`Slave::save_state`] is: a restore is followed by the step from the
+    /// state restored.
     fn restore_state(&mut self) -> Result<(), SlaveError> {
-        self.call_done(Request::RestoreState)
+        self.set(Request::RestoreState)
     }
 
     fn hold_sets(&mut self, hold: bool) -> bool {
@@ -979,6 +985,10 @@ impl Slave for RemoteSlave {
             }
             None => Ok(()),
         }
+    }
+
+    fn holding(&self) -> bool {
+        self.last_held.is_some()
     }
 
     fn start_step(&mut self, time: f64, step: f64) {
