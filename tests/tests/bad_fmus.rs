@@ -144,6 +144,7 @@ const SEGFAULT: i32 = 5;
 const BAD_STATUS: i32 = 6;
 const GARBAGE_ENVIRONMENT: i32 = 10;
 const STRICT_STEP: i32 = 11;
+const SAVE_FAILS: i32 = 12;
 
 /// Runs Rogue alone, 0..1 s at 0.1 s, failing from `fault_time`.
 fn rogue(dir: &Path, mode: i32, fault_time: f64, extra: &[&str]) -> (ExitStatus, String) {
@@ -328,6 +329,54 @@ fn constant_step_is_refused_with_adaptive() {
     assert_eq!(status.code(), Some(1), "{stderr}");
     assert!(error_line(&stderr).contains("--constant-step"), "{stderr}");
     assert!(names_in(&dir).is_empty());
+}
+
+/// With `--isolate` the adaptive run's save goes to the child with the step after it: its
+/// failure is still reported as the save's, at the pair's start, the step not blamed (and
+/// not made), and the rows kept are the in-process run's.
+#[test]
+fn a_failed_save_is_reported_as_itself_in_process_and_isolated() {
+    let mut reports = Vec::new();
+    for isolate in [false, true] {
+        let dir = scratch(&format!("save-fails-{isolate}"));
+        let mut args = strings(&["run"]);
+        args.push(packaged("test/Rogue.fmu").display().to_string());
+        // Dyadic steps: pairs of 0.0625 s land on 0.5 exactly, where the save fails.
+        args.extend(strings(&[
+            "--stop",
+            "1",
+            "--step",
+            "0.125",
+            "--adaptive",
+            "1",
+        ]));
+        args.extend(strings(&["--param", &format!("Rogue.mode={SAVE_FAILS}")]));
+        args.extend(strings(&["--param", "Rogue.fault_time=0.5", "--out"]));
+        args.push(dir.join("r.csv").display().to_string());
+        if isolate {
+            args.push("--isolate".into());
+        }
+        let (status, stderr) = cosim(&args);
+        assert_eq!(status.code(), Some(1), "{stderr}");
+        let line = error_line(&stderr);
+        assert!(
+            line.starts_with(
+                "error: at t = 0.5: Rogue: fmi2GetFMUstate returned fmi2Error: deliberate \
+                 fmi2GetFMUstate failure at t = 0.5"
+            ),
+            "isolate {isolate}: {line}"
+        );
+        assert!(!line.contains("fmi2DoStep"), "{line}");
+        assert_kept(&dir, "r", line, 5, 0.125);
+        reports.push((
+            stderr.replace(&dir.display().to_string(), "DIR"),
+            fs::read(dir.join("r.incomplete.csv")).unwrap(),
+        ));
+    }
+    assert_eq!(
+        reports[0], reports[1],
+        "isolation changed the report or the rows"
+    );
 }
 
 /// The pid in "(pid N)".

@@ -386,6 +386,50 @@ fn isolated_adaptive_and_extrapolated_runs_are_the_in_process_ones_byte_for_byte
     }
 }
 
+/// The arm's fig6, adaptive at a tolerance that rejects pairs, with nothing else: in a child
+/// process the saves and restores go out with the steps, and the rows and counts are still
+/// the in-process run's byte for byte.
+#[test]
+fn isolated_adaptive_fig6_with_rejections_is_the_in_process_run_byte_for_byte() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = arm();
+    let mut texts = Vec::new();
+    for isolate in [false, true] {
+        let (out, stats) = (
+            dir.path().join(format!("{isolate}.csv")),
+            dir.path().join(format!("{isolate}.json")),
+        );
+        let (o, s) = (out.display().to_string(), stats.display().to_string());
+        let mut args = vec![
+            arm.as_str(),
+            "--parameter-set",
+            "fig6",
+            "--stop",
+            "0.2",
+            "--step",
+            "1e-3",
+            "--adaptive",
+            "1e-7",
+            "--out",
+            &o,
+            "--stats",
+            &s,
+        ];
+        if isolate {
+            args.push("--isolate");
+        }
+        let outcome = run(&args);
+        assert_eq!(outcome.code, Some(0), "isolate {isolate}: {outcome:?}");
+        let json = text(&stats);
+        let counts = json[..json.find("\"wall_s\"").unwrap()].to_string();
+        texts.push((text(&out), counts));
+    }
+    assert!(texts[0].0 == texts[1].0, "the isolated rows differ");
+    assert_eq!(texts[0].1, texts[1].1);
+    // Rejected pairs: the restores that follow a rejection were carried too.
+    assert!(field(&texts[1].1, "rejected") >= 1.0, "{}", texts[1].1);
+}
+
 /// A row on the output grid is at the same time whatever chooses the steps: t0 + k h for
 /// every m-th k, where the output interval is m steps. With h = 1 ms and DT = 70 ms the
 /// fourth row is at 210 * 0.001 = 0.21, not at 3 * 0.07 = 0.21000000000000002.

@@ -61,7 +61,10 @@ pub mod rogue_mode {
     /// `fmi2DoStep` returns `fmi2Discard` for a step size that is not bit for bit the
     /// first one it was given, as some exported FMUs do with `t_{k+1} - t_k`.
     pub const STRICT_STEP: i32 = 11;
-    pub const LAST: i32 = STRICT_STEP;
+    /// `fmi2GetFMUstate` returns `fmi2Error` once the FMU reached `fault_time`, its steps
+    /// going on as in [`NONE`]: a save that fails, for an adaptive master.
+    pub const SAVE_FAILS: i32 = 12;
+    pub const LAST: i32 = SAVE_FAILS;
 }
 
 /// The status code of [`rogue_mode::BAD_STATUS`].
@@ -141,7 +144,9 @@ pub static ROGUE_TABLE: ModelTable = ModelTable {
     default_experiment: EXPERIMENT,
     // The binary has no FMU state functions: it declares none.
     capabilities: CoSimulationCapabilities {
-        can_get_and_set_fmu_state: false,
+        // Its state is saved and restored (a copy of its fields) so that an adaptive
+        // master can run it, and fail to save it in mode SAVE_FAILS.
+        can_get_and_set_fmu_state: true,
         can_serialize_fmu_state: false,
         ..CAPABILITIES
     },

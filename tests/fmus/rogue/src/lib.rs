@@ -4,7 +4,9 @@
 //! `fmi2Pending` or a status outside the standard, never return, or crash the process; and
 //! what some FMUs do and ours never need to: end the simulation before the stop time.
 //!
-//! Deliberately minimal: no state machine, no GUID check, no FMU state. Only what a master
+//! Deliberately minimal: no state machine, no GUID check, an FMU state that is a copy of
+//! its fields (no serialization), so that an adaptive master can run it and see its save
+//! fail (`rogue_mode::SAVE_FAILS`). Only what a master
 //! needs to run `y' = u` up to the failure, and a log message saying what is about to go
 //! wrong (a master that survives can quote it).
 
@@ -15,6 +17,7 @@ use fmi2::abi::*;
 use test_models::rogue::{OUT_OF_RANGE_STATUS, ROGUE_LOG_CATEGORY};
 use test_models::{rogue_mode, rogue_vr};
 
+#[derive(Clone)]
 struct Rogue {
     name: CString,
     logger: Fmi2CallbackLogger,
@@ -596,4 +599,58 @@ pub unsafe extern "C" fn fmi2GetStringStatus(
     _value: *mut Fmi2String,
 ) -> Fmi2Status {
     FMI2_DISCARD
+}
+
+/// A copy of the instance, or (`SAVE_FAILS`, from `fault_time` on) `fmi2Error`.
+///
+/// # Safety
+/// FMI 2.0 calling conventions.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2GetFMUstate(c: Fmi2Component, state: *mut Fmi2FmuState) -> Fmi2Status {
+    let (Some(r), Some(state)) = (instance(c), state.as_mut()) else {
+        return FMI2_ERROR;
+    };
+    if r.mode == rogue_mode::SAVE_FAILS && r.clock >= r.fault_time {
+        r.log(
+            FMI2_ERROR,
+            &format!("deliberate fmi2GetFMUstate failure at t = {}", r.clock),
+        );
+        return FMI2_ERROR;
+    }
+    let copy = Box::into_raw(Box::new(r.clone())).cast::<c_void>();
+    if !state.is_null() {
+        drop(Box::from_raw(state.cast::<Rogue>()));
+    }
+    *state = copy;
+    FMI2_OK
+}
+
+/// # Safety
+/// FMI 2.0 calling conventions; `state` from [`fmi2GetFMUstate`].
+#[no_mangle]
+pub unsafe extern "C" fn fmi2SetFMUstate(c: Fmi2Component, state: Fmi2FmuState) -> Fmi2Status {
+    match (instance(c), state.cast::<Rogue>().as_ref()) {
+        (Some(r), Some(saved)) => {
+            *r = saved.clone();
+            FMI2_OK
+        }
+        _ => FMI2_ERROR,
+    }
+}
+
+/// # Safety
+/// FMI 2.0 calling conventions; `*state` from [`fmi2GetFMUstate`] or NULL.
+#[no_mangle]
+pub unsafe extern "C" fn fmi2FreeFMUstate(
+    _c: Fmi2Component,
+    state: *mut Fmi2FmuState,
+) -> Fmi2Status {
+    let Some(state) = state.as_mut() else {
+        return FMI2_ERROR;
+    };
+    if !state.is_null() {
+        drop(Box::from_raw(state.cast::<Rogue>()));
+        *state = std::ptr::null_mut();
+    }
+    FMI2_OK
 }
