@@ -322,4 +322,9 @@ pub trait Slave {
     /// while the caller records; the next call must be [`Slave::do_step`] with the same
     /// arguments (or [`Slave::flush`] before it), which returns the step's outcome.
     fn start_step(&mut self, _current_time: f64, _step_size: f64) {}
+    /// Sends [`Slave::save_state`] ahead, as [`Slave::start_step`] sends a step: the next
+    /// call but [`Slave::flush`] and [`Slave::start_step`] must be `save_state`, which
+    /// then holds back (or tells) the outcome of the save already made; a flush before it
+    /// does not tell that outcome.
+    fn start_save(&mut self) {}
 }

@@ -413,6 +413,35 @@ pub fn run_adaptive(
     result.map(|completed| (completed, stats))
 }
 
+/// A pair of steps of h from `t` towards the `j`-th row, shortened to land on it without
+/// leaving a sliver of a step before it.
+struct Pair {
+    step: f64,
+    lands: bool,
+    middle: f64,
+    end: f64,
+}
+
+impl Pair {
+    fn from(experiment: &Experiment, rows: Rows, t: f64, j: u64, h: f64) -> Pair {
+        let target = experiment.time((j * rows.every).min(rows.steps), rows.steps);
+        let remaining = target - t;
+        let (step, lands) = if 2.0 * h >= remaining {
+            (remaining / 2.0, true)
+        } else if 4.0 * h > remaining {
+            (remaining / 4.0, false)
+        } else {
+            (h, false)
+        };
+        Pair {
+            step,
+            lands,
+            middle: t + step,
+            end: if lands { target } else { t + 2.0 * step },
+        }
+    }
+}
+
 struct Adaptive<'p> {
     plan: &'p mut Plan,
     algorithm: Algorithm,
@@ -465,19 +494,12 @@ impl Adaptive<'_> {
         let mut j = 1u64;
         let mut h = control.initial();
         while j <= rows.count {
-            let target = experiment.time((j * rows.every).min(rows.steps), rows.steps);
-            // A pair of steps of h, shortened to land on the grid point without leaving a
-            // sliver of a step before it.
-            let remaining = target - t;
-            let (step, lands) = if 2.0 * h >= remaining {
-                (remaining / 2.0, true)
-            } else if 4.0 * h > remaining {
-                (remaining / 4.0, false)
-            } else {
-                (h, false)
-            };
-            let middle = t + step;
-            let end = if lands { target } else { t + 2.0 * step };
+            let Pair {
+                step,
+                lands,
+                middle,
+                end,
+            } = Pair::from(experiment, rows, t, j, h);
             self.save_all(slaves).map_err(|e| self.at(t, e))?;
             self.plan.extrapolation.checkpoint();
             // The double step, whose exchange is only compared.
@@ -538,18 +560,26 @@ impl Adaptive<'_> {
             }
             self.stats.took(middle - t);
             self.stats.took(end - middle);
+            let next_j = if lands { j + 1 } else { j };
+            // Gauss-Seidel sets nothing after a kept point's row: the next pair's saves and
+            // double step can go out before the row is written, as the fixed-step run
+            // sends its steps (their outcomes told after it). Not where a slave but the
+            // first holds calls, whose outcomes must be told before the saves'.
+            let ahead = (self.algorithm == Algorithm::GaussSeidel
+                && next_j <= rows.count
+                && !slaves.iter().skip(1).any(|s| s.holding()))
+            .then(|| (end, Pair::from(experiment, rows, end, next_j, h).end - end));
             self.point_after_exchange(
                 slaves,
                 values,
                 end,
                 lands,
                 lands && j == rows.count,
+                ahead,
                 observer,
             )?;
             t = end;
-            if lands {
-                j += 1;
-            }
+            j = next_j;
         }
         for slave in slaves.iter_mut() {
             slave.terminate().map_err(|e| self.at(experiment.stop, e))?;
@@ -646,11 +676,12 @@ impl Adaptive<'_> {
             Algorithm::Jacobi => self.plan.get_all(slaves, values),
         }
         .map_err(|e| self.at(t, e))?;
-        self.point_after_exchange(slaves, values, t, true, false, observer)
+        self.point_after_exchange(slaves, values, t, true, false, None, observer)
     }
 
     /// A kept point after its exchange: its row if it is on the grid, then the inputs
     /// (Jacobi) and the extrapolation's memory.
+    #[allow(clippy::too_many_arguments)]
     fn point_after_exchange(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
@@ -658,12 +689,22 @@ impl Adaptive<'_> {
         t: f64,
         recorded: bool,
         last: bool,
+        ahead: Option<(f64, f64)>,
         observer: &mut dyn Observer,
     ) -> Result<(), RunError> {
         if recorded {
             self.plan
                 .read_recorded(slaves, values)
                 .map_err(|e| self.at(t, e))?;
+        }
+        // After the reads, which the step would otherwise answer.
+        if let Some((from, step)) = ahead {
+            for slave in slaves.iter_mut() {
+                slave.start_save();
+                slave.start_step(from, step);
+            }
+        }
+        if recorded {
             flush_all(slaves).map_err(|e| self.at(t, e))?;
             observer
                 .record(t, values)
@@ -700,7 +741,7 @@ impl Adaptive<'_> {
             Algorithm::Jacobi => self.plan.get_all(slaves, values),
         }
         .map_err(|e| self.at(time, e))?;
-        self.point_after_exchange(slaves, values, time, true, true, observer)?;
+        self.point_after_exchange(slaves, values, time, true, true, None, observer)?;
         for slave in slaves.iter_mut() {
             slave.terminate().map_err(|e| self.at(time, e))?;
         }

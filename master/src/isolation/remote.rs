@@ -73,6 +73,13 @@ struct Started {
     result: Option<Result<StepOutcome, SlaveError>>,
 }
 
+impl Started {
+    /// Whether it is the step from `time` of `step`, to the bit.
+    fn is(&self, time: f64, step: f64) -> bool {
+        self.time.to_bits() == time.to_bits() && self.step.to_bits() == step.to_bits()
+    }
+}
+
 /// How long the master waits awake for an answer before it sleeps on the child's pipe:
 /// longer than a quick FMU step and the child's turn to run, yielding its core past the
 /// first microsecond so that the child it waits for runs if they share it.
@@ -121,6 +128,8 @@ pub struct RemoteSlave {
     hold: bool,
     /// The last set held back whose answer has not been checked.
     last_held: Option<u64>,
+    /// The save sent ahead by [`Slave::start_save`], not yet claimed by its `save_state`.
+    presaved: Option<u64>,
     started: Option<Started>,
     fetched: Vec<Fetched>,
     /// Bumped whenever the outstanding reads of `fetched` no longer belong to it.
@@ -230,6 +239,7 @@ impl RemoteSlave {
             queued: 0,
             hold: false,
             last_held: None,
+            presaved: None,
             started: None,
             fetched: Vec::new(),
             generation: 0,
@@ -936,7 +946,32 @@ impl Slave for RemoteSlave {
     /// go out together. A failed save is told by the next flush, named as itself; the
     /// step after it in the batch is then not made.
     fn save_state(&mut self) -> Result<(), SlaveError> {
-        self.set(Request::SaveState)
+        match self.presaved.take() {
+            // Made already, before the step sent with it: the reads that step fetches
+            // still stand (a save changes no output).
+            Some(n) => {
+                self.usable("fmi2GetFMUstate")?;
+                if self.hold {
+                    self.last_held = Some(n);
+                    Ok(())
+                } else {
+                    self.send();
+                    self.settle(n)
+                }
+            }
+            None => self.set(Request::SaveState),
+        }
+    }
+
+    fn start_save(&mut self) {
+        if self.gone.is_some() {
+            return;
+        }
+        self.stop_observing();
+        // The request is a tag alone: it always fits a frame.
+        self.presaved = self
+            .queue(Request::SaveState, Expect::Ack("fmi2GetFMUstate"))
+            .ok();
     }
 
     fn max_output_derivative_order(&self) -> u32 {
@@ -992,7 +1027,7 @@ impl Slave for RemoteSlave {
     }
 
     fn start_step(&mut self, time: f64, step: f64) {
-        if self.gone.is_some() {
+        if self.gone.is_some() || self.started.as_ref().is_some_and(|s| s.is(time, step)) {
             return;
         }
         self.stop_observing();
@@ -1028,9 +1063,7 @@ impl Slave for RemoteSlave {
     fn do_step(&mut self, time: f64, step: f64) -> Result<StepOutcome, SlaveError> {
         const CALL: &str = "fmi2DoStep";
         self.usable(CALL)?;
-        let same =
-            |s: &Started| s.time.to_bits() == time.to_bits() && s.step.to_bits() == step.to_bits();
-        if !self.started.as_ref().is_some_and(same) {
+        if !self.started.as_ref().is_some_and(|s| s.is(time, step)) {
             self.start_step(time, step);
         }
         let Some(n) = self.started.as_ref().map(|s| s.seq) else {
