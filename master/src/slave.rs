@@ -298,8 +298,9 @@ pub trait Slave {
     // Batching, for a slave in another process, where a round trip costs far more than
     // the call. In-process these do nothing and every call takes effect when made.
 
-    /// Lets the slave hold back its `set_*` calls (they return `Ok`) and send them with its
-    /// next other call, whose result is then the first failure among them and it. A caller
+    /// Lets the slave hold back its `set_*` calls, [`Slave::save_state`] and
+    /// [`Slave::restore_state`] (they return `Ok`) and send them with its next other call,
+    /// whose result is then the first failure among them and it. A caller
     /// that turns this on calls [`Slave::flush`] wherever an error must surface where the
     /// set was made: before a call on another slave that could fail, and before a row is
     /// recorded. Returns whether the slave holds sets back (an in-process slave never does,
@@ -311,8 +312,19 @@ pub trait Slave {
     fn flush(&mut self) -> Result<(), SlaveError> {
         Ok(())
     }
+    /// Whether calls are held back whose outcome [`Slave::flush`] has not told yet (so
+    /// that a caller can keep their order against other slaves' without a flush where
+    /// none is needed).
+    fn holding(&self) -> bool {
+        false
+    }
     /// Sends `fmi2DoStep(current_time, step_size)` ahead, so that the slaves step at once
     /// while the caller records; the next call must be [`Slave::do_step`] with the same
     /// arguments (or [`Slave::flush`] before it), which returns the step's outcome.
     fn start_step(&mut self, _current_time: f64, _step_size: f64) {}
+    /// Sends [`Slave::save_state`] ahead, as [`Slave::start_step`] sends a step: the next
+    /// call but [`Slave::flush`] and [`Slave::start_step`] must be `save_state`, which
+    /// then holds back (or tells) the outcome of the save already made; a flush before it
+    /// does not tell that outcome.
+    fn start_save(&mut self) {}
 }

@@ -413,6 +413,35 @@ pub fn run_adaptive(
     result.map(|completed| (completed, stats))
 }
 
+/// A pair of steps of h from `t` towards the `j`-th row, shortened to land on it without
+/// leaving a sliver of a step before it.
+struct Pair {
+    step: f64,
+    lands: bool,
+    middle: f64,
+    end: f64,
+}
+
+impl Pair {
+    fn from(experiment: &Experiment, rows: Rows, t: f64, j: u64, h: f64) -> Pair {
+        let target = experiment.time((j * rows.every).min(rows.steps), rows.steps);
+        let remaining = target - t;
+        let (step, lands) = if 2.0 * h >= remaining {
+            (remaining / 2.0, true)
+        } else if 4.0 * h > remaining {
+            (remaining / 4.0, false)
+        } else {
+            (h, false)
+        };
+        Pair {
+            step,
+            lands,
+            middle: t + step,
+            end: if lands { target } else { t + 2.0 * step },
+        }
+    }
+}
+
 struct Adaptive<'p> {
     plan: &'p mut Plan,
     algorithm: Algorithm,
@@ -465,22 +494,13 @@ impl Adaptive<'_> {
         let mut j = 1u64;
         let mut h = control.initial();
         while j <= rows.count {
-            let target = experiment.time((j * rows.every).min(rows.steps), rows.steps);
-            // A pair of steps of h, shortened to land on the grid point without leaving a
-            // sliver of a step before it.
-            let remaining = target - t;
-            let (step, lands) = if 2.0 * h >= remaining {
-                (remaining / 2.0, true)
-            } else if 4.0 * h > remaining {
-                (remaining / 4.0, false)
-            } else {
-                (h, false)
-            };
-            let middle = t + step;
-            let end = if lands { target } else { t + 2.0 * step };
-            for slave in slaves.iter_mut() {
-                slave.save_state().map_err(|e| self.at(t, e))?;
-            }
+            let Pair {
+                step,
+                lands,
+                middle,
+                end,
+            } = Pair::from(experiment, rows, t, j, h);
+            self.save_all(slaves).map_err(|e| self.at(t, e))?;
             self.plan.extrapolation.checkpoint();
             // The double step, whose exchange is only compared.
             let doubled = self.round(slaves, t, end).map_err(|e| self.at(t, e))?;
@@ -492,9 +512,7 @@ impl Adaptive<'_> {
                     *d = values.real[i];
                 }
             }
-            for slave in slaves.iter_mut() {
-                slave.restore_state().map_err(|e| self.at(t, e))?;
-            }
+            restore_all(slaves).map_err(|e| self.at(t, e))?;
             self.ended.fill(false);
             self.plan.extrapolation.rollback();
             // The two steps the run keeps. A slave that ended the double step will end one
@@ -505,7 +523,8 @@ impl Adaptive<'_> {
             }
             self.exchange(slaves, values, inputs, middle)
                 .map_err(|e| self.at(middle, e))?;
-            self.after_exchange(slaves, values, middle)
+            // The round that follows flushes the sets, once its steps are on their way.
+            self.after_exchange(slaves, values, middle, false)
                 .map_err(|e| self.at(middle, e))?;
             if let Round::Ended(ended) = self
                 .round(slaves, middle, end)
@@ -531,9 +550,7 @@ impl Adaptive<'_> {
             h = verdict.next;
             if !verdict.accept {
                 self.stats.rejected += 1;
-                for slave in slaves.iter_mut() {
-                    slave.restore_state().map_err(|e| self.at(t, e))?;
-                }
+                restore_all(slaves).map_err(|e| self.at(t, e))?;
                 self.plan.extrapolation.rollback();
                 continue;
             }
@@ -543,18 +560,26 @@ impl Adaptive<'_> {
             }
             self.stats.took(middle - t);
             self.stats.took(end - middle);
+            let next_j = if lands { j + 1 } else { j };
+            // Gauss-Seidel sets nothing after a kept point's row: the next pair's saves and
+            // double step can go out before the row is written, as the fixed-step run
+            // sends its steps (their outcomes told after it). Not where a slave but the
+            // first holds calls, whose outcomes must be told before the saves'.
+            let ahead = (self.algorithm == Algorithm::GaussSeidel
+                && next_j <= rows.count
+                && !slaves.iter().skip(1).any(|s| s.holding()))
+            .then(|| (end, Pair::from(experiment, rows, end, next_j, h).end - end));
             self.point_after_exchange(
                 slaves,
                 values,
                 end,
                 lands,
                 lands && j == rows.count,
+                ahead,
                 observer,
             )?;
             t = end;
-            if lands {
-                j += 1;
-            }
+            j = next_j;
         }
         for slave in slaves.iter_mut() {
             slave.terminate().map_err(|e| self.at(experiment.stop, e))?;
@@ -564,6 +589,12 @@ impl Adaptive<'_> {
             steps: self.stats.steps,
             ended: None,
         })
+    }
+
+    /// Every slave's state saved, each save held back to go with the slave's step.
+    fn save_all(&mut self, slaves: &mut [Box<dyn Slave>]) -> Result<(), SlaveError> {
+        ahead_of_states(slaves)?;
+        slaves.iter_mut().try_for_each(|s| s.save_state())
     }
 
     fn at(&self, time: f64, source: SlaveError) -> RunError {
@@ -582,6 +613,13 @@ impl Adaptive<'_> {
         next: f64,
     ) -> Result<Round, SlaveError> {
         self.stats.do_step_calls += slaves.len() as u64;
+        // The steps go out with what each slave holds back (its sets, its save or
+        // restore), whose outcomes the flush gives in the order of the calls, before any
+        // step's: as the fixed-step run sends them.
+        for slave in slaves.iter_mut() {
+            slave.start_step(t, next - t);
+        }
+        flush_all(slaves)?;
         let ended = step_all(slaves, t, next - t, next, &mut self.ended)?;
         Ok(ended.map_or(Round::Complete, Round::Ended))
     }
@@ -611,11 +649,14 @@ impl Adaptive<'_> {
         slaves: &mut [Box<dyn Slave>],
         values: &Values,
         t: f64,
+        flush: bool,
     ) -> Result<(), SlaveError> {
         if self.algorithm == Algorithm::Jacobi {
             self.plan.set_all(slaves, values)?;
         }
-        flush_all(slaves)?;
+        if flush {
+            flush_all(slaves)?;
+        }
         self.plan.extrapolation.remember(t, values);
         Ok(())
     }
@@ -635,11 +676,12 @@ impl Adaptive<'_> {
             Algorithm::Jacobi => self.plan.get_all(slaves, values),
         }
         .map_err(|e| self.at(t, e))?;
-        self.point_after_exchange(slaves, values, t, true, false, observer)
+        self.point_after_exchange(slaves, values, t, true, false, None, observer)
     }
 
     /// A kept point after its exchange: its row if it is on the grid, then the inputs
     /// (Jacobi) and the extrapolation's memory.
+    #[allow(clippy::too_many_arguments)]
     fn point_after_exchange(
         &mut self,
         slaves: &mut [Box<dyn Slave>],
@@ -647,12 +689,22 @@ impl Adaptive<'_> {
         t: f64,
         recorded: bool,
         last: bool,
+        ahead: Option<(f64, f64)>,
         observer: &mut dyn Observer,
     ) -> Result<(), RunError> {
         if recorded {
             self.plan
                 .read_recorded(slaves, values)
                 .map_err(|e| self.at(t, e))?;
+        }
+        // After the reads, which the step would otherwise answer.
+        if let Some((from, step)) = ahead {
+            for slave in slaves.iter_mut() {
+                slave.start_save();
+                slave.start_step(from, step);
+            }
+        }
+        if recorded {
             flush_all(slaves).map_err(|e| self.at(t, e))?;
             observer
                 .record(t, values)
@@ -666,7 +718,7 @@ impl Adaptive<'_> {
         if last {
             return Ok(());
         }
-        self.after_exchange(slaves, values, t)
+        self.after_exchange(slaves, values, t, true)
             .map_err(|e| self.at(t, e))
     }
 
@@ -689,7 +741,7 @@ impl Adaptive<'_> {
             Algorithm::Jacobi => self.plan.get_all(slaves, values),
         }
         .map_err(|e| self.at(time, e))?;
-        self.point_after_exchange(slaves, values, time, true, true, observer)?;
+        self.point_after_exchange(slaves, values, time, true, true, None, observer)?;
         for slave in slaves.iter_mut() {
             slave.terminate().map_err(|e| self.at(time, e))?;
         }
@@ -699,4 +751,22 @@ impl Adaptive<'_> {
             ended: Some(end),
         })
     }
+}
+
+/// Every slave back in its saved state, each restore held back to go with the slave's step.
+fn restore_all(slaves: &mut [Box<dyn Slave>]) -> Result<(), SlaveError> {
+    ahead_of_states(slaves)?;
+    slaves.iter_mut().try_for_each(|s| s.restore_state())
+}
+
+/// Before the saves or restores of every slave are held back: what the slaves still hold,
+/// if any but the first does. Each slave's held calls are told in turn, so the first
+/// slave's save would otherwise be told before a call made earlier on another one; the
+/// first slave's own held calls come before its save anyway, so they alone need no
+/// flush. After a kept point nothing is held (its row flushed it).
+fn ahead_of_states(slaves: &mut [Box<dyn Slave>]) -> Result<(), SlaveError> {
+    if slaves.iter().skip(1).any(|s| s.holding()) {
+        flush_all(slaves)?;
+    }
+    Ok(())
 }
