@@ -787,12 +787,10 @@ impl Fmu {
 
     /// Whether `name` is one of this FMU's FMI 3.0 structural parameters.
     pub fn is_structural_parameter(&self, name: &str) -> bool {
-        matches!(self.binary, Binary::Fmi3 { .. })
-            && self.structural_description().is_some_and(|md| {
-                md.model_variables
-                    .iter()
-                    .any(|v| v.name() == name && v.causality() == "structuralParameter")
-            })
+        match &self.binary {
+            Binary::Fmi3 { layout, .. } => layout.structural_parameters.iter().any(|p| p == name),
+            _ => false,
+        }
     }
 
     fn structural_description(&self) -> Option<model_description::fmi3::ModelDescription3> {

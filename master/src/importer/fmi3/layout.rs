@@ -54,6 +54,9 @@ pub struct Layout {
     /// each instance sets them in Configuration Mode before anything else, so that its
     /// arrays have the sizes laid out here.
     pub structure: Vec<Structural>,
+    /// The names of every structural parameter the description declares, so that a
+    /// parameter assignment can be told apart without reading the description again.
+    pub structural_parameters: Vec<String>,
     /// The elements as an FMI 2.0-shaped description (value reference = position in
     /// `elements`): what the master's version-neutral code reads.
     pub view: ModelDescription,
@@ -646,9 +649,16 @@ impl Layout {
             model_variables: variables,
             model_structure,
         };
+        let structural_parameters = md
+            .model_variables
+            .iter()
+            .filter(|v| v.causality() == "structuralParameter")
+            .map(|v| v.name().to_owned())
+            .collect();
         Ok(Layout {
             elements,
             structure,
+            structural_parameters,
             view,
         })
     }
